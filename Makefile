@@ -1,0 +1,40 @@
+# splinesynth: every target that needs the virtual environment depends on it, so on a bare machine
+# `make synth` or `make test` alone does the whole set-up.
+SHELL := bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+MAKEFLAGS += --warn-undefined-variables --no-builtin-rules
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+IN ?= data/paper/fig09.dxf
+OUT ?= out/$(basename $(notdir $(IN))).dxf
+ARGS ?=
+
+.PHONY: help setup synth test bench clean
+
+help: ## list the targets
+	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  make %-8s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $@
+
+setup: $(STAMP) ## create .venv and install splinesynth with the dev extra
+
+synth: $(STAMP) ## synthesize a curve: make synth IN=part.dxf OUT=curve.dxf (default: data/paper/fig09.dxf)
+	$(BIN)/splinesynth synth $(IN) -o $(OUT) $(ARGS)
+
+test: $(STAMP) ## run the test suite
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP) ## run the benchmarks and print their tables
+	$(BIN)/python benchmarks/paper_table1.py
+
+clean: ## remove the virtual environment, outputs and caches
+	rm -rf $(VENV) out .pytest_cache .hypothesis build *.egg-info
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

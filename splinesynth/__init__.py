@@ -1,0 +1,34 @@
+"""splinesynth: B-spline curves synthesized around obstacles by simulated annealing
+(Malhotra, Oliver and Tu, ASME J. Mech. Design 118(1), 1996)."""
+
+from .errors import ExportError, InfeasibleError, InputError, SynthError
+from .geometry.bspline import BSplineCurve
+from .geometry.obstacles import Obstacle
+from .problem import Problem, load_problem, make_problem
+from .result import COST_TERMS, Result, Trace
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BSplineCurve", "COST_TERMS", "ExportError", "InfeasibleError", "InputError", "Obstacle",
+    "Problem", "Result", "SynthError", "Trace", "load_problem", "make_problem", "read_obstacles",
+    "synthesize", "write", "__version__",
+]
+
+
+def synthesize(problem: Problem, seed: int | None = None) -> Result:
+    """Run the annealer on a problem (seed: the problem's ``anneal.seed`` unless given)."""
+    from .pipeline.synth import run
+    return run(problem, seed=seed)
+
+
+def read_obstacles(path) -> list[Obstacle]:
+    """The obstacles of a drawing, each with its convex pieces."""
+    from .io.dxf import read_drawing
+    return list(read_drawing(path).obstacles)
+
+
+def write(result: Result, path) -> "object":
+    """Write a result in the format its extension names (.dxf, ...), atomically."""
+    from .io.writers import write as _write
+    return _write(result, path)

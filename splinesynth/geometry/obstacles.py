@@ -1,0 +1,136 @@
+"""Obstacles: outlines with holes, their convex pieces, and the packed arrays the kernels read."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import InputError
+
+
+def signed_area(ring: np.ndarray) -> float:
+    """Shoelace area of a closed ring (last vertex joins the first): > 0 when counter-clockwise."""
+    x, y = ring[:, 0], ring[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def clean_ring(ring: np.ndarray | Sequence, *, ccw: bool = True, what: str = "contour") -> np.ndarray:
+    """A ring as an (m, 2) array: closing duplicate, repeated and collinear vertices removed,
+    oriented counter-clockwise (``ccw``) or clockwise. Raises InputError for degenerate rings."""
+    pts = np.asarray(ring, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] < 2:
+        raise InputError(f"{what}: expected an (m, 2) array of vertices, got shape {pts.shape}")
+    pts = pts[:, :2]
+    if not np.all(np.isfinite(pts)):
+        raise InputError(f"{what}: coordinates hold NaN or infinite values")
+    scale = max(float(np.abs(pts).max(initial=0.0)), 1e-300)
+    keep = np.linalg.norm(pts - np.roll(pts, 1, axis=0), axis=1) > 1e-12 * scale
+    pts = pts[keep]
+    changed = True
+    while changed and len(pts) >= 3:
+        prev, nxt = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
+        cross = (pts[:, 0] - prev[:, 0]) * (nxt[:, 1] - prev[:, 1]) - (pts[:, 1] - prev[:, 1]) * (nxt[:, 0] - prev[:, 0])
+        span = np.linalg.norm(nxt - prev, axis=1)
+        collinear = np.abs(cross) <= 1e-12 * scale * np.maximum(span, 1e-300)
+        changed = bool(collinear.any())
+        if changed:
+            pts = pts[~collinear]
+    if len(pts) < 3:
+        raise InputError(f"{what}: fewer than 3 distinct, non-collinear vertices (zero area)")
+    area = signed_area(pts)
+    if area == 0.0:
+        raise InputError(f"{what}: zero area")
+    if (area > 0) != ccw:
+        pts = pts[::-1].copy()
+    return pts
+
+
+def is_convex(ring: np.ndarray) -> bool:
+    """True when a counter-clockwise ring turns left (or goes straight) at every vertex."""
+    prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+    cross = (ring[:, 0] - prev[:, 0]) * (nxt[:, 1] - ring[:, 1]) - (ring[:, 1] - prev[:, 1]) * (nxt[:, 0] - ring[:, 0])
+    return bool(np.all(cross >= 0))
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """One obstacle: outline (m, 2) counter-clockwise, holes (each (h, 2) clockwise), and convex
+    pieces (each (p, 2) counter-clockwise) whose union is the obstacle. ``source`` says where it
+    came from (entity type and handle, or file), ``layer`` its DXF layer."""
+
+    outline: np.ndarray
+    holes: tuple[np.ndarray, ...] = ()
+    pieces: tuple[np.ndarray, ...] = ()
+    source: str = ""
+    layer: str = ""
+
+    @classmethod
+    def from_polygon(cls, outline: np.ndarray | Sequence, holes: Sequence = (), *,
+                     source: str = "", layer: str = "") -> "Obstacle":
+        """Normalize the rings' orientation and split the polygon into convex pieces."""
+        where = source or "obstacle"
+        outer = clean_ring(outline, ccw=True, what=where)
+        inner = tuple(clean_ring(h, ccw=False, what=f"{where} (hole)") for h in holes)
+        if not inner and is_convex(outer):
+            pieces: tuple[np.ndarray, ...] = (outer,)
+        else:
+            from .decompose import convex_pieces
+            pieces = tuple(convex_pieces(outer, inner))
+        return cls(outer, inner, pieces, source, layer)
+
+    @property
+    def area(self) -> float:
+        return signed_area(self.outline) + sum(signed_area(h) for h in self.holes)
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 2): [[xmin, ymin], [xmax, ymax]]."""
+        return np.array([self.outline.min(axis=0), self.outline.max(axis=0)])
+
+
+@dataclass(frozen=True)
+class PackedObstacles:
+    """Convex pieces as flat arrays for the numba kernels (built once per problem).
+
+    vertices, normals : (V, 2) -- piece vertices (counter-clockwise) and the outward unit normal of
+        the edge from each vertex to the next one of its piece.
+    piece_start : (P+1,) int -- piece j owns vertices piece_start[j]:piece_start[j+1].
+    obstacle_start : (O+1,) int -- obstacle i owns pieces obstacle_start[i]:obstacle_start[i+1].
+    boxes : (P, 4) -- xmin, ymin, xmax, ymax of each piece grown by the tolerance (the cull).
+    """
+
+    vertices: np.ndarray
+    normals: np.ndarray
+    piece_start: np.ndarray
+    obstacle_start: np.ndarray
+    boxes: np.ndarray
+    tolerance: float = field(default=0.0)
+
+    @property
+    def n_obstacles(self) -> int:
+        return int(self.obstacle_start.size - 1)
+
+
+def pack_obstacles(obstacles: Sequence[Obstacle], tolerance: float) -> PackedObstacles:
+    """Flatten the convex pieces of every obstacle; boxes grown by ``tolerance``."""
+    verts, normals, piece_start, obstacle_start, boxes = [], [], [0], [0], []
+    for obstacle in obstacles:
+        for piece in obstacle.pieces:
+            edge = np.roll(piece, -1, axis=0) - piece
+            length = np.linalg.norm(edge, axis=1)
+            verts.append(piece)
+            normals.append(np.column_stack([edge[:, 1], -edge[:, 0]]) / length[:, None])
+            piece_start.append(piece_start[-1] + len(piece))
+            lo, hi = piece.min(axis=0) - tolerance, piece.max(axis=0) + tolerance
+            boxes.append([lo[0], lo[1], hi[0], hi[1]])
+        obstacle_start.append(obstacle_start[-1] + len(obstacle.pieces))
+    return PackedObstacles(
+        vertices=np.ascontiguousarray(np.concatenate(verts) if verts else np.zeros((0, 2))),
+        normals=np.ascontiguousarray(np.concatenate(normals) if normals else np.zeros((0, 2))),
+        piece_start=np.asarray(piece_start, dtype=np.int64),
+        obstacle_start=np.asarray(obstacle_start, dtype=np.int64),
+        boxes=np.asarray(boxes, dtype=float).reshape(-1, 4),
+        tolerance=float(tolerance),
+    )

@@ -1,0 +1,319 @@
+"""A synthesis problem: obstacles + the initial spline + cost weights + schedule. This module is
+the one home of defaults and of the TOML sidecar's validation (``[curve]``, ``[cost]``, ``[anneal]``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from .errors import InputError
+from .geometry.bspline import BSplineCurve, make_knots
+from .geometry.obstacles import Obstacle
+
+INSIDE_MODES = ("constant", "depth")
+SCHEDULES = ("hybrid", "geometric")
+
+
+@dataclass(frozen=True)
+class CurveSettings:
+    """``[curve]``: order k, number of control points (None: the path's vertex count), knots
+    (``"clamped"`` uniform, ``"bezier"``, or explicit values)."""
+
+    order: int = 4
+    control_points: int | None = None
+    knots: str | tuple[float, ...] = "clamped"
+
+
+@dataclass(frozen=True)
+class CostSettings:
+    """``[cost]``: weights K1..K5 (PAPER section 3), the tolerance band t (a length, or ``"p%"`` of
+    the chord), the sample count N, and how a sample inside an obstacle is charged."""
+
+    K1: float = 75.0
+    K2: float = 30.0
+    K3: float = 1.0
+    K4: float = 1.0
+    K5: float = 0.0
+    tolerance: float | str = "2.5%"
+    samples: int = 31
+    inside: str = "constant"
+
+
+@dataclass(frozen=True)
+class AnnealSettings:
+    """``[anneal]``: seed, cooling factor alpha, step limit eps_max (a length or ``"p%"`` of the
+    chord), eps_floor (smallest step as a share of eps_max), outer_max loops, schedule
+    (``"hybrid"`` or ``"geometric"``), melting acceptance target, and the stop rule (cost unchanged
+    to stop_rtol for stop_loops outer loops)."""
+
+    seed: int = 12345678
+    alpha: float = 0.9
+    eps_max: float | str = "5%"
+    eps_floor: float = 1e-3
+    outer_max: int = 300
+    schedule: str = "hybrid"
+    acceptance: float = 0.8
+    stop_loops: int = 3
+    stop_rtol: float = 1e-6
+
+
+SECTIONS: dict[str, type] = {"curve": CurveSettings, "cost": CostSettings, "anneal": AnnealSettings}
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Everything a run needs. ``cost.tolerance`` and ``anneal.eps_max`` are resolved to lengths."""
+
+    obstacles: tuple[Obstacle, ...]
+    initial_curve: BSplineCurve
+    cost: CostSettings = field(default_factory=CostSettings)
+    anneal: AnnealSettings = field(default_factory=AnnealSettings)
+    source: str | None = None
+    source_hash: str | None = None
+    config: str | None = None
+    units: str = "unitless"
+
+    @property
+    def chord(self) -> float:
+        points = self.initial_curve.control_points
+        return float(np.linalg.norm(points[-1] - points[0]))
+
+    @property
+    def dim(self) -> int:
+        return self.initial_curve.dim
+
+    def settings(self) -> dict[str, dict[str, Any]]:
+        """The resolved settings as plain dicts, for reports and the STEP-like JSON."""
+        curve = {"order": self.initial_curve.order, "control_points": self.initial_curve.n_control,
+                 "knots": self.initial_curve.knots.tolist()}
+        return {"curve": curve, "cost": dataclasses.asdict(self.cost),
+                "anneal": dataclasses.asdict(self.anneal)}
+
+
+def _field_types(cls: type) -> dict[str, str]:
+    return {f.name: str(f.type) for f in dataclasses.fields(cls)}
+
+
+def _check_value(section: str, key: str, value: Any, where: str) -> Any:
+    """Type and range checks of one setting; returns the value normalized."""
+    name = f"{where}: [{section}] {key}"
+
+    def number(v: Any, *, positive: bool = False, allow_zero: bool = True) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise InputError(f"{name} must be a number, got {v!r}")
+        v = float(v)
+        if not np.isfinite(v):
+            raise InputError(f"{name} must be finite, got {v}")
+        if v < 0 or (not allow_zero and v == 0) or (positive and v <= 0):
+            raise InputError(f"{name} must be {'> 0' if positive or not allow_zero else '>= 0'}, got {v}")
+        return v
+
+    def integer(v: Any, lo: int) -> int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise InputError(f"{name} must be an integer, got {v!r}")
+        if v < lo:
+            raise InputError(f"{name} must be >= {lo}, got {v}")
+        return int(v)
+
+    def length_or_percent(v: Any, *, positive: bool) -> float | str:
+        if isinstance(v, str):
+            text = v.strip()
+            if not text.endswith("%"):
+                raise InputError(f"{name} must be a length or a percentage like '5%', got {v!r}")
+            try:
+                pct = float(text[:-1])
+            except ValueError:
+                raise InputError(f"{name} must be a length or a percentage like '5%', got {v!r}") from None
+            number(pct, positive=positive)
+            return text
+        return number(v, positive=positive)
+
+    if section == "curve":
+        if key == "order":
+            return integer(value, 2)
+        if key == "control_points":
+            return integer(value, 2)
+        if key == "knots":
+            if isinstance(value, str):
+                return value
+            if not isinstance(value, (list, tuple)) or not all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
+                raise InputError(f"{name} must be 'clamped', 'bezier' or a list of numbers, got {value!r}")
+            return tuple(float(x) for x in value)
+    if section == "cost":
+        if key in ("K1", "K2", "K3", "K4", "K5"):
+            return number(value)
+        if key == "tolerance":
+            return length_or_percent(value, positive=False)
+        if key == "samples":
+            return integer(value, 3)
+        if key == "inside":
+            if value not in INSIDE_MODES:
+                raise InputError(f"{name} must be one of {', '.join(INSIDE_MODES)}, got {value!r}")
+            return value
+    if section == "anneal":
+        if key in ("seed",):
+            value = integer(value, 1)
+            if value >= 2**31 - 1:
+                raise InputError(f"{name} must be below 2^31 - 1, got {value}")
+            return value
+        if key == "alpha":
+            v = number(value, positive=True)
+            if v >= 1:
+                raise InputError(f"{name} must be in (0, 1), got {v}")
+            return v
+        if key == "eps_max":
+            return length_or_percent(value, positive=True)
+        if key == "eps_floor":
+            v = number(value, positive=True)
+            if v > 1:
+                raise InputError(f"{name} must be in (0, 1], got {v}")
+            return v
+        if key in ("outer_max", "stop_loops"):
+            return integer(value, 1)
+        if key == "schedule":
+            if value not in SCHEDULES:
+                raise InputError(f"{name} must be one of {', '.join(SCHEDULES)}, got {value!r}")
+            return value
+        if key == "acceptance":
+            v = number(value, positive=True)
+            if v >= 1:
+                raise InputError(f"{name} must be in (0, 1), got {v}")
+            return v
+        if key == "stop_rtol":
+            return number(value)
+    raise AssertionError(f"unchecked setting {section}.{key}")  # pragma: no cover
+
+
+def validate_settings(raw: Mapping[str, Any], where: str) -> dict[str, dict[str, Any]]:
+    """Check sections and keys of a settings mapping (a parsed TOML file or overrides)."""
+    out: dict[str, dict[str, Any]] = {}
+    for section, values in raw.items():
+        if section not in SECTIONS:
+            raise InputError(f"{where}: unknown section [{section}]; valid sections: {', '.join(SECTIONS)}")
+        if not isinstance(values, Mapping):
+            raise InputError(f"{where}: [{section}] must be a table of settings, got {values!r}")
+        valid = _field_types(SECTIONS[section])
+        for key, value in values.items():
+            if key not in valid:
+                raise InputError(f"{where}: unknown key '{key}' in [{section}]; valid keys: {', '.join(valid)}")
+            out.setdefault(section, {})[key] = _check_value(section, key, value, where)
+    return out
+
+
+def read_settings(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Parse and validate a TOML sidecar."""
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{path}: config file not found") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    return validate_settings(raw, str(path))
+
+
+def parse_assignments(assignments: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """``["cost.K1=100", "anneal.schedule=geometric"]`` -> nested settings (values parsed as TOML)."""
+    out: dict[str, dict[str, Any]] = {}
+    for item in assignments:
+        key, sep, text = item.partition("=")
+        section, dot, name = key.strip().partition(".")
+        if not sep or not dot or not name:
+            raise InputError(f"--set {item!r}: expected section.key=value, e.g. cost.K1=100")
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()  # a bare word such as geometric
+        out.setdefault(section, {})[name] = value
+    return validate_settings(out, "--set")
+
+
+def merge_settings(*layers: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Later layers override earlier ones, key by key."""
+    out: dict[str, dict[str, Any]] = {}
+    for layer in layers:
+        for section, values in layer.items():
+            out.setdefault(section, {}).update(values)
+    return out
+
+
+def _resolve_length(value: float | str, chord: float) -> float:
+    if isinstance(value, str):
+        return float(value.rstrip("%")) / 100.0 * chord
+    return float(value)
+
+
+def _resample_polyline(points: np.ndarray, count: int) -> np.ndarray:
+    """``count`` points spread evenly by arc length along a polyline, ends kept."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    targets = np.linspace(0.0, s[-1], count)
+    return np.column_stack([np.interp(targets, s, points[:, d]) for d in range(points.shape[1])])
+
+
+def make_problem(obstacles: Sequence[Obstacle], path: np.ndarray | Sequence,
+                 settings: Mapping[str, Mapping[str, Any]] | None = None, *,
+                 source: str | None = None, source_hash: str | None = None,
+                 config: str | None = None, units: str = "unitless", where: str = "problem") -> Problem:
+    """Build a Problem from obstacles and a path polyline (its ends are fixed; with more than two
+    vertices and no control-point count it is the initial control polygon)."""
+    settings = validate_settings(settings or {}, where)
+    curve_s = CurveSettings(**settings.get("curve", {}))
+    cost_s = CostSettings(**settings.get("cost", {}))
+    anneal_s = AnnealSettings(**settings.get("anneal", {}))
+    path = np.asarray(path, dtype=float)
+    if path.ndim != 2 or path.shape[0] < 2 or path.shape[1] not in (2, 3):
+        raise InputError(f"{where}: the path needs at least 2 vertices of 2 or 3 coordinates")
+    if not np.all(np.isfinite(path)):
+        raise InputError(f"{where}: the path holds NaN or infinite coordinates")
+    chord = float(np.linalg.norm(path[-1] - path[0]))
+    if chord == 0.0:
+        raise InputError(f"{where}: the path's first and last vertices coincide")
+    count = curve_s.control_points
+    if count is None:
+        count = len(path) if len(path) > 2 else (curve_s.order if curve_s.knots == "bezier" else max(curve_s.order, 4))
+    if curve_s.order > count:
+        raise InputError(f"{where}: [curve] order {curve_s.order} is larger than the control-point count {count}")
+    control = path if len(path) == count else _resample_polyline(path, count)
+    knots = make_knots(list(curve_s.knots) if isinstance(curve_s.knots, tuple) else curve_s.knots,
+                       count, curve_s.order)
+    curve = BSplineCurve(control, curve_s.order, knots)
+    cost_s = dataclasses.replace(cost_s, tolerance=_resolve_length(cost_s.tolerance, chord))
+    anneal_s = dataclasses.replace(anneal_s, eps_max=_resolve_length(anneal_s.eps_max, chord))
+    return Problem(tuple(obstacles), curve, cost_s, anneal_s, source, source_hash, config, units)
+
+
+def file_hash(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def load_problem(path: str | Path, config: str | Path | None = None,
+                 assignments: Sequence[str] = (), **overrides: Mapping[str, Any]) -> Problem:
+    """Read a drawing and its settings: the sidecar (``config``, else ``path`` with ``.toml``
+    beside it, if present), then ``overrides`` by section (``cost={"K1": 100}``), then
+    ``assignments`` (``"cost.K1=100"``)."""
+    from .io.dxf import read_drawing
+
+    path = Path(path)
+    drawing = read_drawing(path)
+    sidecar = Path(config) if config is not None else path.with_suffix(".toml")
+    layers = []
+    if config is not None or sidecar.is_file():
+        layers.append(read_settings(sidecar))
+    layers.append(validate_settings(overrides, "overrides"))
+    layers.append(parse_assignments(assignments))
+    if drawing.path is None:
+        raise InputError(f"{path}: no path found (an open polyline or LINE on layer {drawing.path_layer})")
+    if not drawing.obstacles:
+        raise InputError(f"{path}: no obstacles found (closed contours on layers other than {drawing.path_layer})")
+    return make_problem(drawing.obstacles, drawing.path, merge_settings(*layers), source=str(path),
+                        source_hash=file_hash(path), config=str(sidecar) if layers[0:1] and sidecar.is_file() else None,
+                        units=drawing.units, where=str(path))

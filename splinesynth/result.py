@@ -1,0 +1,90 @@
+"""What a run returns: plain dataclasses that every writer reads, so io/ never imports pipeline/."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .geometry.bspline import BSplineCurve
+
+if TYPE_CHECKING:
+    from .problem import Problem
+
+COST_TERMS = ("total", "obstacle", "length", "parametric", "curvature")
+
+
+@dataclass(frozen=True)
+class Trace:
+    """One row per outer loop of the anneal, recorded by the kernel into preallocated arrays.
+
+    temperature, step, acceptance : (L,) float -- T at the end of the loop, the step limit eps used,
+        the share of proposals accepted in the loop.
+    evaluations : (L,) int -- cumulative cost evaluations at the end of the loop.
+    cost : (L, 5) float -- the current state's cost terms, columns in COST_TERMS order.
+    best_cost : (L,) float -- the best total found so far.
+    control_points, best_control_points : (L, n+1, dim) float -- current and best state.
+    melt_temperature, melt_acceptance, melt_rounds -- the melting result (T0, acceptance at T0, rounds).
+    stop_reason : why the loop ended ("unchanged", "outer_max").
+    """
+
+    temperature: np.ndarray
+    step: np.ndarray
+    acceptance: np.ndarray
+    evaluations: np.ndarray
+    cost: np.ndarray
+    best_cost: np.ndarray
+    control_points: np.ndarray
+    best_control_points: np.ndarray
+    melt_temperature: float
+    melt_acceptance: float
+    melt_rounds: int
+    stop_reason: str
+
+    def __len__(self) -> int:
+        return int(self.temperature.shape[0])
+
+    def term(self, name: str) -> np.ndarray:
+        """The column of one cost term (see COST_TERMS) over the outer loops."""
+        return self.cost[:, COST_TERMS.index(name)]
+
+
+@dataclass(frozen=True)
+class Result:
+    """The outcome of one synthesis.
+
+    curve : the best curve found; cost : its cost terms (COST_TERMS keys);
+    clearance : minimum signed distance of the curve to all obstacles (negative = inside one);
+    clearance_parameter : the curve parameter where it occurs (nan without obstacles);
+    clearance_obstacle : index into problem.obstacles (-1 without obstacles);
+    feasible : clearance >= the problem's tolerance.
+    """
+
+    curve: BSplineCurve
+    cost: dict[str, float]
+    clearance: float
+    clearance_parameter: float
+    clearance_obstacle: int
+    evaluations: int
+    seconds: float
+    seed: int
+    trace: Trace
+    problem: "Problem" = field(repr=False)
+
+    @property
+    def feasible(self) -> bool:
+        return bool(self.clearance >= self.problem.cost.tolerance)
+
+    @property
+    def initial_curve(self) -> BSplineCurve:
+        return self.problem.initial_curve
+
+    def summary(self) -> str:
+        """A few lines for the terminal: each cost term, clearance, evaluations, seconds."""
+        terms = "  ".join(f"{k}={self.cost[k]:.6g}" for k in COST_TERMS)
+        status = "feasible" if self.feasible else "INFEASIBLE"
+        return (f"cost      {terms}\n"
+                f"clearance {self.clearance:.6g} (tolerance {self.problem.cost.tolerance:.6g}, {status})\n"
+                f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
+                f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}")
