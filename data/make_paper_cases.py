@@ -1,0 +1,114 @@
+"""Write our versions of the paper's experiments (PAPER section 6) as DXF + TOML sidecar into
+data/paper/. Re-runnable: the output is deterministic and committed.
+
+Obstacles are closed LWPOLYLINEs on layer OBSTACLES; the path is an open LWPOLYLINE on layer PATH
+(its ends fixed, its vertices the initial control polygon). Units: mm."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import ezdxf
+import numpy as np
+
+HERE = Path(__file__).resolve().parent / "paper"
+
+BOX = [(8, 8), (16, 8), (16, 16), (8, 16)]
+START, END = np.array([2.0, 13.0]), np.array([22.0, 19.0])
+
+# Figs. 9-11: seven control points past several convex obstacles.
+SCENE_9 = [
+    [(6, 2), (11, 2), (11, 9), (6, 9)],
+    [(14, 8), (19, 5), (22, 10), (18, 14)],
+    [(25, 0), (30, 0), (31, 6), (27.5, 9), (24, 6)],
+]
+# Figs. 12-14: another obstacle set.
+SCENE_12 = [
+    [(5, 3), (10, 1), (12, 6), (7, 9)],
+    [(15, 6), (20, 6), (20, 16), (15, 16)],
+    [(24, 2), (29, 4), (26, 9)],
+]
+
+CASES = {
+    "fig05": dict(
+        title="Table 1 case A: cubic Bezier, one obstacle, interior points on the chord",
+        obstacles=[BOX], path=[START, END],
+        curve=dict(order=4, control_points=4, knots="bezier"),
+        cost=dict(K1=75.0, K2=30.0, K3=1.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31),
+        anneal=dict(eps_max=1.0)),
+    "fig06": dict(
+        title="Table 1 case B: as fig05, interior points displaced 3 units toward the local minimum",
+        obstacles=[BOX],
+        path=[START, START + (END - START) / 3 - [0, 3], START + 2 * (END - START) / 3 - [0, 3], END],
+        curve=dict(order=4, knots="bezier"),
+        cost=dict(K1=75.0, K2=30.0, K3=1.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31),
+        anneal=dict(eps_max=1.0)),
+    "fig08": dict(
+        title="Fig. 8: fig05 with the curvature term, K5 = 1",
+        obstacles=[BOX], path=[START, END],
+        curve=dict(order=4, control_points=4, knots="bezier"),
+        cost=dict(K1=75.0, K2=30.0, K3=1.0, K4=1.0, K5=1.0, tolerance=1.0, samples=31),
+        anneal=dict(eps_max=1.0)),
+    "fig09": dict(
+        title="Figs. 9-10: uniform cubic B-spline, 7 control points, several obstacles, chord start",
+        obstacles=SCENE_9, path=[(0.0, 4.0), (34.0, 5.0)],
+        curve=dict(order=4, control_points=7, knots="clamped"),
+        cost=dict(K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31),
+        anneal=dict(eps_max=1.0)),
+    "fig11": dict(
+        title="Fig. 11: fig09 from a user-perturbed start",
+        obstacles=SCENE_9,
+        path=[(0.0, 4.0), (5.0, 11.0), (11.0, 12.0), (17.0, 2.0), (22.0, 1.0), (28.0, 11.0), (34.0, 5.0)],
+        curve=dict(order=4, knots="clamped"),
+        cost=dict(K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31),
+        anneal=dict(eps_max=1.0)),
+    "fig12": dict(
+        title="Figs. 12-13: uniform cubic B-spline, another obstacle set",
+        obstacles=SCENE_12, path=[(0.0, 5.0), (33.0, 8.0)],
+        curve=dict(order=4, control_points=7, knots="clamped"),
+        cost=dict(K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31),
+        anneal=dict(eps_max=1.0)),
+    "fig14": dict(
+        title="Fig. 14: fig12 with the interior knot repeated 3 times (a slope discontinuity)",
+        obstacles=SCENE_12, path=[(0.0, 5.0), (33.0, 8.0)],
+        curve=dict(order=4, control_points=7, knots=[0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 2]),
+        cost=dict(K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31),
+        anneal=dict(eps_max=1.0)),
+}
+
+
+def toml_value(value) -> str:
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    return repr(value)
+
+
+def write_case(name: str, case: dict) -> None:
+    doc = ezdxf.new("R2000", units=ezdxf.units.MM)
+    doc.layers.add("OBSTACLES", color=5)
+    doc.layers.add("PATH", color=3)
+    msp = doc.modelspace()
+    for outline in case["obstacles"]:
+        msp.add_lwpolyline([tuple(map(float, p)) for p in outline], close=True,
+                           dxfattribs={"layer": "OBSTACLES"})
+    msp.add_lwpolyline([tuple(map(float, p)) for p in case["path"]], dxfattribs={"layer": "PATH"})
+    doc.saveas(HERE / f"{name}.dxf")
+    lines = [f"# {case['title']}"]
+    for section in ("curve", "cost", "anneal"):
+        lines.append(f"\n[{section}]")
+        lines += [f"{key} = {toml_value(value)}" for key, value in case[section].items()]
+    (HERE / f"{name}.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def main() -> None:
+    ezdxf.options.write_fixed_meta_data_for_testing = True  # no timestamps or GUIDs: reproducible files
+    HERE.mkdir(parents=True, exist_ok=True)
+    for name, case in CASES.items():
+        write_case(name, case)
+        print(f"wrote {HERE / name}.dxf/.toml")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,80 @@
+"""Signed distance from a point to a convex polygon (negative inside), for the numba kernels.
+
+Pieces are stored counter-clockwise with the outward unit normal of each edge (PackedObstacles).
+Inside, the distance to a convex boundary is the distance to the nearest edge line, i.e. minus the
+largest normal offset; outside, the nearest boundary point lies on an edge whose outer side holds
+the point, so only those edges are measured as segments. Any exact signed distance is allowed by
+PAPER section 4; this one is O(edges) like the paper's vertex walk, without its branches."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def convex_signed_distance(px: float, py: float, vertices: np.ndarray, normals: np.ndarray,
+                           start: int, stop: int) -> float:
+    """Signed distance from (px, py) to the convex piece vertices[start:stop]."""
+    max_offset = -math.inf
+    best = math.inf
+    for i in range(start, stop):
+        vx = vertices[i, 0]
+        vy = vertices[i, 1]
+        nx = normals[i, 0]
+        ny = normals[i, 1]
+        dx = px - vx
+        dy = py - vy
+        offset = nx * dx + ny * dy
+        if offset > max_offset:
+            max_offset = offset
+        if offset > 0.0:
+            j = i + 1 if i + 1 < stop else start
+            ex = vertices[j, 0] - vx
+            ey = vertices[j, 1] - vy
+            # tangent (ex, ey) = length * (-ny, nx); project and clamp onto the segment
+            along = (dx * ex + dy * ey) / (ex * ex + ey * ey)
+            if along < 0.0:
+                along = 0.0
+            elif along > 1.0:
+                along = 1.0
+            qx = dx - along * ex
+            qy = dy - along * ey
+            dist2 = qx * qx + qy * qy
+            if dist2 < best:
+                best = dist2
+    if max_offset <= 0.0:
+        return max_offset
+    return math.sqrt(best)
+
+
+@njit(cache=True, inline="always")
+def obstacle_signed_distance(px: float, py: float, vertices: np.ndarray, normals: np.ndarray,
+                             piece_start: np.ndarray, boxes: np.ndarray, first: int, last: int,
+                             cutoff: float) -> float:
+    """Minimum signed distance over the pieces first..last-1 of one obstacle; pieces whose
+    tolerance-grown box misses the point are skipped (they are at least ``cutoff`` away), so the
+    result is exact when below ``cutoff`` and ``cutoff`` otherwise."""
+    best = cutoff
+    for j in range(first, last):
+        if px < boxes[j, 0] or py < boxes[j, 1] or px > boxes[j, 2] or py > boxes[j, 3]:
+            continue
+        d = convex_signed_distance(px, py, vertices, normals, piece_start[j], piece_start[j + 1])
+        if d < best:
+            best = d
+    return best
+
+
+@njit(cache=True)
+def signed_distances(points: np.ndarray, vertices: np.ndarray, normals: np.ndarray,
+                     piece_start: np.ndarray) -> np.ndarray:
+    """(M, P) signed distance of every point to every piece (no cull): for tests and reports."""
+    n_pieces = piece_start.size - 1
+    out = np.empty((points.shape[0], n_pieces))
+    for k in range(points.shape[0]):
+        for j in range(n_pieces):
+            out[k, j] = convex_signed_distance(points[k, 0], points[k, 1], vertices, normals,
+                                               piece_start[j], piece_start[j + 1])
+    return out

@@ -1,0 +1,159 @@
+"""The Metropolis loop of PAPER section 5, compiled whole with numba.
+
+Every free control point moves at every step (each coordinate by U[-eps, eps]); a worse state is
+accepted with probability exp(-dC/T). The hybrid schedule lets T follow the cost inside the inner
+loop (Elperin: on each acceptance T <- T * C_new / C_last_accepted) and cools by alpha between
+outer loops; ``geometric`` keeps T fixed inside the inner loop. T0 comes from melting the initial
+state to the target acceptance. Each outer loop writes one row of the trace arrays."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .cost import curve_cost
+from .rng import uniform
+from .schedule import (SCHEDULE_HYBRID, STOP_OUTER_MAX, STOP_UNCHANGED, inner_length, rho,
+                       step_limit, unchanged)
+
+MELT_MAX_ROUNDS = 40
+MELT_HIGH = 0.95  # above this acceptance the system is over-melted: scale T0 down
+
+
+@njit(cache=True)
+def propose(P: np.ndarray, free: np.ndarray, eps: float, state: np.ndarray, out: np.ndarray) -> None:
+    """out = P with every free point moved by U[-eps, eps] per coordinate."""
+    for i in range(P.shape[0]):
+        for c in range(P.shape[1]):
+            if free[i]:
+                out[i, c] = P[i, c] + eps * (2.0 * uniform(state) - 1.0)
+            else:
+                out[i, c] = P[i, c]
+
+
+@njit(cache=True)
+def metropolis(delta: float, T: float, state: np.ndarray) -> bool:
+    """Accept a downhill move always, an uphill one with probability exp(-delta / T)."""
+    if delta < 0.0:
+        return True
+    if T <= 0.0:
+        return False
+    return uniform(state) < math.exp(-delta / T)
+
+
+@njit(cache=True)
+def anneal(P0, free, first, basis, vertices, normals, piece_start, obstacle_start, boxes, params,
+           seed_state, alpha, eps_max, eps_floor, outer_max, schedule, target_acceptance,
+           stop_loops, stop_rtol, trace_T, trace_eps, trace_acc, trace_evals, trace_cost,
+           trace_best, trace_P, trace_best_P):
+    """Run the anneal from control points P0 (n+1, dim); free (n+1,) bool marks design variables.
+
+    Returns (best_P, best_terms (5,), evaluations, loops, stop_code, T0, melt_acceptance,
+    melt_rounds). Trace arrays have outer_max rows; the first ``loops`` rows are filled.
+    """
+    n_samples = first.size
+    dim = P0.shape[1]
+    S = np.empty((n_samples, dim))
+    D1 = np.empty((n_samples, dim))
+    D2 = np.empty((n_samples, dim))
+    terms = np.empty(5)
+    n_free = 0
+    for i in range(free.size):
+        if free[i]:
+            n_free += 1
+    n_dof = 2 * dim * n_free  # two signs per axis per free point, as the paper counts them
+
+    P = P0.copy()
+    trial = P0.copy()
+    C = curve_cost(P, first, basis, vertices, normals, piece_start, obstacle_start, boxes, params,
+                   S, D1, D2, terms)
+    cur_terms = terms.copy()
+    best_P = P.copy()
+    best_terms = terms.copy()
+    evaluations = 1
+    n_melt = max(50, 4 * n_dof)
+
+    # Melting: a guess from the mean uphill step, then scale until about the target acceptance.
+    uphill = 0.0
+    n_up = 0
+    for _ in range(n_melt):
+        propose(P0, free, eps_max, seed_state, trial)
+        dC = curve_cost(trial, first, basis, vertices, normals, piece_start, obstacle_start,
+                        boxes, params, S, D1, D2, terms) - C
+        evaluations += 1
+        if dC > 0.0:
+            uphill += dC
+            n_up += 1
+    T = uphill / n_up / -math.log(target_acceptance) if n_up > 0 else abs(C) * 1e-3 + 1e-300
+    acc_ratio = 0.0
+    rounds = 0
+    while rounds < MELT_MAX_ROUNDS:
+        rounds += 1
+        P[:, :] = P0
+        Cm = C
+        accepted = 0
+        for _ in range(n_melt):
+            propose(P, free, eps_max, seed_state, trial)
+            Cn = curve_cost(trial, first, basis, vertices, normals, piece_start, obstacle_start,
+                            boxes, params, S, D1, D2, terms)
+            evaluations += 1
+            if metropolis(Cn - Cm, T, seed_state):
+                P[:, :] = trial
+                Cm = Cn
+                accepted += 1
+        acc_ratio = accepted / n_melt
+        if acc_ratio < target_acceptance:
+            T *= 1.5
+        elif acc_ratio > MELT_HIGH:
+            T /= 1.5
+        else:
+            break
+    T0 = T
+    Tf = T0 * alpha ** outer_max
+
+    P[:, :] = P0
+    previous = C
+    n_same = 0
+    loops = 0
+    stop_code = STOP_OUTER_MAX
+    for loop in range(outer_max):
+        r = rho(T, T0, Tf)
+        eps = step_limit(r, eps_max, eps_floor)
+        n_inner = inner_length(r, n_dof)
+        accepted = 0
+        for _ in range(n_inner):
+            propose(P, free, eps, seed_state, trial)
+            Cn = curve_cost(trial, first, basis, vertices, normals, piece_start, obstacle_start,
+                            boxes, params, S, D1, D2, terms)
+            evaluations += 1
+            if metropolis(Cn - C, T, seed_state):
+                if schedule == SCHEDULE_HYBRID and C > 0.0 and Cn > 0.0:
+                    T = T * Cn / C
+                P[:, :] = trial
+                C = Cn
+                cur_terms[:] = terms
+                accepted += 1
+                if C < best_terms[0]:
+                    best_P[:, :] = P
+                    best_terms[:] = terms
+        trace_T[loop] = T
+        trace_eps[loop] = eps
+        trace_acc[loop] = accepted / n_inner if n_inner > 0 else 0.0
+        trace_evals[loop] = evaluations
+        trace_cost[loop, :] = cur_terms
+        trace_best[loop] = best_terms[0]
+        trace_P[loop, :, :] = P
+        trace_best_P[loop, :, :] = best_P
+        loops = loop + 1
+        if unchanged(C, previous, stop_rtol):
+            n_same += 1
+            if n_same >= stop_loops:
+                stop_code = STOP_UNCHANGED
+                break
+        else:
+            n_same = 0
+        previous = C
+        T *= alpha
+    return best_P, best_terms, evaluations, loops, stop_code, T0, acc_ratio, rounds

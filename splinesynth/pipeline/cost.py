@@ -1,0 +1,136 @@
+"""The cost of a curve, C = C_o + C_l + C_p + C_k summed over the N samples (PAPER section 3),
+as numba kernels over packed arrays.
+
+The basis is stored compactly: sample i depends on control points first[i] .. first[i]+k-1 with
+weights values[m][i, :] for the m-th derivative (built once per problem by ``compact_basis``).
+``params`` = [K1, K2, K3, K4, K5, tolerance, depth (0/1), chord].
+
+Inside an obstacle, ``inside = "constant"`` charges K1 per sample (the paper's implementation);
+``"depth"`` charges K2*t + K1*|d| -- the paper writes K1*|d|, which would make a sample just inside
+cheaper than one just outside (K2*t); adding the band's boundary value keeps the charge continuous
+and increasing with depth, which is what "inside costs more than close" means."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..geometry.bspline import BSplineCurve
+from ..geometry.distance import obstacle_signed_distance
+
+PARAM_K1, PARAM_K2, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_TOL, PARAM_DEPTH, PARAM_CHORD = range(8)
+TERM_TOTAL, TERM_OBSTACLE, TERM_LENGTH, TERM_PARAMETRIC, TERM_CURVATURE = range(5)
+
+
+def compact_basis(curve: BSplineCurve, u: np.ndarray, max_deriv: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """first : (N,) int64 and values : (max_deriv+1, N, k): the nonzero basis values (and
+    derivatives) at the sample parameters u."""
+    from ..geometry.bspline import basis_derivatives, find_spans
+
+    spans = find_spans(curve.knots, curve.degree, curve.n_control, u)
+    ders = basis_derivatives(curve.knots, curve.degree, spans, u, max_deriv)
+    values = np.ascontiguousarray(np.transpose(ders, (1, 0, 2)))
+    return (spans - curve.degree).astype(np.int64), values
+
+
+@njit(cache=True)
+def evaluate_samples(P: np.ndarray, first: np.ndarray, weights: np.ndarray, out: np.ndarray) -> None:
+    """out[i] = sum_r weights[i, r] * P[first[i] + r] (points or derivatives at the samples)."""
+    n_samples, order = weights.shape
+    dim = P.shape[1]
+    for i in range(n_samples):
+        f = first[i]
+        for c in range(dim):
+            acc = 0.0
+            for r in range(order):
+                acc += weights[i, r] * P[f + r, c]
+            out[i, c] = acc
+
+
+@njit(cache=True)
+def obstacle_term(S: np.ndarray, vertices: np.ndarray, normals: np.ndarray, piece_start: np.ndarray,
+                  obstacle_start: np.ndarray, boxes: np.ndarray, params: np.ndarray) -> float:
+    """C_o over all samples and obstacles (an obstacle's distance is the minimum over its pieces)."""
+    K1 = params[PARAM_K1]
+    K2 = params[PARAM_K2]
+    tol = params[PARAM_TOL]
+    depth = params[PARAM_DEPTH] != 0.0
+    n_obstacles = obstacle_start.size - 1
+    total = 0.0
+    for i in range(S.shape[0]):
+        px = S[i, 0]
+        py = S[i, 1]
+        for o in range(n_obstacles):
+            d = obstacle_signed_distance(px, py, vertices, normals, piece_start, boxes,
+                                         obstacle_start[o], obstacle_start[o + 1], tol)
+            if d <= 0.0:
+                total += K2 * tol - K1 * d if depth else K1
+            elif d < tol:
+                total += K2 * (tol - d)
+    return total
+
+
+@njit(cache=True)
+def intrinsic_terms(S: np.ndarray, params: np.ndarray, terms: np.ndarray) -> None:
+    """C_l and C_p from the sample points into terms[TERM_LENGTH], terms[TERM_PARAMETRIC]."""
+    n_seg = S.shape[0] - 1
+    dim = S.shape[1]
+    seg = np.empty(n_seg)
+    length = 0.0
+    for i in range(n_seg):
+        acc = 0.0
+        for c in range(dim):
+            dc = S[i + 1, c] - S[i, c]
+            acc += dc * dc
+        seg[i] = math.sqrt(acc)
+        length += seg[i]
+    mean = length / n_seg
+    spread = 0.0
+    for i in range(n_seg):
+        dev = seg[i] - mean
+        spread += dev * dev
+    terms[TERM_LENGTH] = params[PARAM_K3] * (length - params[PARAM_CHORD])
+    terms[TERM_PARAMETRIC] = params[PARAM_K4] * spread
+
+
+@njit(cache=True)
+def curvature_term(D1: np.ndarray, D2: np.ndarray, K5: float) -> float:
+    """C_k = K5 * sum of |P' x P''| / |P'|^3 over the samples (2D or 3D); 0 where P' = 0."""
+    total = 0.0
+    for i in range(D1.shape[0]):
+        if D1.shape[1] == 2:
+            cross = abs(D1[i, 0] * D2[i, 1] - D1[i, 1] * D2[i, 0])
+            speed2 = D1[i, 0] ** 2 + D1[i, 1] ** 2
+        else:
+            cx = D1[i, 1] * D2[i, 2] - D1[i, 2] * D2[i, 1]
+            cy = D1[i, 2] * D2[i, 0] - D1[i, 0] * D2[i, 2]
+            cz = D1[i, 0] * D2[i, 1] - D1[i, 1] * D2[i, 0]
+            cross = math.sqrt(cx * cx + cy * cy + cz * cz)
+            speed2 = D1[i, 0] ** 2 + D1[i, 1] ** 2 + D1[i, 2] ** 2
+        if speed2 > 0.0:
+            total += cross / (speed2 * math.sqrt(speed2))
+    return K5 * total
+
+
+@njit(cache=True)
+def curve_cost(P: np.ndarray, first: np.ndarray, basis: np.ndarray, vertices: np.ndarray,
+               normals: np.ndarray, piece_start: np.ndarray, obstacle_start: np.ndarray,
+               boxes: np.ndarray, params: np.ndarray, S: np.ndarray, D1: np.ndarray,
+               D2: np.ndarray, terms: np.ndarray) -> float:
+    """Total cost of control points P (n+1, dim); fills terms (5,) in COST_TERMS order.
+    S, D1, D2 are (N, dim) scratch buffers."""
+    evaluate_samples(P, first, basis[0], S)
+    terms[TERM_OBSTACLE] = obstacle_term(S, vertices, normals, piece_start, obstacle_start, boxes, params)
+    intrinsic_terms(S, params, terms)
+    K5 = params[PARAM_K5]
+    if K5 != 0.0:
+        evaluate_samples(P, first, basis[1], D1)
+        evaluate_samples(P, first, basis[2], D2)
+        terms[TERM_CURVATURE] = curvature_term(D1, D2, K5)
+    else:
+        terms[TERM_CURVATURE] = 0.0
+    total = terms[TERM_OBSTACLE] + terms[TERM_LENGTH] + terms[TERM_PARAMETRIC] + terms[TERM_CURVATURE]
+    terms[TERM_TOTAL] = total
+    return total
