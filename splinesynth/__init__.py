@@ -11,8 +11,8 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BSplineCurve", "COST_TERMS", "ExportError", "InfeasibleError", "InputError", "Obstacle",
-    "Problem", "Result", "SynthError", "Trace", "load_problem", "make_problem", "read_obstacles",
-    "synthesize", "write", "__version__",
+    "Problem", "Result", "SynthError", "Trace", "load_problem", "make_problem", "read_curve",
+    "read_obstacles", "synthesize", "write", "__version__",
 ]
 
 
@@ -26,6 +26,12 @@ def read_obstacles(path) -> list[Obstacle]:
     """The obstacles of a drawing, each with its convex pieces."""
     from .io.dxf import read_drawing
     return list(read_drawing(path).obstacles)
+
+
+def read_curve(path) -> BSplineCurve:
+    """The curve of a STEP-like JSON file written by ``write(result, "curve.json")``, exactly."""
+    from .io.step_json import read_curve as _read_curve
+    return _read_curve(path)
 
 
 def write(result: Result, path) -> "object":

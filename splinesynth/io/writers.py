@@ -1,9 +1,16 @@
 """Output formats keyed by file extension (a registry), with atomic writes and the refusal to
-overwrite the input drawing."""
+overwrite the input drawing or its sidecar.
+
+A writer is ``function(result, path) -> notes | None``: it writes to ``path`` (a temporary file
+whose own extension is meaningless, so it must not guess the format from it) and may return
+notes the user should read, such as "R12 drawing saved as R2000".
+"""
 
 from __future__ import annotations
 
 import importlib
+import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -13,10 +20,26 @@ from .atomic import atomic_path
 if TYPE_CHECKING:
     from ..result import Result
 
-# extension -> "module:function"; each function writes ``result`` to the path it is given.
+# extension -> "module:function"; modules are imported only when their format is written.
 WRITERS: dict[str, str] = {
     ".dxf": "splinesynth.io.dxf_writer:write_dxf",
+    ".json": "splinesynth.io.step_json:write_step_json",
 }
+
+
+@dataclass(frozen=True)
+class Written:
+    """A file written: its path and the notes its writer left (for the CLI summary). Usable as a
+    path (``os.fspath``, ``str``)."""
+
+    path: Path
+    notes: tuple[str, ...] = ()
+
+    def __fspath__(self) -> str:
+        return os.fspath(self.path)
+
+    def __str__(self) -> str:
+        return str(self.path)
 
 
 def writer_for(path: str | Path):
@@ -28,16 +51,25 @@ def writer_for(path: str | Path):
     return getattr(importlib.import_module(module), func)
 
 
-def write(result: "Result", path: str | Path) -> Path:
-    """Write ``result`` to ``path`` in the format its extension names, atomically."""
+def _refuse_inputs(result: "Result", path: Path) -> None:
+    """InputError when ``path`` is the drawing or the sidecar the problem was read from."""
+    target = path.resolve()
+    for what, source in (("input drawing", result.problem.source), ("config file", result.problem.config)):
+        if source is not None and target == Path(source).resolve():
+            raise InputError(f"{path}: refusing to overwrite the {what}")
+
+
+def write(result: "Result", path: str | Path) -> Written:
+    """Write ``result`` to ``path`` in the format its extension names, atomically (the folder is
+    created; on failure nothing is left behind)."""
     path = Path(path)
-    source = result.problem.source
-    if source is not None and path.resolve() == Path(source).resolve():
-        raise InputError(f"{path}: refusing to overwrite the input drawing")
+    _refuse_inputs(result, path)
     func = writer_for(path)
     with atomic_path(path) as tmp:
         try:
-            func(result, tmp)
+            notes = func(result, tmp)
+        except ExportError as exc:
+            raise ExportError(f"{path}: {exc}") from None
         except OSError as exc:
             raise ExportError(f"{path}: cannot write ({exc})") from None
-    return path
+    return Written(path, tuple(notes or ()))

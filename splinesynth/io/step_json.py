@@ -1,0 +1,206 @@
+"""STEP-like JSON: the curve as the attributes of ISO 10303-42 ``B_SPLINE_CURVE_WITH_KNOTS``
+(one object per geometric item, named by its ``entity``, so a ``B_SPLINE_SURFACE_WITH_KNOTS``
+item fits beside it later) plus a ``splinesynth`` block saying how the curve was made.
+
+Floats are written by ``json`` with ``repr`` precision, so they read back bit for bit. The knot
+checks here are shared with the Part 21 writer (:mod:`splinesynth.io.step`): a STEP reader given
+bad multiplicities imports nothing and says nothing, so nothing leaves unchecked.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import ExportError, InputError
+from ..geometry.bspline import BSplineCurve
+
+if TYPE_CHECKING:
+    from ..result import Result
+
+FORMAT = "splinesynth/step-json"
+FORMAT_VERSION = 1
+SCHEMA_FILE = "step_json.schema.json"
+CURVE_ENTITY = "B_SPLINE_CURVE_WITH_KNOTS"
+CURVE_NAME = "synth_curve"
+
+
+def knot_problem(degree: int, n_control: int, multiplicities: Any, knots: Any) -> str | None:
+    """What makes a STEP knot description invalid, or None when it is valid (ISO 10303-42
+    ``constraints_param_b_spline``): multiplicities positive, at most degree + 1 at the ends and
+    degree inside, summing to degree + control points + 1; knots finite and strictly increasing."""
+    mult = np.asarray(multiplicities)
+    values = np.asarray(knots, dtype=float)
+    if mult.ndim != 1 or values.ndim != 1 or mult.size != values.size or mult.size < 2:
+        return f"need as many knot multiplicities as knots (at least 2), got {mult.size} and {values.size}"
+    if not np.issubdtype(mult.dtype, np.integer) or np.any(mult < 1):
+        return f"knot multiplicities must be positive integers, got {mult.tolist()}"
+    if mult[0] > degree + 1 or mult[-1] > degree + 1 or np.any(mult[1:-1] > degree):
+        return (f"knot multiplicities must be at most degree+1 = {degree + 1} at the ends and degree"
+                f" = {degree} inside, got {mult.tolist()}")
+    if int(mult.sum()) != degree + n_control + 1:
+        return (f"knot multiplicities sum to {int(mult.sum())}, expected degree + control points + 1"
+                f" = {degree} + {n_control} + 1 = {degree + n_control + 1}")
+    if not np.all(np.isfinite(values)) or np.any(np.diff(values) <= 0):
+        return f"knots must be finite and strictly increasing, got {values.tolist()}"
+    return None
+
+
+def _evenly_spaced(values: np.ndarray) -> bool:
+    steps = np.diff(values)
+    return bool(np.all(np.abs(steps - steps[0]) <= 1e-12 * abs(steps[0])))
+
+
+def knot_spec(degree: int, multiplicities: np.ndarray, knots: np.ndarray) -> str:
+    """ISO 10303-42 ``knot_type`` of a clamped knot vector: QUASI_UNIFORM_KNOTS (evenly spaced,
+    simple interior knots), PIECEWISE_BEZIER_KNOTS (evenly spaced, interior multiplicity = degree),
+    else UNSPECIFIED."""
+    ends_full = multiplicities[0] == degree + 1 and multiplicities[-1] == degree + 1
+    if not ends_full or not _evenly_spaced(knots):
+        return "UNSPECIFIED"
+    interior = multiplicities[1:-1]
+    if np.all(interior == 1):
+        return "QUASI_UNIFORM_KNOTS"
+    if np.all(interior == degree):
+        return "PIECEWISE_BEZIER_KNOTS"
+    return "UNSPECIFIED"
+
+
+def curve_entity(curve: BSplineCurve, name: str = CURVE_NAME) -> dict[str, Any]:
+    """The attributes of ``B_SPLINE_CURVE_WITH_KNOTS`` in ISO order, checked (ExportError).
+
+    ``self_intersect`` is a STEP LOGICAL; it is UNKNOWN (None) because nothing here checks it.
+    """
+    points = np.asarray(curve.control_points, dtype=float)
+    values, counts = curve.knot_multiplicities()
+    problem = knot_problem(curve.degree, len(points), counts, values)
+    if problem is None and not np.all(np.isfinite(points)):
+        problem = "control points hold NaN or infinite values"
+    if problem is not None:
+        raise ExportError(f"curve {name!r}: {problem}")
+    return {
+        "entity": CURVE_ENTITY,
+        "name": name,
+        "degree": curve.degree,
+        "control_points_list": points.tolist(),
+        "curve_form": "UNSPECIFIED",
+        "closed_curve": bool(np.array_equal(points[0], points[-1])),
+        "self_intersect": None,
+        "knot_multiplicities": counts.tolist(),
+        "knots": values.tolist(),
+        "knot_spec": knot_spec(curve.degree, counts, values),
+    }
+
+
+def _number(value: float) -> float | None:
+    """A float for JSON: None stands for nan/inf (no obstacle, no clearance), which JSON lacks."""
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def run_block(result: "Result") -> dict[str, Any]:
+    """How the curve was made: problem (source file and hash, weights, tolerance, samples,
+    schedule), seed, cost terms, clearance, effort, version and feasibility."""
+    from .. import __version__
+
+    problem = result.problem
+    settings = problem.settings()
+    cost = settings["cost"]
+    schedule = {k: v for k, v in settings["anneal"].items() if k != "seed"}
+    return {
+        "version": __version__,
+        "units": problem.units,
+        "problem": {
+            "source": problem.source,
+            "source_hash": problem.source_hash,
+            "config": problem.config,
+            "obstacles": len(problem.obstacles),
+            "weights": {k: float(cost[k]) for k in ("K1", "K2", "K3", "K4", "K5")},
+            "tolerance": float(cost["tolerance"]),
+            "samples": int(cost["samples"]),
+            "inside": cost["inside"],
+            "curve": settings["curve"],
+            "schedule": schedule,
+        },
+        "seed": int(result.seed),
+        "cost": {k: float(v) for k, v in result.cost.items()},
+        "clearance": {
+            "distance": _number(result.clearance),
+            "parameter": _number(result.clearance_parameter),
+            "obstacle": int(result.clearance_obstacle) if result.clearance_obstacle >= 0 else None,
+        },
+        "feasible": result.feasible,
+        "evaluations": int(result.evaluations),
+        "seconds": float(result.seconds),
+        "outer_loops": len(result.trace),
+        "stop_reason": result.trace.stop_reason,
+    }
+
+
+def document(result: "Result") -> dict[str, Any]:
+    """The whole STEP-like JSON document of a result."""
+    return {"format": FORMAT, "format_version": FORMAT_VERSION, "schema": "ISO 10303-42",
+            "items": [curve_entity(result.curve)], "splinesynth": run_block(result)}
+
+
+def write_step_json(result: "Result", path: Path) -> None:
+    """Write the result's curve and run record as STEP-like JSON (UTF-8, exact floats)."""
+    doc = document(result)
+    try:
+        text = json.dumps(doc, indent=1, allow_nan=False, ensure_ascii=False)
+    except (TypeError, ValueError) as exc:
+        raise ExportError(f"cannot encode the result as JSON ({exc})") from None
+    Path(path).write_text(text + "\n", encoding="utf-8")
+
+
+@lru_cache(maxsize=1)
+def schema() -> dict[str, Any]:
+    """The JSON Schema shipped beside this module."""
+    return json.loads(resources.files(__package__).joinpath(SCHEMA_FILE).read_text(encoding="utf-8"))
+
+
+def read_document(path: str | Path) -> dict[str, Any]:
+    """Load and schema-check a STEP-like JSON file; InputError saying where it is wrong."""
+    import jsonschema
+
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{path}: file not found") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{path}: not a readable JSON file ({exc})") from None
+    validator = jsonschema.Draft202012Validator(schema())
+    error = jsonschema.exceptions.best_match(validator.iter_errors(doc))
+    if error is not None:
+        raise InputError(f"{path}: {error.json_path}: {error.message}")
+    return doc
+
+
+def curve_from_entity(item: dict[str, Any], where: str = "curve") -> BSplineCurve:
+    """A BSplineCurve from the attributes of a ``B_SPLINE_CURVE_WITH_KNOTS`` item."""
+    degree = item["degree"]
+    points = item["control_points_list"]
+    if len({len(p) for p in points}) != 1:
+        raise InputError(f"{where}: control points mix 2 and 3 coordinates")
+    problem = knot_problem(degree, len(points), item["knot_multiplicities"], item["knots"])
+    if problem is not None:
+        raise InputError(f"{where}: {problem}")
+    knots = np.repeat(np.asarray(item["knots"], dtype=float), item["knot_multiplicities"])
+    return BSplineCurve(np.asarray(points, dtype=float), degree + 1, knots)
+
+
+def read_curve(path: str | Path) -> BSplineCurve:
+    """The curve of a STEP-like JSON file, identical to the one written (floats exact).
+    The file must hold exactly one ``B_SPLINE_CURVE_WITH_KNOTS`` item."""
+    doc = read_document(path)
+    curves = [item for item in doc["items"] if item["entity"] == CURVE_ENTITY]
+    if len(curves) != 1:
+        raise InputError(f"{path}: expected one {CURVE_ENTITY} item, found {len(curves)}")
+    return curve_from_entity(curves[0], f"{path}: curve {curves[0]['name']!r}")
