@@ -1,0 +1,343 @@
+"""A run as a rerun recording (``.rrd``) for playback of the anneal in the rerun viewer.
+
+This is the only module that imports rerun, and only inside :func:`write_rrd` (``import rerun``
+costs 0.3-0.9 s). Everything per outer loop is sent in columns (one ``send_columns`` per entity),
+never a ``log`` call per step. Entities:
+
+- static: ``world/obstacles/<i>/{outline,pieces,band}``, ``world/initial/{control_polygon,curve}``
+- timelines ``step`` (outer loop) and ``evaluations``: ``world/current/{curve,control_polygon,
+  control_points}``, ``world/best/curve``, ``world/result/{curve,control_polygon}`` (last step),
+  ``cost/<term>`` for every COST_TERMS entry and ``cost/best_total``,
+  ``schedule/{temperature,step_size,acceptance}``, and the text log ``log``
+- recording properties ``run``, ``weights``, ``anneal``, ``outcome``
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..result import COST_TERMS
+from .atomic import atomic_path
+from .viewer import view
+
+if TYPE_CHECKING:
+    from ..result import Result
+
+__all__ = ["APP_ID", "CURVE_SAMPLES", "recording_id_for", "view", "write_rrd"]
+
+APP_ID = "splinesynth"
+CURVE_SAMPLES = 200
+SCHEDULE = {"temperature": "temperature", "step_size": "step", "acceptance": "acceptance"}
+COLORS = {
+    "obstacle": (200, 60, 50), "piece": (150, 150, 150), "band": (240, 160, 60),
+    "initial": (130, 130, 130), "current": (60, 120, 220), "best": (40, 170, 80),
+    "result": (245, 245, 245),
+}
+
+
+def recording_id_for(result: "Result") -> str:
+    """A recording id that is the same for the same design, seed and settings, and differs between
+    designs: a UUID-shaped digest of the input file (path and SHA-256, or the geometry when the
+    problem was built in memory), the seed and the resolved settings."""
+    problem = result.problem
+    digest = hashlib.sha256()
+    digest.update(json.dumps({"source": problem.source, "source_hash": problem.source_hash,
+                              "seed": int(result.seed), "settings": problem.settings()},
+                             sort_keys=True, default=str).encode())
+    if problem.source_hash is None:
+        digest.update(np.ascontiguousarray(problem.initial_curve.control_points).tobytes())
+        for obstacle in problem.obstacles:
+            digest.update(np.ascontiguousarray(obstacle.outline).tobytes())
+    h = digest.hexdigest()
+    return f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}"
+
+
+def write_rrd(result: "Result", path: str | Path, *, recording_id: str | None = None) -> Path:
+    """Write the run log of ``result`` (its trace, obstacles and outcome) to ``path`` atomically.
+
+    The file carries a default blueprint (the curve in a 2D view, or 3D when ``curve.dim == 3``,
+    beside time-series panels and the text log) and its footer. No viewer is started.
+    """
+    import rerun as rr
+
+    path = Path(path)
+    columns = _columns(result)
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id or recording_id_for(result),
+                             send_properties=True)
+    with atomic_path(path) as tmp:
+        rec.save(tmp, default_blueprint=_blueprint(result.curve.dim))
+        with rec:
+            rec.send_recording_name(_design_name(result))
+            _send_properties(rec, result)
+            _send_static(rec, result, columns["initial"])
+            rec.flush()
+            _send_trace(rec, result, columns)
+        rec.disconnect()
+    return path
+
+
+def _design_name(result: "Result") -> str:
+    source = result.problem.source
+    return f"{Path(source).stem if source else 'design'} seed {result.seed}"
+
+
+def _columns(result: "Result") -> dict[str, np.ndarray]:
+    """The per-step geometry as float32 arrays: curves (L, S, dim) and control points (L, n+1, dim)."""
+    curve, trace = result.curve, result.trace
+    u = curve.sample_parameters(CURVE_SAMPLES)
+    basis = curve.basis_matrix(u)
+    return {
+        "current": np.einsum("sn,lnd->lsd", basis, trace.control_points).astype(np.float32),
+        "best": np.einsum("sn,lnd->lsd", basis, trace.best_control_points).astype(np.float32),
+        "control": np.asarray(trace.control_points, dtype=np.float32),
+        "result": curve.evaluate(u).astype(np.float32),
+        "initial": result.initial_curve.evaluate(result.initial_curve.sample_parameters(CURVE_SAMPLES)),
+    }
+
+
+def _archetypes(dim: int):
+    import rerun as rr
+    return (rr.LineStrips3D, rr.Points3D) if dim == 3 else (rr.LineStrips2D, rr.Points2D)
+
+
+def _lift(points: np.ndarray, dim: int) -> np.ndarray:
+    """Planar outlines drawn in a 3D problem sit on z = 0."""
+    points = np.asarray(points, dtype=float)
+    if points.shape[1] < dim:
+        points = np.column_stack([points, np.zeros((len(points), dim - points.shape[1]))])
+    return points
+
+
+def _closed(ring: np.ndarray) -> np.ndarray:
+    return np.vstack([ring, ring[:1]])
+
+
+def _send_static(rec, result: "Result", initial_curve: np.ndarray) -> None:
+    """Obstacles (outline with holes, convex pieces, tolerance band) and the initial curve."""
+    import rerun as rr
+
+    dim = result.curve.dim
+    lines, points = _archetypes(dim)
+    tolerance = float(result.problem.cost.tolerance)
+    for i, obstacle in enumerate(result.problem.obstacles):
+        base = f"world/obstacles/{i}"
+        rings = [_lift(_closed(r), dim) for r in (obstacle.outline, *obstacle.holes)]
+        rec.log(f"{base}/outline", lines(rings, colors=COLORS["obstacle"], radii=rr.Radius.ui_points(2.0),
+                                         labels=[obstacle.source or f"obstacle {i}"] + [""] * len(obstacle.holes),
+                                         show_labels=False), static=True)
+        pieces = [_lift(_closed(p), dim) for p in obstacle.pieces if np.ndim(p) == 2 and len(p) >= 3]
+        if pieces:
+            rec.log(f"{base}/pieces", lines(pieces, colors=COLORS["piece"], radii=rr.Radius.ui_points(0.5)),
+                    static=True)
+        if tolerance > 0 and np.shape(obstacle.outline)[1] == 2:
+            band = [_lift(s, dim) for s in band_strips(obstacle.pieces or (obstacle.outline,), tolerance)]
+            if band:
+                rec.log(f"{base}/band", lines(band, colors=COLORS["band"], radii=rr.Radius.ui_points(1.0)),
+                        static=True)
+    initial = result.initial_curve
+    rec.log("world/initial/control_polygon", lines([initial.control_points], colors=COLORS["initial"],
+                                                  radii=rr.Radius.ui_points(1.0)), static=True)
+    rec.log("world/initial/control_points", points(initial.control_points, colors=COLORS["initial"],
+                                                  radii=rr.Radius.ui_points(3.0)), static=True)
+    rec.log("world/initial/curve", lines([initial_curve], colors=COLORS["initial"],
+                                         radii=rr.Radius.ui_points(1.0)), static=True)
+
+
+def _send_trace(rec, result: "Result", columns: dict[str, np.ndarray]) -> None:
+    """Everything on the ``step`` and ``evaluations`` timelines, one send_columns per entity."""
+    import rerun as rr
+
+    trace = result.trace
+    count = len(trace)
+    if count == 0:
+        _send_text(rec, result, np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64))
+        return
+    steps = np.arange(count, dtype=np.int64)
+    evaluations = np.asarray(trace.evaluations, dtype=np.int64)
+
+    def indexes(rows: np.ndarray = steps) -> list:
+        return [rr.TimeColumn("step", sequence=rows), rr.TimeColumn("evaluations", sequence=evaluations[rows])]
+
+    for j, name in enumerate(COST_TERMS):
+        _send_scalars(rec, f"cost/{name}", name, trace.cost[:, j], indexes())
+    _send_scalars(rec, "cost/best_total", "best total", trace.best_cost, indexes())
+    for name, attribute in SCHEDULE.items():
+        _send_scalars(rec, f"schedule/{name}", name.replace("_", " "), getattr(trace, attribute), indexes())
+
+    lines, points = _archetypes(result.curve.dim)
+    ones = np.ones(count, dtype=np.int64)
+    n_control = columns["control"].shape[1]
+    for name, key, radius in (("current/curve", "current", 2.0), ("best/curve", "best", 1.5),
+                              ("current/control_polygon", "control", 1.0)):
+        color = COLORS["best" if key == "best" else "current"]
+        rec.log(f"world/{name}", lines.from_fields(colors=color, radii=rr.Radius.ui_points(radius)), static=True)
+        rec.send_columns(f"world/{name}", indexes=indexes(),
+                         columns=lines.columns(strips=columns[key]).partition(ones))
+    rec.log("world/current/control_points", points.from_fields(colors=COLORS["current"],
+                                                              radii=rr.Radius.ui_points(3.0)), static=True)
+    rec.send_columns("world/current/control_points", indexes=indexes(),
+                     columns=points.columns(positions=columns["control"].reshape(-1, columns["control"].shape[2]))
+                     .partition(np.full(count, n_control)))
+    last = steps[-1:]
+    final = result.curve.control_points.astype(np.float32)
+    rec.send_columns("world/result/curve", indexes=indexes(last),
+                     columns=lines.columns(strips=columns["result"][None], colors=[COLORS["result"]],
+                                           radii=[rr.Radius.ui_points(2.5)]).partition([1]))
+    rec.send_columns("world/result/control_polygon", indexes=indexes(last),
+                     columns=lines.columns(strips=final[None], colors=[COLORS["result"]],
+                                           radii=[rr.Radius.ui_points(0.75)]).partition([1]))
+    _send_text(rec, result, steps, evaluations)
+
+
+def _send_scalars(rec, entity: str, label: str, values: np.ndarray, indexes: list) -> None:
+    import rerun as rr
+    rec.log(entity, rr.SeriesLines(names=label), static=True)
+    rec.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
+
+
+def phase_messages(result: "Result") -> list[tuple[int, str, str]]:
+    """The text log as ``(step, level, text)``: the melting result, which cost term leads each
+    phase of the search (runs of at least 3 outer loops), when the obstacle term reaches 0, why the
+    loop stopped and the final summary."""
+    trace = result.trace
+    last = max(len(trace) - 1, 0)
+    out = [(0, "INFO", f"melting: T0 = {trace.melt_temperature:.6g} after {trace.melt_rounds} rounds, "
+                       f"acceptance {trace.melt_acceptance:.1%}")]
+    if len(trace):
+        terms = np.asarray(trace.cost[:, 1:], dtype=float)
+        leader = np.argmax(terms, axis=1)
+        start, shown = 0, -1
+        for i in range(1, len(leader) + 1):
+            if i == len(leader) or leader[i] != leader[start]:
+                if i - start >= 3 and leader[start] != shown:
+                    name = COST_TERMS[1 + leader[start]]
+                    total = float(trace.cost[start, 0])
+                    share = terms[start, leader[start]] / total if total > 0 else 1.0
+                    out.append((start, "INFO", f"phase: {name} leads the cost ({share:.0%} of the total) "
+                                               f"for outer loops {start}-{i - 1}"))
+                    shown = leader[start]
+                start = i
+        clear = np.flatnonzero(terms[:, 0] == 0)
+        if clear.size and clear[0] > 0:
+            out.append((int(clear[0]), "INFO", f"obstacle term reached 0 at outer loop {int(clear[0])}"))
+    out.append((last, "INFO", f"stopped after {len(trace)} outer loops: {trace.stop_reason}"))
+    level = "INFO" if result.feasible else "WARN"
+    out.extend((last, level, line) for line in result.summary().splitlines())
+    return sorted(out, key=lambda m: m[0])
+
+
+def _send_text(rec, result: "Result", steps: np.ndarray, evaluations: np.ndarray) -> None:
+    import rerun as rr
+    messages = phase_messages(result)
+    rows = np.array([m[0] for m in messages], dtype=np.int64)
+    rec.send_columns("log", indexes=[rr.TimeColumn("step", sequence=rows),
+                                     rr.TimeColumn("evaluations", sequence=evaluations[rows])],
+                     columns=rr.TextLog.columns(text=[m[2] for m in messages], level=[m[1] for m in messages]))
+
+
+def _send_properties(rec, result: "Result") -> None:
+    """Recording properties: input, seed, version; weights; schedule; outcome."""
+    import rerun as rr
+    from .. import __version__
+
+    problem, curve, trace = result.problem, result.curve, result.trace
+    run: dict[str, Any] = {
+        "source": problem.source, "source_hash": problem.source_hash, "config": problem.config,
+        "units": problem.units, "seed": int(result.seed), "splinesynth_version": __version__,
+        "rerun_version": rr.__version__, "dim": curve.dim, "order": curve.order,
+        "control_points": curve.n_control, "knots": curve.knots.tolist(),
+    }
+    cost = problem.cost
+    weights = {"K1": cost.K1, "K2": cost.K2, "K3": cost.K3, "K4": cost.K4, "K5": cost.K5,
+               "tolerance": float(cost.tolerance), "samples": cost.samples, "inside": cost.inside}
+    anneal = {k: (float(v) if isinstance(v, float) else v) for k, v in vars(problem.anneal).items()}
+    outcome = {"cost_" + k: float(result.cost[k]) for k in COST_TERMS}
+    outcome.update(clearance=float(result.clearance), feasible=result.feasible,
+                   evaluations=int(result.evaluations), seconds=float(result.seconds),
+                   outer_loops=len(trace), stop_reason=trace.stop_reason,
+                   melt_temperature=float(trace.melt_temperature),
+                   melt_acceptance=float(trace.melt_acceptance), melt_rounds=int(trace.melt_rounds))
+    for name, values in (("run", run), ("weights", weights), ("anneal", anneal), ("outcome", outcome)):
+        rec.send_property(name, rr.AnyValues(**{k: v for k, v in values.items() if v is not None}))
+
+
+def _blueprint(dim: int):
+    """The curve (2D, or 3D for a spatial problem) and the text log beside the time series."""
+    import rerun.blueprint as rrb
+
+    world = (rrb.Spatial3DView if dim == 3 else rrb.Spatial2DView)(origin="/world", name="curve")
+    series = rrb.Vertical(
+        rrb.TimeSeriesView(origin="/cost", contents=["/cost/total", "/cost/best_total"], name="total cost"),
+        rrb.TimeSeriesView(origin="/cost", contents=[f"/cost/{t}" for t in COST_TERMS[1:]], name="cost terms"),
+        rrb.TimeSeriesView(origin="/schedule/temperature", name="temperature"),
+        rrb.TimeSeriesView(origin="/schedule/step_size", name="step size"),
+        rrb.TimeSeriesView(origin="/schedule/acceptance", name="acceptance ratio"),
+    )
+    left = rrb.Vertical(world, rrb.TextLogView(origin="/log", name="phases"), row_shares=[4, 1])
+    # open on the final state; pressing play runs the anneal from step 0 at 15 outer loops a second
+    time = rrb.TimePanel(timeline="step", play_state="following", fps=15.0, loop_mode="off", state="collapsed")
+    return rrb.Blueprint(rrb.Horizontal(left, series, column_shares=[3, 2]), time, collapse_panels=True)
+
+
+def _convex_distance(points: np.ndarray, ring: np.ndarray) -> np.ndarray:
+    """Distance from points (M, 2) to a counter-clockwise convex ring (p, 2); 0 inside."""
+    edges = np.roll(ring, -1, axis=0) - ring
+    rel = points[:, None, :] - ring[None, :, :]
+    t = np.clip(np.einsum("mpd,pd->mp", rel, edges) / np.einsum("pd,pd->p", edges, edges), 0.0, 1.0)
+    dist = np.linalg.norm(rel - t[..., None] * edges[None], axis=2).min(axis=1)
+    inside = np.all(edges[None, :, 0] * rel[..., 1] - edges[None, :, 1] * rel[..., 0] >= 0, axis=1)
+    return np.where(inside, 0.0, dist)
+
+
+def _offset_ring(piece: np.ndarray, tolerance: float, arc_step: float = np.pi / 16) -> np.ndarray:
+    """Points along the boundary of a convex piece grown by ``tolerance`` (edges shifted out,
+    rounded corners), in order."""
+    edges = np.roll(piece, -1, axis=0) - piece
+    normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]
+    spacing = max(tolerance / 2, float(np.linalg.norm(edges, axis=1).sum()) / 256)
+    out = []
+    for j, vertex in enumerate(piece):
+        a0 = np.arctan2(normals[j - 1, 1], normals[j - 1, 0])
+        sweep = (np.arctan2(normals[j, 1], normals[j, 0]) - a0) % (2 * np.pi)
+        angles = a0 + np.linspace(0.0, sweep, int(np.ceil(sweep / arc_step)) + 1)
+        out.append(vertex + tolerance * np.column_stack([np.cos(angles), np.sin(angles)]))
+        start, end = vertex + tolerance * normals[j], piece[(j + 1) % len(piece)] + tolerance * normals[j]
+        count = int(np.ceil(np.linalg.norm(end - start) / spacing))
+        out.append(start + np.linspace(0.0, 1.0, count + 1)[1:-1, None] * (end - start))
+    return np.concatenate(out)
+
+
+def band_strips(pieces, tolerance: float) -> list[np.ndarray]:
+    """The outer edge of the tolerance band of one obstacle (the union of its convex pieces): the
+    parts of each grown piece that are not closer than ``tolerance`` to another piece."""
+    pieces = [np.asarray(p, dtype=float)[:, :2] for p in pieces]
+    strips = []
+    for piece in pieces:
+        ring = _offset_ring(piece, tolerance)
+        dist = np.min([_convex_distance(ring, p) for p in pieces], axis=0)
+        keep = dist >= tolerance * (1 - 1e-6)
+        if keep.all():
+            strips.append(_closed(ring))
+            continue
+        if not keep.any():
+            continue
+        shift = int(np.argmin(keep))  # start on a dropped point so runs do not wrap
+        ring, dist, keep = (np.roll(a, -shift, axis=0) for a in (ring, dist, keep))
+        edges = np.flatnonzero(np.diff(keep.astype(np.int8), append=np.int8(keep[0])))
+        for s, e in zip(edges[0::2] + 1, edges[1::2] + 1):
+            run = [_crossing(ring, dist, s - 1, s, tolerance), ring[s:e],
+                   _crossing(ring, dist, e - 1, e % len(ring), tolerance)]
+            strips.append(np.vstack(run))
+    return strips
+
+
+def _crossing(ring: np.ndarray, dist: np.ndarray, i: int, j: int, tolerance: float) -> np.ndarray:
+    """Where the distance crosses ``tolerance`` between samples i and j (linear interpolation)."""
+    di, dj = dist[i] - tolerance, dist[j] - tolerance
+    f = 0.5 if di == dj else float(np.clip(di / (di - dj), 0.0, 1.0))
+    return (ring[i] + f * (ring[j] - ring[i]))[None]
