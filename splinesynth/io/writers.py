@@ -24,6 +24,8 @@ if TYPE_CHECKING:
 WRITERS: dict[str, str] = {
     ".dxf": "splinesynth.io.dxf_writer:write_dxf",
     ".json": "splinesynth.io.step_json:write_step_json",
+    ".step": "splinesynth.io.step:write_step",
+    ".stp": "splinesynth.io.step:write_step",
 }
 
 
