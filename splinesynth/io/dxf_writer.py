@@ -1,42 +1,99 @@
-"""Write the result into a copy of the input drawing: the SPLINE exactly as computed (degree,
-knots, control points) on layer SYNTH_CURVE and its control polygon on SYNTH_CONTROL."""
+"""Write the result into a copy of the input drawing: everything in it kept as it was (units
+too), plus the SPLINE exactly as computed (degree, knots, control points) on layer SYNTH_CURVE and
+its control polygon on SYNTH_CONTROL.
+
+SPLINE needs DXF R2000 or later, so an R12 drawing is saved as R2000 and the writer says so in a
+note. Without a DXF behind the problem a new R2000 drawing is made in the problem's units.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..errors import ExportError
+
 if TYPE_CHECKING:
     from ..result import Result
 
 CURVE_LAYER = "SYNTH_CURVE"
 CONTROL_LAYER = "SYNTH_CONTROL"
+LAYER_COLORS = {CURVE_LAYER: 1, CONTROL_LAYER: 8}  # red; grey
+MIN_VERSION = "AC1015"  # R2000: the first with SPLINE
 
 
-def _base_document(result: "Result"):
-    """The input drawing when it was a DXF, else a new R2000 drawing."""
+def _read_source(source: Path, expected_hash: str | None, notes: list[str]):
+    """The input drawing as ezdxf reads it; ExportError when it is gone or changed since the
+    problem was read (the output would then not be that drawing plus the curve)."""
+    import ezdxf
+    from ezdxf import recover
+
+    from ..problem import file_hash
+
+    try:
+        if expected_hash is not None and file_hash(source) != expected_hash:
+            raise ExportError(f"the input drawing {source} changed since it was read; not copying it")
+        try:
+            return ezdxf.readfile(source)
+        except ezdxf.DXFStructureError:
+            doc, auditor = recover.readfile(source)
+            notes.append(f"input drawing {source.name} was repaired while copying "
+                         f"({len(auditor.fixes)} fixes)")
+            return doc
+    except FileNotFoundError:
+        raise ExportError(f"the input drawing {source} is gone; cannot copy it") from None
+    except ezdxf.DXFError as exc:
+        raise ExportError(f"cannot read the input drawing {source} ({exc})") from None
+
+
+def _new_document(units: str):
+    """An empty R2000 drawing whose $INSUNITS names the problem's units (0 when unknown)."""
     import ezdxf
 
+    from .dxf import INSUNITS
+
+    code = {name: code for code, name in INSUNITS.items()}.get(units, 0)
+    return ezdxf.new("R2000", units=code)
+
+
+def base_document(result: "Result", notes: list[str]):
+    """The drawing to add the curve to: the input DXF (raised to R2000 if older), else a new one."""
     source = result.problem.source
-    if source and Path(source).suffix.lower() == ".dxf":
-        from .dxf import open_document
-        return open_document(source)
-    return ezdxf.new("R2000")
+    if not (source and Path(source).suffix.lower() == ".dxf"):
+        return _new_document(result.problem.units)
+    doc = _read_source(Path(source), result.problem.source_hash, notes)
+    if doc.dxfversion < MIN_VERSION:
+        notes.append(f"input drawing is DXF {doc.acad_release} ({doc.dxfversion}); saved as R2000 "
+                     f"because SPLINE needs R2000 or later")
+        doc.dxfversion = MIN_VERSION
+    return doc
 
 
-def write_dxf(result: "Result", path: Path) -> None:
-    """Add the curve and its control polygon to the drawing and save it at ``path``."""
-    doc = _base_document(result)
-    for name, color in ((CURVE_LAYER, 1), (CONTROL_LAYER, 8)):
+def add_result(doc, result: "Result") -> None:
+    """The SPLINE (knots and control points as computed, no fit points) and its control polygon."""
+    for name, color in LAYER_COLORS.items():
         if name not in doc.layers:
             doc.layers.add(name, color=color)
     msp = doc.modelspace()
     curve = result.curve
-    points = [tuple(p) for p in curve.control_points]
-    msp.add_open_spline(points, degree=curve.degree, knots=curve.knots.tolist(),
+    points = [tuple(float(c) for c in p) for p in curve.control_points]
+    msp.add_open_spline(points, degree=curve.degree, knots=[float(k) for k in curve.knots],
                         dxfattribs={"layer": CURVE_LAYER})
     if curve.dim == 2:
-        msp.add_lwpolyline(points, dxfattribs={"layer": CONTROL_LAYER})
+        msp.add_lwpolyline(points, format="xy", dxfattribs={"layer": CONTROL_LAYER})
     else:
         msp.add_polyline3d(points, dxfattribs={"layer": CONTROL_LAYER})
-    doc.saveas(path)
+
+
+def write_dxf(result: "Result", path: Path) -> tuple[str, ...]:
+    """Save the drawing with the curve at ``path``; returns notes (version raised, file repaired)."""
+    import ezdxf
+
+    notes: list[str] = []
+    doc = base_document(result, notes)
+    try:
+        add_result(doc, result)
+        doc.saveas(path)
+    except ezdxf.DXFError as exc:
+        raise ExportError(f"cannot write the DXF ({exc})") from None
+    return tuple(notes)

@@ -3,13 +3,15 @@ overwrite the input drawing or its sidecar.
 
 A writer is ``function(result, path) -> notes | None``: it writes to ``path`` (a temporary file
 whose own extension is meaningless, so it must not guess the format from it) and may return
-notes the user should read, such as "R12 drawing saved as R2000".
+notes the user should read, such as "R12 drawing saved as R2000". ``write`` returns them in
+:class:`Written` and also issues each as a UserWarning, which the CLI prints.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -74,4 +76,7 @@ def write(result: "Result", path: str | Path) -> Written:
             raise ExportError(f"{path}: {exc}") from None
         except OSError as exc:
             raise ExportError(f"{path}: cannot write ({exc})") from None
-    return Written(path, tuple(notes or ()))
+    written = Written(path, tuple(notes or ()))
+    for note in written.notes:
+        warnings.warn(f"{path}: {note}", UserWarning, stacklevel=2)
+    return written

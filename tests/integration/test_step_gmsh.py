@@ -113,7 +113,8 @@ def test_length_unit_reaches_the_reader(exporter_result, tmp_path, units, scale)
 
 def test_unitless_drawing_is_written_in_millimetres_with_a_note(exporter_result, tmp_path):
     problem = dataclasses.replace(exporter_result.problem, units="unitless")
-    out = ss.write(dataclasses.replace(exporter_result, problem=problem), tmp_path / "c.step")
+    with pytest.warns(UserWarning, match="c.step: drawing units 'unitless': STEP written in millimetres"):
+        out = ss.write(dataclasses.replace(exporter_result, problem=problem), tmp_path / "c.step")
     assert out.notes == ("drawing units 'unitless': STEP written in millimetres",)
     _, curves = import_step(Path(out))
     assert_same_curve(exporter_result.curve, curves[0])
