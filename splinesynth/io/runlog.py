@@ -4,7 +4,8 @@ This is the only module that imports rerun, and only inside :func:`write_rrd` (`
 costs 0.3-0.9 s). Everything per outer loop is sent in columns (one ``send_columns`` per entity),
 never a ``log`` call per step. Entities:
 
-- static: ``world/obstacles/<i>/{outline,pieces,band}``, ``world/initial/{control_polygon,curve}``
+- static: ``world/obstacles/{outlines,pieces,band}`` (a strip per ring, labelled with its obstacle),
+  ``world/initial/{control_polygon,control_points,curve}``
 - timelines ``step`` (outer loop) and ``evaluations``: ``world/current/{curve,control_polygon,
   control_points}``, ``world/best/curve``, ``world/result/{curve,control_polygon}`` (last step),
   ``cost/<term>`` for every COST_TERMS entry and ``cost/best_total``,
@@ -75,7 +76,6 @@ def write_rrd(result: "Result", path: str | Path, *, recording_id: str | None = 
             rec.send_recording_name(_design_name(result))
             _send_properties(rec, result)
             _send_static(rec, result, columns["initial"])
-            rec.flush()
             _send_trace(rec, result, columns)
         rec.disconnect()
     return path
@@ -118,27 +118,28 @@ def _closed(ring: np.ndarray) -> np.ndarray:
 
 
 def _send_static(rec, result: "Result", initial_curve: np.ndarray) -> None:
-    """Obstacles (outline with holes, convex pieces, tolerance band) and the initial curve."""
+    """Obstacles (outlines with holes, convex pieces, tolerance band; one entity each, a strip per
+    ring labelled with its obstacle) and the initial curve."""
     import rerun as rr
 
     dim = result.curve.dim
     lines, points = _archetypes(dim)
     tolerance = float(result.problem.cost.tolerance)
+    groups: dict[str, tuple[list, list]] = {"outlines": ([], []), "pieces": ([], []), "band": ([], [])}
     for i, obstacle in enumerate(result.problem.obstacles):
-        base = f"world/obstacles/{i}"
-        rings = [_lift(_closed(r), dim) for r in (obstacle.outline, *obstacle.holes)]
-        rec.log(f"{base}/outline", lines(rings, colors=COLORS["obstacle"], radii=rr.Radius.ui_points(2.0),
-                                         labels=[obstacle.source or f"obstacle {i}"] + [""] * len(obstacle.holes),
-                                         show_labels=False), static=True)
-        pieces = [_lift(_closed(p), dim) for p in obstacle.pieces if np.ndim(p) == 2 and len(p) >= 3]
-        if pieces:
-            rec.log(f"{base}/pieces", lines(pieces, colors=COLORS["piece"], radii=rr.Radius.ui_points(0.5)),
-                    static=True)
-        if tolerance > 0 and np.shape(obstacle.outline)[1] == 2:
-            band = [_lift(s, dim) for s in band_strips(obstacle.pieces or (obstacle.outline,), tolerance)]
-            if band:
-                rec.log(f"{base}/band", lines(band, colors=COLORS["band"], radii=rr.Radius.ui_points(1.0)),
-                        static=True)
+        label = f"{i}: {obstacle.source}" if obstacle.source else str(i)
+        rings = {"outlines": [_closed(r) for r in (obstacle.outline, *obstacle.holes)],
+                 "pieces": [_closed(p) for p in obstacle.pieces if np.ndim(p) == 2 and len(p) >= 3],
+                 "band": band_strips(obstacle.pieces or (obstacle.outline,), tolerance)
+                 if tolerance > 0 and np.shape(obstacle.outline)[1] == 2 else []}
+        for name, strips in rings.items():
+            groups[name][0].extend(_lift(r, dim) for r in strips)
+            groups[name][1].extend([label] * len(strips))
+    for name, key, radius in (("outlines", "obstacle", 2.0), ("pieces", "piece", 0.5), ("band", "band", 1.0)):
+        strips, labels = groups[name]
+        if strips:
+            rec.log(f"world/obstacles/{name}", lines(strips, colors=COLORS[key], radii=rr.Radius.ui_points(radius),
+                                                     labels=labels, show_labels=False), static=True)
     initial = result.initial_curve
     rec.log("world/initial/control_polygon", lines([initial.control_points], colors=COLORS["initial"],
                                                   radii=rr.Radius.ui_points(1.0)), static=True)

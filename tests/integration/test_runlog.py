@@ -114,9 +114,19 @@ def test_entity_paths_exist(rrd: Path, result: Result) -> None:
         "/world/current/curve", "/world/current/control_polygon", "/world/current/control_points",
         "/world/best/curve", "/world/result/curve", "/world/result/control_polygon",
         "/world/initial/curve", "/world/initial/control_polygon", "/__properties/run", "/__properties/weights"}
-    for i in range(len(result.problem.obstacles)):
-        expected |= {f"/world/obstacles/{i}/outline", f"/world/obstacles/{i}/pieces", f"/world/obstacles/{i}/band"}
+    expected |= {"/world/obstacles/outlines", "/world/obstacles/pieces", "/world/obstacles/band"}
     assert expected <= paths
+
+
+def test_obstacles_are_static_strips_labelled_by_obstacle(rrd: Path, result: Result) -> None:
+    (chunk,) = RrdReader(rrd).stream().filter(content="/world/obstacles/pieces", is_static=True).to_chunks()
+    batch = chunk.to_record_batch()
+    strips = batch.column("LineStrips2D:strips").to_pylist()[0]
+    labels = batch.column("LineStrips2D:labels").to_pylist()[0]
+    pieces = [p for o in result.problem.obstacles for p in o.pieces]
+    assert len(strips) == len(pieces) == len(labels)
+    np.testing.assert_array_equal(np.asarray(strips[-1], dtype=np.float32)[:-1], pieces[-1].astype(np.float32))
+    assert labels[-1] == f"1: {result.problem.obstacles[1].source}"
 
 
 def test_file_has_footer_and_blueprint(rrd: Path, result: Result) -> None:
@@ -248,3 +258,21 @@ def test_viewer_binds_to_localhost(tmp_path: Path) -> None:
     assert "--headless" in shot and shot[shot.index("--screenshot-to") + 1] == "shot.png"
     with pytest.raises(InputError, match="run log not found"):
         view(tmp_path / "missing.rrd")
+
+
+def test_a_real_synthesis_logs_its_whole_trace(tmp_path: Path) -> None:
+    import splinesynth as ss
+
+    path = np.column_stack([np.linspace(0.0, 12.0, 7), np.zeros(7)])
+    problem = make_problem(_obstacles(), path, {"cost": {"K1": 200.0, "K2": 30.0, "K3": 5.0, "tolerance": 0.25},
+                                                "anneal": {"eps_max": 1.0, "outer_max": 60}})
+    result = ss.synthesize(problem, seed=9725)
+    rrd = write_rrd(result, tmp_path / "real.rrd")
+    steps, total = read_scalars(rrd, "/cost/total")
+    assert len(result.trace) > 0 and np.array_equal(steps, np.arange(len(result.trace)))
+    np.testing.assert_array_equal(total, result.trace.term("total"))
+    _, best = read_strips(rrd, "/world/best/curve")
+    _, final = read_strips(rrd, "/world/result/curve")
+    want = result.curve.evaluate(result.curve.sample_parameters(CURVE_SAMPLES)).astype(np.float32)
+    np.testing.assert_array_equal(final[0], want)
+    np.testing.assert_allclose(best[-1], want, rtol=1e-6, atol=1e-5)

@@ -1,0 +1,106 @@
+"""What the run log costs a fig09 run: synthesis alone vs synthesis + ``write_rrd``.
+
+Steady state: the numba kernels are compiled and rerun is imported before timing (``import
+rerun`` is reported on its own, timed in fresh interpreters). When the CLI has ``--no-rrd``, the
+end-to-end wall time of ``splinesynth synth`` in a fresh process is shown with and without the log.
+Prints a markdown table; exits 1 when logging adds more than ``--limit`` percent (default 10).
+
+    .venv/bin/python benchmarks/runlog_overhead.py [--case data/paper/fig09.dxf] [--repeat 7]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+import splinesynth as ss
+from splinesynth.io.runlog import write_rrd
+
+ROOT = Path(__file__).resolve().parents[1]
+IMPORT_RERUN = "import time; t = time.perf_counter(); import rerun; print(time.perf_counter() - t)"
+
+
+def median_seconds(func: Callable[[], object], repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def import_seconds(repeat: int) -> float:
+    """``import rerun`` in fresh interpreters (median)."""
+    runs = [float(subprocess.run([sys.executable, "-c", IMPORT_RERUN], check=True, capture_output=True,
+                                 text=True).stdout) for _ in range(repeat)]
+    return statistics.median(runs)
+
+
+def long_trace(result: ss.Result, rows: int) -> ss.Result:
+    """The same run with its trace repeated to ``rows`` outer loops (to show how logging scales)."""
+    trace = result.trace
+    index = np.arange(rows) % len(trace)
+    arrays = {f.name: getattr(trace, f.name)[index] for f in dataclasses.fields(trace)
+              if isinstance(getattr(trace, f.name), np.ndarray)}
+    return dataclasses.replace(result, trace=dataclasses.replace(trace, **arrays))
+
+
+def cli_seconds(case: Path, out: Path, extra: list[str], repeat: int) -> float | None:
+    """End-to-end ``splinesynth synth`` in a fresh process, or None when the CLI lacks ``--no-rrd``."""
+    base = [sys.executable, "-m", "splinesynth", "synth", str(case), "-o", str(out)]
+    probe = subprocess.run([*base[:4], "--help"], capture_output=True, text=True)
+    if probe.returncode != 0 or "--no-rrd" not in probe.stdout:
+        return None
+    return median_seconds(lambda: subprocess.run([*base, *extra], check=True, capture_output=True), repeat)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--case", type=Path, default=ROOT / "data/paper/fig09.dxf")
+    parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument("--limit", type=float, default=10.0, help="allowed overhead in percent")
+    args = parser.parse_args(argv)
+
+    problem = ss.load_problem(args.case)
+    result = ss.synthesize(problem)  # compiles (or loads) the kernels
+    with tempfile.TemporaryDirectory() as tmp:
+        rrd = Path(tmp) / "run.rrd"
+        write_rrd(result, rrd)  # imports rerun, warms its pipeline
+        synth = median_seconds(lambda: ss.synthesize(problem), args.repeat)
+        log = median_seconds(lambda: write_rrd(result, rrd), args.repeat)
+        size = rrd.stat().st_size
+        longer = long_trace(result, problem.anneal.outer_max)
+        log_long = median_seconds(lambda: write_rrd(longer, rrd), args.repeat)
+        cli_plain = cli_seconds(args.case, Path(tmp) / "a.dxf", ["--no-rrd"], 3)
+        cli_logged = cli_seconds(args.case, Path(tmp) / "b.dxf", [], 3) if cli_plain is not None else None
+    imported = import_seconds(3)
+    overhead = 100.0 * log / synth
+
+    steps, evaluations = len(result.trace), result.evaluations
+    print(f"## Run-log overhead: {args.case.name} ({steps} outer loops, {evaluations} evaluations)\n")
+    print("| measure | seconds | note |")
+    print("|---|---:|---|")
+    print(f"| synthesize | {synth:.4f} | median of {args.repeat}, kernels compiled |")
+    print(f"| write_rrd, {steps} steps | {log:.4f} | rerun imported; file {size / 1024:.0f} KiB |")
+    print(f"| write_rrd, {problem.anneal.outer_max} steps | {log_long:.4f} | the trace repeated to outer_max |")
+    print(f"| import rerun | {imported:.3f} | once per process, fresh interpreter, not in the overhead |")
+    if cli_plain is not None and cli_logged is not None:
+        print(f"| `splinesynth synth --no-rrd` | {cli_plain:.3f} | fresh process, median of 3 |")
+        print(f"| `splinesynth synth` (+ .rrd) | {cli_logged:.3f} | "
+              f"{100.0 * (cli_logged - cli_plain) / cli_plain:+.1f}% end to end, import included |")
+    verdict = "ok" if overhead <= args.limit else f"over the {args.limit:g}% limit"
+    print(f"| **logging overhead** | **{overhead:.1f}%** | write_rrd / synthesize, {verdict} |")
+    return 0 if overhead <= args.limit else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
