@@ -42,7 +42,7 @@ class CostSettings:
     K5: float = 0.0
     tolerance: float | str = "2.5%"
     samples: int = 31
-    inside: str = "constant"
+    inside: str = "depth"
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class AnnealSettings:
     alpha: float = 0.9
     eps_max: float | str = "5%"
     eps_floor: float = 1e-3
-    outer_max: int = 300
+    outer_max: int = 100
     schedule: str = "hybrid"
     acceptance: float = 0.8
     stop_loops: int = 3

@@ -29,8 +29,9 @@ def step_limit(r: float, eps_max: float, eps_floor: float) -> float:
 
 @njit(cache=True)
 def inner_length(r: float, n_dof: int) -> int:
-    """N_inner = N_dof * (2 + 8 (1 - rho)): about 2 states per degree of freedom hot, 10 cold."""
-    return int(n_dof * (2.0 + 8.0 * (1.0 - r)))
+    """N_inner = N_dof * (2 + 8 (1 - rho)): about 2 states per degree of freedom hot, 10 cold.
+    Rounded to the nearest integer, so a last-bit difference in rho cannot drop a whole state."""
+    return int(n_dof * (2.0 + 8.0 * (1.0 - r)) + 0.5)
 
 
 @njit(cache=True)

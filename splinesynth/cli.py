@@ -1,0 +1,94 @@
+"""Command line: ``splinesynth synth | inspect | view | batch``. Heavy modules are imported inside
+the command that needs them. Exit status: 0 done, 2 bad input (one line, no traceback unless
+--debug), 130 interrupted."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+from typing import Sequence
+
+from .errors import InputError, SynthError
+
+EXIT_OK, EXIT_INPUT, EXIT_INTERRUPTED = 0, 2, 130
+
+
+def _add_synth_parser(subparsers) -> None:
+    p = subparsers.add_parser("synth", help="synthesize a curve around the obstacles of a drawing",
+                              description="Synthesize a B-spline around the obstacles of IN and write it.")
+    p.add_argument("input", metavar="IN", help="drawing (.dxf) with obstacles and a PATH polyline")
+    p.add_argument("-o", "--output", action="append", metavar="OUT", required=True,
+                   help="output file; the extension picks the format; may be given several times")
+    p.add_argument("--config", metavar="F", help="settings TOML (default: IN's .toml sidecar if present)")
+    p.add_argument("--seed", type=int, help="random seed (default: [anneal] seed)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override one setting, e.g. --set cost.K1=100 (repeatable)")
+    rrd = p.add_mutually_exclusive_group()
+    rrd.add_argument("--rrd", metavar="PATH", help="run log for the rerun viewer (default: first OUT with .rrd)")
+    rrd.add_argument("--no-rrd", action="store_true", help="do not write a run log")
+    p.add_argument("--view", action="store_true", help="open the run log in the rerun viewer afterwards")
+    p.set_defaults(func=_run_synth)
+
+
+def _run_synth(args: argparse.Namespace) -> int:
+    from . import load_problem, synthesize, write
+
+    problem = load_problem(args.input, config=args.config, assignments=args.set)
+    outputs = [Path(o) for o in args.output]
+    from .io.writers import writer_for
+    for out in outputs:  # fail on an unknown format before the run, not after it
+        writer_for(out)
+    result = synthesize(problem, seed=args.seed)
+    print(f"{args.input}: {problem.initial_curve.n_control} control points, order "
+          f"{problem.initial_curve.order}, {len(problem.obstacles)} obstacles")
+    print(result.summary())
+    for out in outputs:
+        write(result, out)
+        print(f"wrote {out}")
+    if not args.no_rrd:
+        from .io.runlog import write_rrd
+        rrd = Path(args.rrd) if args.rrd else outputs[0].with_suffix(".rrd")
+        write_rrd(result, rrd)
+        print(f"wrote {rrd}  (open with: splinesynth view {rrd})")
+        if args.view:
+            from .io.viewer import view
+            view(rrd)
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="splinesynth",
+        description="B-spline curves synthesized around obstacles by simulated annealing.")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_synth_parser(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    warnings.simplefilter("default")
+    warnings.showwarning = _show_warning
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("splinesynth: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (SynthError, OSError) as exc:
+        if args.debug:
+            raise
+        message = str(exc) if isinstance(exc, SynthError) else f"{exc.filename or ''}: {exc.strerror or exc}"
+        print(f"splinesynth: error: {message}", file=sys.stderr)
+        return EXIT_INPUT if isinstance(exc, (InputError, OSError)) else 1
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"splinesynth: warning: {message}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
