@@ -28,6 +28,7 @@ WRITERS: dict[str, str] = {
     ".json": "splinesynth.io.step_json:write_step_json",
     ".step": "splinesynth.io.step:write_step",
     ".stp": "splinesynth.io.step:write_step",
+    ".png": "splinesynth.io.preview:write_preview",
 }
 
 

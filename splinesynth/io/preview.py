@@ -1,0 +1,175 @@
+"""PNG preview of a result (matplotlib, Agg canvas, imported only here and only when called):
+obstacles with their convex pieces, the tolerance band, the initial and final control polygons,
+the curve, and the point of minimum clearance with the gap it measures.
+
+The band is the set of points within distance t of an obstacle: the Minkowski sum of the
+obstacle with a disk of radius t, which is the union over its convex pieces of each piece's
+rounded offset. All those rings run counter-clockwise and are drawn as one path, so matplotlib's
+nonzero fill paints their union once, with even transparency where they overlap.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from ..errors import ExportError
+
+if TYPE_CHECKING:
+    from ..geometry.obstacles import Obstacle
+    from ..result import Result
+
+COLORS = {"obstacle": "#8c8c8c", "piece": "#f2f2f2", "band": "#f4a259", "initial": "#9a9a9a",
+          "control": "#2a9d8f", "curve": "#1d3f8f", "clearance": "#d62828"}
+OUTLINE_COLOR = "#404040"
+BAND_ALPHA = 0.35
+ARC_STEP = math.radians(2.0)  # chord of a band corner arc: at most 1.5e-4 t inside the true band
+CURVE_SAMPLES = 1000
+DPI = 150
+SIZE = (9.0, 5.5)  # inches
+
+
+def offset_ring(piece: np.ndarray, distance: float) -> np.ndarray:
+    """The boundary of ``piece ⊕ disk(distance)`` for a convex counter-clockwise piece (m, 2):
+    edges pushed out along their normals, joined by arcs around the vertices (CCW)."""
+    edges = np.roll(piece, -1, axis=0) - piece
+    normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]
+    out = []
+    for i, vertex in enumerate(piece):
+        a_in = math.atan2(normals[i - 1, 1], normals[i - 1, 0])
+        sweep = (math.atan2(normals[i, 1], normals[i, 0]) - a_in) % (2 * math.pi)
+        angles = a_in + np.linspace(0.0, sweep, max(2, math.ceil(sweep / ARC_STEP) + 1))
+        out.append(vertex + distance * np.column_stack([np.cos(angles), np.sin(angles)]))
+    return np.concatenate(out)
+
+
+def band_rings(obstacles: Sequence["Obstacle"], distance: float) -> list[np.ndarray]:
+    """The tolerance band as rings whose union (nonzero fill) is every point within
+    ``distance`` of an obstacle."""
+    return [offset_ring(piece, distance) for o in obstacles for piece in o.pieces] if distance > 0 else []
+
+
+def nearest_on_rings(point: np.ndarray, rings: Sequence[np.ndarray]) -> np.ndarray:
+    """The point of the rings' edges nearest to ``point`` (2,)."""
+    starts = np.concatenate(rings)
+    ends = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
+    edge = ends - starts
+    s = np.clip(np.einsum("ij,ij->i", point - starts, edge) / np.einsum("ij,ij->i", edge, edge), 0.0, 1.0)
+    feet = starts + s[:, None] * edge
+    return feet[int(np.argmin(np.linalg.norm(feet - point, axis=1)))]
+
+
+def _compound_path(rings: Sequence[np.ndarray]):
+    """One matplotlib Path of closed rings (orientation decides holes: nonzero fill)."""
+    from matplotlib.path import Path as MplPath
+
+    vertices, codes = [], []
+    for ring in rings:
+        vertices.extend([*ring, ring[0]])
+        codes.extend([MplPath.MOVETO] + [MplPath.LINETO] * (len(ring) - 1) + [MplPath.CLOSEPOLY])
+    return MplPath(np.asarray(vertices), codes)
+
+
+def _draw_obstacles(ax, result: "Result") -> None:
+    from matplotlib.patches import PathPatch
+
+    problem = result.problem
+    rings = band_rings(problem.obstacles, problem.cost.tolerance)
+    if rings:
+        ax.add_patch(PathPatch(_compound_path(rings), facecolor=COLORS["band"], alpha=BAND_ALPHA,
+                               edgecolor="none", label=f"tolerance band t = {problem.cost.tolerance:.4g}"))
+    pieces_labelled = False
+    for index, obstacle in enumerate(problem.obstacles):
+        outline = _compound_path([obstacle.outline, *obstacle.holes])
+        ax.add_patch(PathPatch(outline, facecolor=COLORS["obstacle"], edgecolor="none", zorder=1.0))
+        if len(obstacle.pieces) > 1:  # a convex obstacle is its own piece
+            for piece in obstacle.pieces:
+                closed = np.vstack([piece, piece[:1]])
+                ax.plot(closed[:, 0], closed[:, 1], color=COLORS["piece"], linewidth=0.6, linestyle=":",
+                        zorder=1.1, label=None if pieces_labelled else "convex pieces")
+                pieces_labelled = True
+        ax.add_patch(PathPatch(outline, facecolor="none", edgecolor=OUTLINE_COLOR, linewidth=0.8, zorder=1.2,
+                               label="obstacles" if index == 0 else None))
+
+
+def _draw_curves(ax, result: "Result") -> None:
+    initial = result.problem.initial_curve.control_points
+    final = result.curve.control_points
+    ax.plot(initial[:, 0], initial[:, 1], "--o", color=COLORS["initial"], markerfacecolor="none",
+            markersize=4, linewidth=0.9, label="initial control polygon")
+    ax.plot(final[:, 0], final[:, 1], "-s", color=COLORS["control"], markersize=4, linewidth=0.9,
+            label="final control polygon")
+    points = result.curve.evaluate(result.curve.sample_parameters(CURVE_SAMPLES))
+    ax.plot(points[:, 0], points[:, 1], color=COLORS["curve"], linewidth=2.2,
+            label=f"B-spline (order {result.curve.order}, {result.curve.n_control} control points)")
+
+
+def _draw_clearance(ax, result: "Result") -> None:
+    if result.clearance_obstacle < 0 or not math.isfinite(result.clearance_parameter):
+        return
+    point = result.curve.evaluate(result.clearance_parameter)
+    obstacle = result.problem.obstacles[result.clearance_obstacle]
+    foot = nearest_on_rings(point, [obstacle.outline, *obstacle.holes])
+    color = COLORS["clearance"]
+    ax.plot([point[0], foot[0]], [point[1], foot[1]], color=color, linewidth=1.2)
+    ax.plot(*point, "o", color=color, markersize=6, label="minimum clearance")
+    units = "" if result.problem.units == "unitless" else f" {result.problem.units}"
+    ax.annotate(f"clearance {result.clearance:.4g}{units}\nat u = {result.clearance_parameter:.4g}",
+                xy=point, xytext=(18, 18), textcoords="offset points", color=color, fontsize=9,
+                arrowprops={"arrowstyle": "-", "color": color, "linewidth": 0.8})
+
+
+def _legend(ax) -> None:
+    """The axes' legend, with patch swatches for obstacles and pieces (their lines draw on grey)."""
+    from matplotlib.patches import Patch
+
+    swatches = {"obstacles": Patch(facecolor=COLORS["obstacle"], edgecolor=OUTLINE_COLOR),
+                "convex pieces": Patch(facecolor=COLORS["obstacle"], edgecolor=COLORS["piece"], linestyle=":")}
+    handles, labels = ax.get_legend_handles_labels()
+    ax.legend([swatches.get(label, handle) for handle, label in zip(handles, labels)], labels,
+              loc="best", fontsize=8, framealpha=0.85)
+
+
+def render(result: "Result"):
+    """The preview as a matplotlib Figure on an Agg canvas (no pyplot, no global state)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if result.curve.dim != 2:
+        raise ExportError(f"the PNG preview draws planar results; this curve has {result.curve.dim} coordinates")
+    figure = Figure(figsize=SIZE, layout="constrained")
+    FigureCanvasAgg(figure)
+    ax = figure.add_subplot()
+    _draw_obstacles(ax, result)
+    _draw_curves(ax, result)
+    _draw_clearance(ax, result)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
+    ax.grid(True, linewidth=0.3, alpha=0.5)
+    units = result.problem.units
+    if units != "unitless":
+        ax.set_xlabel(f"x [{units}]")
+        ax.set_ylabel(f"y [{units}]")
+    _legend(ax)
+    ax.set_title(title(result), fontsize=10)
+    return figure
+
+
+def title(result: "Result") -> str:
+    """One line: case, cost, feasibility, seed."""
+    source = Path(result.problem.source).name if result.problem.source else "splinesynth result"
+    status = "feasible" if result.feasible else "INFEASIBLE"
+    return (f"{source}: cost {result.cost['total']:.4g}, clearance {result.clearance:.4g} "
+            f"({status}, t = {result.problem.cost.tolerance:.4g}), seed {result.seed}")
+
+
+def write_preview(result: "Result", path: Path) -> None:
+    """Render and save as PNG (format given explicitly: ``path`` may be a temporary name)."""
+    from .. import __version__
+
+    figure = render(result)
+    figure.savefig(path, format="png", dpi=DPI,
+                   metadata={"Title": title(result), "Software": f"splinesynth {__version__}"})

@@ -1,0 +1,104 @@
+"""PNG preview: opened with Pillow (size, metadata, the colours of every layer present), the
+tolerance band compared with shapely's buffer, and matplotlib imported only when drawing."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from PIL import Image
+
+import splinesynth as ss
+from splinesynth.io.preview import COLORS, BAND_ALPHA, band_rings, nearest_on_rings
+
+# an L-shaped obstacle with a square hole, split by hand into convex pieces (no decomposer needed)
+L_OUTLINE = np.array([(0, 0), (6, 0), (6, 2), (2, 2), (2, 5), (0, 5)], dtype=float)
+L_HOLE = np.array([(0.5, 0.5), (0.5, 1.5), (1.5, 1.5), (1.5, 0.5)], dtype=float)  # clockwise
+L_PIECES = (np.array([(1.5, 0), (6, 0), (6, 2), (1.5, 2)], dtype=float),
+            np.array([(0, 2), (2, 2), (2, 5), (0, 5)], dtype=float),
+            np.array([(0, 1.5), (1.5, 1.5), (1.5, 2), (0, 2)], dtype=float),
+            np.array([(0, 0), (1.5, 0), (1.5, 0.5), (0, 0.5)], dtype=float),
+            np.array([(0, 0.5), (0.5, 0.5), (0.5, 1.5), (0, 1.5)], dtype=float))
+L_OBSTACLE = ss.Obstacle(L_OUTLINE, (L_HOLE,), L_PIECES, source="L with hole")
+
+
+def rgb(color: str) -> np.ndarray:
+    return np.array([int(color[i:i + 2], 16) for i in (1, 3, 5)], dtype=float)
+
+
+def pixels_near(image: np.ndarray, color: np.ndarray, tol: float = 12.0) -> int:
+    return int((np.abs(image[:, :, :3].astype(float) - color).max(axis=2) <= tol).sum())
+
+
+def test_png_shows_every_layer(exporter_result, tmp_path):
+    out = Path(ss.write(exporter_result, tmp_path / "preview" / "c.png"))
+    with Image.open(out) as img:
+        assert img.format == "PNG" and img.size == (1350, 825)
+        assert "clearance 0.6183" in img.text["Title"] and img.text["Software"].startswith("splinesynth")
+        image = np.asarray(img.convert("RGB"))
+    white = np.array([255.0, 255.0, 255.0])
+    assert pixels_near(image, rgb(COLORS["curve"])) > 2000
+    assert pixels_near(image, rgb(COLORS["obstacle"])) > 20000
+    assert pixels_near(image, BAND_ALPHA * rgb(COLORS["band"]) + (1 - BAND_ALPHA) * white, 4) > 10000
+    assert pixels_near(image, rgb(COLORS["control"])) > 300
+    assert pixels_near(image, rgb(COLORS["clearance"])) > 100
+
+
+def test_band_is_the_set_within_t_of_the_obstacle():
+    t = 0.4
+    rings = band_rings([L_OBSTACLE], t)
+    union = shapely.union_all([shapely.Polygon(r) for r in rings])
+    polygon = shapely.Polygon(L_OUTLINE, [L_HOLE])
+    reference = polygon.buffer(t, quad_segs=512)
+    assert union.symmetric_difference(reference).area <= 1e-3 * (reference.area - polygon.area)
+    vertices = shapely.points(np.concatenate(rings))
+    assert shapely.distance(polygon, vertices).max() <= t * (1 + 1e-12)
+    assert union.interiors and not union.interiors[0].is_empty  # the hole is wider than 2t: a hole remains
+    assert band_rings([L_OBSTACLE], 0.0) == []
+
+
+def test_nearest_point_on_the_obstacle_matches_shapely():
+    polygon = shapely.Polygon(L_OUTLINE, [L_HOLE])
+    for point in [(3.0, 3.5), (1.0, 0.8), (7.0, -1.0), (1.2, 4.0)]:
+        ours = nearest_on_rings(np.array(point), [L_OUTLINE, L_HOLE])
+        theirs = shapely.shortest_line(polygon.boundary, shapely.Point(point)).coords[0]
+        assert np.allclose(ours, theirs, atol=1e-12)
+
+
+def test_nonconvex_obstacle_and_infeasible_result(plain_result, tmp_path):
+    problem = dataclasses.replace(plain_result.problem, obstacles=(L_OBSTACLE,))
+    result = dataclasses.replace(plain_result, problem=problem, clearance=-0.5, clearance_parameter=1.0,
+                                 clearance_obstacle=0)
+    out = Path(ss.write(result, tmp_path / "c.png"))
+    with Image.open(out) as img:
+        assert "INFEASIBLE" in img.text["Title"]
+
+
+def test_no_obstacles_no_clearance_mark(plain_result, tmp_path):
+    problem = dataclasses.replace(plain_result.problem, obstacles=())
+    result = dataclasses.replace(plain_result, problem=problem, clearance=float("inf"),
+                                 clearance_parameter=float("nan"), clearance_obstacle=-1)
+    out = Path(ss.write(result, tmp_path / "c.png"))
+    with Image.open(out) as img:
+        image = np.asarray(img.convert("RGB"))
+    assert pixels_near(image, rgb(COLORS["clearance"])) == 0
+    assert pixels_near(image, rgb(COLORS["curve"])) > 2000
+
+
+def test_space_curve_is_refused_without_leaving_a_file(plain_result, tmp_path):
+    curve = ss.BSplineCurve(np.random.default_rng(1).uniform(0, 1, (5, 3)), 4)
+    with pytest.raises(ss.ExportError, match="planar"):
+        ss.write(dataclasses.replace(plain_result, curve=curve), tmp_path / "c.png")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_matplotlib_is_imported_only_to_draw():
+    code = ("import sys, splinesynth, splinesynth.io.writers, splinesynth.io.preview; "
+            "print('matplotlib' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
