@@ -1,6 +1,7 @@
 """Signed distance from a point to a convex polygon (negative inside), for the numba kernels.
 
-Pieces are stored counter-clockwise with the outward unit normal of each edge (PackedObstacles).
+Pieces are stored counter-clockwise with the outward unit normal and length of each edge
+(PackedObstacles.normals).
 Inside, the distance to a convex boundary is the distance to the nearest edge line, i.e. minus the
 largest normal offset; outside, the nearest boundary point lies on an edge whose outer side holds
 the point, so only those edges are measured as segments. Any exact signed distance is allowed by
@@ -14,34 +15,30 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, inline="always")
-def convex_signed_distance(px: float, py: float, vertices: np.ndarray, normals: np.ndarray,
+@njit(cache=True)
+def convex_signed_distance(px: float, py: float, vertices: np.ndarray, edges: np.ndarray,
                            start: int, stop: int) -> float:
-    """Signed distance from (px, py) to the convex piece vertices[start:stop]."""
-    max_offset = -math.inf
-    best = math.inf
+    """Signed distance from (px, py) to the convex piece vertices[start:stop]; edges[i] holds
+    the outward unit normal (nx, ny) of the edge leaving vertex i and its length."""
+    max_offset = -1e300
+    best = 1e300
     for i in range(start, stop):
-        vx = vertices[i, 0]
-        vy = vertices[i, 1]
-        nx = normals[i, 0]
-        ny = normals[i, 1]
-        dx = px - vx
-        dy = py - vy
+        dx = px - vertices[i, 0]
+        dy = py - vertices[i, 1]
+        nx = edges[i, 0]
+        ny = edges[i, 1]
         offset = nx * dx + ny * dy
         if offset > max_offset:
             max_offset = offset
         if offset > 0.0:
-            j = i + 1 if i + 1 < stop else start
-            ex = vertices[j, 0] - vx
-            ey = vertices[j, 1] - vy
-            # tangent (ex, ey) = length * (-ny, nx); project and clamp onto the segment
-            along = (dx * ex + dy * ey) / (ex * ex + ey * ey)
+            # unit tangent (-ny, nx); clamp the projection onto the segment [0, length]
+            along = nx * dy - ny * dx
             if along < 0.0:
                 along = 0.0
-            elif along > 1.0:
-                along = 1.0
-            qx = dx - along * ex
-            qy = dy - along * ey
+            elif along > edges[i, 2]:
+                along = edges[i, 2]
+            qx = dx + along * ny
+            qy = dy - along * nx
             dist2 = qx * qx + qy * qy
             if dist2 < best:
                 best = dist2
@@ -50,8 +47,8 @@ def convex_signed_distance(px: float, py: float, vertices: np.ndarray, normals: 
     return math.sqrt(best)
 
 
-@njit(cache=True, inline="always")
-def obstacle_signed_distance(px: float, py: float, vertices: np.ndarray, normals: np.ndarray,
+@njit(cache=True)
+def obstacle_signed_distance(px: float, py: float, vertices: np.ndarray, edges: np.ndarray,
                              piece_start: np.ndarray, boxes: np.ndarray, first: int, last: int,
                              cutoff: float) -> float:
     """Minimum signed distance over the pieces first..last-1 of one obstacle; pieces whose
@@ -61,20 +58,20 @@ def obstacle_signed_distance(px: float, py: float, vertices: np.ndarray, normals
     for j in range(first, last):
         if px < boxes[j, 0] or py < boxes[j, 1] or px > boxes[j, 2] or py > boxes[j, 3]:
             continue
-        d = convex_signed_distance(px, py, vertices, normals, piece_start[j], piece_start[j + 1])
+        d = convex_signed_distance(px, py, vertices, edges, piece_start[j], piece_start[j + 1])
         if d < best:
             best = d
     return best
 
 
 @njit(cache=True)
-def signed_distances(points: np.ndarray, vertices: np.ndarray, normals: np.ndarray,
+def signed_distances(points: np.ndarray, vertices: np.ndarray, edges: np.ndarray,
                      piece_start: np.ndarray) -> np.ndarray:
     """(M, P) signed distance of every point to every piece (no cull): for tests and reports."""
     n_pieces = piece_start.size - 1
     out = np.empty((points.shape[0], n_pieces))
     for k in range(points.shape[0]):
         for j in range(n_pieces):
-            out[k, j] = convex_signed_distance(points[k, 0], points[k, 1], vertices, normals,
+            out[k, j] = convex_signed_distance(points[k, 0], points[k, 1], vertices, edges,
                                                piece_start[j], piece_start[j + 1])
     return out

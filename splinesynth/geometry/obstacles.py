@@ -94,8 +94,9 @@ class Obstacle:
 class PackedObstacles:
     """Convex pieces as flat arrays for the numba kernels (built once per problem).
 
-    vertices, normals : (V, 2) -- piece vertices (counter-clockwise) and the outward unit normal of
-        the edge from each vertex to the next one of its piece.
+    vertices : (V, 2) -- piece vertices (counter-clockwise).
+    normals : (V, 3) -- outward unit normal (nx, ny) and length of the edge from each vertex to
+        the next one of its piece.
     piece_start : (P+1,) int -- piece j owns vertices piece_start[j]:piece_start[j+1].
     obstacle_start : (O+1,) int -- obstacle i owns pieces obstacle_start[i]:obstacle_start[i+1].
     boxes : (P, 4) -- xmin, ymin, xmax, ymax of each piece grown by the tolerance (the cull).
@@ -121,14 +122,14 @@ def pack_obstacles(obstacles: Sequence[Obstacle], tolerance: float) -> PackedObs
             edge = np.roll(piece, -1, axis=0) - piece
             length = np.linalg.norm(edge, axis=1)
             verts.append(piece)
-            normals.append(np.column_stack([edge[:, 1], -edge[:, 0]]) / length[:, None])
+            normals.append(np.column_stack([edge[:, 1] / length, -edge[:, 0] / length, length]))
             piece_start.append(piece_start[-1] + len(piece))
             lo, hi = piece.min(axis=0) - tolerance, piece.max(axis=0) + tolerance
             boxes.append([lo[0], lo[1], hi[0], hi[1]])
         obstacle_start.append(obstacle_start[-1] + len(obstacle.pieces))
     return PackedObstacles(
         vertices=np.ascontiguousarray(np.concatenate(verts) if verts else np.zeros((0, 2))),
-        normals=np.ascontiguousarray(np.concatenate(normals) if normals else np.zeros((0, 2))),
+        normals=np.ascontiguousarray(np.concatenate(normals) if normals else np.zeros((0, 3))),
         piece_start=np.asarray(piece_start, dtype=np.int64),
         obstacle_start=np.asarray(obstacle_start, dtype=np.int64),
         boxes=np.asarray(boxes, dtype=float).reshape(-1, 4),

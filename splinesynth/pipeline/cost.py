@@ -37,16 +37,25 @@ def compact_basis(curve: BSplineCurve, u: np.ndarray, max_deriv: int = 2) -> tup
 
 @njit(cache=True)
 def evaluate_samples(P: np.ndarray, first: np.ndarray, weights: np.ndarray, out: np.ndarray) -> None:
-    """out[i] = sum_r weights[i, r] * P[first[i] + r] (points or derivatives at the samples)."""
+    """out[i] = sum_r weights[i, r] * P[first[i] + r] (points or derivatives at the samples);
+    all coordinates in one pass over the weights."""
     n_samples, order = weights.shape
-    dim = P.shape[1]
+    planar = P.shape[1] == 2
     for i in range(n_samples):
         f = first[i]
-        for c in range(dim):
-            acc = 0.0
-            for r in range(order):
-                acc += weights[i, r] * P[f + r, c]
-            out[i, c] = acc
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        for r in range(order):
+            w = weights[i, r]
+            ax += w * P[f + r, 0]
+            ay += w * P[f + r, 1]
+            if not planar:
+                az += w * P[f + r, 2]
+        out[i, 0] = ax
+        out[i, 1] = ay
+        if not planar:
+            out[i, 2] = az
 
 
 @njit(cache=True)
@@ -73,23 +82,26 @@ def obstacle_term(S: np.ndarray, vertices: np.ndarray, normals: np.ndarray, piec
 
 
 @njit(cache=True)
+def _segment_length(S: np.ndarray, i: int) -> float:
+    acc = 0.0
+    for c in range(S.shape[1]):
+        dc = S[i + 1, c] - S[i, c]
+        acc += dc * dc
+    return math.sqrt(acc)
+
+
+@njit(cache=True)
 def intrinsic_terms(S: np.ndarray, params: np.ndarray, terms: np.ndarray) -> None:
-    """C_l and C_p from the sample points into terms[TERM_LENGTH], terms[TERM_PARAMETRIC]."""
+    """C_l and C_p from the sample points into terms[TERM_LENGTH], terms[TERM_PARAMETRIC]
+    (two passes over the segments instead of a scratch array: no allocation in the hot loop)."""
     n_seg = S.shape[0] - 1
-    dim = S.shape[1]
-    seg = np.empty(n_seg)
     length = 0.0
     for i in range(n_seg):
-        acc = 0.0
-        for c in range(dim):
-            dc = S[i + 1, c] - S[i, c]
-            acc += dc * dc
-        seg[i] = math.sqrt(acc)
-        length += seg[i]
+        length += _segment_length(S, i)
     mean = length / n_seg
     spread = 0.0
     for i in range(n_seg):
-        dev = seg[i] - mean
+        dev = _segment_length(S, i) - mean
         spread += dev * dev
     terms[TERM_LENGTH] = params[PARAM_K3] * (length - params[PARAM_CHORD])
     terms[TERM_PARAMETRIC] = params[PARAM_K4] * spread
