@@ -7,6 +7,8 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
+import stat
 from pathlib import Path
 
 import jsonschema
@@ -189,6 +191,12 @@ def test_writer_creates_folders_and_refuses_the_input(exporter_result, tmp_path)
     written = ss.write(exporter_result, tmp_path / "a" / "b" / "c.JSON")
     assert Path(written) == tmp_path / "a" / "b" / "c.JSON" and written.notes == ()
     assert [p.name for p in (tmp_path / "a" / "b").iterdir()] == ["c.JSON"]
+    umask = os.umask(0o022)
+    os.umask(umask)
+    assert stat.S_IMODE(Path(written).stat().st_mode) == 0o666 & ~umask  # not mkstemp's 0o600
+    os.chmod(written, 0o640)
+    ss.write(exporter_result, written)
+    assert stat.S_IMODE(Path(written).stat().st_mode) == 0o640  # a replaced file keeps its mode
     source = Path(exporter_result.problem.source)
     before = source.read_bytes()
     with pytest.raises(ss.InputError, match="refusing to overwrite the input drawing"):
