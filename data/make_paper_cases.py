@@ -6,6 +6,7 @@ Obstacles are closed LWPOLYLINEs on layer OBSTACLES; the path is an open LWPOLYL
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import ezdxf
@@ -85,7 +86,7 @@ def toml_value(value) -> str:
     return repr(value)
 
 
-def write_case(name: str, case: dict) -> None:
+def write_case(name: str, case: dict, folder: Path = HERE) -> None:
     doc = ezdxf.new("R2000", units=ezdxf.units.MM)
     doc.layers.add("OBSTACLES", color=5)
     doc.layers.add("PATH", color=3)
@@ -94,21 +95,21 @@ def write_case(name: str, case: dict) -> None:
         msp.add_lwpolyline([tuple(map(float, p)) for p in outline], close=True,
                            dxfattribs={"layer": "OBSTACLES"})
     msp.add_lwpolyline([tuple(map(float, p)) for p in case["path"]], dxfattribs={"layer": "PATH"})
-    doc.saveas(HERE / f"{name}.dxf")
+    doc.saveas(folder / f"{name}.dxf")
     lines = [f"# {case['title']}"]
     for section in ("curve", "cost", "anneal"):
         lines.append(f"\n[{section}]")
         lines += [f"{key} = {toml_value(value)}" for key, value in case[section].items()]
-    (HERE / f"{name}.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    (folder / f"{name}.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
-def main() -> None:
+def main(folder: Path = HERE) -> None:
     ezdxf.options.write_fixed_meta_data_for_testing = True  # no timestamps or GUIDs: reproducible files
-    HERE.mkdir(parents=True, exist_ok=True)
+    folder.mkdir(parents=True, exist_ok=True)
     for name, case in CASES.items():
-        write_case(name, case)
-        print(f"wrote {HERE / name}.dxf/.toml")
+        write_case(name, case, folder)
+        print(f"wrote {folder / name}.dxf/.toml")
 
 
 if __name__ == "__main__":
-    main()
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE)
