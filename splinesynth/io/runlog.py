@@ -71,7 +71,7 @@ def write_rrd(result: "Result", path: str | Path, *, recording_id: str | None = 
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id or recording_id_for(result),
                              send_properties=True)
     with atomic_path(path) as tmp:
-        rec.save(tmp, default_blueprint=_blueprint(result.curve.dim))
+        rec.save(tmp, default_blueprint=_blueprint(result))
         with rec:
             rec.send_recording_name(_design_name(result))
             _send_properties(rec, result)
@@ -267,17 +267,33 @@ def _send_properties(rec, result: "Result") -> None:
         rec.send_property(name, rr.AnyValues(**{k: v for k, v in values.items() if v is not None}))
 
 
-def _blueprint(dim: int):
-    """The curve (2D, or 3D for a spatial problem) and the text log beside the time series."""
+def _axis(*series: np.ndarray):
+    """A y axis spanning the data (5% margin), so each plot opens fitted to the whole run."""
     import rerun.blueprint as rrb
 
-    world = (rrb.Spatial3DView if dim == 3 else rrb.Spatial2DView)(origin="/world", name="curve")
+    values = np.concatenate([np.ravel(v) for v in series]).astype(float)
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return None
+    lo, hi = float(values.min()), float(values.max())
+    pad = 0.05 * (hi - lo) if hi > lo else max(0.05 * abs(hi), 1e-9)
+    return rrb.ScalarAxis(range=(lo - pad, hi + pad))
+
+
+def _blueprint(result: "Result"):
+    """The curve (2D, or 3D when ``curve.dim == 3``) and the text log beside the time series."""
+    import rerun.blueprint as rrb
+
+    trace = result.trace
+    world = (rrb.Spatial3DView if result.curve.dim == 3 else rrb.Spatial2DView)(origin="/world", name="curve")
     series = rrb.Vertical(
-        rrb.TimeSeriesView(origin="/cost", contents=["/cost/total", "/cost/best_total"], name="total cost"),
-        rrb.TimeSeriesView(origin="/cost", contents=[f"/cost/{t}" for t in COST_TERMS[1:]], name="cost terms"),
-        rrb.TimeSeriesView(origin="/schedule/temperature", name="temperature"),
-        rrb.TimeSeriesView(origin="/schedule/step_size", name="step size"),
-        rrb.TimeSeriesView(origin="/schedule/acceptance", name="acceptance ratio"),
+        rrb.TimeSeriesView(origin="/cost", contents=["/cost/total", "/cost/best_total"], name="total cost",
+                           axis_y=_axis(trace.cost[:, 0], trace.best_cost)),
+        rrb.TimeSeriesView(origin="/cost", contents=[f"/cost/{t}" for t in COST_TERMS[1:]], name="cost terms",
+                           axis_y=_axis(trace.cost[:, 1:])),
+        *(rrb.TimeSeriesView(origin=f"/schedule/{name}", name=title, axis_y=_axis(getattr(trace, SCHEDULE[name])))
+          for name, title in (("temperature", "temperature"), ("step_size", "step size"),
+                              ("acceptance", "acceptance ratio"))),
     )
     left = rrb.Vertical(world, rrb.TextLogView(origin="/log", name="phases"), row_shares=[4, 1])
     # open on the final state; pressing play runs the anneal from step 0 at 15 outer loops a second

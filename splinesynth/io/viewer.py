@@ -8,7 +8,6 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
-from typing import Sequence
 
 from ..errors import InputError
 
@@ -50,7 +49,7 @@ def add_view_parser(subparsers: "argparse._SubParsersAction") -> argparse.Argume
     """Add the ``view`` subcommand: ``splinesynth view RUN.rrd [--bind ADDR] [--port N] [--screenshot PNG]``."""
     parser = subparsers.add_parser("view", help="open a run log (.rrd) in the rerun viewer",
                                    description="Open a run log in the rerun viewer, bound to 127.0.0.1.")
-    parser.add_argument("run", type=Path, help="the .rrd file a synth run wrote")
+    parser.add_argument("run", type=Path, metavar="RUN.rrd", help="the run log a synth run wrote")
     parser.add_argument("--bind", default=DEFAULT_BIND, help="address the viewer listens on (default: %(default)s)")
     parser.add_argument("--port", type=int, default=None, help="viewer port (rerun's default: 9876)")
     parser.add_argument("--screenshot", type=Path, default=None, metavar="PNG",
@@ -63,13 +62,3 @@ def run_view(args: argparse.Namespace) -> int:
     """Handler of the ``view`` subcommand."""
     return view(args.run, args.bind, port=args.port, screenshot=args.screenshot)
 
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m splinesynth.io.viewer RUN.rrd``: the view subcommand on its own."""
-    parser = argparse.ArgumentParser(prog="splinesynth view")
-    add_view_parser(parser.add_subparsers(required=True))
-    return run_view(parser.parse_args(["view", *(sys.argv[1:] if argv is None else argv)]))
-
-
-if __name__ == "__main__":
-    sys.exit(main())

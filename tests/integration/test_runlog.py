@@ -276,3 +276,47 @@ def test_a_real_synthesis_logs_its_whole_trace(tmp_path: Path) -> None:
     want = result.curve.evaluate(result.curve.sample_parameters(CURVE_SAMPLES)).astype(np.float32)
     np.testing.assert_array_equal(final[0], want)
     np.testing.assert_allclose(best[-1], want, rtol=1e-6, atol=1e-5)
+
+
+# --- the CLI: synth writes a log beside its output, view opens one (never spawned here) ---------
+
+FIG09 = Path(__file__).resolve().parents[2] / "data/paper/fig09.dxf"
+
+
+@pytest.fixture()
+def spawned(monkeypatch: pytest.MonkeyPatch) -> list[list[str]]:
+    """Commands the viewer launcher would run; nothing is started."""
+    import subprocess
+
+    calls: list[list[str]] = []
+
+    def run(args, **kwargs):
+        calls.append(list(args))
+        return subprocess.CompletedProcess(args, 0)
+
+    monkeypatch.setattr(subprocess, "run", run)
+    return calls
+
+
+@pytest.mark.skipif(not FIG09.is_file(), reason="paper case fig09 not generated")
+def test_synth_writes_a_run_log_beside_the_output(tmp_path: Path, spawned: list) -> None:
+    from splinesynth.cli import main
+
+    assert main(["synth", str(FIG09), "-o", str(tmp_path / "fig09.dxf")]) == 0
+    _, total = read_scalars(tmp_path / "fig09.rrd", "/cost/total")
+    assert total.size > 0
+    assert main(["synth", str(FIG09), "-o", str(tmp_path / "b.dxf"), "--rrd", str(tmp_path / "logs/b.rrd"),
+                 "--view"]) == 0
+    assert (tmp_path / "logs/b.rrd").is_file() and not (tmp_path / "b.rrd").exists()
+    assert spawned and spawned[-1][-1] == str(tmp_path / "logs/b.rrd") and "127.0.0.1" in spawned[-1]
+    assert main(["synth", str(FIG09), "-o", str(tmp_path / "c.dxf"), "--no-rrd"]) == 0
+    assert not (tmp_path / "c.rrd").exists()
+
+
+def test_view_subcommand_opens_the_file_on_localhost(rrd: Path, spawned: list) -> None:
+    from splinesynth.cli import main
+
+    assert main(["view", str(rrd)]) == 0
+    (command,) = spawned
+    assert command[-1] == str(rrd) and command[command.index("--bind") + 1] == "127.0.0.1"
+    assert main(["view", str(rrd.with_name("missing.rrd"))]) == 2
