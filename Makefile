@@ -12,8 +12,9 @@ STAMP := $(VENV)/.installed
 IN ?= data/paper/fig09.dxf
 OUT ?= out/$(basename $(notdir $(IN))).dxf
 ARGS ?=
+RUN ?= out/fig09.rrd
 
-.PHONY: help setup synth test bench clean
+.PHONY: help setup synth view test bench clean
 
 help: ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  make %-8s %s\n", $$1, $$2}'
@@ -28,6 +29,9 @@ setup: $(STAMP) ## create .venv and install splinesynth with the dev extra
 
 synth: $(STAMP) ## synthesize a curve: make synth IN=part.dxf OUT=curve.dxf (default: data/paper/fig09.dxf)
 	$(BIN)/splinesynth synth $(IN) -o $(OUT) $(ARGS)
+
+view: $(STAMP) ## open a run log: make view RUN=out/fig09.rrd
+	$(BIN)/splinesynth view $(RUN)
 
 test: $(STAMP) ## run the test suite
 	$(BIN)/python -m pytest -q

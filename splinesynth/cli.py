@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .errors import InputError, SynthError
+from .io.viewer import add_view_parser
 
 EXIT_OK, EXIT_INPUT, EXIT_INTERRUPTED = 0, 2, 130
 
@@ -65,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_synth_parser(subparsers)
+    add_view_parser(subparsers)
     return parser
 
 
