@@ -143,3 +143,34 @@ def test_changed_input_is_not_copied(exporter_result, tmp_path):
     with pytest.raises(ss.ExportError, match="changed since it was read"):
         ss.write(exporter_result, tmp_path / "curve.dxf")
     assert list(tmp_path.glob("curve.dxf*")) == [] and list(tmp_path.glob(".curve.dxf*")) == []
+
+
+def test_cli_writes_all_four_formats(tmp_path, capsys):
+    """``splinesynth synth IN -o c.dxf -o c.json -o c.step -o c.png``: each file read back by its
+    own reader, all holding the same curve."""
+    gmsh = pytest.importorskip("gmsh")
+    from PIL import Image
+
+    from splinesynth.cli import main
+
+    source = Path(__file__).parents[2] / "data" / "paper" / "fig05.dxf"
+    outs = [tmp_path / "out" / f"c{ext}" for ext in (".dxf", ".json", ".step", ".png")]
+    assert main(["synth", str(source), *[a for o in outs for a in ("-o", str(o))], "--no-rrd"]) == 0
+    printed = capsys.readouterr().out
+    assert all(f"wrote {o}" in printed for o in outs)
+    curve = ss.read_curve(outs[1])  # schema-checked on reading
+    check_spline(read_back(outs[0]), curve)
+    gmsh.initialize(["", "-noenv"], readConfigFiles=False, interruptible=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.occ.importShapes(str(outs[2]), highestDimOnly=False)
+        gmsh.model.occ.synchronize()
+        assert sorted(gmsh.model.getEntities()) == [(0, 1), (0, 2), (1, 1)]
+        lo, hi = gmsh.model.getParametrizationBounds(1, 1)
+        xyz = np.array(gmsh.model.getValue(1, 1, np.linspace(lo[0], hi[0], 1000))).reshape(-1, 3)
+    finally:
+        gmsh.finalize()
+    size = np.ptp(curve.control_points, axis=0).max()
+    assert np.abs(xyz[:, :2] - curve.evaluate(np.linspace(lo[0], hi[0], 1000))).max() <= 1e-9 * size
+    with Image.open(outs[3]) as img:
+        assert img.format == "PNG" and "fig05.dxf" in img.text["Title"]
