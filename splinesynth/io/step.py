@@ -105,17 +105,17 @@ def encode(value: Any) -> str:
         return "$"
     if value is DERIVED:
         return "*"
-    if isinstance(value, (Ref, Enum, Typed, str, bool, list, tuple)):
-        if isinstance(value, Ref):
-            return str(value)
-        if isinstance(value, Enum):
-            return f".{value.name}."
-        if isinstance(value, Typed):
-            return f"{value.type}({encode(value.value)})"
-        if isinstance(value, str):
-            return string(value)
-        if isinstance(value, bool):
-            return encode(logical(value))
+    if isinstance(value, Ref):
+        return str(value)
+    if isinstance(value, Enum):
+        return f".{value.name}."
+    if isinstance(value, Typed):
+        return f"{value.type}({encode(value.value)})"
+    if isinstance(value, str):
+        return string(value)
+    if isinstance(value, bool):
+        return encode(logical(value))
+    if isinstance(value, (list, tuple)):
         return "(" + ",".join(encode(v) for v in value) + ")"
     if isinstance(value, (int, np.integer)):
         return str(int(value))

@@ -193,7 +193,10 @@ def curve_from_entity(item: dict[str, Any], where: str = "curve") -> BSplineCurv
     if problem is not None:
         raise InputError(f"{where}: {problem}")
     knots = np.repeat(np.asarray(item["knots"], dtype=float), item["knot_multiplicities"])
-    return BSplineCurve(np.asarray(points, dtype=float), degree + 1, knots)
+    try:
+        return BSplineCurve(np.asarray(points, dtype=float), degree + 1, knots)
+    except InputError as exc:  # valid STEP, but not a curve we model (e.g. unclamped knots)
+        raise InputError(f"{where}: {exc}") from None
 
 
 def read_curve(path: str | Path) -> BSplineCurve:

@@ -178,6 +178,10 @@ def test_read_curve_rejects_broken_files(plain_result, tmp_path):
     (tmp_path / "sum.json").write_text(json.dumps(doc))
     with pytest.raises(ss.InputError, match="sum.json: .*sum to 10"):
         ss.read_curve(tmp_path / "sum.json")
+    doc["items"][0]["knot_multiplicities"] = [3, 2, 1, 1, 4]  # valid STEP, but not clamped
+    (tmp_path / "open.json").write_text(json.dumps(doc))
+    with pytest.raises(ss.InputError, match="open.json: curve 'synth_curve': knot vector must be clamped"):
+        ss.read_curve(tmp_path / "open.json")
     del doc["items"][0]["degree"]
     (tmp_path / "schema.json").write_text(json.dumps(doc))
     with pytest.raises(ss.InputError, match=r"schema.json: \$.items\[0\]: 'degree' is a required"):
