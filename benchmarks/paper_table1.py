@@ -25,6 +25,7 @@ PAPER = report.ROOT / "data" / "paper"
 CASE_A = [453675415, 12345678, 87654321, 462383, 9725]
 CASE_B = [12345678, 29, 19483, 675391, 583]
 BOX_TOP = 16.0
+SINGLE_RUN = {"restarts": 1, "polish": False}  # the paper's single anneal, no polish
 
 
 def over_the_obstacle(result: ss.Result) -> bool:
@@ -35,7 +36,7 @@ def over_the_obstacle(result: ss.Result) -> bool:
 def table1() -> tuple[list[dict], str]:
     rows = []
     for case, name, seeds in (("A", "fig05", CASE_A), ("B", "fig06", CASE_B)):
-        problem = ss.load_problem(PAPER / f"{name}.dxf")
+        problem = ss.load_problem(PAPER / f"{name}.dxf", anneal=SINGLE_RUN)
         for seed in seeds:
             r = ss.synthesize(problem, seed=seed)
             rows.append(dict(case=case, seed=seed, points=r.curve.control_points[1:-1].round(2).tolist(),
@@ -64,7 +65,7 @@ def ablation(seeds: list[int]) -> tuple[dict, str]:
                       "(whole run) | median final cost | over the obstacle | median ms |",
                       "|---|---|---|---|---|---|---|"]
     for name in ("fig05", "fig06"):
-        base = ss.load_problem(PAPER / f"{name}.dxf")
+        base = ss.load_problem(PAPER / f"{name}.dxf", anneal=SINGLE_RUN)
         for schedule in ("hybrid", "geometric"):
             problem = replace(base, anneal=replace(base.anneal, schedule=schedule))
             results = [ss.synthesize(problem, seed=s) for s in seeds]

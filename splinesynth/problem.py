@@ -50,7 +50,8 @@ class AnnealSettings:
     """``[anneal]``: seed, cooling factor alpha, step limit eps_max (a length or ``"p%"`` of the
     chord), eps_floor (smallest step as a share of eps_max), outer_max loops, schedule
     (``"hybrid"`` or ``"geometric"``), melting acceptance target, and the stop rule (cost unchanged
-    to stop_rtol for stop_loops outer loops)."""
+    to stop_rtol for stop_loops outer loops); polish (a local search after the anneal that never
+    raises the cost) and restarts (independent anneals from derived seeds, the best kept)."""
 
     seed: int = 12345678
     alpha: float = 0.9
@@ -61,6 +62,8 @@ class AnnealSettings:
     acceptance: float = 0.8
     stop_loops: int = 3
     stop_rtol: float = 1e-6
+    polish: bool = True
+    restarts: int = 4
 
 
 SECTIONS: dict[str, type] = {"curve": CurveSettings, "cost": CostSettings, "anneal": AnnealSettings}
@@ -175,8 +178,12 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
             if v > 1:
                 raise InputError(f"{name} must be in (0, 1], got {v}")
             return v
-        if key in ("outer_max", "stop_loops"):
+        if key in ("outer_max", "stop_loops", "restarts"):
             return integer(value, 1)
+        if key == "polish":
+            if not isinstance(value, bool):
+                raise InputError(f"{name} must be true or false, got {value!r}")
+            return value
         if key == "schedule":
             if value not in SCHEDULES:
                 raise InputError(f"{name} must be one of {', '.join(SCHEDULES)}, got {value!r}")

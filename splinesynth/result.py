@@ -59,6 +59,8 @@ class Result:
     clearance_parameter : the curve parameter where it occurs (nan without obstacles);
     clearance_obstacle : index into problem.obstacles (-1 without obstacles);
     feasible : clearance >= the problem's tolerance.
+    trace : the outer loops of the winning anneal; anneal_cost : its best total before the polish;
+    restarts : (seed, best total) of every anneal run.
     """
 
     curve: BSplineCurve
@@ -71,6 +73,8 @@ class Result:
     seed: int
     trace: Trace
     problem: "Problem" = field(repr=False)
+    anneal_cost: float = float("nan")
+    restarts: tuple[tuple[int, float], ...] = ()
 
     @property
     def feasible(self) -> bool:

@@ -15,8 +15,8 @@ from numba import njit
 
 from .cost import curve_cost
 from .rng import uniform
-from .schedule import (SCHEDULE_HYBRID, STOP_OUTER_MAX, STOP_UNCHANGED, inner_length, rho,
-                       step_limit, unchanged)
+from .schedule import (SCHEDULE_HYBRID, STOP_FINAL_TEMPERATURE, STOP_OUTER_MAX, STOP_UNCHANGED,
+                       inner_length, rho, step_limit, unchanged)
 
 MELT_MAX_ROUNDS = 40
 MELT_HIGH = 0.95  # above this acceptance the system is over-melted: scale T0 down
@@ -43,7 +43,7 @@ def metropolis(delta: float, T: float, state: np.ndarray) -> bool:
     return uniform(state) < math.exp(-delta / T)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def anneal(P0, free, first, basis, vertices, normals, piece_start, obstacle_start, boxes, params,
            seed_state, alpha, eps_max, eps_floor, outer_max, schedule, target_acceptance,
            stop_loops, stop_rtol, trace_T, trace_eps, trace_acc, trace_evals, trace_cost,
@@ -155,5 +155,8 @@ def anneal(P0, free, first, basis, vertices, normals, piece_start, obstacle_star
         else:
             n_same = 0
         previous = C
+        if T <= Tf:  # the final temperature T_f = alpha^outer_max T0 (PAPER section 5)
+            stop_code = STOP_FINAL_TEMPERATURE
+            break
         T *= alpha
     return best_P, best_terms, evaluations, loops, stop_code, T0, acc_ratio, rounds

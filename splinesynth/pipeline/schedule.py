@@ -8,8 +8,8 @@ import math
 from numba import njit
 
 SCHEDULE_HYBRID, SCHEDULE_GEOMETRIC = 0, 1
-STOP_UNCHANGED, STOP_OUTER_MAX = 0, 1
-STOP_REASONS = ("unchanged", "outer_max")
+STOP_UNCHANGED, STOP_OUTER_MAX, STOP_FINAL_TEMPERATURE = 0, 1, 2
+STOP_REASONS = ("unchanged", "outer_max", "final_temperature")
 
 
 @njit(cache=True)

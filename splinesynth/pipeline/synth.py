@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -12,8 +14,13 @@ from ..problem import Problem
 from ..result import COST_TERMS, Result, Trace
 from .anneal import anneal
 from .cost import compact_basis
-from .rng import make_state
+from .polish import polish
+from .rng import MODULUS, MULTIPLIER, make_state
 from .schedule import SCHEDULE_GEOMETRIC, SCHEDULE_HYBRID, STOP_REASONS
+
+
+POLISH_MIN_STEP = 1e-9  # smallest polish step, as a share of the chord
+POLISH_MAX_EVALUATIONS = 20_000
 
 
 def cost_params(problem: Problem) -> np.ndarray:
@@ -40,29 +47,69 @@ def free_mask(n_control: int) -> np.ndarray:
     return free
 
 
-def run(problem: Problem, seed: int | None = None) -> Result:
-    """Synthesize the curve of ``problem``; bit-identical for the same problem and seed."""
+RESTART_STRIDE = 2**24  # draws between restart streams: far more than one anneal uses
+
+
+def restart_seeds(seed: int, count: int) -> list[int]:
+    """The seed itself, then its Park-Miller stream jumped ahead by RESTART_STRIDE draws per
+    restart (x_{n+m} = a^m x_n mod M), so the restarts' random streams never overlap and all are
+    determined by the one seed the user gives."""
+    make_state(seed)  # validates the seed
+    jump = pow(MULTIPLIER, RESTART_STRIDE, MODULUS)
+    seeds = [int(seed)]
+    while len(seeds) < count:
+        seeds.append(seeds[-1] * jump % MODULUS)
+    return seeds
+
+
+def _anneal(problem: Problem, k: dict, seed: int) -> dict:
+    """One anneal from the initial curve; the kernel releases the GIL, so restarts run in threads."""
     a = problem.anneal
-    seed = a.seed if seed is None else int(seed)
-    curve0 = problem.initial_curve
-    k = kernel_inputs(problem)
-    rows, shape = a.outer_max, curve0.control_points.shape
-    trace_arrays = (np.zeros(rows), np.zeros(rows), np.zeros(rows), np.zeros(rows, dtype=np.int64),
-                    np.zeros((rows, 5)), np.zeros(rows), np.zeros((rows,) + shape), np.zeros((rows,) + shape))
+    shape = problem.initial_curve.control_points.shape
+    rows = a.outer_max
+    arrays = (np.zeros(rows), np.zeros(rows), np.zeros(rows), np.zeros(rows, dtype=np.int64),
+              np.zeros((rows, 5)), np.zeros(rows), np.zeros((rows,) + shape), np.zeros((rows,) + shape))
     schedule = SCHEDULE_HYBRID if a.schedule == "hybrid" else SCHEDULE_GEOMETRIC
-    start = time.perf_counter()
     best_P, best_terms, evaluations, loops, stop, T0, melt_acc, melt_rounds = anneal(
-        np.ascontiguousarray(curve0.control_points, dtype=float), free_mask(curve0.n_control),
+        np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), k["free"],
         k["first"], k["basis"], k["vertices"], k["normals"], k["piece_start"], k["obstacle_start"],
         k["boxes"], k["params"], make_state(seed), a.alpha, float(a.eps_max), a.eps_floor,
-        a.outer_max, schedule, a.acceptance, a.stop_loops, a.stop_rtol, *trace_arrays)
+        a.outer_max, schedule, a.acceptance, a.stop_loops, a.stop_rtol, *arrays)
+    trace = Trace(*(arr[:loops] for arr in arrays), float(T0), float(melt_acc), int(melt_rounds),
+                  STOP_REASONS[stop])
+    return dict(P=best_P, terms=best_terms, evaluations=int(evaluations), trace=trace, seed=seed)
+
+
+def run(problem: Problem, seed: int | None = None) -> Result:
+    """Synthesize the curve of ``problem``: ``restarts`` anneals (in parallel threads), the best
+    one kept, then the local polish. Bit-identical for the same problem and seed."""
+    a = problem.anneal
+    seed = a.seed if seed is None else int(seed)
+    k = kernel_inputs(problem)
+    k["free"] = free_mask(problem.initial_curve.n_control)
+    seeds = restart_seeds(seed, a.restarts)
+    start = time.perf_counter()
+    if len(seeds) == 1:
+        runs = [_anneal(problem, k, seeds[0])]
+    else:
+        with ThreadPoolExecutor(max_workers=min(len(seeds), os.cpu_count() or 1)) as pool:
+            runs = list(pool.map(lambda s: _anneal(problem, k, s), seeds))
+    best = min(range(len(runs)), key=lambda i: (runs[i]["terms"][0], i))
+    P, terms = runs[best]["P"], runs[best]["terms"]
+    evaluations = sum(r["evaluations"] for r in runs)
+    if a.polish:
+        trace = runs[best]["trace"]
+        step = float(trace.step[-1]) if len(trace) else float(a.eps_max)
+        P, terms, n = polish(P, k["free"], k["first"], k["basis"], k["vertices"], k["normals"],
+                             k["piece_start"], k["obstacle_start"], k["boxes"], k["params"],
+                             step, POLISH_MIN_STEP * problem.chord, POLISH_MAX_EVALUATIONS)
+        evaluations += int(n)
     seconds = time.perf_counter() - start
-    T, eps, acc, evals, cost, best, P, best_Ps = (arr[:loops] for arr in trace_arrays)
-    trace = Trace(T, eps, acc, evals, cost, best, P, best_Ps, float(T0), float(melt_acc),
-                  int(melt_rounds), STOP_REASONS[stop])
-    curve = curve0.with_control_points(best_P)
+    curve = problem.initial_curve.with_control_points(P)
     clearance = sampled_clearance(curve, k["packed"])
-    return Result(curve=curve, cost=dict(zip(COST_TERMS, map(float, best_terms))),
+    return Result(curve=curve, cost=dict(zip(COST_TERMS, map(float, terms))),
                   clearance=clearance.distance, clearance_parameter=clearance.parameter,
-                  clearance_obstacle=clearance.obstacle, evaluations=int(evaluations),
-                  seconds=seconds, seed=seed, trace=trace, problem=problem)
+                  clearance_obstacle=clearance.obstacle, evaluations=evaluations,
+                  seconds=seconds, seed=seed, trace=runs[best]["trace"], problem=problem,
+                  anneal_cost=float(runs[best]["terms"][0]),
+                  restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs))

@@ -55,7 +55,7 @@ def test_fig05_has_two_minima_over_is_global():
 
 @pytest.mark.parametrize("case,seeds", [("fig05", CASE_A_SEEDS), ("fig06", CASE_B_SEEDS)])
 def test_table1_every_run_ends_over_the_obstacle(case, seeds):
-    problem = ss.load_problem(PAPER / f"{case}.dxf")
+    problem = ss.load_problem(PAPER / f"{case}.dxf", anneal={"restarts": 1, "polish": False})  # the paper's single runs
     costs = []
     for seed in seeds:
         result = ss.synthesize(problem, seed=seed)
@@ -64,10 +64,20 @@ def test_table1_every_run_ends_over_the_obstacle(case, seeds):
         assert np.all(above[:, 1] > BOX_TOP), (case, seed)
         assert result.cost["obstacle"] == 0.0
         costs.append(result.cost["total"])
-    assert max(costs) <= 1.06 * min(costs)
+    assert max(costs) <= 1.12 * min(costs)  # the paper's own Table 1 spreads 2.64-2.95, 11.7%
 
 
 def test_fig14_keeps_the_repeated_knot():
     result = ss.synthesize(ss.load_problem(PAPER / "fig14.dxf"))
     assert result.curve.knots.tolist() == [0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 2]
     assert np.allclose(result.curve.evaluate(1.0), result.curve.control_points[3])
+
+
+def test_fig09_and_fig11_reach_nearly_identical_solutions():
+    """The paper: from the chord and from a perturbed start, nearly identical curves (with the
+    default restarts)."""
+    a = ss.synthesize(ss.load_problem(PAPER / "fig09.dxf"))
+    b = ss.synthesize(ss.load_problem(PAPER / "fig11.dxf"))
+    assert abs(a.cost["total"] - b.cost["total"]) <= 0.03 * a.cost["total"]
+    u = a.curve.sample_parameters(200)
+    assert np.abs(a.curve.evaluate(u) - b.curve.evaluate(u)).max() < 1.0

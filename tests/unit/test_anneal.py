@@ -77,6 +77,8 @@ def reference_anneal(problem, seed):
                     T = T * CQ / C
                 P, C = Q, CQ
         rows.append((T, eps, C))
+        if T <= Tf:
+            break
         T *= a.alpha
     return T0, np.array(rows), P
 
@@ -87,7 +89,7 @@ def box_problem():
     return make_problem([box], [[2, 13], [22, 19]], {
         "curve": {"order": 4, "knots": "bezier", "control_points": 4},
         "cost": {"tolerance": 1.0, "inside": "constant"},
-        "anneal": {"eps_max": 1.0, "outer_max": 4, "stop_rtol": 0.0}})
+        "anneal": {"eps_max": 1.0, "outer_max": 4, "stop_rtol": 0.0, "polish": False, "restarts": 1}})
 
 
 @pytest.mark.parametrize("schedule", ["hybrid", "geometric"])
@@ -96,11 +98,13 @@ def test_kernel_follows_the_readable_reference(box_problem, schedule):
     result = synthesize(problem, seed=87654321)
     T0, rows, P = reference_anneal(problem, 87654321)
     trace = result.trace
+    assert len(trace) == len(rows)
     assert trace.melt_temperature == pytest.approx(T0, rel=1e-9)
     assert np.allclose(trace.temperature, rows[:, 0], rtol=1e-9)
     assert np.allclose(trace.step, rows[:, 1], rtol=1e-12)
     assert np.allclose(trace.term("total"), rows[:, 2], rtol=1e-9)
     assert np.allclose(trace.control_points[-1], P, rtol=1e-12)
+    assert np.array_equal(result.curve.control_points, trace.best_control_points[-1])
 
 
 def test_same_seed_is_bit_identical_and_seeds_differ(box_problem):
@@ -131,16 +135,41 @@ def test_geometric_schedule_keeps_T_fixed_inside_the_loop(box_problem):
 
 
 def test_trace_is_consistent(box_problem):
-    problem = replace(box_problem, anneal=replace(box_problem.anneal, outer_max=80, stop_rtol=1e-6))
+    problem = replace(box_problem, anneal=replace(box_problem.anneal, outer_max=80, stop_rtol=1e-6, polish=True))
     result = synthesize(problem, seed=12345678)
     t = result.trace
-    assert len(t) <= 80 and t.stop_reason in ("unchanged", "outer_max")
-    assert np.all(np.diff(t.evaluations) > 0) and t.evaluations[-1] == result.evaluations
+    assert len(t) <= 80 and t.stop_reason in ("unchanged", "outer_max", "final_temperature")
+    assert np.all(np.diff(t.evaluations) > 0) and t.evaluations[-1] < result.evaluations
     assert np.all(np.diff(t.best_cost) <= 0)
-    assert result.cost["total"] == t.best_cost[-1]
+    assert result.anneal_cost == t.best_cost[-1]
+    assert result.cost["total"] <= result.anneal_cost  # the polish never makes it worse
     assert np.allclose(t.cost[:, 0], t.cost[:, 1:].sum(axis=1))
-    assert np.array_equal(t.best_control_points[-1], result.curve.control_points)
+    unpolished = synthesize(replace(problem, anneal=replace(problem.anneal, polish=False)), seed=12345678)
+    assert np.array_equal(unpolished.trace.best_control_points[-1], unpolished.curve.control_points)
+    assert unpolished.cost["total"] == result.anneal_cost
+    assert unpolished.evaluations == unpolished.trace.evaluations[-1]
     assert np.all((t.acceptance >= 0) & (t.acceptance <= 1))
     # fixed ends never move
     assert np.all(t.control_points[:, 0] == problem.initial_curve.control_points[0])
     assert np.all(t.control_points[:, -1] == problem.initial_curve.control_points[-1])
+
+
+def test_polish_never_raises_the_cost_and_helps(box_problem):
+    problem = replace(box_problem, anneal=replace(box_problem.anneal, outer_max=100, stop_rtol=1e-6, polish=True))
+    for seed in (1, 2, 3):
+        polished = synthesize(problem, seed=seed)
+        raw = synthesize(replace(problem, anneal=replace(problem.anneal, polish=False)), seed=seed)
+        assert polished.cost["total"] <= raw.cost["total"]
+        assert polished.anneal_cost == raw.cost["total"]
+        assert polished.evaluations > raw.evaluations
+
+
+def test_restarts_are_deterministic_and_keep_the_best(box_problem):
+    problem = replace(box_problem, anneal=replace(box_problem.anneal, outer_max=60, restarts=3, polish=False))
+    a, b = synthesize(problem, seed=5), synthesize(problem, seed=5)
+    assert np.array_equal(a.curve.control_points, b.curve.control_points)
+    assert len(a.restarts) == 3 and a.restarts[0][0] == 5
+    assert a.cost["total"] == min(cost for _, cost in a.restarts)
+    single = synthesize(replace(problem, anneal=replace(problem.anneal, restarts=1)), seed=5)
+    assert single.cost["total"] == a.restarts[0][1]
+    assert a.evaluations > single.evaluations
