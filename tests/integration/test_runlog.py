@@ -275,7 +275,10 @@ def test_a_real_synthesis_logs_its_whole_trace(tmp_path: Path) -> None:
     _, final = read_strips(rrd, "/world/result/curve")
     want = result.curve.evaluate(result.curve.sample_parameters(CURVE_SAMPLES)).astype(np.float32)
     np.testing.assert_array_equal(final[0], want)
-    np.testing.assert_allclose(best[-1], want, rtol=1e-6, atol=1e-5)
+    # the trace's best is the anneal's; the result adds the polish (and picks among restarts)
+    annealed = result.curve.with_control_points(result.trace.best_control_points[-1])
+    want_best = annealed.evaluate(annealed.sample_parameters(CURVE_SAMPLES)).astype(np.float32)
+    np.testing.assert_allclose(best[-1], want_best, rtol=1e-6, atol=1e-5)
 
 
 # --- the CLI: synth writes a log beside its output, view opens one (never spawned here) ---------
