@@ -13,8 +13,10 @@ IN ?= data/paper/fig09.dxf
 OUT ?= out/$(basename $(notdir $(IN))).dxf
 ARGS ?=
 RUN ?= out/fig09.rrd
+DIR ?= data/designs
+BATCH_OUT ?= out/batch
 
-.PHONY: help setup synth view test bench clean
+.PHONY: help setup synth view batch test bench clean
 
 help: ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  make %-8s %s\n", $$1, $$2}'
@@ -33,11 +35,16 @@ synth: $(STAMP) ## synthesize a curve: make synth IN=part.dxf OUT=curve.dxf (def
 view: $(STAMP) ## open a run log: make view RUN=out/fig09.rrd
 	$(BIN)/splinesynth view $(RUN)
 
+# OUT given on the command line (or in the environment) names the batch's folder; synth's default does not
+batch: $(STAMP) ## synthesize a folder of designs: make batch DIR=designs OUT=results (default: data/designs, out/batch)
+	$(BIN)/splinesynth batch $(DIR) -o $(if $(filter file,$(origin OUT)),$(BATCH_OUT),$(OUT)) $(ARGS)
+
 test: $(STAMP) ## run the test suite
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP) ## run the benchmarks and print their tables
 	$(BIN)/python benchmarks/paper_table1.py
+	$(BIN)/python benchmarks/runlog_overhead.py
 
 clean: ## remove the virtual environment, outputs and caches
 	rm -rf $(VENV) out .pytest_cache .hypothesis build *.egg-info

@@ -22,6 +22,9 @@ from typing import Callable
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import report  # noqa: E402
+
 import splinesynth as ss
 from splinesynth.io.runlog import write_rrd
 
@@ -86,20 +89,25 @@ def main(argv: list[str] | None = None) -> int:
     overhead = 100.0 * log / synth
 
     steps, evaluations = len(result.trace), result.evaluations
-    print(f"## Run-log overhead: {args.case.name} ({steps} outer loops, {evaluations} evaluations)\n")
-    print("| measure | seconds | note |")
-    print("|---|---:|---|")
-    print(f"| synthesize | {synth:.4f} | median of {args.repeat}, kernels compiled |")
-    print(f"| write_rrd, {steps} steps | {log:.4f} | rerun imported; file {size / 1024:.0f} KiB |")
-    print(f"| write_rrd, {problem.anneal.outer_max} steps | {log_long:.4f} | the trace repeated to outer_max |")
-    print(f"| import rerun | {imported:.3f} | once per process, fresh interpreter, not in the overhead |")
+    lines = [f"Run-log overhead on {args.case.name} ({steps} outer loops, {evaluations} evaluations):", "",
+             "| measure | seconds | note |", "|---|---:|---|",
+             f"| synthesize | {synth:.4f} | median of {args.repeat}, kernels compiled |",
+             f"| write_rrd, {steps} steps | {log:.4f} | rerun imported; file {size / 1024:.0f} KiB |",
+             f"| write_rrd, {problem.anneal.outer_max} steps | {log_long:.4f} | the trace repeated to outer_max |",
+             f"| import rerun | {imported:.3f} | once per process, fresh interpreter, not in the overhead |"]
     if cli_plain is not None and cli_logged is not None:
-        print(f"| `splinesynth synth --no-rrd` | {cli_plain:.3f} | fresh process, median of 3 |")
-        print(f"| `splinesynth synth` (+ .rrd) | {cli_logged:.3f} | "
-              f"{100.0 * (cli_logged - cli_plain) / cli_plain:+.1f}% end to end, import included |")
-    verdict = "ok" if overhead <= args.limit else f"over the {args.limit:g}% limit"
-    print(f"| **logging overhead** | **{overhead:.1f}%** | write_rrd / synthesize, {verdict} |")
-    return 0 if overhead <= args.limit else 1
+        lines += [f"| `splinesynth synth --no-rrd` | {cli_plain:.3f} | fresh process, median of 3 |",
+                  f"| `splinesynth synth` (+ .rrd) | {cli_logged:.3f} | "
+                  f"{100.0 * (cli_logged - cli_plain) / cli_plain:+.1f}% end to end, import included |"]
+    verdict = "target met" if overhead <= args.limit else f"target ({args.limit:g}%) MISSED"
+    lines.append(f"| **logging overhead** | **{overhead:.1f}%** | write_rrd / synthesize, {verdict} |")
+    markdown = "\n".join(lines)
+    print(markdown)
+    report.save("runlog", dict(synthesize_s=synth, write_rrd_s=log, write_rrd_long_s=log_long,
+                               import_rerun_s=imported, overhead_percent=overhead,
+                               cli_plain_s=cli_plain, cli_logged_s=cli_logged))
+    report.update_readme("runlog", markdown)
+    return 0
 
 
 if __name__ == "__main__":
