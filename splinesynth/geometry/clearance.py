@@ -1,26 +1,50 @@
 """Clearance of a curve: the minimum signed distance from the curve to every obstacle, where it
-occurs and to which obstacle. This version measures a dense sampling of the curve."""
+occurs and to which obstacle.
+
+Two measurements. :func:`sampled_clearance` looks at a dense sampling of the curve (fast, but blind
+between samples). :func:`certified_clearance` is exact for the continuous curve: the spline is cut
+into Bezier segments by knot insertion, then a branch-and-bound over de Casteljau halves bounds
+each sub-curve against each convex piece from below (convex-hull property) and from above (points
+on the curve) until the bounds meet within the requested accuracy.
+
+The lower bound (proved in :func:`certified_clearance`'s docstring) rests on one inequality: for a
+convex piece C with support function ``h(n) = max_{v in C} n.v`` and any unit vector n,
+``sd_C(x) >= n.x - h(n)`` for every point x, inside or outside C.
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from ..errors import InputError
 from .bspline import BSplineCurve
-from .distance import signed_distances
+from .distance import convex_signed_distance, signed_distances
 from .obstacles import PackedObstacles
 
 DENSE_SAMPLES = 4001
+RELATIVE_ACCURACY = 1e-9   # default accuracy of certified_clearance, times the scene diagonal
+MAX_DEPTH = 60             # bisections of one Bezier segment: 2**-60 of a span is below rounding
+SEED_SAMPLES = 9           # points per segment that seed the upper bound before the search
 
 
 @dataclass(frozen=True)
 class Clearance:
-    """distance (negative: inside), the curve parameter and the obstacle index (-1: none)."""
+    """distance (negative: inside), the curve parameter and the obstacle index (-1: none).
+
+    ``upper_bound`` is the signed distance of the curve point at ``parameter``, so the true
+    minimum lies in ``[distance, upper_bound]`` when the clearance is certified (there ``distance``
+    is a proven lower bound); a sampled clearance has ``upper_bound == distance``, and its
+    ``distance`` may be above the true minimum.
+    """
 
     distance: float
     parameter: float
     obstacle: int
+    upper_bound: float = float("nan")
 
 
 def sampled_clearance(curve: BSplineCurve, packed: PackedObstacles,
@@ -33,4 +57,415 @@ def sampled_clearance(curve: BSplineCurve, packed: PackedObstacles,
     per_piece = signed_distances(points, packed.vertices, packed.normals, packed.piece_start)
     piece_owner = np.repeat(np.arange(packed.n_obstacles), np.diff(packed.obstacle_start))
     k, j = np.unravel_index(int(np.argmin(per_piece)), per_piece.shape)
-    return Clearance(float(per_piece[k, j]), float(u[k]), int(piece_owner[j]))
+    d = float(per_piece[k, j])
+    return Clearance(d, float(u[k]), int(piece_owner[j]), d)
+
+
+# --------------------------------------------------------------------------- Bezier extraction
+
+@njit(cache=True)
+def insert_knot(knots: np.ndarray, control: np.ndarray, degree: int,
+                u: float) -> tuple[np.ndarray, np.ndarray]:
+    """Boehm's algorithm: the same curve with ``u`` inserted once into the knot vector.
+
+    knots : (m,) clamped; control : (n+1, dim); knots[degree] <= u < knots[-1].
+    Returns (m+1,) knots and (n+2, dim) control points (The NURBS Book, eq. 5.15): with s the span
+    of u, points up to s-degree are kept, points s-degree+1..s become convex combinations
+    ``(1-a) P[i-1] + a P[i]`` with ``a = (u - t_i) / (t_{i+degree} - t_i)``, the rest shift by one.
+    """
+    n = control.shape[0]
+    dim = control.shape[1]
+    s = np.searchsorted(knots, u, side="right") - 1
+    new_knots = np.empty(knots.size + 1)
+    new_knots[:s + 1] = knots[:s + 1]
+    new_knots[s + 1] = u
+    new_knots[s + 2:] = knots[s + 1:]
+    new_control = np.empty((n + 1, dim))
+    for i in range(s - degree + 1):
+        new_control[i] = control[i]
+    for i in range(s - degree + 1, s + 1):
+        a = (u - knots[i]) / (knots[i + degree] - knots[i])
+        for c in range(dim):
+            new_control[i, c] = (1.0 - a) * control[i - 1, c] + a * control[i, c]
+    for i in range(s + 1, n + 1):
+        new_control[i] = control[i - 1]
+    return new_knots, new_control
+
+
+@njit(cache=True)
+def _bezier_extract(knots: np.ndarray, control: np.ndarray,
+                    degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Raise every interior knot to multiplicity ``degree`` by repeated Boehm insertion; then the
+    control points hold one Bezier segment per nonempty knot interval, sharing end points."""
+    order = degree + 1
+    t = knots.copy()
+    p = control.copy()
+    n_segments = 1
+    i = order
+    stop = knots.size - order
+    while i < stop:
+        u = knots[i]
+        m = 1
+        while i + m < stop and knots[i + m] == u:
+            m += 1
+        for _ in range(degree - m):
+            t, p = insert_knot(t, p, degree, u)
+        n_segments += 1
+        i += m
+    segments = np.empty((n_segments, order, control.shape[1]))
+    lo = np.empty(n_segments)
+    hi = np.empty(n_segments)
+    for j in range(n_segments):
+        segments[j] = p[j * degree:j * degree + order]
+        lo[j] = t[j * degree + degree]
+        hi[j] = t[j * degree + order]
+    return segments, lo, hi
+
+
+def bezier_segments(curve: BSplineCurve) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The curve as Bezier segments, one per nonempty knot span.
+
+    Returns ``segments : (S, order, dim)`` control points and ``lo, hi : (S,)``: segment j is the
+    curve on ``[lo[j], hi[j]]``, with local parameter ``t = (u - lo[j]) / (hi[j] - lo[j])``.
+    """
+    return _bezier_extract(np.array(curve.knots, dtype=float),
+                           np.array(curve.control_points, dtype=float), curve.degree)
+
+
+# --------------------------------------------------------------------------- bounds per piece
+
+@njit(cache=True)
+def _piece_tables(vertices: np.ndarray, normals: np.ndarray,
+                  piece_start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per edge i the support value ``max_v n_i.v`` over its piece's vertices (equal to n_i.v_i for
+    a convex piece; the max keeps the bound sound should rounding make a piece slightly
+    nonconvex), and per piece its exact bounding box (xmin, ymin, xmax, ymax)."""
+    n_pieces = piece_start.size - 1
+    support = np.empty(vertices.shape[0])
+    boxes = np.empty((n_pieces, 4))
+    for j in range(n_pieces):
+        s0, s1 = piece_start[j], piece_start[j + 1]
+        boxes[j, 0] = boxes[j, 1] = math.inf
+        boxes[j, 2] = boxes[j, 3] = -math.inf
+        for i in range(s0, s1):
+            boxes[j, 0] = min(boxes[j, 0], vertices[i, 0])
+            boxes[j, 1] = min(boxes[j, 1], vertices[i, 1])
+            boxes[j, 2] = max(boxes[j, 2], vertices[i, 0])
+            boxes[j, 3] = max(boxes[j, 3], vertices[i, 1])
+            h = -math.inf
+            for v in range(s0, s1):
+                h = max(h, normals[i, 0] * vertices[v, 0] + normals[i, 1] * vertices[v, 1])
+            support[i] = h
+    return support, boxes
+
+
+@njit(cache=True)
+def _away_direction(px: float, py: float, vertices: np.ndarray, normals: np.ndarray,
+                    s0: int, s1: int) -> tuple[bool, float, float]:
+    """Unit vector from the nearest point of the convex piece to (px, py); False when inside."""
+    max_offset = -math.inf
+    best = math.inf
+    bx = by = 0.0
+    for i in range(s0, s1):
+        vx, vy = vertices[i, 0], vertices[i, 1]
+        dx, dy = px - vx, py - vy
+        offset = normals[i, 0] * dx + normals[i, 1] * dy
+        max_offset = max(max_offset, offset)
+        if offset > 0.0:
+            j = i + 1 if i + 1 < s1 else s0
+            ex, ey = vertices[j, 0] - vx, vertices[j, 1] - vy
+            along = min(max((dx * ex + dy * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+            qx, qy = dx - along * ex, dy - along * ey
+            d2 = qx * qx + qy * qy
+            if d2 < best:
+                best, bx, by = d2, qx, qy
+    if max_offset <= 0.0 or best == 0.0:
+        return False, 0.0, 0.0
+    r = math.sqrt(best)
+    return True, bx / r, by / r
+
+
+@njit(cache=True)
+def _support_gap(control: np.ndarray, nx: float, ny: float, h: float) -> float:
+    """``min_k n.Q_k - h``: below ``n.x - h(n)`` for every x in the control points' hull."""
+    m = math.inf
+    for r in range(control.shape[0]):
+        m = min(m, nx * control[r, 0] + ny * control[r, 1])
+    return m - h
+
+
+@njit(cache=True)
+def _piece_lower_bound(control: np.ndarray, vertices: np.ndarray, normals: np.ndarray,
+                       support: np.ndarray, s0: int, s1: int) -> float:
+    """Lower bound of the signed distance to the piece over the hull of ``control``: the best
+    separating-axis gap over the piece's edge normals and the direction from the piece's nearest
+    point to the control points' centroid (the bound is valid for any direction; these are the
+    ones that make it tight as the sub-curve shrinks)."""
+    best = -math.inf
+    for i in range(s0, s1):
+        best = max(best, _support_gap(control, normals[i, 0], normals[i, 1], support[i]))
+    k = control.shape[0]
+    cx = cy = 0.0
+    for r in range(k):
+        cx += control[r, 0]
+        cy += control[r, 1]
+    outside, dx, dy = _away_direction(cx / k, cy / k, vertices, normals, s0, s1)
+    if outside:
+        h = -math.inf
+        for v in range(s0, s1):
+            h = max(h, dx * vertices[v, 0] + dy * vertices[v, 1])
+        best = max(best, _support_gap(control, dx, dy, h))
+    return best
+
+
+@njit(cache=True)
+def _box_gap(control: np.ndarray, box: np.ndarray) -> float:
+    """Distance between the control points' bounding box and a piece's box, 0 if they overlap.
+    When positive the sub-curve is outside the piece and the gap bounds its distance from below;
+    0 says nothing (a signed distance can be negative)."""
+    xmin = ymin = math.inf
+    xmax = ymax = -math.inf
+    for r in range(control.shape[0]):
+        xmin, xmax = min(xmin, control[r, 0]), max(xmax, control[r, 0])
+        ymin, ymax = min(ymin, control[r, 1]), max(ymax, control[r, 1])
+    gx = max(box[0] - xmax, xmin - box[2], 0.0)
+    gy = max(box[1] - ymax, ymin - box[3], 0.0)
+    return math.sqrt(gx * gx + gy * gy)
+
+
+@njit(cache=True)
+def _filter_pieces(control: np.ndarray, parent: np.ndarray, n_parent: int, out: np.ndarray,
+                   vertices: np.ndarray, normals: np.ndarray, support: np.ndarray,
+                   piece_start: np.ndarray, boxes: np.ndarray, threshold: float,
+                   lower: float) -> tuple[int, float, float]:
+    """Bound the sub-curve ``control`` against the pieces ``parent[:n_parent]``; write the pieces
+    whose lower bound is below ``threshold`` (best upper bound minus accuracy) into ``out``.
+    Returns (kept count, min lower bound of the kept, min of ``lower`` and the dropped bounds)."""
+    kept = 0
+    node_lb = math.inf
+    for q in range(n_parent):
+        j = parent[q]
+        gap = _box_gap(control, boxes[j])  # > 0: the sub-curve is outside, sd >= gap
+        lb = gap
+        if gap == 0.0 or gap < threshold:
+            lb = _piece_lower_bound(control, vertices, normals, support,
+                                    piece_start[j], piece_start[j + 1])
+            if gap > 0.0:
+                lb = max(lb, gap)
+        if lb < threshold:
+            out[kept] = j
+            kept += 1
+            node_lb = min(node_lb, lb)
+        else:
+            lower = min(lower, lb)
+    return kept, node_lb, lower
+
+
+# --------------------------------------------------------------------------- curve points
+
+@njit(cache=True)
+def _split_half(control: np.ndarray, left: np.ndarray, right: np.ndarray) -> None:
+    """de Casteljau at t = 1/2: the two halves' control points (left[-1] == right[0] is on the curve)."""
+    k = control.shape[0]
+    work = control.copy()
+    for level in range(k):
+        left[level] = work[0]
+        right[k - 1 - level] = work[k - 1 - level]
+        for r in range(k - 1 - level):
+            work[r] = 0.5 * (work[r] + work[r + 1])
+
+
+@njit(cache=True)
+def _bezier_point(control: np.ndarray, t: float) -> tuple[float, float]:
+    """de Casteljau evaluation of a planar Bezier segment at local parameter t."""
+    work = control.copy()
+    k = control.shape[0]
+    for level in range(1, k):
+        for r in range(k - level):
+            work[r] = (1.0 - t) * work[r] + t * work[r + 1]
+    return work[0, 0], work[0, 1]
+
+
+@njit(cache=True)
+def _nearest_piece(px: float, py: float, vertices: np.ndarray, normals: np.ndarray,
+                   piece_start: np.ndarray, pieces: np.ndarray, n: int) -> tuple[float, int]:
+    """Min signed distance of a point over ``pieces[:n]`` and the piece attaining it."""
+    best, arg = math.inf, -1
+    for q in range(n):
+        j = pieces[q]
+        d = convex_signed_distance(px, py, vertices, normals, piece_start[j], piece_start[j + 1])
+        if d < best:
+            best, arg = d, j
+    return best, arg
+
+
+# --------------------------------------------------------------------------- branch and bound
+
+@njit(cache=True)
+def _certify(segments: np.ndarray, lo: np.ndarray, hi: np.ndarray, vertices: np.ndarray,
+             normals: np.ndarray, piece_start: np.ndarray, accuracy: float,
+             max_depth: int) -> tuple[float, float, int, float, int]:
+    """Branch and bound over the Bezier segments; returns (lower bound, parameter, piece, signed
+    distance at that parameter, number of sub-curves split)."""
+    n_seg, k = segments.shape[0], segments.shape[1]
+    n_pieces = piece_start.size - 1
+    support, boxes = _piece_tables(vertices, normals, piece_start)
+    everything = np.arange(n_pieces)
+
+    # seed the upper bound with a few points of every segment
+    ub, ub_u, ub_x, ub_y = math.inf, math.nan, 0.0, 0.0
+    for s in range(n_seg):
+        for i in range(SEED_SAMPLES):
+            t = i / (SEED_SAMPLES - 1)
+            x, y = _bezier_point(segments[s], t)  # exact control points at t = 0 and 1
+            d, _ = _nearest_piece(x, y, vertices, normals, piece_start, everything, n_pieces)
+            if d < ub:
+                ub, ub_u, ub_x, ub_y = d, lo[s] + t * (hi[s] - lo[s]), x, y
+
+    cap = n_seg + 2 * (max_depth + 2)
+    st_ctrl = np.empty((cap, k, 2))
+    st_a = np.empty(cap)
+    st_b = np.empty(cap)
+    st_lb = np.empty(cap)
+    st_depth = np.empty(cap, dtype=np.int64)
+    st_list = np.empty(cap, dtype=np.int64)
+    st_len = np.empty(cap, dtype=np.int64)
+    buffer = np.empty(cap * max(n_pieces, 1), dtype=np.int64)
+    parent = np.empty(max(n_pieces, 1), dtype=np.int64)
+    kept_l = np.empty_like(parent)
+    kept_r = np.empty_like(parent)
+    left = np.empty((k, 2))
+    right = np.empty((k, 2))
+    lower = math.inf
+    top = 0
+    buf_top = 0
+
+    for s in range(n_seg - 1, -1, -1):
+        n_kept, node_lb, lower = _filter_pieces(segments[s], everything, n_pieces, kept_l, vertices,
+                                                normals, support, piece_start, boxes,
+                                                ub - accuracy, lower)
+        if n_kept:
+            st_ctrl[top] = segments[s]
+            st_a[top], st_b[top], st_lb[top], st_depth[top] = lo[s], hi[s], node_lb, 0
+            st_list[top], st_len[top] = buf_top, n_kept
+            buffer[buf_top:buf_top + n_kept] = kept_l[:n_kept]
+            buf_top += n_kept
+            top += 1
+
+    splits = 0
+    while top > 0:
+        top -= 1
+        start, n_active = st_list[top], st_len[top]
+        buf_top = start
+        if st_lb[top] >= ub - accuracy or st_depth[top] >= max_depth:
+            lower = min(lower, st_lb[top])
+            continue
+        parent[:n_active] = buffer[start:start + n_active]
+        splits += 1
+        _split_half(st_ctrl[top], left, right)
+        a, b, depth = st_a[top], st_b[top], st_depth[top] + 1
+        mid = 0.5 * (a + b)
+        d, _ = _nearest_piece(left[k - 1, 0], left[k - 1, 1], vertices, normals, piece_start,
+                              parent, n_active)
+        if d < ub:
+            ub, ub_u, ub_x, ub_y = d, mid, left[k - 1, 0], left[k - 1, 1]
+        threshold = ub - accuracy
+        n_l, lb_l, lower = _filter_pieces(left, parent, n_active, kept_l, vertices, normals,
+                                          support, piece_start, boxes, threshold, lower)
+        n_r, lb_r, lower = _filter_pieces(right, parent, n_active, kept_r, vertices, normals,
+                                          support, piece_start, boxes, threshold, lower)
+        # push the child with the larger bound first so the more promising one is searched next
+        for side in range(2):
+            push_left = (side == 0) == (lb_l > lb_r)
+            n_c = n_l if push_left else n_r
+            if n_c == 0:
+                continue
+            st_ctrl[top] = left if push_left else right
+            st_a[top] = a if push_left else mid
+            st_b[top] = mid if push_left else b
+            st_lb[top] = lb_l if push_left else lb_r
+            st_depth[top] = depth
+            st_list[top], st_len[top] = buf_top, n_c
+            buffer[buf_top:buf_top + n_c] = kept_l[:n_c] if push_left else kept_r[:n_c]
+            buf_top += n_c
+            top += 1
+
+    # the point found is measured against every piece (the search only kept the relevant ones)
+    d, piece = _nearest_piece(ub_x, ub_y, vertices, normals, piece_start, everything, n_pieces)
+    return min(lower, d), ub_u, piece, d, splits
+
+
+def scene_size(curve: BSplineCurve, packed: PackedObstacles) -> float:
+    """Diagonal of the bounding box of the curve's control points and every obstacle vertex."""
+    points = np.concatenate([np.asarray(curve.control_points)[:, :2], packed.vertices])
+    return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+
+
+def certified_clearance(curve: BSplineCurve, packed: PackedObstacles,
+                        accuracy: float | None = None) -> Clearance:
+    """Exact minimum signed distance of the continuous planar curve to the obstacles.
+
+    The signed distance of a point to an obstacle is the minimum over its convex pieces of the
+    convex signed distance ``sd_C`` (negative inside), as in ``geometry/distance.py``.
+
+    Method. Knot insertion (Boehm) turns every nonempty knot span into a Bezier segment. A
+    depth-first branch and bound then halves segments by de Casteljau. For a sub-curve with control
+    points ``Q_0..Q_d`` and a piece C it keeps
+
+    * an upper bound: ``sd_C`` at points of the curve (segment ends, split points, seeds);
+    * a lower bound: ``max over n in N of (min_k n.Q_k - h_C(n))``, where ``h_C(n) = max_{v in C} n.v``
+      is C's support function and N holds the unit outward edge normals of C plus the unit vector
+      from C's nearest point to the centroid of the Q_k (when that centroid is outside C); the
+      distance between the bounding boxes of the Q_k and of C also bounds it from below.
+
+    Proof of the lower bound. For any unit n and any point x, ``sd_C(x) >= n.x - h_C(n)``:
+    outside C, with c the nearest point of C, ``sd_C(x) = |x - c| >= n.(x - c) >= n.x - h_C(n)``;
+    inside, the disc of radius ``r = -sd_C(x)`` about x lies in C, so ``h_C(n) >= n.x + r``.
+    The sub-curve lies in the convex hull of its control points (Bernstein weights are a partition
+    of unity and nonnegative), where ``n.x >= min_k n.Q_k``. Both steps hold for every n, so the
+    bound holds for the whole sub-curve. With the edge normals it is ``max_i min_k`` of the
+    control points' offsets from the edge lines (the inside case); with the nearest-point direction
+    it is the separating-axis gap (the outside case). As a sub-curve shrinks its control points
+    approach its chord within O(h^2) and the chosen direction approaches the optimal one within
+    O(h), so the gap to the true minimum closes like h^2 at a smooth minimum (like h where two
+    edges of a piece are active at once, a V-shaped minimum, which bisection still resolves).
+
+    Pruning. A (sub-curve, piece) pair is dropped once its lower bound reaches ``best upper bound -
+    accuracy``; the search ends when nothing is left. The minimum over all dropped bounds is a
+    proven lower bound of the true clearance and is what ``distance`` returns, so a certified
+    ``distance >= t`` proves the whole curve keeps the clearance t; it is at least
+    ``upper_bound - accuracy``. Segments are halved at most ``MAX_DEPTH`` times; a sub-curve still
+    open there (only when ``accuracy`` is below rounding) widens the interval honestly instead.
+
+    Parameters
+    ----------
+    curve : planar BSplineCurve of any order 2..10 (repeated knots and C0 spans allowed).
+    packed : the obstacles' convex pieces; obstacle i owns pieces
+        ``packed.obstacle_start[i]:packed.obstacle_start[i+1]``. The tolerance-grown
+        ``packed.boxes`` are not used: exact piece boxes are computed here, a cull valid at any
+        distance rather than only at distances below the tolerance.
+    accuracy : absolute accuracy; default 1e-9 times the scene size (the diagonal of the bounding
+        box of the control points and all obstacle vertices).
+
+    Returns
+    -------
+    Clearance: ``distance <= true minimum <= upper_bound`` (up to rounding, ~1e-16 of the scene)
+    with ``upper_bound - distance <= accuracy``; ``upper_bound`` is the signed distance of the curve
+    point at ``parameter``, where the minimum occurs, and ``obstacle`` the index of the obstacle
+    nearest there.
+    """
+    if curve.dim != 2:
+        raise InputError(f"certified clearance is planar: the curve has dimension {curve.dim}")
+    if packed.n_obstacles == 0 or packed.piece_start[-1] == 0:
+        return Clearance(float("inf"), float("nan"), -1, float("inf"))
+    if accuracy is None:
+        accuracy = RELATIVE_ACCURACY * scene_size(curve, packed)
+    if not (math.isfinite(accuracy) and accuracy > 0.0):
+        raise InputError(f"accuracy must be a positive finite number, got {accuracy}")
+    segments, lo, hi = bezier_segments(curve)
+    lower, parameter, piece, upper, _ = _certify(
+        segments, lo, hi, np.ascontiguousarray(packed.vertices, dtype=float),
+        np.ascontiguousarray(packed.normals, dtype=float),
+        np.ascontiguousarray(packed.piece_start, dtype=np.int64), float(accuracy), MAX_DEPTH)
+    obstacle = int(np.searchsorted(packed.obstacle_start, piece, side="right") - 1)
+    return Clearance(float(lower), float(parameter), obstacle, float(upper))
