@@ -45,6 +45,7 @@ test: $(STAMP) ## run the test suite
 bench: $(STAMP) ## run the benchmarks and print their tables
 	$(BIN)/python benchmarks/paper_table1.py
 	$(BIN)/python benchmarks/runlog_overhead.py
+	$(BIN)/python benchmarks/scaling.py
 
 clean: ## remove the virtual environment, outputs and caches
 	rm -rf $(VENV) out .pytest_cache .hypothesis build *.egg-info

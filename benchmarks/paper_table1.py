@@ -96,7 +96,7 @@ def warm_wall(name: str, seeds: list[int]) -> float:
 
 
 @njit(cache=True)
-def _cost_loop(P, n, first, basis, vertices, normals, piece_start, obstacle_start, boxes, params):
+def _cost_loop(P, n, first, basis, scene, params):
     S = np.empty((first.size, P.shape[1]))
     D1 = np.empty_like(S)
     D2 = np.empty_like(S)
@@ -104,8 +104,7 @@ def _cost_loop(P, n, first, basis, vertices, normals, piece_start, obstacle_star
     acc = 0.0
     for i in range(n):
         P[1, 0] += 1e-9  # a new state every time, as in the anneal
-        acc += curve_cost(P, first, basis, vertices, normals, piece_start, obstacle_start, boxes,
-                          params, S, D1, D2, terms)
+        acc += curve_cost(P, first, basis, scene, params, S, D1, D2, terms)
     return acc
 
 
@@ -113,8 +112,7 @@ def kernel_rate(name: str = "fig05", n: int = 2_000_000) -> float:
     problem = ss.load_problem(PAPER / f"{name}.dxf")
     k = kernel_inputs(problem)
     P = problem.initial_curve.control_points.copy()
-    args = (k["first"], k["basis"], k["vertices"], k["normals"], k["piece_start"], k["obstacle_start"],
-            k["boxes"], k["params"])
+    args = (k["first"], k["basis"], k["scene"], k["params"])
     _cost_loop(P, 10, *args)
     best = 0.0
     for _ in range(3):

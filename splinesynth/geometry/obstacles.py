@@ -100,6 +100,11 @@ class PackedObstacles:
     piece_start : (P+1,) int -- piece j owns vertices piece_start[j]:piece_start[j+1].
     obstacle_start : (O+1,) int -- obstacle i owns pieces obstacle_start[i]:obstacle_start[i+1].
     boxes : (P, 4) -- xmin, ymin, xmax, ymax of each piece grown by the tolerance (the cull).
+    piece_obstacle : (P,) int -- the obstacle each piece belongs to (non-decreasing).
+    grid : (6,) -- a uniform grid over the boxes: x0, y0, 1/cell width, 1/cell height, nx, ny.
+    cell_start, cell_pieces : (nx*ny+1,), (K,) int -- cell c lists the pieces (ascending) whose
+        box overlaps it, so a sample looks only at the pieces of its own cell: the spatial index
+        that keeps 1000 scattered pieces about as cheap per sample as 10.
     """
 
     vertices: np.ndarray
@@ -107,15 +112,54 @@ class PackedObstacles:
     piece_start: np.ndarray
     obstacle_start: np.ndarray
     boxes: np.ndarray
+    piece_obstacle: np.ndarray
+    grid: np.ndarray
+    cell_start: np.ndarray
+    cell_pieces: np.ndarray
     tolerance: float = field(default=0.0)
+
+    @property
+    def scene(self) -> tuple:
+        """The arrays the cost kernel reads, as one tuple argument."""
+        return (self.vertices, self.normals, self.piece_start, self.piece_obstacle, self.boxes,
+                self.grid, self.cell_start, self.cell_pieces)
 
     @property
     def n_obstacles(self) -> int:
         return int(self.obstacle_start.size - 1)
 
 
+MAX_CELLS = 1 << 16
+CELLS_PER_PIECE = 4
+
+
+def build_grid(boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Uniform grid over the union of the boxes with about CELLS_PER_PIECE cells per piece; each
+    cell lists the pieces whose box overlaps it (CSR: cell_start, cell_pieces)."""
+    if len(boxes) == 0:
+        return np.array([0.0, 0.0, 1.0, 1.0, 1.0, 1.0]), np.zeros(2, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    lo = boxes[:, :2].min(axis=0)
+    hi = boxes[:, 2:].max(axis=0)
+    size = np.maximum(hi - lo, 1e-12 * max(1.0, float(np.abs(np.r_[lo, hi]).max())))
+    cells = min(MAX_CELLS, CELLS_PER_PIECE * len(boxes))
+    nx = int(np.clip(round(np.sqrt(cells * size[0] / size[1])), 1, cells))
+    ny = int(np.clip(round(cells / nx), 1, cells))
+    inv = np.array([nx, ny]) / size
+    first = np.clip(np.floor((boxes[:, :2] - lo) * inv).astype(np.int64), 0, [nx - 1, ny - 1])
+    last = np.clip(np.floor((boxes[:, 2:] - lo) * inv).astype(np.int64), 0, [nx - 1, ny - 1])
+    members: list[list[int]] = [[] for _ in range(nx * ny)]
+    for j in range(len(boxes)):
+        for cy in range(first[j, 1], last[j, 1] + 1):
+            for cx in range(first[j, 0], last[j, 0] + 1):
+                members[cy * nx + cx].append(j)
+    cell_start = np.zeros(nx * ny + 1, dtype=np.int64)
+    cell_start[1:] = np.cumsum([len(m) for m in members])
+    cell_pieces = np.asarray([j for m in members for j in m], dtype=np.int64)
+    return np.array([lo[0], lo[1], inv[0], inv[1], nx, ny], dtype=float), cell_start, cell_pieces
+
+
 def pack_obstacles(obstacles: Sequence[Obstacle], tolerance: float) -> PackedObstacles:
-    """Flatten the convex pieces of every obstacle; boxes grown by ``tolerance``."""
+    """Flatten the convex pieces of every obstacle; boxes grown by ``tolerance``; the grid."""
     verts, normals, piece_start, obstacle_start, boxes = [], [], [0], [0], []
     for obstacle in obstacles:
         for piece in obstacle.pieces:
@@ -127,11 +171,16 @@ def pack_obstacles(obstacles: Sequence[Obstacle], tolerance: float) -> PackedObs
             lo, hi = piece.min(axis=0) - tolerance, piece.max(axis=0) + tolerance
             boxes.append([lo[0], lo[1], hi[0], hi[1]])
         obstacle_start.append(obstacle_start[-1] + len(obstacle.pieces))
+    boxes_array = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    grid, cell_start, cell_pieces = build_grid(boxes_array)
     return PackedObstacles(
         vertices=np.ascontiguousarray(np.concatenate(verts) if verts else np.zeros((0, 2))),
         normals=np.ascontiguousarray(np.concatenate(normals) if normals else np.zeros((0, 3))),
         piece_start=np.asarray(piece_start, dtype=np.int64),
         obstacle_start=np.asarray(obstacle_start, dtype=np.int64),
-        boxes=np.asarray(boxes, dtype=float).reshape(-1, 4),
+        boxes=boxes_array,
+        piece_obstacle=np.repeat(np.arange(len(obstacles), dtype=np.int64),
+                                 np.diff(np.asarray(obstacle_start, dtype=np.int64))),
+        grid=grid, cell_start=cell_start, cell_pieces=cell_pieces,
         tolerance=float(tolerance),
     )

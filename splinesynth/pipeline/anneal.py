@@ -44,7 +44,7 @@ def metropolis(delta: float, T: float, state: np.ndarray) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def anneal(P0, free, first, basis, vertices, normals, piece_start, obstacle_start, boxes, params,
+def anneal(P0, free, first, basis, scene, params,
            seed_state, alpha, eps_max, eps_floor, outer_max, schedule, target_acceptance,
            stop_loops, stop_rtol, trace_T, trace_eps, trace_acc, trace_evals, trace_cost,
            trace_best, trace_P, trace_best_P):
@@ -67,7 +67,7 @@ def anneal(P0, free, first, basis, vertices, normals, piece_start, obstacle_star
 
     P = P0.copy()
     trial = P0.copy()
-    C = curve_cost(P, first, basis, vertices, normals, piece_start, obstacle_start, boxes, params,
+    C = curve_cost(P, first, basis, scene, params,
                    S, D1, D2, terms)
     cur_terms = terms.copy()
     best_P = P.copy()
@@ -80,8 +80,7 @@ def anneal(P0, free, first, basis, vertices, normals, piece_start, obstacle_star
     n_up = 0
     for _ in range(n_melt):
         propose(P0, free, eps_max, seed_state, trial)
-        dC = curve_cost(trial, first, basis, vertices, normals, piece_start, obstacle_start,
-                        boxes, params, S, D1, D2, terms) - C
+        dC = curve_cost(trial, first, basis, scene, params, S, D1, D2, terms) - C
         evaluations += 1
         if dC > 0.0:
             uphill += dC
@@ -96,8 +95,7 @@ def anneal(P0, free, first, basis, vertices, normals, piece_start, obstacle_star
         accepted = 0
         for _ in range(n_melt):
             propose(P, free, eps_max, seed_state, trial)
-            Cn = curve_cost(trial, first, basis, vertices, normals, piece_start, obstacle_start,
-                            boxes, params, S, D1, D2, terms)
+            Cn = curve_cost(trial, first, basis, scene, params, S, D1, D2, terms)
             evaluations += 1
             if metropolis(Cn - Cm, T, seed_state):
                 P[:, :] = trial
@@ -125,8 +123,7 @@ def anneal(P0, free, first, basis, vertices, normals, piece_start, obstacle_star
         accepted = 0
         for _ in range(n_inner):
             propose(P, free, eps, seed_state, trial)
-            Cn = curve_cost(trial, first, basis, vertices, normals, piece_start, obstacle_start,
-                            boxes, params, S, D1, D2, terms)
+            Cn = curve_cost(trial, first, basis, scene, params, S, D1, D2, terms)
             evaluations += 1
             if metropolis(Cn - C, T, seed_state):
                 if schedule == SCHEDULE_HYBRID and C > 0.0 and Cn > 0.0:

@@ -3,7 +3,7 @@ as numba kernels over packed arrays.
 
 The basis is stored compactly: sample i depends on control points first[i] .. first[i]+k-1 with
 weights values[m][i, :] for the m-th derivative (built once per problem by ``compact_basis``).
-``params`` = [K1, K2, K3, K4, K5, tolerance, depth (0/1), chord].
+``params`` = [K1, K2, K3, K4, K5, tolerance, depth (0/1), chord]; ``scene`` = PackedObstacles.scene.
 
 Inside an obstacle, ``inside = "constant"`` charges K1 per sample (the paper's implementation);
 ``"depth"`` charges K2*t + K1*|d| -- the paper writes K1*|d|, which would make a sample just inside
@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from ..geometry.bspline import BSplineCurve
-from ..geometry.distance import obstacle_signed_distance
+from ..geometry.distance import convex_signed_distance
 
 PARAM_K1, PARAM_K2, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_TOL, PARAM_DEPTH, PARAM_CHORD = range(8)
 TERM_TOTAL, TERM_OBSTACLE, TERM_LENGTH, TERM_PARAMETRIC, TERM_CURVATURE = range(5)
@@ -59,25 +59,55 @@ def evaluate_samples(P: np.ndarray, first: np.ndarray, weights: np.ndarray, out:
 
 
 @njit(cache=True)
-def obstacle_term(S: np.ndarray, vertices: np.ndarray, normals: np.ndarray, piece_start: np.ndarray,
-                  obstacle_start: np.ndarray, boxes: np.ndarray, params: np.ndarray) -> float:
-    """C_o over all samples and obstacles (an obstacle's distance is the minimum over its pieces)."""
+def _charge(d: float, K1: float, K2: float, tol: float, depth: bool) -> float:
+    """C_o of one sample for one obstacle at signed distance d."""
+    if d <= 0.0:
+        return K2 * tol - K1 * d if depth else K1
+    if d < tol:
+        return K2 * (tol - d)
+    return 0.0
+
+
+@njit(cache=True)
+def obstacle_term(S: np.ndarray, scene: tuple, params: np.ndarray) -> float:
+    """C_o over all samples and obstacles (an obstacle's distance is the minimum over its pieces).
+    Each sample looks up its grid cell and measures only that cell's pieces whose
+    tolerance-grown box holds it; every other piece is at least t away and costs nothing."""
+    vertices, normals, piece_start, piece_obstacle, boxes, grid, cell_start, cell_pieces = scene
     K1 = params[PARAM_K1]
     K2 = params[PARAM_K2]
     tol = params[PARAM_TOL]
     depth = params[PARAM_DEPTH] != 0.0
-    n_obstacles = obstacle_start.size - 1
+    nx = int(grid[4])
+    ny = int(grid[5])
     total = 0.0
     for i in range(S.shape[0]):
         px = S[i, 0]
         py = S[i, 1]
-        for o in range(n_obstacles):
-            d = obstacle_signed_distance(px, py, vertices, normals, piece_start, boxes,
-                                         obstacle_start[o], obstacle_start[o + 1], tol)
-            if d <= 0.0:
-                total += K2 * tol - K1 * d if depth else K1
-            elif d < tol:
-                total += K2 * (tol - d)
+        fx = (px - grid[0]) * grid[2]
+        fy = (py - grid[1]) * grid[3]
+        if fx < 0.0 or fy < 0.0 or fx >= nx + 1.0 or fy >= ny + 1.0:
+            continue
+        cx = min(int(fx), nx - 1)
+        cy = min(int(fy), ny - 1)
+        cell = cy * nx + cx
+        current = -1
+        d_min = tol
+        for q in range(cell_start[cell], cell_start[cell + 1]):
+            j = cell_pieces[q]
+            if px < boxes[j, 0] or py < boxes[j, 1] or px > boxes[j, 2] or py > boxes[j, 3]:
+                continue
+            o = piece_obstacle[j]
+            if o != current:
+                if current >= 0:
+                    total += _charge(d_min, K1, K2, tol, depth)
+                current = o
+                d_min = tol
+            d = convex_signed_distance(px, py, vertices, normals, piece_start[j], piece_start[j + 1])
+            if d < d_min:
+                d_min = d
+        if current >= 0:
+            total += _charge(d_min, K1, K2, tol, depth)
     return total
 
 
@@ -127,14 +157,13 @@ def curvature_term(D1: np.ndarray, D2: np.ndarray, K5: float) -> float:
 
 
 @njit(cache=True)
-def curve_cost(P: np.ndarray, first: np.ndarray, basis: np.ndarray, vertices: np.ndarray,
-               normals: np.ndarray, piece_start: np.ndarray, obstacle_start: np.ndarray,
-               boxes: np.ndarray, params: np.ndarray, S: np.ndarray, D1: np.ndarray,
-               D2: np.ndarray, terms: np.ndarray) -> float:
+def curve_cost(P: np.ndarray, first: np.ndarray, basis: np.ndarray, scene: tuple,
+               params: np.ndarray, S: np.ndarray, D1: np.ndarray, D2: np.ndarray,
+               terms: np.ndarray) -> float:
     """Total cost of control points P (n+1, dim); fills terms (5,) in COST_TERMS order.
-    S, D1, D2 are (N, dim) scratch buffers."""
+    scene is PackedObstacles.scene; S, D1, D2 are (N, dim) scratch buffers."""
     evaluate_samples(P, first, basis[0], S)
-    terms[TERM_OBSTACLE] = obstacle_term(S, vertices, normals, piece_start, obstacle_start, boxes, params)
+    terms[TERM_OBSTACLE] = obstacle_term(S, scene, params)
     intrinsic_terms(S, params, terms)
     K5 = params[PARAM_K5]
     if K5 != 0.0:

@@ -10,7 +10,7 @@ from .cost import curve_cost
 
 
 @njit(cache=True, nogil=True)
-def polish(P, free, first, basis, vertices, normals, piece_start, obstacle_start, boxes, params,
+def polish(P, free, first, basis, scene, params,
            step, min_step, max_evaluations):
     """Try +-step on each free coordinate in turn, keep every improvement, halve the step when a
     whole sweep improves nothing; stop below min_step or after max_evaluations.
@@ -24,7 +24,7 @@ def polish(P, free, first, basis, vertices, normals, piece_start, obstacle_start
     D2 = np.empty((n_samples, dim))
     terms = np.empty(5)
     best_terms = np.empty(5)
-    C = curve_cost(P, first, basis, vertices, normals, piece_start, obstacle_start, boxes, params,
+    C = curve_cost(P, first, basis, scene, params,
                    S, D1, D2, best_terms)
     evaluations = 1
     h = step
@@ -37,8 +37,7 @@ def polish(P, free, first, basis, vertices, normals, piece_start, obstacle_start
                 for sign in (1.0, -1.0):
                     old = P[i, c]
                     P[i, c] = old + sign * h
-                    Cn = curve_cost(P, first, basis, vertices, normals, piece_start, obstacle_start,
-                                    boxes, params, S, D1, D2, terms)
+                    Cn = curve_cost(P, first, basis, scene, params, S, D1, D2, terms)
                     evaluations += 1
                     if Cn < C:
                         C = Cn

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
+from typing import Callable
 
 import numpy as np
 
@@ -13,7 +14,7 @@ from ..geometry.obstacles import pack_obstacles
 from ..problem import Problem
 from ..result import COST_TERMS, Result, Trace
 from .anneal import anneal
-from .cost import compact_basis
+from .cost import compact_basis, curve_cost
 from .polish import polish
 from .rng import MODULUS, MULTIPLIER, make_state
 from .schedule import SCHEDULE_GEOMETRIC, SCHEDULE_HYBRID, STOP_REASONS
@@ -31,13 +32,25 @@ def cost_params(problem: Problem) -> np.ndarray:
 
 
 def kernel_inputs(problem: Problem) -> dict:
-    """Everything the cost kernel reads, built once per problem."""
+    """Everything the cost kernel reads, built once per problem: the compact basis at the
+    samples (first, basis), the packed obstacles (packed, and its arrays as scene), params."""
     curve = problem.initial_curve
     first, basis = compact_basis(curve, curve.sample_parameters(problem.cost.samples))
     packed = pack_obstacles(problem.obstacles, problem.cost.tolerance)
-    return dict(first=first, basis=basis, vertices=packed.vertices, normals=packed.normals,
-                piece_start=packed.piece_start, obstacle_start=packed.obstacle_start,
-                boxes=packed.boxes, params=cost_params(problem), packed=packed)
+    return dict(first=first, basis=basis, scene=packed.scene, params=cost_params(problem), packed=packed)
+
+
+def cost_function(problem: Problem) -> Callable[[np.ndarray], float]:
+    """The compiled cost as a Python callable of the control points (n+1, dim): for benchmarks
+    against other optimizers and for tests."""
+    k = kernel_inputs(problem)
+    n, dim = problem.cost.samples, problem.dim
+    S, D1, D2, terms = np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim)), np.empty(5)
+
+    def cost(control_points: np.ndarray) -> float:
+        P = np.ascontiguousarray(control_points, dtype=float)
+        return curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], S, D1, D2, terms)
+    return cost
 
 
 def free_mask(n_control: int) -> np.ndarray:
@@ -72,8 +85,7 @@ def _anneal(problem: Problem, k: dict, seed: int) -> dict:
     schedule = SCHEDULE_HYBRID if a.schedule == "hybrid" else SCHEDULE_GEOMETRIC
     best_P, best_terms, evaluations, loops, stop, T0, melt_acc, melt_rounds = anneal(
         np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), k["free"],
-        k["first"], k["basis"], k["vertices"], k["normals"], k["piece_start"], k["obstacle_start"],
-        k["boxes"], k["params"], make_state(seed), a.alpha, float(a.eps_max), a.eps_floor,
+        k["first"], k["basis"], k["scene"], k["params"], make_state(seed), a.alpha, float(a.eps_max), a.eps_floor,
         a.outer_max, schedule, a.acceptance, a.stop_loops, a.stop_rtol, *arrays)
     trace = Trace(*(arr[:loops] for arr in arrays), float(T0), float(melt_acc), int(melt_rounds),
                   STOP_REASONS[stop])
@@ -100,9 +112,7 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     if a.polish:
         trace = runs[best]["trace"]
         step = float(trace.step[-1]) if len(trace) else float(a.eps_max)
-        P, terms, n = polish(P, k["free"], k["first"], k["basis"], k["vertices"], k["normals"],
-                             k["piece_start"], k["obstacle_start"], k["boxes"], k["params"],
-                             step, POLISH_MIN_STEP * problem.chord, POLISH_MAX_EVALUATIONS)
+        P, terms, n = polish(P, k["free"], k["first"], k["basis"], k["scene"], k["params"], step, POLISH_MIN_STEP * problem.chord, POLISH_MAX_EVALUATIONS)
         evaluations += int(n)
     seconds = time.perf_counter() - start
     curve = problem.initial_curve.with_control_points(P)

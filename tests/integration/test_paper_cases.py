@@ -9,8 +9,7 @@ import pytest
 from scipy.optimize import minimize
 
 import splinesynth as ss
-from splinesynth.pipeline.cost import curve_cost
-from splinesynth.pipeline.synth import kernel_inputs
+from splinesynth.pipeline.synth import cost_function
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "data" / "paper"
@@ -30,23 +29,21 @@ def test_generator_reproduces_the_committed_files(tmp_path):
         assert (tmp_path / name).read_bytes() == (PAPER / name).read_bytes(), name
 
 
-def cost_function(problem):
-    k = kernel_inputs(problem)
+def free_point_cost(problem):
+    cost = cost_function(problem)
     P0 = problem.initial_curve.control_points
-    buffers = [np.empty((problem.cost.samples, 2)) for _ in range(3)]
 
-    def cost(x):
+    def of_free_points(x):
         P = P0.copy()
         P[1:-1] = x.reshape(-1, 2)
-        return curve_cost(P, k["first"], k["basis"], k["vertices"], k["normals"], k["piece_start"],
-                          k["obstacle_start"], k["boxes"], k["params"], *buffers, np.empty(5))
-    return cost
+        return cost(P)
+    return of_free_points
 
 
 def test_fig05_has_two_minima_over_is_global():
     """Local searches (Nelder-Mead, independent of our annealer) from over and under the box."""
     problem = ss.load_problem(PAPER / "fig05.dxf")
-    cost = cost_function(problem)
+    cost = free_point_cost(problem)
     over = minimize(cost, [7, 19, 15, 19], method="Nelder-Mead", options={"xatol": 1e-6, "fatol": 1e-9, "maxiter": 4000})
     under = minimize(cost, [6, 3, 15, 3], method="Nelder-Mead", options={"xatol": 1e-6, "fatol": 1e-9, "maxiter": 4000})
     assert over.x[1] > BOX_TOP and under.x[1] < 8.0
