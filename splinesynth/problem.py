@@ -17,23 +17,28 @@ from .geometry.bspline import BSplineCurve, make_knots
 from .geometry.obstacles import Obstacle
 
 INSIDE_MODES = ("constant", "depth")
+CURVATURE_MODES = ("minimize", "bound")
 SCHEDULES = ("hybrid", "geometric")
 
 
 @dataclass(frozen=True)
 class CurveSettings:
     """``[curve]``: order k, number of control points (None: the path's vertex count), knots
-    (``"clamped"`` uniform, ``"bezier"``, or explicit values)."""
+    (``"clamped"`` uniform, ``"bezier"``, or explicit values), and optional end tangent
+    directions (G1 ends: the second and the last-but-one control point stay on those rays)."""
 
     order: int = 4
     control_points: int | None = None
     knots: str | tuple[float, ...] = "clamped"
+    start_tangent: tuple[float, ...] | None = None
+    end_tangent: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
 class CostSettings:
     """``[cost]``: weights K1..K5 (PAPER section 3), the tolerance band t (a length, or ``"p%"`` of
-    the chord), the sample count N, and how a sample inside an obstacle is charged."""
+    the chord), the sample count N, how a sample inside an obstacle is charged, and whether K5
+    minimizes curvature or only charges curvature above ``curvature_max`` (``"bound"``)."""
 
     K1: float = 75.0
     K2: float = 30.0
@@ -43,6 +48,8 @@ class CostSettings:
     tolerance: float | str = "2.5%"
     samples: int = 31
     inside: str = "depth"
+    curvature: str = "minimize"
+    curvature_max: float | None = None
 
 
 @dataclass(frozen=True)
@@ -71,7 +78,8 @@ SECTIONS: dict[str, type] = {"curve": CurveSettings, "cost": CostSettings, "anne
 
 @dataclass(frozen=True)
 class Problem:
-    """Everything a run needs. ``cost.tolerance`` and ``anneal.eps_max`` are resolved to lengths."""
+    """Everything a run needs. ``cost.tolerance`` and ``anneal.eps_max`` are resolved to lengths;
+    start_tangent / end_tangent are unit vectors (the curve's direction at its ends) or None."""
 
     obstacles: tuple[Obstacle, ...]
     initial_curve: BSplineCurve
@@ -81,6 +89,8 @@ class Problem:
     source_hash: str | None = None
     config: str | None = None
     units: str = "unitless"
+    start_tangent: np.ndarray | None = None
+    end_tangent: np.ndarray | None = None
 
     @property
     def chord(self) -> float:
@@ -149,6 +159,14 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
                     isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
                 raise InputError(f"{name} must be 'clamped', 'bezier' or a list of numbers, got {value!r}")
             return tuple(float(x) for x in value)
+        if key in ("start_tangent", "end_tangent"):
+            if (not isinstance(value, (list, tuple)) or len(value) not in (2, 3) or not all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)):
+                raise InputError(f"{name} must be a direction [dx, dy] or [dx, dy, dz], got {value!r}")
+            vector = np.array(value, dtype=float)
+            if not np.all(np.isfinite(vector)) or not np.any(vector):
+                raise InputError(f"{name} must be a finite, nonzero direction, got {value!r}")
+            return tuple(float(x) for x in value)
     if section == "cost":
         if key in ("K1", "K2", "K3", "K4", "K5"):
             return number(value)
@@ -160,6 +178,12 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
             if value not in INSIDE_MODES:
                 raise InputError(f"{name} must be one of {', '.join(INSIDE_MODES)}, got {value!r}")
             return value
+        if key == "curvature":
+            if value not in CURVATURE_MODES:
+                raise InputError(f"{name} must be one of {', '.join(CURVATURE_MODES)}, got {value!r}")
+            return value
+        if key == "curvature_max":
+            return number(value, positive=True)
     if section == "anneal":
         if key in ("seed",):
             value = integer(value, 1)
@@ -291,10 +315,44 @@ def make_problem(obstacles: Sequence[Obstacle], path: np.ndarray | Sequence,
     control = path if len(path) == count else _resample_polyline(path, count)
     knots = make_knots(list(curve_s.knots) if isinstance(curve_s.knots, tuple) else curve_s.knots,
                        count, curve_s.order)
+    tangents = [_unit(getattr(curve_s, key), path.shape[1], f"{where}: [curve] {key}")
+                for key in ("start_tangent", "end_tangent")]
+    if tangents[0] is not None and tangents[1] is not None and count < 4:
+        raise InputError(f"{where}: both end tangents need at least 4 control points, got {count}")
+    if any(t is not None for t in tangents) and count < 3:
+        raise InputError(f"{where}: an end tangent needs at least 3 control points, got {count}")
+    control = _onto_tangents(np.array(control, dtype=float), *tangents)
     curve = BSplineCurve(control, curve_s.order, knots)
+    if cost_s.curvature == "bound" and cost_s.curvature_max is None:
+        raise InputError(f"{where}: [cost] curvature = 'bound' needs curvature_max")
+    if cost_s.curvature_max is not None and cost_s.curvature == "minimize" and "curvature" not in settings.get("cost", {}):
+        cost_s = dataclasses.replace(cost_s, curvature="bound")
     cost_s = dataclasses.replace(cost_s, tolerance=_resolve_length(cost_s.tolerance, chord))
     anneal_s = dataclasses.replace(anneal_s, eps_max=_resolve_length(anneal_s.eps_max, chord))
-    return Problem(tuple(obstacles), curve, cost_s, anneal_s, source, source_hash, config, units)
+    return Problem(tuple(obstacles), curve, cost_s, anneal_s, source, source_hash, config, units,
+                   tangents[0], tangents[1])
+
+
+def _unit(direction: tuple[float, ...] | None, dim: int, name: str) -> np.ndarray | None:
+    if direction is None:
+        return None
+    if len(direction) != dim:
+        raise InputError(f"{name} has {len(direction)} coordinates, the path has {dim}")
+    vector = np.array(direction, dtype=float)
+    return vector / np.linalg.norm(vector)
+
+
+def _onto_tangents(control: np.ndarray, start: np.ndarray | None, end: np.ndarray | None) -> np.ndarray:
+    """Move the second (last-but-one) control point onto the start (end) tangent ray, keeping its
+    distance along the ray, at least a sixth of the chord, so the initial curve is G1 already."""
+    chord = float(np.linalg.norm(control[-1] - control[0]))
+    if start is not None:
+        along = max(float(np.dot(control[1] - control[0], start)), chord / 6)
+        control[1] = control[0] + along * start
+    if end is not None:
+        along = max(float(np.dot(control[-1] - control[-2], end)), chord / 6)
+        control[-2] = control[-1] - along * end
+    return control
 
 
 def file_hash(path: str | Path) -> str:

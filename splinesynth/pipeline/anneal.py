@@ -23,14 +23,38 @@ MELT_HIGH = 0.95  # above this acceptance the system is over-melted: scale T0 do
 
 
 @njit(cache=True)
-def propose(P: np.ndarray, free: np.ndarray, eps: float, state: np.ndarray, out: np.ndarray) -> None:
-    """out = P with every free point moved by U[-eps, eps] per coordinate."""
+def propose(P: np.ndarray, free: np.ndarray, axes: np.ndarray, anchor: np.ndarray,
+            min_offset: float, eps: float, state: np.ndarray, out: np.ndarray) -> None:
+    """out = P with every free point moved by U[-eps, eps] per coordinate; a point with an anchor
+    (an end tangent) moves along its unit axis only and stays at least min_offset out along it
+    from the anchor, so the tangent direction at that end never changes."""
     for i in range(P.shape[0]):
-        for c in range(P.shape[1]):
-            if free[i]:
-                out[i, c] = P[i, c] + eps * (2.0 * uniform(state) - 1.0)
-            else:
+        if not free[i]:
+            for c in range(P.shape[1]):
                 out[i, c] = P[i, c]
+        elif anchor[i] < 0:
+            for c in range(P.shape[1]):
+                out[i, c] = P[i, c] + eps * (2.0 * uniform(state) - 1.0)
+        else:
+            a = anchor[i]
+            along = 0.0
+            for c in range(P.shape[1]):
+                along += (P[i, c] - P[a, c]) * axes[i, c]
+            along += eps * (2.0 * uniform(state) - 1.0)
+            if along < min_offset:
+                along = min_offset
+            for c in range(P.shape[1]):
+                out[i, c] = P[a, c] + along * axes[i, c]
+
+
+@njit(cache=True)
+def degrees_of_freedom(free: np.ndarray, anchor: np.ndarray, dim: int) -> int:
+    """Two signs per axis per free point, as the paper counts them (an anchored point: one axis)."""
+    n = 0
+    for i in range(free.size):
+        if free[i]:
+            n += 2 if anchor[i] >= 0 else 2 * dim
+    return n
 
 
 @njit(cache=True)
@@ -44,11 +68,12 @@ def metropolis(delta: float, T: float, state: np.ndarray) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def anneal(P0, free, first, basis, scene, params,
+def anneal(P0, free, axes, anchor, min_offset, first, basis, scene, params,
            seed_state, alpha, eps_max, eps_floor, outer_max, schedule, target_acceptance,
            stop_loops, stop_rtol, trace_T, trace_eps, trace_acc, trace_evals, trace_cost,
            trace_best, trace_P, trace_best_P):
-    """Run the anneal from control points P0 (n+1, dim); free (n+1,) bool marks design variables.
+    """Run the anneal from control points P0 (n+1, dim); free (n+1,) bool marks design variables,
+    axes (n+1, dim) and anchor (n+1,) the points held on an end tangent (see ``propose``).
 
     Returns (best_P, best_terms (5,), evaluations, loops, stop_code, T0, melt_acceptance,
     melt_rounds). Trace arrays have outer_max rows; the first ``loops`` rows are filled.
@@ -59,11 +84,7 @@ def anneal(P0, free, first, basis, scene, params,
     D1 = np.empty((n_samples, dim))
     D2 = np.empty((n_samples, dim))
     terms = np.empty(5)
-    n_free = 0
-    for i in range(free.size):
-        if free[i]:
-            n_free += 1
-    n_dof = 2 * dim * n_free  # two signs per axis per free point, as the paper counts them
+    n_dof = degrees_of_freedom(free, anchor, dim)
 
     P = P0.copy()
     trial = P0.copy()
@@ -79,7 +100,7 @@ def anneal(P0, free, first, basis, scene, params,
     uphill = 0.0
     n_up = 0
     for _ in range(n_melt):
-        propose(P0, free, eps_max, seed_state, trial)
+        propose(P0, free, axes, anchor, min_offset, eps_max, seed_state, trial)
         dC = curve_cost(trial, first, basis, scene, params, S, D1, D2, terms) - C
         evaluations += 1
         if dC > 0.0:
@@ -94,7 +115,7 @@ def anneal(P0, free, first, basis, scene, params,
         Cm = C
         accepted = 0
         for _ in range(n_melt):
-            propose(P, free, eps_max, seed_state, trial)
+            propose(P, free, axes, anchor, min_offset, eps_max, seed_state, trial)
             Cn = curve_cost(trial, first, basis, scene, params, S, D1, D2, terms)
             evaluations += 1
             if metropolis(Cn - Cm, T, seed_state):
@@ -122,7 +143,7 @@ def anneal(P0, free, first, basis, scene, params,
         n_inner = inner_length(r, n_dof)
         accepted = 0
         for _ in range(n_inner):
-            propose(P, free, eps, seed_state, trial)
+            propose(P, free, axes, anchor, min_offset, eps, seed_state, trial)
             Cn = curve_cost(trial, first, basis, scene, params, S, D1, D2, terms)
             evaluations += 1
             if metropolis(Cn - C, T, seed_state):

@@ -3,7 +3,9 @@ as numba kernels over packed arrays.
 
 The basis is stored compactly: sample i depends on control points first[i] .. first[i]+k-1 with
 weights values[m][i, :] for the m-th derivative (built once per problem by ``compact_basis``).
-``params`` = [K1, K2, K3, K4, K5, tolerance, depth (0/1), chord]; ``scene`` = PackedObstacles.scene.
+``params`` = [K1, K2, K3, K4, K5, tolerance, depth (0/1), chord, curvature_max (0: minimize)];
+``scene`` = PackedObstacles.scene. With curvature_max > 0 the curvature term is a bound: only
+curvature above it is charged (PAPER section 7's generalization), K5 * sum max(0, kappa - max).
 
 Inside an obstacle, ``inside = "constant"`` charges K1 per sample (the paper's implementation);
 ``"depth"`` charges K2*t + K1*|d| -- the paper writes K1*|d|, which would make a sample just inside
@@ -20,7 +22,7 @@ from numba import njit
 from ..geometry.bspline import BSplineCurve
 from ..geometry.distance import convex_signed_distance
 
-PARAM_K1, PARAM_K2, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_TOL, PARAM_DEPTH, PARAM_CHORD = range(8)
+PARAM_K1, PARAM_K2, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_TOL, PARAM_DEPTH, PARAM_CHORD, PARAM_KAPPA_MAX = range(9)
 TERM_TOTAL, TERM_OBSTACLE, TERM_LENGTH, TERM_PARAMETRIC, TERM_CURVATURE = range(5)
 
 
@@ -138,8 +140,9 @@ def intrinsic_terms(S: np.ndarray, params: np.ndarray, terms: np.ndarray) -> Non
 
 
 @njit(cache=True)
-def curvature_term(D1: np.ndarray, D2: np.ndarray, K5: float) -> float:
-    """C_k = K5 * sum of |P' x P''| / |P'|^3 over the samples (2D or 3D); 0 where P' = 0."""
+def curvature_term(D1: np.ndarray, D2: np.ndarray, K5: float, kappa_max: float) -> float:
+    """C_k = K5 * sum of kappa = |P' x P''| / |P'|^3 over the samples (2D or 3D; 0 where P' = 0),
+    or with kappa_max > 0 the bound's penalty K5 * sum max(0, kappa - kappa_max)."""
     total = 0.0
     for i in range(D1.shape[0]):
         if D1.shape[1] == 2:
@@ -152,7 +155,10 @@ def curvature_term(D1: np.ndarray, D2: np.ndarray, K5: float) -> float:
             cross = math.sqrt(cx * cx + cy * cy + cz * cz)
             speed2 = D1[i, 0] ** 2 + D1[i, 1] ** 2 + D1[i, 2] ** 2
         if speed2 > 0.0:
-            total += cross / (speed2 * math.sqrt(speed2))
+            kappa = cross / (speed2 * math.sqrt(speed2))
+            if kappa_max > 0.0:
+                kappa = kappa - kappa_max if kappa > kappa_max else 0.0
+            total += kappa
     return K5 * total
 
 
@@ -169,7 +175,7 @@ def curve_cost(P: np.ndarray, first: np.ndarray, basis: np.ndarray, scene: tuple
     if K5 != 0.0:
         evaluate_samples(P, first, basis[1], D1)
         evaluate_samples(P, first, basis[2], D2)
-        terms[TERM_CURVATURE] = curvature_term(D1, D2, K5)
+        terms[TERM_CURVATURE] = curvature_term(D1, D2, K5, params[PARAM_KAPPA_MAX])
     else:
         terms[TERM_CURVATURE] = 0.0
     total = terms[TERM_OBSTACLE] + terms[TERM_LENGTH] + terms[TERM_PARAMETRIC] + terms[TERM_CURVATURE]

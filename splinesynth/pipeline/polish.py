@@ -10,10 +10,11 @@ from .cost import curve_cost
 
 
 @njit(cache=True, nogil=True)
-def polish(P, free, first, basis, scene, params,
+def polish(P, free, axes, anchor, min_offset, first, basis, scene, params,
            step, min_step, max_evaluations):
-    """Try +-step on each free coordinate in turn, keep every improvement, halve the step when a
-    whole sweep improves nothing; stop below min_step or after max_evaluations.
+    """Try +-step on each free coordinate in turn (along its axis for a point on an end
+    tangent), keep every improvement, halve the step when a whole sweep improves nothing; stop
+    below min_step or after max_evaluations.
 
     Returns (P, terms (5,), evaluations)."""
     P = P.copy()
@@ -33,10 +34,16 @@ def polish(P, free, first, basis, scene, params,
         for i in range(P.shape[0]):
             if not free[i]:
                 continue
-            for c in range(dim):
+            n_dirs = 1 if anchor[i] >= 0 else dim
+            for c in range(n_dirs):
                 for sign in (1.0, -1.0):
-                    old = P[i, c]
-                    P[i, c] = old + sign * h
+                    old = P[i].copy()
+                    if anchor[i] >= 0:
+                        a = anchor[i]
+                        along = max(np.dot(P[i] - P[a], axes[i]) + sign * h, min_offset)
+                        P[i] = P[a] + along * axes[i]
+                    else:
+                        P[i, c] = old[c] + sign * h
                     Cn = curve_cost(P, first, basis, scene, params, S, D1, D2, terms)
                     evaluations += 1
                     if Cn < C:
@@ -44,7 +51,7 @@ def polish(P, free, first, basis, scene, params,
                         best_terms[:] = terms
                         improved = True
                         break
-                    P[i, c] = old
+                    P[i] = old
         if not improved:
             h *= 0.5
     return P, best_terms, evaluations

@@ -25,10 +25,11 @@ POLISH_MAX_EVALUATIONS = 20_000
 
 
 def cost_params(problem: Problem) -> np.ndarray:
-    """The kernel's params vector: K1..K5, tolerance, depth flag, chord."""
+    """The kernel's params vector: K1..K5, tolerance, depth flag, chord, curvature bound."""
     c = problem.cost
     return np.array([c.K1, c.K2, c.K3, c.K4, c.K5, c.tolerance,
-                     1.0 if c.inside == "depth" else 0.0, problem.chord])
+                     1.0 if c.inside == "depth" else 0.0, problem.chord,
+                     c.curvature_max if c.curvature == "bound" else 0.0])
 
 
 def kernel_inputs(problem: Problem) -> dict:
@@ -53,11 +54,22 @@ def cost_function(problem: Problem) -> Callable[[np.ndarray], float]:
     return cost
 
 
-def free_mask(n_control: int) -> np.ndarray:
-    """The design variables: every control point but the two fixed ends."""
-    free = np.ones(n_control, dtype=np.bool_)
+MIN_TANGENT_OFFSET = 1e-6  # a point on an end tangent stays this share of the chord out along it
+
+
+def moves(problem: Problem) -> dict:
+    """How each control point may move: free (every point but the fixed ends), and for the points
+    on an end tangent their unit axis and anchor (the end they hang from)."""
+    n, dim = problem.initial_curve.n_control, problem.dim
+    free = np.ones(n, dtype=np.bool_)
     free[0] = free[-1] = False
-    return free
+    axes = np.zeros((n, dim))
+    anchor = np.full(n, -1, dtype=np.int64)
+    if problem.start_tangent is not None:
+        axes[1], anchor[1] = problem.start_tangent, 0
+    if problem.end_tangent is not None:
+        axes[n - 2], anchor[n - 2] = -problem.end_tangent, n - 1
+    return dict(free=free, axes=axes, anchor=anchor, min_offset=MIN_TANGENT_OFFSET * problem.chord)
 
 
 RESTART_STRIDE = 2**24  # draws between restart streams: far more than one anneal uses
@@ -84,8 +96,8 @@ def _anneal(problem: Problem, k: dict, seed: int) -> dict:
               np.zeros((rows, 5)), np.zeros(rows), np.zeros((rows,) + shape), np.zeros((rows,) + shape))
     schedule = SCHEDULE_HYBRID if a.schedule == "hybrid" else SCHEDULE_GEOMETRIC
     best_P, best_terms, evaluations, loops, stop, T0, melt_acc, melt_rounds = anneal(
-        np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), k["free"],
-        k["first"], k["basis"], k["scene"], k["params"], make_state(seed), a.alpha, float(a.eps_max), a.eps_floor,
+        np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), k["free"], k["axes"],
+        k["anchor"], k["min_offset"], k["first"], k["basis"], k["scene"], k["params"], make_state(seed), a.alpha, float(a.eps_max), a.eps_floor,
         a.outer_max, schedule, a.acceptance, a.stop_loops, a.stop_rtol, *arrays)
     trace = Trace(*(arr[:loops] for arr in arrays), float(T0), float(melt_acc), int(melt_rounds),
                   STOP_REASONS[stop])
@@ -98,7 +110,7 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     a = problem.anneal
     seed = a.seed if seed is None else int(seed)
     k = kernel_inputs(problem)
-    k["free"] = free_mask(problem.initial_curve.n_control)
+    k.update(moves(problem))
     seeds = restart_seeds(seed, a.restarts)
     start = time.perf_counter()
     if len(seeds) == 1:
@@ -112,7 +124,8 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     if a.polish:
         trace = runs[best]["trace"]
         step = float(trace.step[-1]) if len(trace) else float(a.eps_max)
-        P, terms, n = polish(P, k["free"], k["first"], k["basis"], k["scene"], k["params"], step, POLISH_MIN_STEP * problem.chord, POLISH_MAX_EVALUATIONS)
+        P, terms, n = polish(P, k["free"], k["axes"], k["anchor"], k["min_offset"], k["first"],
+                             k["basis"], k["scene"], k["params"], step, POLISH_MIN_STEP * problem.chord, POLISH_MAX_EVALUATIONS)
         evaluations += int(n)
     seconds = time.perf_counter() - start
     curve = problem.initial_curve.with_control_points(P)

@@ -38,6 +38,8 @@ def reference_cost(P, problem):
     parametric = c.K4 * np.sum((seg - length_total / (c.samples - 1)) ** 2)
     d1, d2 = spline(u, nu=1), spline(u, nu=2)
     kappa = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.linalg.norm(d1, axis=1) ** 3
+    if c.curvature == "bound":
+        kappa = np.maximum(kappa - c.curvature_max, 0.0)
     curvature = c.K5 * kappa.sum()
     total = obstacle + length + parametric + curvature
     return np.array([total, obstacle, length, parametric, curvature])
@@ -52,13 +54,16 @@ def l_shape():
 
 
 @pytest.mark.parametrize("inside", ["constant", "depth"])
-@pytest.mark.parametrize("order,n_control,K5", [(4, 4, 0.0), (4, 7, 1.5), (3, 9, 0.7), (6, 8, 0.0)])
-def test_kernel_matches_reference(inside, order, n_control, K5):
+@pytest.mark.parametrize("order,n_control,K5,bound", [(4, 4, 0.0, None), (4, 7, 1.5, None), (3, 9, 0.7, None),
+                                                      (6, 8, 0.0, None), (4, 7, 2.0, 0.05), (5, 6, 1.0, 0.3)])
+def test_kernel_matches_reference(inside, order, n_control, K5, bound):
     rng = np.random.default_rng(n_control * 10 + order)
     triangle = Obstacle.from_polygon([[10, 2], [13, -2], [14, 3]])
     settings = {"curve": {"order": order, "control_points": n_control},
                 "cost": {"K1": 75.0, "K2": 30.0, "K3": 1.3, "K4": 0.7, "K5": K5,
                          "tolerance": 0.8, "samples": 41, "inside": inside}}
+    if bound is not None:
+        settings["cost"]["curvature_max"] = bound
     problem = make_problem([l_shape(), triangle], [[0, 0], [16, 1]], settings)
     k = kernel_inputs(problem)
     n_samples = problem.cost.samples
