@@ -302,94 +302,100 @@ def _nearest_piece(px: float, py: float, vertices: np.ndarray, normals: np.ndarr
 # --------------------------------------------------------------------------- branch and bound
 
 @njit(cache=True)
+def _seed_upper_bound(segments: np.ndarray, lo: np.ndarray, hi: np.ndarray, vertices: np.ndarray,
+                      normals: np.ndarray, piece_start: np.ndarray,
+                      pieces: np.ndarray) -> tuple[float, float, float, float]:
+    """A first upper bound from SEED_SAMPLES points of every segment (against every piece), so
+    the depth-first search prunes from its first step: (distance, parameter, x, y)."""
+    ub, ub_u, ub_x, ub_y = math.inf, math.nan, 0.0, 0.0
+    for s in range(segments.shape[0]):
+        for i in range(SEED_SAMPLES):
+            t = i / (SEED_SAMPLES - 1)
+            x, y = _bezier_point(segments[s], t)  # exact control points at t = 0 and 1
+            d, _ = _nearest_piece(x, y, vertices, normals, piece_start, pieces, pieces.size)
+            if d < ub:
+                ub, ub_u, ub_x, ub_y = d, lo[s] + t * (hi[s] - lo[s]), x, y
+    return ub, ub_u, ub_x, ub_y
+
+
+@njit(cache=True)
+def _push(st_ctrl: np.ndarray, st_real: np.ndarray, st_int: np.ndarray, buffer: np.ndarray,
+          top: int, buf_top: int, control: np.ndarray, a: float, b: float, lb: float, depth: int,
+          pieces: np.ndarray, n: int) -> tuple[int, int]:
+    """Push a sub-curve on the search stack: control points, parameter range [a, b], lower bound
+    and depth, and its live pieces appended to ``buffer`` (the lists are stacked in the same
+    order as the nodes, so popping a node frees the tail of the buffer)."""
+    st_ctrl[top] = control
+    st_real[top, 0], st_real[top, 1], st_real[top, 2] = a, b, lb
+    st_int[top, 0], st_int[top, 1], st_int[top, 2] = depth, buf_top, n
+    buffer[buf_top:buf_top + n] = pieces[:n]
+    return top + 1, buf_top + n
+
+
+@njit(cache=True)
 def _certify(segments: np.ndarray, lo: np.ndarray, hi: np.ndarray, vertices: np.ndarray,
              normals: np.ndarray, piece_start: np.ndarray, accuracy: float,
              max_depth: int) -> tuple[float, float, int, float, int]:
-    """Branch and bound over the Bezier segments; returns (lower bound, parameter, piece, signed
-    distance at that parameter, number of sub-curves split)."""
+    """Depth-first branch and bound over the Bezier segments; returns (lower bound, parameter,
+    piece, signed distance at that parameter, number of sub-curves split)."""
     n_seg, k = segments.shape[0], segments.shape[1]
     n_pieces = piece_start.size - 1
     support, boxes = _piece_tables(vertices, normals, piece_start)
     everything = np.arange(n_pieces)
-
-    # seed the upper bound with a few points of every segment
-    ub, ub_u, ub_x, ub_y = math.inf, math.nan, 0.0, 0.0
-    for s in range(n_seg):
-        for i in range(SEED_SAMPLES):
-            t = i / (SEED_SAMPLES - 1)
-            x, y = _bezier_point(segments[s], t)  # exact control points at t = 0 and 1
-            d, _ = _nearest_piece(x, y, vertices, normals, piece_start, everything, n_pieces)
-            if d < ub:
-                ub, ub_u, ub_x, ub_y = d, lo[s] + t * (hi[s] - lo[s]), x, y
-
-    cap = n_seg + 2 * (max_depth + 2)
+    ub, ub_u, ub_x, ub_y = _seed_upper_bound(segments, lo, hi, vertices, normals, piece_start,
+                                             everything)
+    cap = n_seg + 2 * (max_depth + 2)  # each split leaves at most one sibling per depth behind
     st_ctrl = np.empty((cap, k, 2))
-    st_a = np.empty(cap)
-    st_b = np.empty(cap)
-    st_lb = np.empty(cap)
-    st_depth = np.empty(cap, dtype=np.int64)
-    st_list = np.empty(cap, dtype=np.int64)
-    st_len = np.empty(cap, dtype=np.int64)
+    st_real = np.empty((cap, 3))                 # a, b, lower bound
+    st_int = np.empty((cap, 3), dtype=np.int64)  # depth, list start, list length
     buffer = np.empty(cap * max(n_pieces, 1), dtype=np.int64)
     parent = np.empty(max(n_pieces, 1), dtype=np.int64)
-    kept_l = np.empty_like(parent)
-    kept_r = np.empty_like(parent)
-    left = np.empty((k, 2))
-    right = np.empty((k, 2))
-    lower = math.inf
-    top = 0
-    buf_top = 0
-
+    kept_l, kept_r = np.empty_like(parent), np.empty_like(parent)
+    left, right = np.empty((k, 2)), np.empty((k, 2))
+    lower = math.inf  # min over every dropped (sub-curve, piece) bound
+    top = buf_top = 0
     for s in range(n_seg - 1, -1, -1):
-        n_kept, node_lb, lower = _filter_pieces(segments[s], everything, n_pieces, kept_l, vertices,
-                                                normals, support, piece_start, boxes,
-                                                ub - accuracy, lower)
+        n_kept, lb, lower = _filter_pieces(segments[s], everything, n_pieces, kept_l, vertices,
+                                           normals, support, piece_start, boxes, ub - accuracy,
+                                           lower)
         if n_kept:
-            st_ctrl[top] = segments[s]
-            st_a[top], st_b[top], st_lb[top], st_depth[top] = lo[s], hi[s], node_lb, 0
-            st_list[top], st_len[top] = buf_top, n_kept
-            buffer[buf_top:buf_top + n_kept] = kept_l[:n_kept]
-            buf_top += n_kept
-            top += 1
-
+            top, buf_top = _push(st_ctrl, st_real, st_int, buffer, top, buf_top, segments[s],
+                                 lo[s], hi[s], lb, 0, kept_l, n_kept)
     splits = 0
     while top > 0:
         top -= 1
-        start, n_active = st_list[top], st_len[top]
-        buf_top = start
-        if st_lb[top] >= ub - accuracy or st_depth[top] >= max_depth:
-            lower = min(lower, st_lb[top])
+        a, b, lb = st_real[top, 0], st_real[top, 1], st_real[top, 2]
+        depth, buf_top, n_active = st_int[top, 0], st_int[top, 1], st_int[top, 2]
+        if lb >= ub - accuracy or depth >= max_depth:
+            lower = min(lower, lb)
             continue
-        parent[:n_active] = buffer[start:start + n_active]
+        parent[:n_active] = buffer[buf_top:buf_top + n_active]
         splits += 1
         _split_half(st_ctrl[top], left, right)
-        a, b, depth = st_a[top], st_b[top], st_depth[top] + 1
         mid = 0.5 * (a + b)
         d, _ = _nearest_piece(left[k - 1, 0], left[k - 1, 1], vertices, normals, piece_start,
                               parent, n_active)
         if d < ub:
             ub, ub_u, ub_x, ub_y = d, mid, left[k - 1, 0], left[k - 1, 1]
-        threshold = ub - accuracy
         n_l, lb_l, lower = _filter_pieces(left, parent, n_active, kept_l, vertices, normals,
-                                          support, piece_start, boxes, threshold, lower)
+                                          support, piece_start, boxes, ub - accuracy, lower)
         n_r, lb_r, lower = _filter_pieces(right, parent, n_active, kept_r, vertices, normals,
-                                          support, piece_start, boxes, threshold, lower)
-        # push the child with the larger bound first so the more promising one is searched next
-        for side in range(2):
-            push_left = (side == 0) == (lb_l > lb_r)
-            n_c = n_l if push_left else n_r
-            if n_c == 0:
-                continue
-            st_ctrl[top] = left if push_left else right
-            st_a[top] = a if push_left else mid
-            st_b[top] = mid if push_left else b
-            st_lb[top] = lb_l if push_left else lb_r
-            st_depth[top] = depth
-            st_list[top], st_len[top] = buf_top, n_c
-            buffer[buf_top:buf_top + n_c] = kept_l[:n_c] if push_left else kept_r[:n_c]
-            buf_top += n_c
-            top += 1
-
+                                          support, piece_start, boxes, ub - accuracy, lower)
+        # the child with the smaller bound goes on top: it is searched next
+        if lb_l > lb_r:
+            if n_l:
+                top, buf_top = _push(st_ctrl, st_real, st_int, buffer, top, buf_top, left, a, mid,
+                                     lb_l, depth + 1, kept_l, n_l)
+            if n_r:
+                top, buf_top = _push(st_ctrl, st_real, st_int, buffer, top, buf_top, right, mid,
+                                     b, lb_r, depth + 1, kept_r, n_r)
+        else:
+            if n_r:
+                top, buf_top = _push(st_ctrl, st_real, st_int, buffer, top, buf_top, right, mid,
+                                     b, lb_r, depth + 1, kept_r, n_r)
+            if n_l:
+                top, buf_top = _push(st_ctrl, st_real, st_int, buffer, top, buf_top, left, a, mid,
+                                     lb_l, depth + 1, kept_l, n_l)
     # the point found is measured against every piece (the search only kept the relevant ones)
     d, piece = _nearest_piece(ub_x, ub_y, vertices, normals, piece_start, everything, n_pieces)
     return min(lower, d), ub_u, piece, d, splits
