@@ -1,6 +1,7 @@
 """Command line: ``splinesynth synth | inspect | view | batch``. Heavy modules are imported inside
 the command that needs them. Exit status: 0 done, 2 bad input (one line, no traceback unless
---debug), 130 interrupted."""
+--debug), 3 infeasible (the best curve found is still written, marked infeasible), 130
+interrupted."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from typing import Sequence
 from .errors import InputError, SynthError
 from .io.viewer import add_view_parser
 
-EXIT_OK, EXIT_INPUT, EXIT_INTERRUPTED = 0, 2, 130
+EXIT_OK, EXIT_INPUT, EXIT_INFEASIBLE, EXIT_INTERRUPTED = 0, 2, 3, 130
 
 
 def _add_synth_parser(subparsers) -> None:
@@ -56,6 +57,10 @@ def _run_synth(args: argparse.Namespace) -> int:
         if args.view:
             from .io.viewer import view
             view(rrd)
+    if not result.feasible:
+        print(f"splinesynth: {args.input}: infeasible: the best curve found keeps {result.clearance:.6g} "
+              f"of the tolerance {problem.cost.tolerance:.6g}; written anyway", file=sys.stderr)
+        return EXIT_INFEASIBLE
     return EXIT_OK
 
 
@@ -66,6 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_synth_parser(subparsers)
+    from .pipeline.batch import add_batch_parser
+    add_batch_parser(subparsers)
     add_view_parser(subparsers)
     return parser
 

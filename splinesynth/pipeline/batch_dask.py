@@ -10,6 +10,7 @@ more tasks are in flight than the cluster has threads, so a task's clock starts 
 
 from __future__ import annotations
 
+import queue
 import time
 from typing import Iterable, Iterator
 
@@ -44,9 +45,8 @@ def run_dask(tasks: Iterable[Task], client, formats: tuple[str, ...],
              timeout: float | None = None) -> Iterator[Outcome]:
     """Run ``tasks`` on the cluster of ``client`` (see :func:`connect`; closed at the end); yield
     each outcome as it finishes."""
-    from distributed import wait
-
     pending: dict = {}  # future -> (task, submitted at)
+    finished: queue.Queue = queue.Queue()  # futures as they finish (done callbacks run in a thread)
     try:
         client.run(warm_up, formats)
         threads = max(1, sum(client.nthreads().values()))
@@ -59,14 +59,20 @@ def run_dask(tasks: Iterable[Task], client, formats: tuple[str, ...],
                 if task is None:
                     exhausted = True
                     break
-                pending[client.submit(run_design, task, pure=False)] = (task, time.monotonic())
+                future = client.submit(run_design, task, pure=False)
+                pending[future] = (task, time.monotonic())
+                future.add_done_callback(finished.put)
             if not pending:
                 break
             try:
-                done = wait(list(pending), timeout=POLL, return_when="FIRST_COMPLETED").done
-            except TimeoutError:
-                done = set()
+                done = [finished.get(timeout=POLL)]
+            except queue.Empty:
+                done = []
+            while not finished.empty():
+                done.append(finished.get_nowait())
             for future in done:
+                if future not in pending:  # cancelled after a timeout
+                    continue
                 task, _ = pending.pop(future)
                 try:
                     yield future.result()

@@ -57,6 +57,7 @@ class _Generation:
         self.pids: set[int] = set()
         self.running: dict[int, tuple[int, float]] = {}
         self.futures: dict[Future, Task] = {}
+        self.clean = False  # every task done: the workers may exit on their own
 
     def submit(self, task: Task) -> None:
         self.futures[self.pool.submit(_run_reporting, task)] = task
@@ -69,81 +70,96 @@ class _Generation:
                 self.running[index] = (pid, t0)
 
     def close(self, kill: bool) -> None:
-        """Shut the pool down; ``kill``: stop its workers now (interrupt, timeout, crash)."""
-        self.pool.shutdown(wait=not kill, cancel_futures=True)
+        """Shut the pool down; ``kill``: stop its workers first (interrupt, timeout, crash), so
+        the shutdown finds them dead and joins them at once."""
         if kill:
             self.drain()
             for pid in self.pids:
                 _kill(pid)
-            self.pool.shutdown(wait=True)
+        self.pool.shutdown(wait=True, cancel_futures=kill)
+
+
+class _Backlog:
+    """The tasks still to run: fresh ones (read lazily), ones cut short by another design's
+    timeout or crash (run again first), and suspects of a crash (run again one at a time)."""
+
+    def __init__(self, tasks: Iterable[Task]) -> None:
+        self.source = iter(tasks)
+        self.retry: list[Task] = []
+        self.suspects: list[Task] = []
+        self.exhausted = False
+
+    def done(self) -> bool:
+        return self.exhausted and not self.retry and not self.suspects
+
+    def take(self, alone: bool) -> Task | None:
+        if alone:
+            return self.suspects.pop(0) if self.suspects else None
+        if self.retry:
+            return self.retry.pop(0)
+        task = None if self.exhausted else next(self.source, None)
+        self.exhausted = task is None
+        return task
+
+
+def _run_generation(gen: _Generation, backlog: _Backlog, capacity: int, alone: bool,
+                    timeout: float | None) -> Iterator[Outcome]:
+    """Feed one pool until the backlog is empty (sets ``gen.clean``), a worker dies or a design
+    overruns (the pool is then broken: the caller builds the next one)."""
+    while True:
+        while len(gen.futures) < capacity and (task := backlog.take(alone)) is not None:
+            gen.submit(task)
+        if not gen.futures:
+            gen.clean = True
+            return
+        done, _ = wait(gen.futures, timeout=POLL, return_when=FIRST_COMPLETED)
+        gen.drain()
+        broken = False
+        for future in done:
+            task = gen.futures.pop(future)
+            try:
+                outcome = future.result()
+            except BrokenProcessPool:
+                gen.futures[future] = task
+                broken = True
+                continue
+            except Exception as exc:  # noqa: BLE001 -- e.g. an outcome that cannot be pickled
+                outcome = failed(task, f"{type(exc).__name__}: {exc}")
+            gen.running.pop(task.index, None)
+            yield outcome
+        cut = list(gen.futures.values())
+        started = [t for t in cut if t.index in gen.running]
+        waiting = [t for t in cut if t.index not in gen.running]
+        if broken:
+            gen.drain()
+            if not started:
+                raise SynthError("the batch's worker processes could not start (see the error above)")
+            if alone:
+                yield failed(started[0], "worker process died")
+                backlog.suspects[:0] = waiting
+            else:
+                backlog.suspects += started
+                backlog.retry[:0] = waiting
+            return
+        now = time.time()
+        overdue = [t for t in started if timeout is not None and now - gen.running[t.index][1] > timeout]
+        if overdue:
+            for task in overdue:
+                _kill(gen.running[task.index][0])
+                yield failed(task, f"timeout after {timeout:g} s", timeout)
+            late = {t.index for t in overdue}
+            (backlog.suspects if alone else backlog.retry)[:0] = [t for t in cut if t.index not in late]
+            return
 
 
 def run_local(tasks: Iterable[Task], jobs: int, formats: tuple[str, ...],
               timeout: float | None = None) -> Iterator[Outcome]:
     """Run ``tasks`` on ``jobs`` worker processes; yield each outcome as it finishes."""
-    source = iter(tasks)
-    retry: list[Task] = []  # cut short by another design's timeout: run again
-    suspects: list[Task] = []  # running when a worker died: run again one at a time
-    exhausted = False
-    while retry or suspects or not exhausted:
-        alone = bool(suspects)
+    backlog = _Backlog(tasks)
+    while not backlog.done():
+        alone = bool(backlog.suspects)
         gen = _Generation(1 if alone else jobs, formats)
-        clean = False
         try:
-            while True:
-                while len(gen.futures) < (1 if alone else jobs * AHEAD):
-                    if alone:
-                        if not suspects or gen.futures:
-                            break
-                        gen.submit(suspects.pop(0))
-                    elif retry:
-                        gen.submit(retry.pop(0))
-                    elif not exhausted:
-                        task = next(source, None)
-                        if task is None:
-                            exhausted = True
-                            break
-                        gen.submit(task)
-                    else:
-                        break
-                if not gen.futures:
-                    clean = True
-                    break
-                done, _ = wait(gen.futures, timeout=POLL, return_when=FIRST_COMPLETED)
-                gen.drain()
-                broken = False
-                for future in done:
-                    task = gen.futures.pop(future)
-                    try:
-                        outcome = future.result()
-                    except BrokenProcessPool:
-                        gen.futures[future] = task
-                        broken = True
-                        continue
-                    gen.running.pop(task.index, None)
-                    yield outcome
-                if broken:
-                    gen.drain()
-                    cut = list(gen.futures.values())
-                    started = [t for t in cut if t.index in gen.running]
-                    if not started:
-                        raise SynthError("the batch's worker processes could not start (see the error above)")
-                    waiting = [t for t in cut if t.index not in gen.running]
-                    if alone:
-                        yield failed(started[0], "worker process died")
-                        suspects[:0] = waiting
-                    else:
-                        suspects += started
-                        retry[:0] = waiting
-                    break
-                overdue = [t for t in gen.futures.values() if timeout is not None and t.index in gen.running
-                           and time.time() - gen.running[t.index][1] > timeout]
-                if overdue:
-                    for task in overdue:
-                        _kill(gen.running[task.index][0])
-                        yield failed(task, f"timeout after {timeout:g} s", timeout)
-                    late = {t.index for t in overdue}
-                    (suspects if alone else retry)[:0] = [t for t in gen.futures.values() if t.index not in late]
-                    break
+            yield from _run_generation(gen, backlog, 1 if alone else jobs * AHEAD, alone, timeout)
         finally:
-            gen.close(kill=not clean)
+            gen.close(kill=not gen.clean)
