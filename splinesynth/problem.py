@@ -58,7 +58,8 @@ class AnnealSettings:
     chord), eps_floor (smallest step as a share of eps_max), outer_max loops, schedule
     (``"hybrid"`` or ``"geometric"``), melting acceptance target, and the stop rule (cost unchanged
     to stop_rtol for stop_loops outer loops); polish (a local search after the anneal that never
-    raises the cost) and restarts (independent anneals from derived seeds, the best kept)."""
+    raises the cost), restarts (independent anneals from derived seeds, the best kept) and
+    guarantee (guard samples until the continuous curve keeps the tolerance, or infeasible)."""
 
     seed: int = 12345678
     alpha: float = 0.9
@@ -71,6 +72,7 @@ class AnnealSettings:
     stop_rtol: float = 1e-6
     polish: bool = True
     restarts: int = 4
+    guarantee: bool = True
 
 
 SECTIONS: dict[str, type] = {"curve": CurveSettings, "cost": CostSettings, "anneal": AnnealSettings}
@@ -204,7 +206,7 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
             return v
         if key in ("outer_max", "stop_loops", "restarts"):
             return integer(value, 1)
-        if key == "polish":
+        if key in ("polish", "guarantee"):
             if not isinstance(value, bool):
                 raise InputError(f"{name} must be true or false, got {value!r}")
             return value

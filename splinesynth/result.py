@@ -55,12 +55,14 @@ class Result:
     """The outcome of one synthesis.
 
     curve : the best curve found; cost : its cost terms (COST_TERMS keys);
-    clearance : minimum signed distance of the curve to all obstacles (negative = inside one);
+    clearance : certified minimum signed distance of the continuous curve to all obstacles
+        (negative = inside one), exact to 1e-9 of the scene size;
     clearance_parameter : the curve parameter where it occurs (nan without obstacles);
     clearance_obstacle : index into problem.obstacles (-1 without obstacles);
     feasible : clearance >= the problem's tolerance.
     trace : the outer loops of the winning anneal; anneal_cost : its best total before the polish;
-    restarts : (seed, best total) of every anneal run.
+    restarts : (seed, best total) of every anneal run; guard_samples : parameters the clearance
+    guarantee added to C_o where the continuous curve broke the tolerance between samples.
     """
 
     curve: BSplineCurve
@@ -75,6 +77,7 @@ class Result:
     problem: "Problem" = field(repr=False)
     anneal_cost: float = float("nan")
     restarts: tuple[tuple[int, float], ...] = ()
+    guard_samples: tuple[float, ...] = ()
 
     @property
     def feasible(self) -> bool:

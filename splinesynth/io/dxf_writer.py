@@ -18,6 +18,7 @@ if TYPE_CHECKING:
 
 CURVE_LAYER = "SYNTH_CURVE"
 CONTROL_LAYER = "SYNTH_CONTROL"
+INFEASIBLE_LAYER = "SYNTH_INFEASIBLE"
 LAYER_COLORS = {CURVE_LAYER: 1, CONTROL_LAYER: 8}  # red; grey
 MIN_VERSION = "AC1015"  # R2000: the first with SPLINE
 
@@ -83,6 +84,24 @@ def add_result(doc, result: "Result") -> None:
         msp.add_lwpolyline(points, format="xy", dxfattribs={"layer": CONTROL_LAYER})
     else:
         msp.add_polyline3d(points, dxfattribs={"layer": CONTROL_LAYER})
+    if not result.feasible:
+        mark_infeasible(doc, result)
+
+
+def mark_infeasible(doc, result: "Result") -> None:
+    """Layer SYNTH_INFEASIBLE: a POINT where the clearance is smallest and a TEXT saying by how
+    much the tolerance is missed, so the drawing itself tells that the curve is not acceptable."""
+    if INFEASIBLE_LAYER not in doc.layers:
+        doc.layers.add(INFEASIBLE_LAYER, color=6)
+    msp = doc.modelspace()
+    curve = result.curve
+    u = result.clearance_parameter
+    where = curve.evaluate(u if u == u else curve.domain[0])  # nan: no obstacles
+    location = tuple(float(c) for c in where) + (0.0,) * (3 - curve.dim)
+    msp.add_point(location, dxfattribs={"layer": INFEASIBLE_LAYER})
+    height = 0.02 * max(result.problem.chord, 1e-9)
+    msp.add_text(f"INFEASIBLE: clearance {result.clearance:.6g} < tolerance {result.problem.cost.tolerance:.6g}",
+                 height=height, dxfattribs={"layer": INFEASIBLE_LAYER, "insert": location})
 
 
 def write_dxf(result: "Result", path: Path) -> tuple[str, ...]:

@@ -3,7 +3,9 @@ as numba kernels over packed arrays.
 
 The basis is stored compactly: sample i depends on control points first[i] .. first[i]+k-1 with
 weights values[m][i, :] for the m-th derivative (built once per problem by ``compact_basis``).
-``params`` = [K1, K2, K3, K4, K5, tolerance, depth (0/1), chord, curvature_max (0: minimize)];
+``params`` = [K1, K2, K3, K4, K5, tolerance, depth (0/1), chord, curvature_max (0: minimize), N].
+Rows of the basis past the first N are guard samples: they count in C_o only (the clearance
+guarantee adds them where the continuous curve breaks the tolerance between samples);
 ``scene`` = PackedObstacles.scene. With curvature_max > 0 the curvature term is a bound: only
 curvature above it is charged (PAPER section 7's generalization), K5 * sum max(0, kappa - max).
 
@@ -22,7 +24,8 @@ from numba import njit
 from ..geometry.bspline import BSplineCurve
 from ..geometry.distance import convex_signed_distance
 
-PARAM_K1, PARAM_K2, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_TOL, PARAM_DEPTH, PARAM_CHORD, PARAM_KAPPA_MAX = range(9)
+(PARAM_K1, PARAM_K2, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_TOL, PARAM_DEPTH, PARAM_CHORD, PARAM_KAPPA_MAX,
+ PARAM_SAMPLES) = range(10)
 TERM_TOTAL, TERM_OBSTACLE, TERM_LENGTH, TERM_PARAMETRIC, TERM_CURVATURE = range(5)
 
 
@@ -41,7 +44,8 @@ def compact_basis(curve: BSplineCurve, u: np.ndarray, max_deriv: int = 2) -> tup
 def evaluate_samples(P: np.ndarray, first: np.ndarray, weights: np.ndarray, out: np.ndarray) -> None:
     """out[i] = sum_r weights[i, r] * P[first[i] + r] (points or derivatives at the samples);
     all coordinates in one pass over the weights."""
-    n_samples, order = weights.shape
+    n_samples = first.size  # may be fewer than weights' rows: the guard samples are skipped
+    order = weights.shape[1]
     planar = P.shape[1] == 2
     for i in range(n_samples):
         f = first[i]
@@ -168,14 +172,15 @@ def curve_cost(P: np.ndarray, first: np.ndarray, basis: np.ndarray, scene: tuple
                terms: np.ndarray) -> float:
     """Total cost of control points P (n+1, dim); fills terms (5,) in COST_TERMS order.
     scene is PackedObstacles.scene; S, D1, D2 are (N, dim) scratch buffers."""
+    n = int(params[PARAM_SAMPLES])
     evaluate_samples(P, first, basis[0], S)
     terms[TERM_OBSTACLE] = obstacle_term(S, scene, params)
-    intrinsic_terms(S, params, terms)
+    intrinsic_terms(S[:n], params, terms)
     K5 = params[PARAM_K5]
     if K5 != 0.0:
-        evaluate_samples(P, first, basis[1], D1)
-        evaluate_samples(P, first, basis[2], D2)
-        terms[TERM_CURVATURE] = curvature_term(D1, D2, K5, params[PARAM_KAPPA_MAX])
+        evaluate_samples(P, first[:n], basis[1], D1)
+        evaluate_samples(P, first[:n], basis[2], D2)
+        terms[TERM_CURVATURE] = curvature_term(D1[:n], D2[:n], K5, params[PARAM_KAPPA_MAX])
     else:
         terms[TERM_CURVATURE] = 0.0
     total = terms[TERM_OBSTACLE] + terms[TERM_LENGTH] + terms[TERM_PARAMETRIC] + terms[TERM_CURVATURE]

@@ -5,16 +5,16 @@ from __future__ import annotations
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
-from ..geometry.clearance import sampled_clearance
+from ..geometry.clearance import Clearance, certified_clearance
 from ..geometry.obstacles import pack_obstacles
 from ..problem import Problem
 from ..result import COST_TERMS, Result, Trace
 from .anneal import anneal
-from .cost import compact_basis, curve_cost
+from .cost import PARAM_TOL, compact_basis, curve_cost
 from .polish import polish
 from .rng import MODULUS, MULTIPLIER, make_state
 from .schedule import SCHEDULE_GEOMETRIC, SCHEDULE_HYBRID, STOP_REASONS
@@ -22,6 +22,8 @@ from .schedule import SCHEDULE_GEOMETRIC, SCHEDULE_HYBRID, STOP_REASONS
 
 POLISH_MIN_STEP = 1e-9  # smallest polish step, as a share of the chord
 POLISH_MAX_EVALUATIONS = 20_000
+GUARD_ROUNDS = 12
+GUARD_MARGIN = 1e-3  # the guarantee's polish aims at t (1 + margin) so the clearance ends >= t
 
 
 def cost_params(problem: Problem) -> np.ndarray:
@@ -29,14 +31,16 @@ def cost_params(problem: Problem) -> np.ndarray:
     c = problem.cost
     return np.array([c.K1, c.K2, c.K3, c.K4, c.K5, c.tolerance,
                      1.0 if c.inside == "depth" else 0.0, problem.chord,
-                     c.curvature_max if c.curvature == "bound" else 0.0])
+                     c.curvature_max if c.curvature == "bound" else 0.0, float(c.samples)])
 
 
-def kernel_inputs(problem: Problem) -> dict:
+def kernel_inputs(problem: Problem, guards: Sequence[float] = ()) -> dict:
     """Everything the cost kernel reads, built once per problem: the compact basis at the
-    samples (first, basis), the packed obstacles (packed, and its arrays as scene), params."""
+    samples and any guard samples (first, basis), the packed obstacles (packed, and its arrays
+    as scene), params."""
     curve = problem.initial_curve
-    first, basis = compact_basis(curve, curve.sample_parameters(problem.cost.samples))
+    u = np.concatenate([curve.sample_parameters(problem.cost.samples), np.asarray(guards, dtype=float)])
+    first, basis = compact_basis(curve, u)
     packed = pack_obstacles(problem.obstacles, problem.cost.tolerance)
     return dict(first=first, basis=basis, scene=packed.scene, params=cost_params(problem), packed=packed)
 
@@ -104,9 +108,43 @@ def _anneal(problem: Problem, k: dict, seed: int) -> dict:
     return dict(P=best_P, terms=best_terms, evaluations=int(evaluations), trace=trace, seed=seed)
 
 
+def _polish(problem: Problem, k: dict, P: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray, int]:
+    P, terms, n = polish(P, k["free"], k["axes"], k["anchor"], k["min_offset"], k["first"], k["basis"],
+                         k["scene"], k["params"], step, POLISH_MIN_STEP * problem.chord, POLISH_MAX_EVALUATIONS)
+    return P, terms, int(n)
+
+
+def _guarantee(problem: Problem, k: dict, P: np.ndarray) -> tuple[np.ndarray, Clearance, list[float], int]:
+    """Keep the tolerance along the whole curve, not only at the N samples: while the certified
+    clearance is below the tolerance, add guard samples (counted in C_o only) at the parameter
+    where it is smallest and beside it, and polish again. Gives up after GUARD_ROUNDS rounds;
+    the result then says infeasible."""
+    tol, packed = problem.cost.tolerance, k["packed"]
+    curve = problem.initial_curve
+    clearance = certified_clearance(curve.with_control_points(P), packed)
+    guards: list[float] = []
+    evaluations = 0
+    a, b = curve.domain
+    spacing = (b - a) / (problem.cost.samples - 1)
+    for _ in range(GUARD_ROUNDS if problem.anneal.guarantee else 0):
+        if not clearance.distance < tol:
+            break
+        u = clearance.parameter
+        guards.extend(float(np.clip(u + d * spacing, a, b)) for d in (0.0, -0.25, 0.25))
+        guarded = dict(k, **{key: value for key, value in kernel_inputs(problem, guards).items()
+                             if key in ("first", "basis")})
+        guarded["params"] = k["params"].copy()
+        guarded["params"][PARAM_TOL] = tol * (1.0 + GUARD_MARGIN)  # aim past t, or it is only approached
+        P, _, n = _polish(problem, guarded, P, 2.0 * max(tol - clearance.distance, 1e-3 * tol))
+        evaluations += n
+        clearance = certified_clearance(curve.with_control_points(P), packed)
+    return P, clearance, guards, evaluations
+
+
 def run(problem: Problem, seed: int | None = None) -> Result:
     """Synthesize the curve of ``problem``: ``restarts`` anneals (in parallel threads), the best
-    one kept, then the local polish. Bit-identical for the same problem and seed."""
+    one kept, the local polish, then the clearance guarantee. Bit-identical for the same problem
+    and seed."""
     a = problem.anneal
     seed = a.seed if seed is None else int(seed)
     k = kernel_inputs(problem)
@@ -119,20 +157,23 @@ def run(problem: Problem, seed: int | None = None) -> Result:
         with ThreadPoolExecutor(max_workers=min(len(seeds), os.cpu_count() or 1)) as pool:
             runs = list(pool.map(lambda s: _anneal(problem, k, s), seeds))
     best = min(range(len(runs)), key=lambda i: (runs[i]["terms"][0], i))
-    P, terms = runs[best]["P"], runs[best]["terms"]
+    trace = runs[best]["trace"]
+    P = runs[best]["P"]
     evaluations = sum(r["evaluations"] for r in runs)
     if a.polish:
-        trace = runs[best]["trace"]
-        step = float(trace.step[-1]) if len(trace) else float(a.eps_max)
-        P, terms, n = polish(P, k["free"], k["axes"], k["anchor"], k["min_offset"], k["first"],
-                             k["basis"], k["scene"], k["params"], step, POLISH_MIN_STEP * problem.chord, POLISH_MAX_EVALUATIONS)
-        evaluations += int(n)
+        P, _, n = _polish(problem, k, P, float(trace.step[-1]) if len(trace) else float(a.eps_max))
+        evaluations += n
+    P, clearance, guards, n = _guarantee(problem, k, P)
+    evaluations += n
+    terms = np.empty(5)
+    n_rows = problem.cost.samples
+    curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], np.empty((n_rows, problem.dim)),
+               np.empty((n_rows, problem.dim)), np.empty((n_rows, problem.dim)), terms)
     seconds = time.perf_counter() - start
-    curve = problem.initial_curve.with_control_points(P)
-    clearance = sampled_clearance(curve, k["packed"])
-    return Result(curve=curve, cost=dict(zip(COST_TERMS, map(float, terms))),
+    return Result(curve=problem.initial_curve.with_control_points(P), cost=dict(zip(COST_TERMS, map(float, terms))),
                   clearance=clearance.distance, clearance_parameter=clearance.parameter,
                   clearance_obstacle=clearance.obstacle, evaluations=evaluations,
-                  seconds=seconds, seed=seed, trace=runs[best]["trace"], problem=problem,
+                  seconds=seconds, seed=seed, trace=trace, problem=problem,
                   anneal_cost=float(runs[best]["terms"][0]),
-                  restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs))
+                  restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs),
+                  guard_samples=tuple(guards))

@@ -89,7 +89,8 @@ def box_problem():
     return make_problem([box], [[2, 13], [22, 19]], {
         "curve": {"order": 4, "knots": "bezier", "control_points": 4},
         "cost": {"tolerance": 1.0, "inside": "constant"},
-        "anneal": {"eps_max": 1.0, "outer_max": 4, "stop_rtol": 0.0, "polish": False, "restarts": 1}})
+        "anneal": {"eps_max": 1.0, "outer_max": 4, "stop_rtol": 0.0, "polish": False, "restarts": 1,
+                   "guarantee": False}})
 
 
 @pytest.mark.parametrize("schedule", ["hybrid", "geometric"])
