@@ -62,7 +62,9 @@ class Result:
     feasible : clearance >= the problem's tolerance.
     trace : the outer loops of the winning anneal; anneal_cost : its best total before the polish;
     restarts : (seed, best total) of every anneal run; guard_samples : parameters the clearance
-    guarantee added to C_o where the continuous curve broke the tolerance between samples.
+    guarantee added to C_o where the continuous curve broke the tolerance between samples;
+    max_curvature, max_curvature_parameter : the largest curvature of the continuous curve and
+    the parameter where it occurs (geometry/curvature.py).
     """
 
     curve: BSplineCurve
@@ -78,6 +80,8 @@ class Result:
     anneal_cost: float = float("nan")
     restarts: tuple[tuple[int, float], ...] = ()
     guard_samples: tuple[float, ...] = ()
+    max_curvature: float = float("nan")
+    max_curvature_parameter: float = float("nan")
 
     @property
     def feasible(self) -> bool:
@@ -92,6 +96,8 @@ class Result:
         terms = "  ".join(f"{k}={self.cost[k]:.6g}" for k in COST_TERMS)
         status = "feasible" if self.feasible else "INFEASIBLE"
         return (f"cost      {terms}\n"
-                f"clearance {self.clearance:.6g} (tolerance {self.problem.cost.tolerance:.6g}, {status})\n"
+                f"clearance {self.clearance:.6g} (certified, continuous curve; tolerance "
+                f"{self.problem.cost.tolerance:.6g}: {status})\n"
+                f"curvature max {self.max_curvature:.6g} at u = {self.max_curvature_parameter:.6g}\n"
                 f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
                 f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}")

@@ -78,14 +78,35 @@ def add_result(doc, result: "Result") -> None:
     msp = doc.modelspace()
     curve = result.curve
     points = [tuple(float(c) for c in p) for p in curve.control_points]
-    msp.add_open_spline(points, degree=curve.degree, knots=[float(k) for k in curve.knots],
-                        dxfattribs={"layer": CURVE_LAYER})
+    spline = msp.add_open_spline(points, degree=curve.degree, knots=[float(k) for k in curve.knots],
+                                 dxfattribs={"layer": CURVE_LAYER})
+    attach_result_data(doc, spline, result)
     if curve.dim == 2:
         msp.add_lwpolyline(points, format="xy", dxfattribs={"layer": CONTROL_LAYER})
     else:
         msp.add_polyline3d(points, dxfattribs={"layer": CONTROL_LAYER})
     if not result.feasible:
         mark_infeasible(doc, result)
+
+
+XDATA_APP = "SPLINESYNTH"
+
+
+def attach_result_data(doc, spline, result: "Result") -> None:
+    """XDATA on the SPLINE (application SPLINESYNTH): certified clearance, tolerance, feasible,
+    maximum curvature and where, total cost, seed: the verdict travels with the curve."""
+    if XDATA_APP not in doc.appids:
+        doc.appids.new(XDATA_APP)
+
+    def real(value: float) -> tuple[int, float]:
+        return (1040, float(value) if value == value and abs(value) != float("inf") else -1.0)
+
+    spline.set_xdata(XDATA_APP, [
+        (1000, "clearance"), real(result.clearance), (1000, "tolerance"), real(result.problem.cost.tolerance),
+        (1000, "feasible"), (1070, int(result.feasible)),
+        (1000, "max_curvature"), real(result.max_curvature), (1000, "max_curvature_u"), real(result.max_curvature_parameter),
+        (1000, "cost"), real(result.cost["total"]), (1000, "seed"), (1071, int(result.seed)),
+    ])
 
 
 def mark_infeasible(doc, result: "Result") -> None:

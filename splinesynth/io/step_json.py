@@ -135,6 +135,10 @@ def run_block(result: "Result") -> dict[str, Any]:
             "parameter": _number(result.clearance_parameter),
             "obstacle": int(result.clearance_obstacle) if result.clearance_obstacle >= 0 else None,
         },
+        "max_curvature": {
+            "value": _number(result.max_curvature),
+            "parameter": _number(result.max_curvature_parameter),
+        },
         "feasible": result.feasible,
         "evaluations": int(result.evaluations),
         "seconds": float(result.seconds),

@@ -10,6 +10,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..geometry.clearance import Clearance, certified_clearance
+from ..geometry.curvature import max_curvature
 from ..geometry.obstacles import pack_obstacles
 from ..problem import Problem
 from ..result import COST_TERMS, Result, Trace
@@ -170,10 +171,13 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], np.empty((n_rows, problem.dim)),
                np.empty((n_rows, problem.dim)), np.empty((n_rows, problem.dim)), terms)
     seconds = time.perf_counter() - start
-    return Result(curve=problem.initial_curve.with_control_points(P), cost=dict(zip(COST_TERMS, map(float, terms))),
+    curve = problem.initial_curve.with_control_points(P)
+    kappa, kappa_at = max_curvature(curve)
+    return Result(curve=curve, cost=dict(zip(COST_TERMS, map(float, terms))),
                   clearance=clearance.distance, clearance_parameter=clearance.parameter,
                   clearance_obstacle=clearance.obstacle, evaluations=evaluations,
                   seconds=seconds, seed=seed, trace=trace, problem=problem,
                   anneal_cost=float(runs[best]["terms"][0]),
                   restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs),
-                  guard_samples=tuple(guards))
+                  guard_samples=tuple(guards), max_curvature=float(kappa),
+                  max_curvature_parameter=float(kappa_at))

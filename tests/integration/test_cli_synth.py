@@ -20,7 +20,8 @@ def test_synth_writes_the_spline_exactly_as_computed(tmp_path, capsys):
     out = tmp_path / "sub" / "curve.dxf"
     assert main(["synth", str(FIG05), "-o", str(out), "--seed", "29", "--no-rrd"]) == 0
     printed = capsys.readouterr().out
-    for word in ("total=", "obstacle=", "length=", "parametric=", "curvature=", "clearance", "evaluations", "ms"):
+    for word in ("total=", "obstacle=", "length=", "parametric=", "curvature=", "clearance", "certified",
+                 "curvature max", "evaluations", "ms"):
         assert word in printed
     expected = ss.synthesize(ss.load_problem(FIG05), seed=29)
     doc = ezdxf.readfile(out)
@@ -31,6 +32,10 @@ def test_synth_writes_the_spline_exactly_as_computed(tmp_path, capsys):
     assert np.array_equal(np.asarray(spline.control_points)[:, :2], expected.curve.control_points)
     assert np.array_equal(np.asarray(spline.knots), expected.curve.knots)
     assert len(doc.modelspace().query('LWPOLYLINE[layer=="OBSTACLES"]')) == 1  # input kept
+    xdata = dict(zip(*[iter(v for _, v in spline.get_xdata("SPLINESYNTH"))] * 2))
+    assert xdata["clearance"] == expected.clearance >= expected.problem.cost.tolerance
+    assert xdata["feasible"] == 1 and xdata["max_curvature"] == expected.max_curvature > 0
+    assert not doc.modelspace().query('*[layer=="SYNTH_INFEASIBLE"]')
     assert not list(tmp_path.rglob("*.part"))
 
 
@@ -79,3 +84,15 @@ def test_second_process_loads_the_compiled_kernels_from_disk(tmp_path):
     log = second.stdout + second.stderr
     assert "data loaded from" in log
     assert "data saved to" not in log
+
+
+def test_infeasible_run_is_written_marked_and_exits_3(tmp_path, capsys):
+    """A tolerance no curve can keep (the path starts 6 from the box, inside a band of 7)."""
+    out = tmp_path / "c.dxf"
+    status = main(["synth", str(FIG05), "-o", str(out), "-o", str(tmp_path / "c.json"), "--no-rrd",
+                   "--set", "cost.tolerance=7.0"])
+    assert status == 3
+    assert "infeasible" in capsys.readouterr().err
+    doc = ezdxf.readfile(out)
+    assert len(doc.modelspace().query('TEXT[layer=="SYNTH_INFEASIBLE"]')) == 1
+    assert __import__("json").loads((tmp_path / "c.json").read_text())["splinesynth"]["feasible"] is False
