@@ -306,12 +306,17 @@ def spline_points(path: Path) -> list:
     return [list(map(tuple, e.control_points)) for e in doc.modelspace().query("SPLINE")]
 
 
-def test_dask_matches_local_pool(designs, local_run, tmp_path):
+@pytest.fixture(scope="module")
+def cluster():
     distributed = pytest.importorskip("distributed")
-    out = tmp_path / "dask"
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", processes=True,
-                                  dashboard_address=None) as cluster:
-        assert run_cli(designs, "-o", out, "--scheduler", cluster.scheduler_address) == 0
+                                  dashboard_address=None, silence_logs=40) as local_cluster:
+        yield local_cluster
+
+
+def test_dask_matches_local_pool(designs, local_run, cluster, tmp_path):
+    out = tmp_path / "dask"
+    assert run_cli(designs, "-o", out, "--scheduler", cluster.scheduler_address) == 0
     local, remote = rows_by_path(local_run), rows_by_path(out)
     assert summary(out)["executor"].startswith("dask tcp://127.0.0.1:")
     assert sorted(local) == sorted(remote)
@@ -324,3 +329,18 @@ def test_dask_matches_local_pool(designs, local_run, tmp_path):
         assert a.control_points.tobytes() == b.control_points.tobytes()
         assert a.knots.tobytes() == b.knots.tobytes()
         assert spline_points(local_run / f"{base}.dxf") == spline_points(out / f"{base}.dxf")
+
+
+def test_dask_timeout_restarts_the_worker(cluster, tmp_path):
+    from distributed import Client
+
+    tree = slow_tree(tmp_path / "tree")
+    out = tmp_path / "out"
+    assert run_cli(tree, "-o", out, "--formats", "json", "--timeout", "3",
+                   "--scheduler", cluster.scheduler_address) == 0
+    rows = rows_by_path(out)
+    assert (rows["a/slow.dxf"]["status"], rows["a/slow.dxf"]["error"]) == ("failed", "timeout after 3 s")
+    assert rows["a/quick.dxf"]["status"] == "ok"
+    with Client(cluster.scheduler_address, set_as_default=False) as client:
+        assert not any(client.processing().values())  # the overdue design is not running anywhere
+        assert len(client.nthreads()) == 2  # and its worker is back
