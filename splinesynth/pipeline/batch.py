@@ -109,14 +109,55 @@ def _resumable(old: dict[str, Any] | None, input_hash: str, settings: str, outdi
                 and all((outdir / rel).is_file() for rel in old["outputs"]))
 
 
+def _task(index: int, design, root: Path, formats: tuple[str, ...], options: dict):
+    """The task of a design, its hashes computed from the very bytes it carries."""
+    from .batch_discovery import settings_hash, sha256
+    from .batch_task import Task
+
+    data = design.source.read_bytes()
+    config_data = design.config.read_bytes() if design.config is not None else None
+    return Task(index, design.path, str(design.source), data,
+                str(design.config) if design.config is not None else None, config_data, formats,
+                sha256(data), settings_hash(design.config, config_data, root, options))
+
+
+def plan(designs: list, root: Path, outdir: Path, formats: tuple[str, ...], options: dict,
+         resume: bool) -> tuple[dict[str, dict[str, Any]], list[tuple[int, Any]]]:
+    """Rows carried over by ``--resume`` (path -> row) and the designs to run (index, design).
+    A design that cannot be read is a failed row, not the end of the batch."""
+    from .batch_report import read_previous
+
+    previous = read_previous(outdir) if resume else {}
+    rows, todo = {}, []
+    for index, design in enumerate(designs):
+        try:
+            task = _task(index, design, root, formats, options)
+        except OSError as exc:
+            rows[design.path] = unreadable(index, design, formats, exc)
+            continue
+        old = previous.get(design.path)
+        if _resumable(old, task.input_hash, task.settings_hash, outdir):
+            rows[design.path] = {**old, "resumed": True}
+        else:
+            todo.append((index, design))
+    return rows, todo
+
+
+def unreadable(index: int, design, formats: tuple[str, ...], exc: OSError) -> dict[str, Any]:
+    """The row of a design whose file (or settings file) cannot be read."""
+    from .batch_task import Task, failed
+
+    task = Task(index, design.path, str(design.source), b"", None, None, formats, "", "")
+    return failed(task, f"cannot read {exc.filename or design.source}: {exc.strerror or exc}").row
+
+
 def run_batch(args: argparse.Namespace) -> int:
     """Plan, run, store, report. Ctrl-C: workers stopped, the summary written for the designs
     finished so far (``complete: false``), KeyboardInterrupt re-raised for the CLI's exit status."""
     from .. import __version__
-    from .batch_discovery import discover, settings_hash, sha256
+    from .batch_discovery import discover
     from .batch_progress import Progress
-    from .batch_report import read_previous, write_reports, write_summary
-    from .batch_task import Task
+    from .batch_report import write_reports, write_summary
 
     root, outdir = Path(args.dir), Path(args.output)
     if outdir.resolve() == root.resolve():
@@ -130,24 +171,17 @@ def run_batch(args: argparse.Namespace) -> int:
     if not designs:
         raise InputError(f"{root}: no designs (*.dxf, *.stl) found")
     options = {"formats": list(formats), "version": __version__}
-    previous = read_previous(outdir) if args.resume else {}
-    rows: dict[str, dict[str, Any]] = {}
-    todo = []
-    for index, design in enumerate(designs):
-        config_data = design.config.read_bytes() if design.config is not None else None
-        input_hash = sha256(design.source.read_bytes())
-        digest = settings_hash(design.config, config_data, root, options)
-        if _resumable(previous.get(design.path), input_hash, digest, outdir):
-            rows[design.path] = {**previous[design.path], "resumed": True}
-        else:
-            todo.append((index, design, input_hash, digest))
+    rows, todo = plan(designs, root, outdir, formats, options, args.resume)
 
-    def tasks() -> Iterator[Task]:  # read lazily: only the designs in flight are held in memory
-        for index, design, input_hash, digest in todo:
-            yield Task(index, design.path, str(design.source), design.source.read_bytes(),
-                       str(design.config) if design.config is not None else None,
-                       design.config.read_bytes() if design.config is not None else None,
-                       formats, input_hash, digest)
+    def tasks() -> Iterator:  # read again when handed out: only the designs in flight are in memory
+        for index, design in todo:
+            try:
+                task = _task(index, design, root, formats, options)
+            except OSError as exc:  # gone since the plan
+                rows[design.path] = unreadable(index, design, formats, exc)
+                progress.update(rows[design.path])
+                continue
+            yield task
 
     jobs = max(1, min(args.jobs or default_jobs(), len(todo)))
     if args.scheduler:
@@ -160,10 +194,10 @@ def run_batch(args: argparse.Namespace) -> int:
     record = {"version": __version__, "dir": str(root), "formats": list(formats), "executor": executor,
               "options": {"resume": bool(args.resume), "timeout": args.timeout},
               "started": datetime.now(timezone.utc).isoformat(timespec="seconds"), "complete": False}
-    by_path = {design.path: design for _, design, _, _ in todo}
+    by_path = {design.path: design for _, design in todo}
     inputs = {d.source.resolve() for d in designs}
+    progress = Progress(len(todo), skipped=sum(bool(r["resumed"]) for r in rows.values()))
     start = last_checkpoint = time.monotonic()
-    progress = Progress(len(todo), skipped=len(rows))
     try:
         for outcome in outcomes:
             design = by_path[outcome.row["path"]]
