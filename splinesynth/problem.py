@@ -25,13 +25,17 @@ SCHEDULES = ("hybrid", "geometric")
 class CurveSettings:
     """``[curve]``: order k, number of control points (None: the path's vertex count), knots
     (``"clamped"`` uniform, ``"bezier"``, or explicit values), and optional end tangent
-    directions (G1 ends: the second and the last-but-one control point stay on those rays)."""
+    directions (G1 ends: the second and the last-but-one control point stay on those rays);
+    variable_knots makes the interior knot values design variables (runs of equal knots move
+    together), kept at least knot_spacing x the domain apart."""
 
     order: int = 4
     control_points: int | None = None
     knots: str | tuple[float, ...] = "clamped"
     start_tangent: tuple[float, ...] | None = None
     end_tangent: tuple[float, ...] | None = None
+    variable_knots: bool = False
+    knot_spacing: float = 0.02
 
 
 @dataclass(frozen=True)
@@ -93,6 +97,8 @@ class Problem:
     units: str = "unitless"
     start_tangent: np.ndarray | None = None
     end_tangent: np.ndarray | None = None
+    variable_knots: bool = False
+    knot_spacing: float = 0.02
 
     @property
     def chord(self) -> float:
@@ -161,6 +167,15 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
                     isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
                 raise InputError(f"{name} must be 'clamped', 'bezier' or a list of numbers, got {value!r}")
             return tuple(float(x) for x in value)
+        if key == "variable_knots":
+            if not isinstance(value, bool):
+                raise InputError(f"{name} must be true or false, got {value!r}")
+            return value
+        if key == "knot_spacing":
+            v = number(value, positive=True)
+            if v >= 0.5:
+                raise InputError(f"{name} must be in (0, 0.5), got {v}")
+            return v
         if key in ("start_tangent", "end_tangent"):
             if (not isinstance(value, (list, tuple)) or len(value) not in (2, 3) or not all(
                     isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)):
@@ -332,7 +347,7 @@ def make_problem(obstacles: Sequence[Obstacle], path: np.ndarray | Sequence,
     cost_s = dataclasses.replace(cost_s, tolerance=_resolve_length(cost_s.tolerance, chord))
     anneal_s = dataclasses.replace(anneal_s, eps_max=_resolve_length(anneal_s.eps_max, chord))
     return Problem(tuple(obstacles), curve, cost_s, anneal_s, source, source_hash, config, units,
-                   tangents[0], tangents[1])
+                   tangents[0], tangents[1], curve_s.variable_knots, curve_s.knot_spacing)
 
 
 def _unit(direction: tuple[float, ...] | None, dim: int, name: str) -> np.ndarray | None:

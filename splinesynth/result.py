@@ -26,7 +26,9 @@ class Trace:
     best_cost : (L,) float -- the best total found so far.
     control_points, best_control_points : (L, n+1, dim) float -- current and best state.
     melt_temperature, melt_acceptance, melt_rounds -- the melting result (T0, acceptance at T0, rounds).
-    stop_reason : why the loop ended ("unchanged", "outer_max").
+    stop_reason : why the loop ended ("unchanged", "outer_max", "final_temperature").
+    knots, best_knots : (L, n+k+1) float -- the current and best knots (they change with
+        ``[curve] variable_knots``; None in hand-built traces: the result's knots throughout).
     """
 
     temperature: np.ndarray
@@ -41,6 +43,8 @@ class Trace:
     melt_acceptance: float
     melt_rounds: int
     stop_reason: str
+    knots: np.ndarray | None = None
+    best_knots: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.temperature.shape[0])
@@ -95,7 +99,9 @@ class Result:
         """A few lines for the terminal: each cost term, clearance, evaluations, seconds."""
         terms = "  ".join(f"{k}={self.cost[k]:.6g}" for k in COST_TERMS)
         status = "feasible" if self.feasible else "INFEASIBLE"
-        return (f"cost      {terms}\n"
+        knots = (f"knots     {' '.join(f'{k:.6g}' for k in self.curve.knots)} (variable)\n"
+                 if self.problem.variable_knots else "")
+        return (f"cost      {terms}\n{knots}"
                 f"clearance {self.clearance:.6g} (certified, continuous curve; tolerance "
                 f"{self.problem.cost.tolerance:.6g}: {status})\n"
                 f"curvature max {self.max_curvature:.6g} at u = {self.max_curvature_parameter:.6g}\n"

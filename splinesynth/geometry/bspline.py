@@ -185,6 +185,10 @@ class BSplineCurve:
         """Same knots and order, other control points (validated)."""
         return BSplineCurve(control_points, self.order, self.knots)
 
+    def with_knots(self, knots: np.ndarray | Sequence[float]) -> "BSplineCurve":
+        """Same control points and order, other knots (validated)."""
+        return BSplineCurve(self.control_points, self.order, np.asarray(knots, dtype=float))
+
     def sample_parameters(self, n_samples: int) -> np.ndarray:
         """``n_samples`` parameters equally spaced over the domain, ends included (PAPER section 2)."""
         a, b = self.domain

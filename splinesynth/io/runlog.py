@@ -86,14 +86,21 @@ def _design_name(result: "Result") -> str:
     return f"{Path(source).stem if source else 'design'} seed {result.seed}"
 
 
+def _curves(curve, u: np.ndarray, points: np.ndarray, knots: np.ndarray | None) -> np.ndarray:
+    """(L, S, dim) float32 curves of the per-step control points; per-step knots when the knots
+    were design variables, else one basis for all steps."""
+    if knots is None or np.all(knots == curve.knots):
+        return np.einsum("sn,lnd->lsd", curve.basis_matrix(u), points).astype(np.float32)
+    return np.stack([curve.with_knots(k).basis_matrix(u) @ p for k, p in zip(knots, points)]).astype(np.float32)
+
+
 def _columns(result: "Result") -> dict[str, np.ndarray]:
     """The per-step geometry as float32 arrays: curves (L, S, dim) and control points (L, n+1, dim)."""
     curve, trace = result.curve, result.trace
     u = curve.sample_parameters(CURVE_SAMPLES)
-    basis = curve.basis_matrix(u)
     return {
-        "current": np.einsum("sn,lnd->lsd", basis, trace.control_points).astype(np.float32),
-        "best": np.einsum("sn,lnd->lsd", basis, trace.best_control_points).astype(np.float32),
+        "current": _curves(curve, u, trace.control_points, trace.knots),
+        "best": _curves(curve, u, trace.best_control_points, trace.best_knots),
         "control": np.asarray(trace.control_points, dtype=np.float32),
         "result": curve.evaluate(u).astype(np.float32),
         "initial": result.initial_curve.evaluate(result.initial_curve.sample_parameters(CURVE_SAMPLES)),

@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit
 
 from .cost import curve_cost
+from .knots import basis_into, propose_knots
 from .rng import uniform
 from .schedule import (SCHEDULE_HYBRID, STOP_FINAL_TEMPERATURE, STOP_OUTER_MAX, STOP_UNCHANGED,
                        inner_length, rho, step_limit, unchanged)
@@ -67,16 +68,43 @@ def metropolis(delta: float, T: float, state: np.ndarray) -> bool:
     return uniform(state) < math.exp(-delta / T)
 
 
+@njit(cache=True)
+def trial_cost(P, trial, K, trial_K, knot_moves, eps, eps_max, free, axes, anchor, min_offset, state,
+               first, basis, trial_first, trial_basis, scene, params, S, D1, D2, terms):
+    """Propose a move (control points, and the interior knots when they are variables) and
+    return its cost. With variable knots the basis at the samples is recomputed for trial_K."""
+    propose(P, free, axes, anchor, min_offset, eps, state, trial)
+    groups, group_len, u, knot_step_max, min_spacing = knot_moves
+    if groups.size == 0:
+        return curve_cost(trial, first, basis, scene, params, S, D1, D2, terms)
+    order = K.size - P.shape[0]
+    propose_knots(K, groups, group_len, order, knot_step_max * eps / eps_max, min_spacing, state, trial_K)
+    basis_into(trial_K, order - 1, P.shape[0], u, trial_basis.shape[0] - 1, trial_first, trial_basis)
+    return curve_cost(trial, trial_first, trial_basis, scene, params, S, D1, D2, terms)
+
+
+@njit(cache=True)
+def take_trial(P, trial, K, trial_K, knot_moves, first, basis, trial_first, trial_basis) -> None:
+    """The accepted trial becomes the current state."""
+    P[:, :] = trial
+    if knot_moves[0].size > 0:
+        K[:] = trial_K
+        first[:] = trial_first
+        basis[:, :, :] = trial_basis
+
+
 @njit(cache=True, nogil=True)
-def anneal(P0, free, axes, anchor, min_offset, first, basis, scene, params,
+def anneal(P0, free, axes, anchor, min_offset, K0, knot_moves, first, basis, scene, params,
            seed_state, alpha, eps_max, eps_floor, outer_max, schedule, target_acceptance,
            stop_loops, stop_rtol, trace_T, trace_eps, trace_acc, trace_evals, trace_cost,
-           trace_best, trace_P, trace_best_P):
-    """Run the anneal from control points P0 (n+1, dim); free (n+1,) bool marks design variables,
-    axes (n+1, dim) and anchor (n+1,) the points held on an end tangent (see ``propose``).
+           trace_best, trace_P, trace_best_P, trace_K, trace_best_K):
+    """Run the anneal from control points P0 (n+1, dim) and knots K0; free (n+1,) bool marks
+    design variables, axes (n+1, dim) and anchor (n+1,) the points held on an end tangent (see
+    ``propose``); knot_moves = (groups, group_len, sample parameters, largest knot step, minimum
+    knot spacing) makes the interior knots variables too (no groups: fixed knots).
 
-    Returns (best_P, best_terms (5,), evaluations, loops, stop_code, T0, melt_acceptance,
-    melt_rounds). Trace arrays have outer_max rows; the first ``loops`` rows are filled.
+    Returns (best_P, best_K, best_terms (5,), evaluations, loops, stop_code, T0,
+    melt_acceptance, melt_rounds). Trace arrays have outer_max rows; the first ``loops`` are filled.
     """
     n_samples = first.size
     dim = P0.shape[1]
@@ -88,6 +116,10 @@ def anneal(P0, free, axes, anchor, min_offset, first, basis, scene, params,
 
     P = P0.copy()
     trial = P0.copy()
+    K, trial_K, best_K = K0.copy(), K0.copy(), K0.copy()
+    first, basis = first.copy(), basis.copy()  # the current basis (changes with variable knots)
+    first0, basis0 = first.copy(), basis.copy()
+    trial_first, trial_basis = first.copy(), basis.copy()
     C = curve_cost(P, first, basis, scene, params,
                    S, D1, D2, terms)
     cur_terms = terms.copy()
@@ -100,8 +132,8 @@ def anneal(P0, free, axes, anchor, min_offset, first, basis, scene, params,
     uphill = 0.0
     n_up = 0
     for _ in range(n_melt):
-        propose(P0, free, axes, anchor, min_offset, eps_max, seed_state, trial)
-        dC = curve_cost(trial, first, basis, scene, params, S, D1, D2, terms) - C
+        dC = trial_cost(P0, trial, K0, trial_K, knot_moves, eps_max, eps_max, free, axes, anchor, min_offset,
+                        seed_state, first, basis, trial_first, trial_basis, scene, params, S, D1, D2, terms) - C
         evaluations += 1
         if dC > 0.0:
             uphill += dC
@@ -112,14 +144,17 @@ def anneal(P0, free, axes, anchor, min_offset, first, basis, scene, params,
     while rounds < MELT_MAX_ROUNDS:
         rounds += 1
         P[:, :] = P0
+        K[:] = K0
+        first[:] = first0
+        basis[:, :, :] = basis0
         Cm = C
         accepted = 0
         for _ in range(n_melt):
-            propose(P, free, axes, anchor, min_offset, eps_max, seed_state, trial)
-            Cn = curve_cost(trial, first, basis, scene, params, S, D1, D2, terms)
+            Cn = trial_cost(P, trial, K, trial_K, knot_moves, eps_max, eps_max, free, axes, anchor, min_offset,
+                            seed_state, first, basis, trial_first, trial_basis, scene, params, S, D1, D2, terms)
             evaluations += 1
             if metropolis(Cn - Cm, T, seed_state):
-                P[:, :] = trial
+                take_trial(P, trial, K, trial_K, knot_moves, first, basis, trial_first, trial_basis)
                 Cm = Cn
                 accepted += 1
         acc_ratio = accepted / n_melt
@@ -133,6 +168,9 @@ def anneal(P0, free, axes, anchor, min_offset, first, basis, scene, params,
     Tf = T0 * alpha ** outer_max
 
     P[:, :] = P0
+    K[:] = K0
+    first[:] = first0
+    basis[:, :, :] = basis0
     previous = C
     n_same = 0
     loops = 0
@@ -143,18 +181,19 @@ def anneal(P0, free, axes, anchor, min_offset, first, basis, scene, params,
         n_inner = inner_length(r, n_dof)
         accepted = 0
         for _ in range(n_inner):
-            propose(P, free, axes, anchor, min_offset, eps, seed_state, trial)
-            Cn = curve_cost(trial, first, basis, scene, params, S, D1, D2, terms)
+            Cn = trial_cost(P, trial, K, trial_K, knot_moves, eps, eps_max, free, axes, anchor, min_offset,
+                            seed_state, first, basis, trial_first, trial_basis, scene, params, S, D1, D2, terms)
             evaluations += 1
             if metropolis(Cn - C, T, seed_state):
                 if schedule == SCHEDULE_HYBRID and C > 0.0 and Cn > 0.0:
                     T = T * Cn / C
-                P[:, :] = trial
+                take_trial(P, trial, K, trial_K, knot_moves, first, basis, trial_first, trial_basis)
                 C = Cn
                 cur_terms[:] = terms
                 accepted += 1
                 if C < best_terms[0]:
                     best_P[:, :] = P
+                    best_K[:] = K
                     best_terms[:] = terms
         trace_T[loop] = T
         trace_eps[loop] = eps
@@ -164,6 +203,8 @@ def anneal(P0, free, axes, anchor, min_offset, first, basis, scene, params,
         trace_best[loop] = best_terms[0]
         trace_P[loop, :, :] = P
         trace_best_P[loop, :, :] = best_P
+        trace_K[loop, :] = K
+        trace_best_K[loop, :] = best_K
         loops = loop + 1
         if unchanged(C, previous, stop_rtol):
             n_same += 1
@@ -177,4 +218,4 @@ def anneal(P0, free, axes, anchor, min_offset, first, basis, scene, params,
             stop_code = STOP_FINAL_TEMPERATURE
             break
         T *= alpha
-    return best_P, best_terms, evaluations, loops, stop_code, T0, acc_ratio, rounds
+    return best_P, best_K, best_terms, evaluations, loops, stop_code, T0, acc_ratio, rounds

@@ -9,6 +9,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..geometry.bspline import BSplineCurve
 from ..geometry.clearance import Clearance, certified_clearance
 from ..geometry.curvature import max_curvature
 from ..geometry.obstacles import pack_obstacles
@@ -17,6 +18,7 @@ from ..result import COST_TERMS, Result, Trace
 from .anneal import anneal
 from .cost import PARAM_TOL, compact_basis, curve_cost
 from .polish import polish
+from .knots import knot_groups
 from .rng import MODULUS, MULTIPLIER, make_state
 from .schedule import SCHEDULE_GEOMETRIC, SCHEDULE_HYBRID, STOP_REASONS
 
@@ -35,11 +37,11 @@ def cost_params(problem: Problem) -> np.ndarray:
                      c.curvature_max if c.curvature == "bound" else 0.0, float(c.samples)])
 
 
-def kernel_inputs(problem: Problem, guards: Sequence[float] = ()) -> dict:
-    """Everything the cost kernel reads, built once per problem: the compact basis at the
-    samples and any guard samples (first, basis), the packed obstacles (packed, and its arrays
-    as scene), params."""
-    curve = problem.initial_curve
+def kernel_inputs(problem: Problem, guards: Sequence[float] = (), curve: BSplineCurve | None = None) -> dict:
+    """Everything the cost kernel reads, built once per problem: the compact basis of ``curve``
+    (default: the initial one) at the samples and any guard samples (first, basis), the packed
+    obstacles (packed, and its arrays as scene), params."""
+    curve = problem.initial_curve if curve is None else curve
     u = np.concatenate([curve.sample_parameters(problem.cost.samples), np.asarray(guards, dtype=float)])
     first, basis = compact_basis(curve, u)
     packed = pack_obstacles(problem.obstacles, problem.cost.tolerance)
@@ -92,21 +94,39 @@ def restart_seeds(seed: int, count: int) -> list[int]:
     return seeds
 
 
+def knot_moves(problem: Problem) -> tuple:
+    """The kernel's knot_moves: with ``[curve] variable_knots`` every run of equal interior knots
+    moves (up to a quarter of the mean span per step at the hottest, never closer than
+    knot_spacing x the domain to its neighbours); otherwise no groups."""
+    curve = problem.initial_curve
+    u = curve.sample_parameters(problem.cost.samples)
+    groups, lengths = knot_groups(np.asarray(curve.knots), curve.order)
+    if not problem.variable_knots or groups.size == 0:
+        return (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), u, 0.0, 0.0)
+    a, b = curve.domain
+    step = 0.25 * (b - a) / (groups.size + 1)
+    return (groups, lengths, u, step, problem.knot_spacing * (b - a))
+
+
 def _anneal(problem: Problem, k: dict, seed: int) -> dict:
     """One anneal from the initial curve; the kernel releases the GIL, so restarts run in threads."""
     a = problem.anneal
-    shape = problem.initial_curve.control_points.shape
+    curve = problem.initial_curve
+    shape = curve.control_points.shape
     rows = a.outer_max
     arrays = (np.zeros(rows), np.zeros(rows), np.zeros(rows), np.zeros(rows, dtype=np.int64),
-              np.zeros((rows, 5)), np.zeros(rows), np.zeros((rows,) + shape), np.zeros((rows,) + shape))
+              np.zeros((rows, 5)), np.zeros(rows), np.zeros((rows,) + shape), np.zeros((rows,) + shape),
+              np.zeros((rows, len(curve.knots))), np.zeros((rows, len(curve.knots))))
     schedule = SCHEDULE_HYBRID if a.schedule == "hybrid" else SCHEDULE_GEOMETRIC
-    best_P, best_terms, evaluations, loops, stop, T0, melt_acc, melt_rounds = anneal(
-        np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), k["free"], k["axes"],
-        k["anchor"], k["min_offset"], k["first"], k["basis"], k["scene"], k["params"], make_state(seed), a.alpha, float(a.eps_max), a.eps_floor,
+    best_P, best_K, best_terms, evaluations, loops, stop, T0, melt_acc, melt_rounds = anneal(
+        np.ascontiguousarray(curve.control_points, dtype=float), k["free"], k["axes"], k["anchor"],
+        k["min_offset"], np.array(curve.knots, dtype=float), k["knot_moves"], k["first"], k["basis"],
+        k["scene"], k["params"], make_state(seed), a.alpha, float(a.eps_max), a.eps_floor,
         a.outer_max, schedule, a.acceptance, a.stop_loops, a.stop_rtol, *arrays)
-    trace = Trace(*(arr[:loops] for arr in arrays), float(T0), float(melt_acc), int(melt_rounds),
-                  STOP_REASONS[stop])
-    return dict(P=best_P, terms=best_terms, evaluations=int(evaluations), trace=trace, seed=seed)
+    rows_used = [arr[:loops] for arr in arrays]
+    trace = Trace(*rows_used[:8], float(T0), float(melt_acc), int(melt_rounds), STOP_REASONS[stop],
+                  knots=rows_used[8], best_knots=rows_used[9])
+    return dict(P=best_P, K=best_K, terms=best_terms, evaluations=int(evaluations), trace=trace, seed=seed)
 
 
 def _polish(problem: Problem, k: dict, P: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray, int]:
@@ -121,7 +141,7 @@ def _guarantee(problem: Problem, k: dict, P: np.ndarray) -> tuple[np.ndarray, Cl
     where it is smallest and beside it, and polish again. Gives up after GUARD_ROUNDS rounds;
     the result then says infeasible."""
     tol, packed = problem.cost.tolerance, k["packed"]
-    curve = problem.initial_curve
+    curve = k["curve"]
     clearance = certified_clearance(curve.with_control_points(P), packed)
     guards: list[float] = []
     evaluations = 0
@@ -132,7 +152,7 @@ def _guarantee(problem: Problem, k: dict, P: np.ndarray) -> tuple[np.ndarray, Cl
             break
         u = clearance.parameter
         guards.extend(float(np.clip(u + d * spacing, a, b)) for d in (0.0, -0.25, 0.25))
-        guarded = dict(k, **{key: value for key, value in kernel_inputs(problem, guards).items()
+        guarded = dict(k, **{key: value for key, value in kernel_inputs(problem, guards, curve).items()
                              if key in ("first", "basis")})
         guarded["params"] = k["params"].copy()
         guarded["params"][PARAM_TOL] = tol * (1.0 + GUARD_MARGIN)  # aim past t, or it is only approached
@@ -149,7 +169,7 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     a = problem.anneal
     seed = a.seed if seed is None else int(seed)
     k = kernel_inputs(problem)
-    k.update(moves(problem))
+    k.update(moves(problem), knot_moves=knot_moves(problem))
     seeds = restart_seeds(seed, a.restarts)
     start = time.perf_counter()
     if len(seeds) == 1:
@@ -161,6 +181,10 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     trace = runs[best]["trace"]
     P = runs[best]["P"]
     evaluations = sum(r["evaluations"] for r in runs)
+    if k["knot_moves"][0].size:  # the polish and the guarantee work on the knots found
+        k.update({key: value for key, value in kernel_inputs(
+            problem, curve=problem.initial_curve.with_knots(runs[best]["K"])).items() if key in ("first", "basis")})
+    k["curve"] = problem.initial_curve.with_knots(runs[best]["K"])
     if a.polish:
         P, _, n = _polish(problem, k, P, float(trace.step[-1]) if len(trace) else float(a.eps_max))
         evaluations += n
@@ -171,7 +195,7 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], np.empty((n_rows, problem.dim)),
                np.empty((n_rows, problem.dim)), np.empty((n_rows, problem.dim)), terms)
     seconds = time.perf_counter() - start
-    curve = problem.initial_curve.with_control_points(P)
+    curve = k["curve"].with_control_points(P)
     kappa, kappa_at = max_curvature(curve)
     return Result(curve=curve, cost=dict(zip(COST_TERMS, map(float, terms))),
                   clearance=clearance.distance, clearance_parameter=clearance.parameter,
