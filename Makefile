@@ -9,6 +9,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+BENCH_STAMP := $(VENV)/.bench
 IN ?= data/paper/fig09.dxf
 OUT ?= out/$(basename $(notdir $(IN))).dxf
 ARGS ?=
@@ -27,6 +28,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $@
 
+$(BENCH_STAMP): $(STAMP) pyproject.toml
+	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
+	touch $@
+
 setup: $(STAMP) ## create .venv and install splinesynth with the dev extra
 
 synth: $(STAMP) ## synthesize a curve: make synth IN=part.dxf OUT=curve.dxf (default: data/paper/fig09.dxf)
@@ -42,10 +47,12 @@ batch: $(STAMP) ## synthesize a folder of designs: make batch DIR=designs OUT=re
 test: $(STAMP) ## run the test suite
 	$(BIN)/python -m pytest -q
 
-bench: $(STAMP) ## run the benchmarks and print their tables
+bench: $(BENCH_STAMP) ## run the benchmarks and print their tables
 	$(BIN)/python benchmarks/paper_table1.py
 	$(BIN)/python benchmarks/runlog_overhead.py
 	$(BIN)/python benchmarks/scaling.py
+	$(BIN)/python benchmarks/peers.py
+	$(BIN)/python benchmarks/whole_process.py
 
 clean: ## remove the virtual environment, outputs and caches
 	rm -rf $(VENV) out .pytest_cache .hypothesis build *.egg-info
