@@ -186,7 +186,7 @@ def run_batch(args: argparse.Namespace) -> int:
     jobs = max(1, min(args.jobs or default_jobs(), len(todo)))
     if args.scheduler:
         from .batch_dask import connect, run_dask
-        client = connect(args.scheduler)
+        client = connect(args.scheduler, formats)
         executor, outcomes = f"dask {args.scheduler}", run_dask(tasks(), client, formats, args.timeout)
     else:
         from .batch_pool import run_local

@@ -2,10 +2,11 @@
 
 The same task function as the local pool runs on the workers: each task ships the design's bytes
 and returns the row and the output files' bytes, so the workers need splinesynth installed but no
-file system shared with the client. Every worker warms up once (numba cache, writers). A design
-that overruns ``timeout`` fails with "timeout after S s" and its worker is restarted by its nanny,
-which really stops the run; other tasks on that worker are rescheduled by Dask. With a timeout, no
-more tasks are in flight than the cluster has threads, so a task's clock starts when it starts.
+file system shared with the client. Every worker warms up once when the client connects (numba
+cache, writers). A design that overruns ``timeout`` fails with "timeout after S s" and its worker
+is restarted by its nanny, which really stops the run; other tasks on that worker are rescheduled
+by Dask. With a timeout, no more tasks are in flight than the cluster has threads, so a task's
+clock starts when it starts.
 """
 
 from __future__ import annotations
@@ -14,24 +15,32 @@ import queue
 import time
 from typing import Iterable, Iterator
 
-from ..errors import InputError
+from ..errors import InputError, SynthError
 from .batch_task import Outcome, Task, failed, run_design, warm_up
 
 POLL = 0.1
 CONNECT_TIMEOUT = 10.0  # seconds
 
 
-def connect(address: str):
-    """A ``distributed.Client`` for the scheduler at ``address``; InputError when Dask is not
-    installed or the scheduler does not answer."""
+def connect(address: str, formats: tuple[str, ...]):
+    """A ``distributed.Client`` for the scheduler at ``address``, its workers warmed up.
+    InputError when Dask is not installed or the scheduler does not answer; SynthError when the
+    workers cannot run splinesynth (not installed there, another version without a module)."""
     try:
         from distributed import Client
     except ImportError:
         raise InputError("--scheduler needs Dask distributed: pip install 'splinesynth[dask]'") from None
     try:
-        return Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
+        client = Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputError(f"cannot connect to the Dask scheduler at {address} ({exc})") from None
+    try:
+        client.run(warm_up, formats)
+    except Exception as exc:
+        client.close()
+        raise SynthError(f"the Dask workers at {address} cannot run splinesynth ({type(exc).__name__}: "
+                         f"{exc}); install the same splinesynth[dask] on every worker") from None
+    return client
 
 
 def _worker_of(client, key: str) -> str | None:
@@ -48,7 +57,6 @@ def run_dask(tasks: Iterable[Task], client, formats: tuple[str, ...],
     pending: dict = {}  # future -> (task, submitted at)
     finished: queue.Queue = queue.Queue()  # futures as they finish (done callbacks run in a thread)
     try:
-        client.run(warm_up, formats)
         threads = max(1, sum(client.nthreads().values()))
         limit = threads if timeout is not None else 2 * threads
         source = iter(tasks)
