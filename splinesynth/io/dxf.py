@@ -1,23 +1,56 @@
-"""Read a drawing: obstacles (closed contours) and the path (an open polyline or LINE on the path
-layer). This first reader takes closed LWPOLYLINEs as obstacles; the full importer extends it."""
+"""Read a drawing: obstacles (every closed contour off the path layer, holes by nesting, overlaps
+unioned, flattened conservatively, split into convex pieces) and the path (an open polyline or
+LINE on the path layer). The entity converters live in ``dxf_entities``; the geometry steps in
+``geometry.chains`` (joining runs), ``geometry.flatten`` and ``geometry.regions``."""
 
 from __future__ import annotations
 
+import fnmatch
+import warnings
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.chains import join_runs
+from ..geometry.flatten import flatten_ring
 from ..geometry.obstacles import Obstacle
+from ..geometry.regions import build_regions
+from .dxf_entities import Found, Skip, convert, path_vertices, walk
 
 INSUNITS = {0: "unitless", 1: "in", 2: "ft", 3: "mi", 4: "mm", 5: "cm", 6: "m", 7: "km",
             8: "uin", 9: "mil", 10: "yd", 11: "A", 12: "nm", 13: "um", 14: "dm"}
+UNIT_CODES = {name: code for code, name in INSUNITS.items()} | {"inch": 1, "feet": 2, "foot": 2, "micron": 13}
+GAP_FRACTION = 1e-5      # default gap tolerance: this share of the drawing's diagonal
+CHORD_FRACTION = 1e-4    # default chordal tolerance, likewise
+
+
+class DrawingWarning(UserWarning):
+    """Something in a drawing was repaired, skipped or guessed; the message says what."""
+
+
+@dataclass(frozen=True)
+class ContourInfo:
+    """One closed contour found in the drawing (before the union): its layer, the DXF types and
+    labels of the entities that form it, whether it is a hole, its flattened vertex count and area."""
+
+    layer: str
+    kinds: tuple[str, ...]
+    sources: tuple[str, ...]
+    hole: bool
+    vertices: int
+    area: float
 
 
 @dataclass(frozen=True)
 class Drawing:
-    """What a drawing holds for us: obstacles, the path polyline (m, dim) or None, units."""
+    """What a drawing holds for us: obstacles, the path polyline (m, 2) or None, units. Lengths are
+    in ``units`` (``scale`` times the drawing's own ``drawing_units``); the tolerances used are
+    recorded; ``skipped`` and ``warnings`` say what was left out and why; ``entities`` counts
+    (layer, DXF type, outcome) for the inspect report."""
 
     obstacles: tuple[Obstacle, ...]
     path: np.ndarray | None
@@ -26,40 +59,247 @@ class Drawing:
     source: str = ""
     dxfversion: str = ""
     skipped: tuple[str, ...] = field(default=())
+    warnings: tuple[str, ...] = field(default=())
+    drawing_units: str = "unitless"
+    scale: float = 1.0
+    gap_tolerance: float = 0.0
+    chord_tolerance: float = 0.0
+    contours: tuple[ContourInfo, ...] = field(default=())
+    entities: tuple[tuple[str, str, str, int], ...] = field(default=())
+    path_source: str = ""
+    obstacle_layers: tuple[str, ...] = ("*",)
 
 
-def open_document(path: str | Path):
-    """ezdxf document of a DXF file; InputError naming the file when it cannot be read."""
+def load_document(path: str | Path):
+    """(ezdxf document, notes): ``ezdxf.readfile`` (text or binary DXF), falling back to
+    ``ezdxf.recover`` for damaged files (the notes say how much it repaired). InputError naming
+    the file when neither can read it."""
     import ezdxf
+    from ezdxf import recover
 
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: file not found")
     try:
-        return ezdxf.readfile(path)
-    except (IOError, ezdxf.DXFError, UnicodeDecodeError, ValueError) as exc:
-        raise InputError(f"{path}: not a readable DXF file ({exc})") from None
+        return ezdxf.readfile(path), []
+    except ezdxf.DXFStructureError as exc:
+        first = exc
+    except (OSError, ezdxf.DXFError, UnicodeDecodeError, ValueError, IndexError, KeyError, TypeError) as exc:
+        raise InputError(f"{path}: not a readable DXF file ({type(exc).__name__}: {exc})") from None
+    try:
+        doc, auditor = recover.readfile(path)
+    except Exception as exc:  # noqa: BLE001 -- the recover loader raises anything on garbage
+        raise InputError(f"{path}: not a readable DXF file ({first}; recovery failed: {exc})") from None
+    note = (f"{path}: damaged DXF ({first}); read with ezdxf.recover: "
+            f"{len(auditor.fixes)} fixes, {len(auditor.errors)} unrecoverable errors")
+    return doc, [note]
 
 
-def read_drawing(path: str | Path, path_layer: str = "PATH") -> Drawing:
-    """Obstacles from closed LWPOLYLINEs off the path layer; the path from an open LWPOLYLINE or
-    LINE on it."""
-    doc = open_document(path)
-    msp = doc.modelspace()
-    obstacles, paths = [], []
-    for entity in msp.query("LWPOLYLINE LINE"):
-        on_path = entity.dxf.layer.upper() == path_layer.upper()
-        if entity.dxftype() == "LINE":
-            if on_path:
-                paths.append(np.array([entity.dxf.start[:2], entity.dxf.end[:2]], dtype=float))
+def open_document(path: str | Path):
+    """ezdxf document of a DXF file (repaired by ezdxf.recover when damaged); InputError naming the
+    file when it cannot be read."""
+    return load_document(path)[0]
+
+
+def _units(doc, path: Path, units: str | None) -> tuple[str, str, float, list[str]]:
+    """(drawing units, output units, scale drawing -> output, notes)."""
+    from ezdxf.units import conversion_factor
+
+    try:
+        code = int(doc.header.get("$INSUNITS", 0))
+    except (TypeError, ValueError):
+        code = 0
+    own = INSUNITS.get(code, "unitless")
+    if units is None or units == own:
+        return own, own, 1.0, []
+    if units not in UNIT_CODES:
+        raise InputError(f"{path}: unknown unit {units!r}; known: {', '.join(INSUNITS.values())}")
+    if own == "unitless" or units == "unitless":
+        return own, units, 1.0, [f"{path}: drawing units are {own}; coordinates taken as {units} unconverted"]
+    return own, units, float(conversion_factor(code, UNIT_CODES[units])), []
+
+
+def _layer_matcher(patterns: Sequence[str], path_layer: str):
+    pats = [p.casefold() for p in patterns]
+    path_key = path_layer.casefold()
+
+    def is_obstacle(layer: str) -> bool:
+        key = layer.casefold()
+        return key != path_key and any(fnmatch.fnmatchcase(key, p) for p in pats)
+    return is_obstacle
+
+
+@dataclass
+class _Run:
+    segments: tuple
+    found: Found
+
+
+class _Reader:
+    """State of one read: what was found, skipped and said."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.state: dict[int, tuple[Found, set[str]]] = {}
+        self.skipped: list[str] = []
+        self.notes: Counter = Counter()
+
+    def outcome(self, found: Found, what: str) -> None:
+        """Record what became of an entity; later stages refine "shape" into roles or reasons."""
+        entry = self.state.setdefault(id(found), (found, set()))
+        entry[1].discard("shape")
+        entry[1].add(what)
+
+    def counts(self) -> tuple[tuple[str, str, str, int], ...]:
+        tally = Counter((f.layer, f.dxftype, "+".join(sorted(what))) for f, what in self.state.values())
+        return tuple(sorted((layer, kind, what, n) for (layer, kind, what), n in tally.items()))
+
+    def skip(self, found: Found, reason: Skip) -> None:
+        self.outcome(found, "annotation" if not reason.warn else "skipped")
+        if reason.warn:
+            self.skipped.append(f"{found.label} on layer {found.layer}: {reason.reason}")
+            self.notes[(found.layer, found.dxftype, reason.reason)] += 1
+
+    def warnings(self) -> list[str]:
+        out = []
+        for (layer, kind, reason), count in sorted(self.notes.items()):
+            what = f"{count} {kind}" if count > 1 else kind
+            out.append(f"{self.path}: layer {layer}: {what} skipped: {reason}")
+        return out
+
+
+def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers: Sequence[str] = ("*",),
+                 gap_tolerance: float | None = None, chord_tolerance: float | None = None,
+                 units: str | None = None, separate_layers: bool = False) -> Drawing:
+    """Read obstacles and the path of a DXF drawing.
+
+    Parameters
+    ----------
+    path_layer : the layer holding the path (case-insensitive).
+    obstacle_layers : glob patterns (case-insensitive) of the layers whose contours are obstacles.
+    gap_tolerance : ends of LINE/ARC/open-polyline runs closer than this are joined (output units;
+        default 1e-5 of the drawing's diagonal).
+    chord_tolerance : largest distance of a flattened curve from the true one (output units;
+        default 1e-4 of the diagonal); the polygon always contains the true shape.
+    units : convert to these units (``mm``, ``in``, ... ) from the drawing's $INSUNITS.
+    separate_layers : nest holes and union overlaps per layer instead of over all obstacle layers.
+    """
+    path = Path(path)
+    doc, notes = load_document(path)
+    drawing_units, out_units, scale, unit_notes = _units(doc, path, units)
+    notes += unit_notes
+    reader = _Reader(path)
+    is_obstacle = _layer_matcher(obstacle_layers, path_layer)
+    closed: list[_Run] = []
+    runs: list[_Run] = []
+    loose: list[_Run] = []
+    paths: list[tuple[np.ndarray, Found]] = []
+    for found in walk(doc.modelspace(), reader.skip):
+        if found.layer.casefold() == path_layer.casefold():
+            try:
+                paths.append((path_vertices(found), found))
+                reader.outcome(found, "path")
+            except Skip as reason:
+                reader.skip(found, reason)
             continue
-        points = np.array([p[:2] for p in entity.get_points("xy")], dtype=float)
-        if on_path and not entity.closed:
-            paths.append(points)
-        elif entity.closed and not on_path:
-            obstacles.append(Obstacle.from_polygon(
-                points, source=f"{path}: LWPOLYLINE #{entity.dxf.handle}", layer=entity.dxf.layer))
+        if not is_obstacle(found.layer):
+            reader.outcome(found, "other layer")
+            continue
+        try:
+            shapes = convert(found)
+        except Skip as reason:
+            reader.skip(found, reason)
+            continue
+        except (ValueError, ArithmeticError, IndexError, TypeError) as exc:
+            reader.skip(found, Skip(f"unreadable ({type(exc).__name__}: {exc})"))
+            continue
+        for shape in shapes:
+            run = _Run(shape.segments, found)
+            (loose if shape.loose else closed if shape.closed else runs).append(run)
+        reader.outcome(found, "shape")
+    hull = [s.hull() for r in closed + runs + loose for s in r.segments] + [p for p, _ in paths]
+    diag = float(np.linalg.norm(np.ptp(np.concatenate(hull), axis=0))) if hull else 0.0
+    gap = GAP_FRACTION * diag if gap_tolerance is None else float(gap_tolerance) / scale
+    chord = CHORD_FRACTION * diag if chord_tolerance is None else float(chord_tolerance) / scale
+    if chord_tolerance is not None and not chord > 0:
+        raise InputError(f"{path}: chord tolerance must be > 0, got {chord_tolerance}")
+    if gap_tolerance is not None and gap < 0:
+        raise InputError(f"{path}: gap tolerance must be >= 0, got {gap_tolerance}")
+    contours = [([*r.segments], [r.found]) for r in closed]
+    contours += _join(runs, gap, reader, "runs")
+    for run in loose:
+        contours += _join([_Run((s,), run.found) for s in run.segments], gap, reader, "hatch boundary")
+    rings, infos = [], []
+    for segs, members in contours:
+        try:
+            ring = flatten_ring(segs, chord)
+            if len(ring.points) < 3 or ring.area == 0.0:
+                raise ValueError("zero area")
+        except ValueError as exc:
+            for f in members:
+                reader.skip(f, Skip(f"contour has no area ({exc})"))
+            continue
+        rings.append(ring)
+        infos.append(members)
+    layers = [m[0].layer for m in infos]
+    is_hole, regions = build_regions(rings, layers if separate_layers else [""] * len(rings)) if rings else ([], [])
+    for members, hole in zip(infos, is_hole):
+        for f in members:
+            reader.outcome(f, "hole" if hole else "outline")
+    obstacles = []
+    for region in regions:
+        members = [f for i in region.members for f in infos[i]]
+        labels = list(dict.fromkeys(f.label for f in members)) or ["contour"]
+        source = f"{path}: {labels[0]}" + (f" + {len(labels) - 1} more" if len(labels) > 1 else "")
+        layer = "+".join(sorted({f.layer for f in members})) or str(region.group)
+        try:
+            obstacles.append(Obstacle.from_polygon(region.outline * scale, [h * scale for h in region.holes],
+                                                   source=source, layer=layer))
+        except InputError as exc:
+            reader.skipped.append(f"{source}: dropped after the union ({exc})")
+    path_pts, path_source = _path(paths, path, path_layer, reader)
+    contour_info = tuple(
+        ContourInfo(members[0].layer, tuple(f.dxftype for f in members), tuple(f.label for f in members),
+                    bool(hole), len(ring.points), abs(ring.area) * scale ** 2)
+        for ring, members, hole in zip(rings, infos, is_hole))
+    said = notes + reader.warnings()
+    for message in said:
+        warnings.warn(message, DrawingWarning, stacklevel=2)
+    return Drawing(
+        obstacles=tuple(obstacles), path=None if path_pts is None else path_pts * scale, units=out_units,
+        path_layer=path_layer, source=str(path), dxfversion=doc.dxfversion, skipped=tuple(reader.skipped),
+        warnings=tuple(said), drawing_units=drawing_units, scale=scale, gap_tolerance=gap * scale,
+        chord_tolerance=chord * scale, contours=contour_info,
+        entities=reader.counts(),
+        path_source=path_source, obstacle_layers=tuple(obstacle_layers))
+
+
+def _join(runs: list[_Run], gap: float, reader: _Reader, what: str) -> list[tuple[list, list[Found]]]:
+    """Closed contours from open runs; the runs that stay open are reported."""
+    if not runs:
+        return []
+    chains = join_runs([r.segments for r in runs], gap)
+    for group, reason in ((chains.open, f"open {what}: ends do not meet within the gap tolerance {gap:.3g}"),
+                          (chains.branched, f"{what} branch (three or more ends meet at a point): not one contour")):
+        for members in group:
+            for i in members:
+                reader.skip(runs[i].found, Skip(reason))
+    for i in chains.duplicates:
+        reader.skip(runs[i].found, Skip("repeats another entity exactly"))
+    return [(segs, list(dict.fromkeys(runs[i].found for i in members))) for segs, members in chains.closed]
+
+
+def _path(paths: list[tuple[np.ndarray, Found]], path: Path, path_layer: str,
+          reader: _Reader) -> tuple[np.ndarray | None, str]:
+    """The one path of the drawing (or None); InputError when the path layer holds several."""
     if len(paths) > 1:
-        raise InputError(f"{path}: {len(paths)} paths on layer {path_layer}, expected one")
-    units = INSUNITS.get(int(doc.header.get("$INSUNITS", 0)), "unitless")
-    return Drawing(tuple(obstacles), paths[0] if paths else None, units, path_layer, str(path), doc.dxfversion)
+        raise InputError(f"{path}: {len(paths)} paths on layer {path_layer} "
+                         f"({', '.join(f.label for _, f in paths[:4])}), expected one")
+    if not paths:
+        return None, ""
+    pts, found = paths[0]
+    keep = np.concatenate([[True], np.any(np.diff(pts, axis=0) != 0, axis=1)])
+    pts = pts[keep]
+    if len(pts) < 2:
+        raise InputError(f"{path}: the path ({found.label}) has fewer than 2 distinct vertices")
+    return pts, f"{found.label} on layer {found.layer}"
