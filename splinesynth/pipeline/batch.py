@@ -190,7 +190,8 @@ def run_batch(args: argparse.Namespace) -> int:
         executor, outcomes = f"dask {args.scheduler}", run_dask(tasks(), client, formats, args.timeout)
     else:
         from .batch_pool import run_local
-        executor, outcomes = f"{jobs} local processes", run_local(tasks(), jobs, formats, args.timeout)
+        executor = f"local, {jobs} worker process{'es' if jobs > 1 else ''}"
+        outcomes = run_local(tasks(), jobs, formats, args.timeout)
     record = {"version": __version__, "dir": str(root), "formats": list(formats), "executor": executor,
               "options": {"resume": bool(args.resume), "timeout": args.timeout},
               "started": datetime.now(timezone.utc).isoformat(timespec="seconds"), "complete": False}
