@@ -50,6 +50,7 @@ test: $(STAMP) ## run the test suite
 bench: $(BENCH_STAMP) ## run the benchmarks and print their tables
 	$(BIN)/python benchmarks/paper_table1.py
 	$(BIN)/python benchmarks/runlog_overhead.py
+	$(BIN)/python benchmarks/improvements.py
 	$(BIN)/python benchmarks/scaling.py
 	$(BIN)/python benchmarks/peers.py
 	$(BIN)/python benchmarks/whole_process.py
