@@ -16,11 +16,11 @@ from .segments import Line, Segment
 class Chains:
     """The outcome of joining: closed contours (pieces in order, and which input runs made each),
     runs left open (dangling, grouped by connected component), components that branch (three or
-    more runs meeting at one point) and runs that repeat another run exactly."""
+    more runs meeting at one point; with one such point) and runs that repeat another exactly."""
 
     closed: list[tuple[list[Segment], list[int]]] = field(default_factory=list)
     open: list[list[int]] = field(default_factory=list)
-    branched: list[list[int]] = field(default_factory=list)
+    branched: list[tuple[list[int], np.ndarray]] = field(default_factory=list)
     duplicates: list[int] = field(default_factory=list)
 
 
@@ -41,7 +41,7 @@ def _clusters(points: np.ndarray, gap: float) -> np.ndarray:
 
 def _signature(run: Sequence[Segment]) -> np.ndarray:
     """Vertices of a run in a direction-independent order, to spot repeated runs."""
-    pts = np.array([s.start for s in run] + [run[-1].end] + [np.mean(s.hull(), axis=0) for s in run])
+    pts = np.array([s.start for s in run] + [run[-1].end] + [s.midpoint() for s in run])
     return pts[np.lexsort(pts.T[::-1])]
 
 
@@ -118,8 +118,10 @@ def join_runs(runs: Sequence[Sequence[Segment]], gap: float) -> Chains:
             out.open.append(dangling)
         if not closing:
             continue
-        if any(sum(1 for j in incident[int(n)] if j not in removed) != 2 for i in closing for n in node[i]):
-            out.branched.append(closing)
+        fork = [(i, k) for i in closing for k in (0, 1)
+                if sum(1 for j in incident[int(node[i, k])] if j not in removed) != 2]
+        if fork:
+            out.branched.append((closing, ends[2 * fork[0][0] + fork[0][1]]))
             continue
         out.closed.extend(_cycles(runs, node, closing, incident, removed))
     return out

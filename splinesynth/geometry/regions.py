@@ -131,18 +131,25 @@ def build_regions(rings: Sequence[FlatRing], groups: Sequence[Hashable]) -> tupl
             parts.append(manifold3d.CrossSection([(r - center) / scale for r in [moved[i]] + holes],
                                                  manifold3d.FillRule.Positive))
         union = manifold3d.CrossSection.batch_boolean(parts, manifold3d.OpType.Add)
-        probes = {i: _interior_point(rings[i], rings[i].area > 0) for i in idx if not is_hole[i]}
         tree = cKDTree((allpts - center) / scale)
+        found: list[tuple[np.ndarray, tuple[np.ndarray, ...]]] = []
         for comp in union.decompose():
             polys = _exact(comp, tree, allpts)
             if polys is None:   # new vertices where rings cross: grow by a few grid steps
                 grown = comp.offset(_MARGIN, manifold3d.JoinType.Miter, miter_limit=4.0)
                 polys = [np.asarray(p, dtype=float) * scale + center for p in grown.to_polygons()]
             outer = [p for p in polys if signed_area(p) > 0]
-            if len(outer) != 1:
+            if len(outer) == 1:
+                found.append((outer[0], tuple(p for p in polys if signed_area(p) < 0)))
+        # an outline belongs to the smallest obstacle whose outer ring holds a point of its material
+        members: list[list[int]] = [[] for _ in found]
+        areas = np.array([signed_area(outer) for outer, _ in found])
+        for i in idx:
+            if is_hole[i] or not found:
                 continue
-            holes = tuple(p for p in polys if signed_area(p) < 0)
-            members = tuple(i for i, pt in probes.items()
-                            if inside(pt[None], outer[0])[0] and not any(inside(pt[None], h)[0] for h in holes))
-            regions.append(Region(outer[0], holes, members, group))
+            probe = _interior_point(rings[i], rings[i].area > 0)[None]
+            holding = [k for k, (outer, _) in enumerate(found) if inside(probe, outer)[0]]
+            if holding:
+                members[min(holding, key=lambda k: areas[k])].append(i)
+        regions += [Region(outer, holes, tuple(m), group) for (outer, holes), m in zip(found, members)]
     return is_hole, regions

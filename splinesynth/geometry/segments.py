@@ -54,6 +54,10 @@ class Line:
         """Points whose convex hull holds the piece (for bounding boxes)."""
         return np.array([self.a, self.b])
 
+    def midpoint(self) -> np.ndarray:
+        """The point halfway along the parameter (to tell pieces apart)."""
+        return 0.5 * (self.a + self.b)
+
     def flatten(self, tol: float) -> Flat:
         return np.array([self.a, self.b]), np.zeros(1), np.zeros(1)
 
@@ -93,6 +97,9 @@ class EllipticArc:
     def hull(self) -> np.ndarray:
         radius = float(np.linalg.norm(np.column_stack([self.u, self.v]), 2))
         return self.center + radius * np.array([[-1.0, -1.0], [1.0, 1.0]])
+
+    def midpoint(self) -> np.ndarray:
+        return self.point(0.5 * (self.t0 + self.t1))
 
     def flatten(self, tol: float) -> Flat:
         """Chords at equal parameter steps. The arc is the affine image of a unit-circle arc, and an
@@ -140,6 +147,9 @@ class Bezier:
 
     def hull(self) -> np.ndarray:
         return self.points
+
+    def midpoint(self) -> np.ndarray:
+        return self.point(0.5)[0]
 
     def homogeneous(self) -> np.ndarray:
         """(d+1, 3): weighted points and weights."""

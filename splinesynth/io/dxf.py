@@ -160,11 +160,17 @@ class _Reader:
             self.skipped.append(f"{found.label} on layer {found.layer}: {reason.reason}")
             self.notes[(found.layer, found.dxftype, reason.reason)] += 1
 
+    def expanded(self, found: Found, note: str | None) -> None:
+        self.outcome(found, "expanded")
+        if note:
+            self.notes[(found.layer, found.dxftype, note)] += 1
+
     def warnings(self) -> list[str]:
         out = []
         for (layer, kind, reason), count in sorted(self.notes.items()):
             what = f"{count} {kind}" if count > 1 else kind
-            out.append(f"{self.path}: layer {layer}: {what} skipped: {reason}")
+            verb = "" if kind == "INSERT" and reason.startswith("XCLIP") else " skipped"
+            out.append(f"{self.path}: layer {layer}: {what}{verb}: {reason}")
         return out
 
 
@@ -194,7 +200,7 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
     runs: list[_Run] = []
     loose: list[_Run] = []
     paths: list[tuple[np.ndarray, Found]] = []
-    for found in walk(doc.modelspace(), reader.skip):
+    for found in walk(doc.modelspace(), reader.skip, reader.expanded):
         if found.layer.casefold() == path_layer.casefold():
             try:
                 paths.append((path_vertices(found), found))
@@ -279,11 +285,13 @@ def _join(runs: list[_Run], gap: float, reader: _Reader, what: str) -> list[tupl
     if not runs:
         return []
     chains = join_runs([r.segments for r in runs], gap)
-    for group, reason in ((chains.open, f"open {what}: ends do not meet within the gap tolerance {gap:.3g}"),
-                          (chains.branched, f"{what} branch (three or more ends meet at a point): not one contour")):
-        for members in group:
-            for i in members:
-                reader.skip(runs[i].found, Skip(reason))
+    for members in chains.open:
+        for i in members:
+            reader.skip(runs[i].found, Skip(f"open {what}: ends do not meet within the gap tolerance {gap:.3g}"))
+    for members, fork in chains.branched:
+        reason = f"{what} branch (three or more ends meet near ({fork[0]:.6g}, {fork[1]:.6g})): not one contour"
+        for i in members:
+            reader.skip(runs[i].found, Skip(reason))
     for i in chains.duplicates:
         reader.skip(runs[i].found, Skip("repeats another entity exactly"))
     return [(segs, list(dict.fromkeys(runs[i].found for i in members))) for segs, members in chains.closed]

@@ -72,10 +72,11 @@ def converter(*types: str) -> Callable[[Converter], Converter]:
     return register
 
 
-def walk(entities, skipped: Callable[[Found, Skip], None], *, layer: str | None = None,
-         label: str = "", blocks: tuple[str, ...] = ()) -> Iterator[Found]:
-    """Every entity, with block references replaced by their transformed content. An entity on
-    layer "0" inside a block takes the layer of its INSERT (the DXF rule)."""
+def walk(entities, skipped: Callable[[Found, Skip], None], expanded: Callable[[Found, str | None], None], *,
+         layer: str | None = None, label: str = "", blocks: tuple[str, ...] = ()) -> Iterator[Found]:
+    """Every entity, with block references replaced by their transformed content (``expanded`` is
+    told of each, with a note when its XCLIP boundary is ignored; ``skipped`` of the ones that
+    cannot be expanded). An entity on layer "0" inside a block takes the layer of its INSERT."""
     for entity in entities:
         own = entity.dxf.get("layer", "0") or "0"
         eff = layer if (layer is not None and own == "0") else own
@@ -95,9 +96,9 @@ def walk(entities, skipped: Callable[[Found, Skip], None], *, layer: str | None 
         except Exception as exc:  # noqa: BLE001 -- ezdxf raises many types on broken blocks
             skipped(found, Skip(f"block {name!r} cannot be expanded ({type(exc).__name__}: {exc})"))
             continue
-        if _clipped(entity):
-            skipped(found, Skip(f"XCLIP boundary of block {name!r} ignored: the whole block is read"))
-        yield from walk(content, skipped, layer=eff, label=where, blocks=blocks + (name,))
+        expanded(found, f"XCLIP boundary of block {name!r} ignored: the whole block is read"
+                 if _clipped(entity) else None)
+        yield from walk(content, skipped, expanded, layer=eff, label=where, blocks=blocks + (name,))
 
 
 def _clipped(insert) -> bool:
