@@ -131,6 +131,8 @@ def _send_static(rec, result: "Result", initial_curve: np.ndarray) -> None:
 
     dim = result.curve.dim
     lines, points = _archetypes(dim)
+    if dim == 2:  # rerun's 2D views put y down (image convention); a drawing's y is up
+        rec.log("world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
     tolerance = float(result.problem.cost.tolerance)
     groups: dict[str, tuple[list, list]] = {"outlines": ([], []), "pieces": ([], []), "band": ([], [])}
     for i, obstacle in enumerate(result.problem.obstacles):
@@ -292,7 +294,8 @@ def _blueprint(result: "Result"):
     import rerun.blueprint as rrb
 
     trace = result.trace
-    world = (rrb.Spatial3DView if result.curve.dim == 3 else rrb.Spatial2DView)(origin="/world", name="curve")
+    world = (rrb.Spatial3DView(origin="/world", name="curve") if result.curve.dim == 3 else
+             rrb.Spatial2DView(origin="/", contents="/world/**", name="curve"))  # "/" so the y-flip of /world applies
     series = rrb.Vertical(
         rrb.TimeSeriesView(origin="/cost", contents=["/cost/total", "/cost/best_total"], name="total cost",
                            axis_y=_axis(trace.cost[:, 0], trace.best_cost)),
