@@ -31,13 +31,17 @@ def _add_synth_parser(subparsers) -> None:
     rrd.add_argument("--rrd", metavar="PATH", help="run log for the rerun viewer (default: first OUT with .rrd)")
     rrd.add_argument("--no-rrd", action="store_true", help="do not write a run log")
     p.add_argument("--view", action="store_true", help="open the run log in the rerun viewer afterwards")
+    from .io.inspect import add_import_options
+    add_import_options(p)
     p.set_defaults(func=_run_synth)
 
 
 def _run_synth(args: argparse.Namespace) -> int:
     from . import load_problem, synthesize, write
 
-    problem = load_problem(args.input, config=args.config, assignments=args.set)
+    from .io.inspect import import_options
+    problem = load_problem(args.input, config=args.config, assignments=args.set,
+                           import_options=import_options(args))
     outputs = [Path(o) for o in args.output]
     from .io.writers import writer_for
     for out in outputs:  # fail on an unknown format before the run, not after it
@@ -74,6 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
     from .pipeline.batch import add_batch_parser
     add_batch_parser(subparsers)
     add_view_parser(subparsers)
+    from .io.inspect import add_inspect_parser
+    add_inspect_parser(subparsers)
     return parser
 
 

@@ -378,14 +378,15 @@ def file_hash(path: str | Path) -> str:
 
 
 def load_problem(path: str | Path, config: str | Path | None = None,
-                 assignments: Sequence[str] = (), **overrides: Mapping[str, Any]) -> Problem:
+                 assignments: Sequence[str] = (), import_options: Mapping[str, Any] | None = None,
+                 **overrides: Mapping[str, Any]) -> Problem:
     """Read a drawing and its settings: the sidecar (``config``, else ``path`` with ``.toml``
     beside it, if present), then ``overrides`` by section (``cost={"K1": 100}``), then
     ``assignments`` (``"cost.K1=100"``)."""
     from .io.dxf import read_drawing
 
     path = Path(path)
-    drawing = read_drawing(path)
+    drawing = read_drawing(path, **(import_options or {}))
     sidecar = Path(config) if config is not None else path.with_suffix(".toml")
     layers = []
     if config is not None or sidecar.is_file():
