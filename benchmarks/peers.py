@@ -274,9 +274,7 @@ def method_stats(runs: list[Run], best: float, tolerance: float) -> dict:
         reached=reached, evaluations_to_1pct=median(t[0] for t in to), seconds_to_1pct=median(t[1] for t in to),
         seconds_to_1pct_floor=median(f[1] for f in floor),
         art_evaluations=spent_e / reached if reached else math.inf,
-        art_seconds=spent_s / reached if reached else math.inf, spent_seconds=spent_s,
-        per_run=[dict(cost=r.cost, evaluations=r.evaluations, seconds=r.seconds, clearance=r.clearance,
-                      evaluations_to_1pct=t[0], seconds_to_1pct=t[1]) for r, t in zip(runs, to)])
+        art_seconds=spent_s / reached if reached else math.inf, spent_seconds=spent_s)
 
 
 def speedups(peer: dict, ours: dict) -> dict:
