@@ -42,7 +42,7 @@ def drawn_region(source: Path) -> shapely.Geometry:
     polys = [shapely.Polygon(p) for p in faces]
     if lines:
         snapped = shapely.set_precision(shapely.union_all([shapely.LineString(ln) for ln in lines]), 1e-7)
-        polys += list(shapely.get_parts(shapely.polygonize(shapely.get_parts(snapped))))
+        polys += [shapely.Polygon(face.exterior) for face in shapely.get_parts(shapely.polygonize(shapely.get_parts(snapped)))]
     region = shapely.Polygon()
     for p in sorted(polys, key=lambda p: -p.area):      # even-odd: each contour toggles its area
         region = region.symmetric_difference(p)
