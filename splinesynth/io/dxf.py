@@ -223,7 +223,7 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
             run = _Run(shape.segments, found)
             (loose if shape.loose else closed if shape.closed else runs).append(run)
         reader.outcome(found, "shape")
-    hull = [s.hull() for r in closed + runs + loose for s in r.segments] + [p for p, _ in paths]
+    hull = [s.hull() for r in closed + runs + loose for s in r.segments]       # the obstacles' extent
     diag = float(np.linalg.norm(np.ptp(np.concatenate(hull), axis=0))) if hull else 0.0
     gap = GAP_FRACTION * diag if gap_tolerance is None else float(gap_tolerance) / scale
     chord = CHORD_FRACTION * diag if chord_tolerance is None else float(chord_tolerance) / scale

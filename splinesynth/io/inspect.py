@@ -85,10 +85,11 @@ def _fmt(x: float) -> str:
 def report(drawing: Drawing) -> str:
     """The inspect report as text."""
     u = drawing.units
+    unit = "" if u == "unitless" else f" {u}"
     lines = [f"{drawing.source}: DXF {drawing.dxfversion}, units {u}"
              + (f" (converted from {drawing.drawing_units}, x{_fmt(drawing.scale)})" if drawing.scale != 1.0 else
                 f" ($INSUNITS {drawing.drawing_units})" if drawing.drawing_units != u else ""),
-             f"tolerances: gap {drawing.gap_tolerance:.3g} {u}, chord {drawing.chord_tolerance:.3g} {u}; "
+             f"tolerances: gap {drawing.gap_tolerance:.3g}{unit}, chord {drawing.chord_tolerance:.3g}{unit}; "
              f"obstacle layers {', '.join(drawing.obstacle_layers)}; path layer {drawing.path_layer}",
              "", "entities by layer and type:"]
     by_type: dict[tuple[str, str], list[tuple[str, int]]] = defaultdict(list)
@@ -115,7 +116,7 @@ def report(drawing: Drawing) -> str:
               f"obstacles (after the union): {len(drawing.obstacles)}"]
     if obstacles:
         width = max([len(k) for k in obstacles] + [5])
-        lines.append(f"  {'layer':<{width}} obstacles  holes  convex pieces  area ({u}^2)")
+        lines.append(f"  {'layer':<{width}} obstacles  holes  convex pieces  area" + (f" ({u}^2)" if unit else ""))
         for layer, (n, h, p, a) in sorted(obstacles.items()):
             lines.append(f"  {layer:<{width}} {n:9d} {h:6d} {p:14d}  {_fmt(a)}")
     if drawing.path is None:
