@@ -5,7 +5,9 @@ LINE on the path layer). The entity converters live in ``dxf_entities``; the geo
 
 from __future__ import annotations
 
+import contextlib
 import fnmatch
+import logging
 import warnings
 from collections import Counter
 from dataclasses import dataclass, field
@@ -19,13 +21,14 @@ from ..geometry.chains import join_runs
 from ..geometry.flatten import flatten_ring
 from ..geometry.obstacles import Obstacle
 from ..geometry.regions import build_regions
-from .dxf_entities import Found, Skip, convert, path_vertices, walk
+from .dxf_entities import Found, Skip, convert, one_line, path_vertices, walk
 
 INSUNITS = {0: "unitless", 1: "in", 2: "ft", 3: "mi", 4: "mm", 5: "cm", 6: "m", 7: "km",
             8: "uin", 9: "mil", 10: "yd", 11: "A", 12: "nm", 13: "um", 14: "dm"}
 UNIT_CODES = {name: code for code, name in INSUNITS.items()} | {"inch": 1, "feet": 2, "foot": 2, "micron": 13}
 GAP_FRACTION = 1e-5      # default gap tolerance: this share of the drawing's diagonal
 CHORD_FRACTION = 1e-4    # default chordal tolerance, likewise
+LARGEST = 1e12           # coordinates beyond this (or NaN) mark a damaged entity
 
 
 class DrawingWarning(UserWarning):
@@ -80,19 +83,33 @@ def load_document(path: str | Path):
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: file not found")
-    try:
-        return ezdxf.readfile(path), []
-    except ezdxf.DXFStructureError as exc:
-        first = exc
-    except (OSError, ezdxf.DXFError, UnicodeDecodeError, ValueError, IndexError, KeyError, TypeError) as exc:
-        raise InputError(f"{path}: not a readable DXF file ({type(exc).__name__}: {exc})") from None
-    try:
-        doc, auditor = recover.readfile(path)
-    except Exception as exc:  # noqa: BLE001 -- the recover loader raises anything on garbage
-        raise InputError(f"{path}: not a readable DXF file ({first}; recovery failed: {exc})") from None
+    with _ezdxf_log_quiet():
+        try:
+            return ezdxf.readfile(path), []
+        except OSError as exc:   # ezdxf says "not a DXF file" with an IOError too
+            reason = f"cannot read the file ({exc.strerror})" if exc.errno else f"not a readable DXF file ({one_line(exc)})"
+            raise InputError(f"{path}: {reason}") from None
+        except Exception as exc:  # noqa: BLE001 -- the parser fails on damage in many ways (even StopIteration)
+            first = one_line(exc)
+        try:
+            doc, auditor = recover.readfile(path)
+        except Exception as exc:  # noqa: BLE001 -- and so does the recover loader on garbage
+            raise InputError(f"{path}: not a readable DXF file ({first}; recovery failed: {one_line(exc)})") from None
     note = (f"{path}: damaged DXF ({first}); read with ezdxf.recover: "
             f"{len(auditor.fixes)} fixes, {len(auditor.errors)} unrecoverable errors")
     return doc, [note]
+
+
+@contextlib.contextmanager
+def _ezdxf_log_quiet():
+    """ezdxf logs every repaired value; the note about the recovery says it once."""
+    logger = logging.getLogger("ezdxf")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 def open_document(path: str | Path):
@@ -190,6 +207,8 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
     units : convert to these units (``mm``, ``in``, ... ) from the drawing's $INSUNITS.
     separate_layers : nest holes and union overlaps per layer instead of over all obstacle layers.
     """
+    import ezdxf
+
     path = Path(path)
     doc, notes = load_document(path)
     drawing_units, out_units, scale, unit_notes = _units(doc, path, units)
@@ -200,10 +219,17 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
     runs: list[_Run] = []
     loose: list[_Run] = []
     paths: list[tuple[np.ndarray, Found]] = []
-    for found in walk(doc.modelspace(), reader.skip, reader.expanded):
+    try:
+        msp = doc.modelspace()
+    except Exception as exc:  # noqa: BLE001 -- a recovered file may have lost its layouts
+        raise InputError(f"{path}: no modelspace in the drawing ({one_line(exc)})") from None
+    for found in walk(msp, reader.skip, reader.expanded):
         if found.layer.casefold() == path_layer.casefold():
             try:
-                paths.append((path_vertices(found), found))
+                vertices = path_vertices(found)
+                if not np.all(np.abs(vertices) < LARGEST):
+                    raise Skip(f"coordinates beyond +-{LARGEST:g} or not finite")
+                paths.append((vertices, found))
                 reader.outcome(found, "path")
             except Skip as reason:
                 reader.skip(found, reason)
@@ -216,8 +242,12 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
         except Skip as reason:
             reader.skip(found, reason)
             continue
-        except (ValueError, ArithmeticError, IndexError, TypeError) as exc:
-            reader.skip(found, Skip(f"unreadable ({type(exc).__name__}: {exc})"))
+        except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError, ezdxf.DXFError) as exc:
+            reader.skip(found, Skip(f"unreadable ({one_line(exc)})"))
+            continue
+        extent = np.concatenate([seg.hull() for shape in shapes for seg in shape.segments])
+        if not np.all(np.abs(extent) < LARGEST):
+            reader.skip(found, Skip(f"coordinates beyond +-{LARGEST:g} or not finite"))
             continue
         for shape in shapes:
             run = _Run(shape.segments, found)
@@ -243,7 +273,7 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
                 raise ValueError("zero area")
         except ValueError as exc:
             for f in members:
-                reader.skip(f, Skip(f"contour has no area ({exc})"))
+                reader.skip(f, Skip(f"contour has no area ({one_line(exc)})"))
             continue
         rings.append(ring)
         infos.append(members)

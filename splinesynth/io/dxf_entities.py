@@ -28,6 +28,12 @@ NOT_PLANAR = frozenset({
 MAX_BLOCK_DEPTH = 32
 
 
+def one_line(exc: BaseException) -> str:
+    """An exception as ``Type: message`` on one line (ezdxf quotes raw tags, newlines included)."""
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
 class Skip(Exception):
     """An entity that yields no obstacle, with the reason (``warn``: worth a warning)."""
 
@@ -78,15 +84,20 @@ def walk(entities, skipped: Callable[[Found, Skip], None], expanded: Callable[[F
     told of each, with a note when its XCLIP boundary is ignored; ``skipped`` of the ones that
     cannot be expanded). An entity on layer "0" inside a block takes the layer of its INSERT."""
     for entity in entities:
-        own = entity.dxf.get("layer", "0") or "0"
-        eff = layer if (layer is not None and own == "0") else own
         kind = entity.dxftype()
-        found = Found(entity, eff, f"{kind} in {label}" if label else f"{kind} #{entity.dxf.get('handle') or '?'}")
+        try:
+            own = entity.dxf.get("layer", "0") or "0"
+            handle = entity.dxf.get("handle") or "?"
+        except Exception:  # noqa: BLE001 -- a damaged entity without the common attributes
+            skipped(Found(entity, layer or "?", f"{kind} in {label}" if label else kind), Skip("damaged entity"))
+            continue
+        eff = layer if (layer is not None and own == "0") else own
+        found = Found(entity, eff, f"{kind} in {label}" if label else f"{kind} #{handle}")
         if kind != "INSERT":
             yield found
             continue
         name = entity.dxf.get("name", "")
-        where = label or f"INSERT #{entity.dxf.get('handle') or '?'} (block {name!r})"
+        where = label or f"INSERT #{handle} (block {name!r})"
         if name in blocks or len(blocks) >= MAX_BLOCK_DEPTH:
             skipped(found, Skip(f"block {name!r} refers to itself or nests deeper than {MAX_BLOCK_DEPTH}"))
             continue
@@ -94,7 +105,7 @@ def walk(entities, skipped: Callable[[Found, Skip], None], expanded: Callable[[F
             inserts = list(entity.multi_insert()) if entity.mcount > 1 else [entity]
             content = [sub for ins in inserts for sub in ins.virtual_entities()]
         except Exception as exc:  # noqa: BLE001 -- ezdxf raises many types on broken blocks
-            skipped(found, Skip(f"block {name!r} cannot be expanded ({type(exc).__name__}: {exc})"))
+            skipped(found, Skip(f"block {name!r} cannot be expanded ({one_line(exc)})"))
             continue
         expanded(found, f"XCLIP boundary of block {name!r} ignored: the whole block is read"
                  if _clipped(entity) else None)
@@ -262,7 +273,7 @@ def _spline(e) -> list[Shape]:
     try:
         tool = e.construction_tool()
     except (ValueError, ZeroDivisionError, IndexError) as exc:
-        raise Skip(f"unreadable spline ({exc})") from None
+        raise Skip(f"unreadable spline ({one_line(exc)})") from None
     ctrl = flat_points(tool.control_points, "control points")
     weights = np.asarray(tool.weights(), dtype=float) if tool.is_rational else None
     segs = bspline_beziers(ctrl, np.asarray(tool.knots(), dtype=float), tool.degree, weights)

@@ -230,3 +230,27 @@ def test_piece_counts_and_import_time(corpus_file, capsys):
               f"{sum(len(o.holes) for o in drawing.obstacles)} holes, "
               f"{sum(len(o.pieces) for o in drawing.obstacles)} pieces, {len(drawing.skipped)} skipped, "
               f"{1e3 * seconds:.0f} ms")
+
+
+def test_damaged_copies_import_or_fail_with_input_error(corpus_file, tmp_path):
+    """Truncated, byte-flipped and line-dropped copies (in tmp_path): nothing but InputError."""
+    import random
+
+    rng = random.Random(corpus_file.name)
+    data = corpus_file.read_bytes()
+    lines = data.split(b"\n")
+    flipped = bytearray(data)
+    for _ in range(20):
+        flipped[rng.randrange(len(flipped))] = rng.randrange(32, 127)
+    cut = rng.randrange(len(lines))
+    copies = [data[: len(data) // 3], data[: 2 * len(data) // 3], bytes(flipped),
+              b"\n".join(lines[:cut] + lines[cut + 3:])]
+    for k, content in enumerate(copies):
+        damaged = tmp_path / f"damaged{k}.dxf"
+        damaged.write_bytes(content)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                read_drawing(damaged)
+        except InputError as exc:
+            assert str(exc).startswith(str(damaged)) and "\n" not in str(exc)
