@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry.chains import join_runs
-from ..geometry.flatten import flatten_ring
+from ..geometry.flatten import FlatRing, flatten_ring
 from ..geometry.obstacles import Obstacle
 from ..geometry.regions import build_regions
 from .dxf_entities import Found, Skip, convert, one_line, path_vertices, walk
@@ -207,22 +207,57 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
     units : convert to these units (``mm``, ``in``, ... ) from the drawing's $INSUNITS.
     separate_layers : nest holes and union overlaps per layer instead of over all obstacle layers.
     """
-    import ezdxf
-
     path = Path(path)
+    if chord_tolerance is not None and not chord_tolerance > 0:
+        raise InputError(f"{path}: chord tolerance must be > 0, got {chord_tolerance}")
+    if gap_tolerance is not None and not gap_tolerance >= 0:
+        raise InputError(f"{path}: gap tolerance must be >= 0, got {gap_tolerance}")
     doc, notes = load_document(path)
     drawing_units, out_units, scale, unit_notes = _units(doc, path, units)
-    notes += unit_notes
     reader = _Reader(path)
-    is_obstacle = _layer_matcher(obstacle_layers, path_layer)
-    closed: list[_Run] = []
-    runs: list[_Run] = []
-    loose: list[_Run] = []
-    paths: list[tuple[np.ndarray, Found]] = []
     try:
         msp = doc.modelspace()
     except Exception as exc:  # noqa: BLE001 -- a recovered file may have lost its layouts
         raise InputError(f"{path}: no modelspace in the drawing ({one_line(exc)})") from None
+    closed, runs, loose, paths = _collect(msp, reader, path_layer, _layer_matcher(obstacle_layers, path_layer))
+    hull = [s.hull() for r in closed + runs + loose for s in r.segments]       # the obstacles' extent
+    diag = float(np.linalg.norm(np.ptp(np.concatenate(hull), axis=0))) if hull else 0.0
+    gap = GAP_FRACTION * diag if gap_tolerance is None else float(gap_tolerance) / scale
+    chord = CHORD_FRACTION * diag if chord_tolerance is None else float(chord_tolerance) / scale
+    contours = [([*r.segments], [r.found]) for r in closed] + _join(runs, gap, reader, "runs")
+    for run in loose:
+        contours += _join([_Run((s,), run.found) for s in run.segments], gap, reader, "hatch boundary")
+    rings, infos = _flatten(contours, chord, reader)
+    groups = [m[0].layer for m in infos] if separate_layers else [""] * len(rings)
+    is_hole, regions = build_regions(rings, groups) if rings else ([], [])
+    for members, hole in zip(infos, is_hole):
+        for f in members:
+            reader.outcome(f, "hole" if hole else "outline")
+    obstacles = _obstacles(regions, infos, scale, path, reader)
+    path_pts, path_source = _path(paths, path, path_layer)
+    contour_info = tuple(
+        ContourInfo(members[0].layer, tuple(f.dxftype for f in members), tuple(f.label for f in members),
+                    bool(hole), len(ring.points), abs(ring.area) * scale ** 2)
+        for ring, members, hole in zip(rings, infos, is_hole))
+    said = notes + unit_notes + reader.warnings()
+    for message in said:
+        warnings.warn(message, DrawingWarning, stacklevel=2)
+    return Drawing(
+        obstacles=tuple(obstacles), path=None if path_pts is None else path_pts * scale, units=out_units,
+        path_layer=path_layer, source=str(path), dxfversion=doc.dxfversion, skipped=tuple(reader.skipped),
+        warnings=tuple(said), drawing_units=drawing_units, scale=scale, gap_tolerance=gap * scale,
+        chord_tolerance=chord * scale, contours=contour_info, entities=reader.counts(),
+        path_source=path_source, obstacle_layers=tuple(obstacle_layers))
+
+
+def _collect(msp, reader: _Reader, path_layer: str, is_obstacle):
+    """Walk the modelspace: (closed contours, open runs, loose hatch edges, path candidates)."""
+    import ezdxf
+
+    closed: list[_Run] = []
+    runs: list[_Run] = []
+    loose: list[_Run] = []
+    paths: list[tuple[np.ndarray, Found]] = []
     for found in walk(msp, reader.skip, reader.expanded):
         if found.layer.casefold() == path_layer.casefold():
             try:
@@ -250,21 +285,13 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
             reader.skip(found, Skip(f"coordinates beyond +-{LARGEST:g} or not finite"))
             continue
         for shape in shapes:
-            run = _Run(shape.segments, found)
-            (loose if shape.loose else closed if shape.closed else runs).append(run)
+            (loose if shape.loose else closed if shape.closed else runs).append(_Run(shape.segments, found))
         reader.outcome(found, "shape")
-    hull = [s.hull() for r in closed + runs + loose for s in r.segments]       # the obstacles' extent
-    diag = float(np.linalg.norm(np.ptp(np.concatenate(hull), axis=0))) if hull else 0.0
-    gap = GAP_FRACTION * diag if gap_tolerance is None else float(gap_tolerance) / scale
-    chord = CHORD_FRACTION * diag if chord_tolerance is None else float(chord_tolerance) / scale
-    if chord_tolerance is not None and not chord > 0:
-        raise InputError(f"{path}: chord tolerance must be > 0, got {chord_tolerance}")
-    if gap_tolerance is not None and gap < 0:
-        raise InputError(f"{path}: gap tolerance must be >= 0, got {gap_tolerance}")
-    contours = [([*r.segments], [r.found]) for r in closed]
-    contours += _join(runs, gap, reader, "runs")
-    for run in loose:
-        contours += _join([_Run((s,), run.found) for s in run.segments], gap, reader, "hatch boundary")
+    return closed, runs, loose, paths
+
+
+def _flatten(contours, chord: float, reader: _Reader) -> tuple[list[FlatRing], list[list[Found]]]:
+    """Flattened rings of the contours, and the entities that form each; zero-area ones skipped."""
     rings, infos = [], []
     for segs, members in contours:
         try:
@@ -277,11 +304,11 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
             continue
         rings.append(ring)
         infos.append(members)
-    layers = [m[0].layer for m in infos]
-    is_hole, regions = build_regions(rings, layers if separate_layers else [""] * len(rings)) if rings else ([], [])
-    for members, hole in zip(infos, is_hole):
-        for f in members:
-            reader.outcome(f, "hole" if hole else "outline")
+    return rings, infos
+
+
+def _obstacles(regions, infos: list[list[Found]], scale: float, path: Path, reader: _Reader) -> list[Obstacle]:
+    """Obstacles (scaled to the output units, split into convex pieces) named after their entities."""
     obstacles = []
     for region in regions:
         members = [f for i in region.members for f in infos[i]]
@@ -293,21 +320,7 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
                                                    source=source, layer=layer))
         except InputError as exc:
             reader.skipped.append(f"{source}: dropped after the union ({exc})")
-    path_pts, path_source = _path(paths, path, path_layer, reader)
-    contour_info = tuple(
-        ContourInfo(members[0].layer, tuple(f.dxftype for f in members), tuple(f.label for f in members),
-                    bool(hole), len(ring.points), abs(ring.area) * scale ** 2)
-        for ring, members, hole in zip(rings, infos, is_hole))
-    said = notes + reader.warnings()
-    for message in said:
-        warnings.warn(message, DrawingWarning, stacklevel=2)
-    return Drawing(
-        obstacles=tuple(obstacles), path=None if path_pts is None else path_pts * scale, units=out_units,
-        path_layer=path_layer, source=str(path), dxfversion=doc.dxfversion, skipped=tuple(reader.skipped),
-        warnings=tuple(said), drawing_units=drawing_units, scale=scale, gap_tolerance=gap * scale,
-        chord_tolerance=chord * scale, contours=contour_info,
-        entities=reader.counts(),
-        path_source=path_source, obstacle_layers=tuple(obstacle_layers))
+    return obstacles
 
 
 def _join(runs: list[_Run], gap: float, reader: _Reader, what: str) -> list[tuple[list, list[Found]]]:
@@ -327,8 +340,7 @@ def _join(runs: list[_Run], gap: float, reader: _Reader, what: str) -> list[tupl
     return [(segs, list(dict.fromkeys(runs[i].found for i in members))) for segs, members in chains.closed]
 
 
-def _path(paths: list[tuple[np.ndarray, Found]], path: Path, path_layer: str,
-          reader: _Reader) -> tuple[np.ndarray | None, str]:
+def _path(paths: list[tuple[np.ndarray, Found]], path: Path, path_layer: str) -> tuple[np.ndarray | None, str]:
     """The one path of the drawing (or None); InputError when the path layer holds several."""
     if len(paths) > 1:
         raise InputError(f"{path}: {len(paths)} paths on layer {path_layer} "
