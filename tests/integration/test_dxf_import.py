@@ -247,3 +247,23 @@ def test_r12_polyline_with_bulges(tmp_path):
     drawing, _ = read(save(tmp_path, build, version="R12"), chord_tolerance=1e-5)
     (obstacle,) = drawing.obstacles
     assert obstacle.area == pytest.approx(16 + math.pi * 4 / 2, rel=1e-5)   # a half disc below the edge
+
+
+def test_hatch_ellipse_and_spline_edges(tmp_path):
+    def build(msp):
+        hatch = msp.add_hatch()
+        path = hatch.paths.add_edge_path()
+        path.add_ellipse((0, 0), major_axis=(4, 0), ratio=0.5, start_angle=0, end_angle=180)   # top half
+        path.add_spline(control_points=[(-4, 0), (-2, -3), (2, -3), (4, 0)], knot_values=[0, 0, 0, 0, 1, 1, 1, 1],
+                        degree=3)                                                               # bottom
+    path = save(tmp_path, build)
+    drawing, _ = read(path, chord_tolerance=1e-4)
+    (obstacle,) = drawing.obstacles
+    from ezdxf.math import BSpline, ConstructionEllipse
+    top = ConstructionEllipse(center=(0, 0), major_axis=(4, 0), ratio=0.5).vertices(np.linspace(0, np.pi, 2001))
+    bottom = BSpline([(-4, 0), (-2, -3), (2, -3), (4, 0)], order=4).points(np.linspace(0, 1, 2001))
+    true = np.array([(v.x, v.y) for v in list(top) + list(bottom)])
+    reference = shapely.Polygon(true)
+    ours = shapely.Polygon(obstacle.outline)
+    assert ours.area == pytest.approx(reference.area, rel=1e-4)
+    assert shapely.covers(ours.buffer(1e-9), shapely.points(true)).all()
