@@ -12,14 +12,12 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import report  # noqa: E402
+from scaling import rate  # noqa: E402
 
 import splinesynth as ss  # noqa: E402
-from splinesynth.pipeline.cost import curve_cost  # noqa: E402
-from splinesynth.pipeline.synth import kernel_inputs  # noqa: E402
 
 PAPER = report.ROOT / "data" / "paper"
 CASE_A = [453675415, 12345678, 87654321, 462383, 9725]
@@ -95,31 +93,10 @@ def warm_wall(name: str, seeds: list[int]) -> float:
     return statistics.median(walls)
 
 
-@njit(cache=True)
-def _cost_loop(P, n, first, basis, scene, params):
-    S = np.empty((first.size, P.shape[1]))
-    D1 = np.empty_like(S)
-    D2 = np.empty_like(S)
-    terms = np.empty(5)
-    acc = 0.0
-    for i in range(n):
-        P[1, 0] += 1e-9  # a new state every time, as in the anneal
-        acc += curve_cost(P, first, basis, scene, params, S, D1, D2, terms)
-    return acc
-
-
-def kernel_rate(name: str = "fig05", n: int = 2_000_000) -> float:
+def kernel_rate(name: str = "fig05") -> float:
+    """Cost evaluations per second on one core (best of three timings)."""
     problem = ss.load_problem(PAPER / f"{name}.dxf")
-    k = kernel_inputs(problem)
-    P = problem.initial_curve.control_points.copy()
-    args = (k["first"], k["basis"], k["scene"], k["params"])
-    _cost_loop(P, 10, *args)
-    best = 0.0
-    for _ in range(3):
-        start = time.perf_counter()
-        _cost_loop(P, n, *args)
-        best = max(best, n / (time.perf_counter() - start))
-    return best
+    return max(rate(problem) for _ in range(3))
 
 
 def process_wall(tmp: Path) -> tuple[float, float, bool]:
@@ -142,14 +119,14 @@ def main() -> int:
     abl, abl_md = ablation(CASE_A + CASE_B)
     fig05 = warm_wall("fig05", list(range(1, 41)))
     fig09 = warm_wall("fig09", list(range(1, 21)))
-    rate = kernel_rate()
+    evals_per_s = kernel_rate()
     with tempfile.TemporaryDirectory() as tmp:
         first, second, cached = process_wall(Path(tmp))
     timing = [
         "| measure | target | measured |", "|---|---|---|",
         f"| fig05 median wall per synthesis (warm) | <= 20 ms | {fig05 * 1e3:.1f} ms |",
         f"| fig09 median wall per synthesis (warm) | <= 100 ms | {fig09 * 1e3:.1f} ms |",
-        f"| cost kernel, N = 31, one obstacle | >= 1e6 evaluations/s | {rate:.3g} evaluations/s |",
+        f"| cost kernel, N = 31, one obstacle | >= 1e6 evaluations/s | {evals_per_s:.3g} evaluations/s |",
         f"| `splinesynth synth fig05` process, 1st / 2nd run | 2nd does not recompile | "
         f"{first:.2f} s / {second:.2f} s, {'no recompilation' if cached else 'RECOMPILED'} |",
     ]
@@ -158,7 +135,7 @@ def main() -> int:
                       "seeds of both cases", abl_md, "**Timing targets**", "\n".join(timing)])
     print(md)
     report.save("paper", dict(machine=report.machine(), table1=rows, ablation=abl,
-                              fig05_ms=fig05 * 1e3, fig09_ms=fig09 * 1e3, kernel_rate=rate,
+                              fig05_ms=fig05 * 1e3, fig09_ms=fig09 * 1e3, kernel_rate=evals_per_s,
                               process_first_s=first, process_second_s=second, cached=cached))
     report.update_readme("paper", md)
     return 0

@@ -142,6 +142,23 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
             raise InputError(f"{name} must be >= {lo}, got {v}")
         return int(v)
 
+    def boolean(v: Any) -> bool:
+        if not isinstance(v, bool):
+            raise InputError(f"{name} must be true or false, got {v!r}")
+        return v
+
+    def choice(v: Any, options: tuple[str, ...]) -> str:
+        if v not in options:
+            raise InputError(f"{name} must be one of {', '.join(options)}, got {v!r}")
+        return v
+
+    def below_one(v: Any, *, inclusive: bool = False) -> float:
+        """A number in (0, 1), or (0, 1] when inclusive."""
+        v = number(v, positive=True)
+        if v > 1 or (v == 1 and not inclusive):
+            raise InputError(f"{name} must be in (0, 1{']' if inclusive else ')'}, got {v}")
+        return v
+
     def length_or_percent(v: Any, *, positive: bool) -> float | str:
         if isinstance(v, str):
             text = v.strip()
@@ -168,9 +185,7 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
                 raise InputError(f"{name} must be 'clamped', 'bezier' or a list of numbers, got {value!r}")
             return tuple(float(x) for x in value)
         if key == "variable_knots":
-            if not isinstance(value, bool):
-                raise InputError(f"{name} must be true or false, got {value!r}")
-            return value
+            return boolean(value)
         if key == "knot_spacing":
             v = number(value, positive=True)
             if v >= 0.5:
@@ -192,13 +207,9 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
         if key == "samples":
             return integer(value, 3)
         if key == "inside":
-            if value not in INSIDE_MODES:
-                raise InputError(f"{name} must be one of {', '.join(INSIDE_MODES)}, got {value!r}")
-            return value
+            return choice(value, INSIDE_MODES)
         if key == "curvature":
-            if value not in CURVATURE_MODES:
-                raise InputError(f"{name} must be one of {', '.join(CURVATURE_MODES)}, got {value!r}")
-            return value
+            return choice(value, CURVATURE_MODES)
         if key == "curvature_max":
             return number(value, positive=True)
     if section == "anneal":
@@ -207,33 +218,18 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
             if value >= 2**31 - 1:
                 raise InputError(f"{name} must be below 2^31 - 1, got {value}")
             return value
-        if key == "alpha":
-            v = number(value, positive=True)
-            if v >= 1:
-                raise InputError(f"{name} must be in (0, 1), got {v}")
-            return v
+        if key in ("alpha", "acceptance"):
+            return below_one(value)
         if key == "eps_max":
             return length_or_percent(value, positive=True)
         if key == "eps_floor":
-            v = number(value, positive=True)
-            if v > 1:
-                raise InputError(f"{name} must be in (0, 1], got {v}")
-            return v
+            return below_one(value, inclusive=True)
         if key in ("outer_max", "stop_loops", "restarts"):
             return integer(value, 1)
         if key in ("polish", "guarantee"):
-            if not isinstance(value, bool):
-                raise InputError(f"{name} must be true or false, got {value!r}")
-            return value
+            return boolean(value)
         if key == "schedule":
-            if value not in SCHEDULES:
-                raise InputError(f"{name} must be one of {', '.join(SCHEDULES)}, got {value!r}")
-            return value
-        if key == "acceptance":
-            v = number(value, positive=True)
-            if v >= 1:
-                raise InputError(f"{name} must be in (0, 1), got {v}")
-            return v
+            return choice(value, SCHEDULES)
         if key == "stop_rtol":
             return number(value)
     raise AssertionError(f"unchecked setting {section}.{key}")  # pragma: no cover

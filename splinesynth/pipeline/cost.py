@@ -118,29 +118,33 @@ def obstacle_term(S: np.ndarray, scene: tuple, params: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _segment_length(S: np.ndarray, i: int) -> float:
-    acc = 0.0
-    for c in range(S.shape[1]):
-        dc = S[i + 1, c] - S[i, c]
-        acc += dc * dc
-    return math.sqrt(acc)
-
-
-@njit(cache=True)
 def intrinsic_terms(S: np.ndarray, params: np.ndarray, terms: np.ndarray) -> None:
-    """C_l and C_p from the sample points into terms[TERM_LENGTH], terms[TERM_PARAMETRIC]
-    (two passes over the segments instead of a scratch array: no allocation in the hot loop)."""
+    """C_l and C_p from the sample points into terms[TERM_LENGTH], terms[TERM_PARAMETRIC].
+    One pass, one square root per segment: the spread around the mean comes from sums shifted by
+    the first segment's length (exact algebra; the shift keeps the cancellation small)."""
     n_seg = S.shape[0] - 1
+    planar = S.shape[1] == 2
+    shift = 0.0
     length = 0.0
+    sum_dev = 0.0
+    sum_dev2 = 0.0
     for i in range(n_seg):
-        length += _segment_length(S, i)
-    mean = length / n_seg
-    spread = 0.0
-    for i in range(n_seg):
-        dev = _segment_length(S, i) - mean
-        spread += dev * dev
+        dx = S[i + 1, 0] - S[i, 0]
+        dy = S[i + 1, 1] - S[i, 1]
+        d2 = dx * dx + dy * dy
+        if not planar:
+            dz = S[i + 1, 2] - S[i, 2]
+            d2 += dz * dz
+        seg = math.sqrt(d2)
+        if i == 0:
+            shift = seg
+        length += seg
+        dev = seg - shift
+        sum_dev += dev
+        sum_dev2 += dev * dev
+    spread = sum_dev2 - sum_dev * sum_dev / n_seg
     terms[TERM_LENGTH] = params[PARAM_K3] * (length - params[PARAM_CHORD])
-    terms[TERM_PARAMETRIC] = params[PARAM_K4] * spread
+    terms[TERM_PARAMETRIC] = params[PARAM_K4] * (spread if spread > 0.0 else 0.0)
 
 
 @njit(cache=True)
