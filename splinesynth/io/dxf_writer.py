@@ -77,24 +77,40 @@ def add_result(doc, result: "Result") -> None:
             doc.layers.add(name, color=color)
     msp = doc.modelspace()
     curve = result.curve
-    points = [tuple(float(c) for c in p) for p in curve.control_points]
+    scale = drawing_scale(doc, result.problem.units)
+    points = [tuple(float(c) * scale for c in p) for p in curve.control_points]
     spline = msp.add_open_spline(points, degree=curve.degree, knots=[float(k) for k in curve.knots],
                                  dxfattribs={"layer": CURVE_LAYER})
-    attach_result_data(doc, spline, result)
+    attach_result_data(doc, spline, result, scale)
     if curve.dim == 2:
         msp.add_lwpolyline(points, format="xy", dxfattribs={"layer": CONTROL_LAYER})
     else:
         msp.add_polyline3d(points, dxfattribs={"layer": CONTROL_LAYER})
     if not result.feasible:
-        mark_infeasible(doc, result)
+        mark_infeasible(doc, result, scale)
 
 
 XDATA_APP = "SPLINESYNTH"
 
 
-def attach_result_data(doc, spline, result: "Result") -> None:
+def drawing_scale(doc, units: str) -> float:
+    """Factor from the problem's units to the drawing's $INSUNITS: the curve is computed in the
+    units the user asked for (``--units``) but goes into the drawing in the drawing's own units."""
+    from ezdxf.units import conversion_factor
+
+    from .dxf import UNIT_CODES
+
+    own = int(doc.header.get("$INSUNITS", 0))
+    code = UNIT_CODES.get(units, 0)
+    if own == 0 or code == 0 or own == code:
+        return 1.0
+    return float(conversion_factor(code, own))
+
+
+def attach_result_data(doc, spline, result: "Result", scale: float = 1.0) -> None:
     """XDATA on the SPLINE (application SPLINESYNTH): certified clearance, tolerance, feasible,
-    maximum curvature and where, total cost, seed: the verdict travels with the curve."""
+    maximum curvature and where, total cost, seed: the verdict travels with the curve (lengths in
+    the drawing's units, like the curve)."""
     if XDATA_APP not in doc.appids:
         doc.appids.new(XDATA_APP)
 
@@ -102,14 +118,16 @@ def attach_result_data(doc, spline, result: "Result") -> None:
         return (1040, float(value) if value == value and abs(value) != float("inf") else -1.0)
 
     spline.set_xdata(XDATA_APP, [
-        (1000, "clearance"), real(result.clearance), (1000, "tolerance"), real(result.problem.cost.tolerance),
+        (1000, "clearance"), real(result.clearance * scale),
+        (1000, "tolerance"), real(result.problem.cost.tolerance * scale),
         (1000, "feasible"), (1070, int(result.feasible)),
-        (1000, "max_curvature"), real(result.max_curvature), (1000, "max_curvature_u"), real(result.max_curvature_parameter),
+        (1000, "max_curvature"), real(result.max_curvature / scale),
+        (1000, "max_curvature_u"), real(result.max_curvature_parameter),
         (1000, "cost"), real(result.cost["total"]), (1000, "seed"), (1071, int(result.seed)),
     ])
 
 
-def mark_infeasible(doc, result: "Result") -> None:
+def mark_infeasible(doc, result: "Result", scale: float = 1.0) -> None:
     """Layer SYNTH_INFEASIBLE: a POINT where the clearance is smallest and a TEXT saying by how
     much the tolerance is missed, so the drawing itself tells that the curve is not acceptable."""
     if INFEASIBLE_LAYER not in doc.layers:
@@ -118,9 +136,9 @@ def mark_infeasible(doc, result: "Result") -> None:
     curve = result.curve
     u = result.clearance_parameter
     where = curve.evaluate(u if u == u else curve.domain[0])  # nan: no obstacles
-    location = tuple(float(c) for c in where) + (0.0,) * (3 - curve.dim)
+    location = tuple(float(c) * scale for c in where) + (0.0,) * (3 - curve.dim)
     msp.add_point(location, dxfattribs={"layer": INFEASIBLE_LAYER})
-    height = 0.02 * max(result.problem.chord, 1e-9)
+    height = 0.02 * max(result.problem.chord, 1e-9) * scale
     msp.add_text(f"INFEASIBLE: clearance {result.clearance:.6g} < tolerance {result.problem.cost.tolerance:.6g}",
                  height=height, dxfattribs={"layer": INFEASIBLE_LAYER, "insert": location})
 

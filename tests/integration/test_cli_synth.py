@@ -96,3 +96,17 @@ def test_infeasible_run_is_written_marked_and_exits_3(tmp_path, capsys):
     doc = ezdxf.readfile(out)
     assert len(doc.modelspace().query('TEXT[layer=="SYNTH_INFEASIBLE"]')) == 1
     assert __import__("json").loads((tmp_path / "c.json").read_text())["splinesynth"]["feasible"] is False
+
+
+def test_units_option_computes_in_inches_and_writes_in_the_drawing_units(tmp_path):
+    """fig05 is in mm; --units in converts obstacles, path and tolerances, and the DXF output
+    goes back into the drawing's mm (the other outputs stay in inches, the problem's units)."""
+    out, js = tmp_path / "c.dxf", tmp_path / "c.json"
+    assert main(["synth", str(FIG05), "-o", str(out), "-o", str(js), "--no-rrd", "--units", "in",
+                 "--set", "cost.tolerance=0.04"]) == 0
+    record = __import__("json").loads(js.read_text())
+    assert record["splinesynth"]["units"] == "in"
+    inches = np.array(record["items"][0]["control_points_list"])
+    spline = ezdxf.readfile(out).modelspace().query("SPLINE")[0]
+    assert np.allclose(np.asarray(spline.control_points)[:, :2], inches * 25.4, rtol=1e-12)
+    assert np.allclose(inches[0], np.array([2.0, 13.0]) / 25.4)
