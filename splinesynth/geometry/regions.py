@@ -84,6 +84,32 @@ def _interior_point(ring: FlatRing, material_left: bool) -> np.ndarray:
     return pts[k] + 0.5 * edge[k] + side
 
 
+class _Nearest:
+    """Nearest-point lookup: brute force for small sets (importing scipy.spatial costs ~0.25 s,
+    more than a whole small drawing), a k-d tree for large ones."""
+
+    BRUTE_FORCE = 4096
+
+    def __init__(self, points: np.ndarray) -> None:
+        self.points = points
+        self.tree = None
+        if len(points) > self.BRUTE_FORCE:
+            from scipy.spatial import cKDTree
+            self.tree = cKDTree(points)
+
+    def query(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.tree is not None:
+            return self.tree.query(queries)
+        dist, index = np.empty(len(queries)), np.empty(len(queries), dtype=np.int64)
+        step = max(1, (1 << 20) // max(len(self.points), 1))  # at most ~1M distances at a time
+        for lo in range(0, len(queries), step):
+            block = queries[lo:lo + step]
+            d2 = ((block[:, None, :] - self.points[None, :, :]) ** 2).sum(axis=2)
+            index[lo:lo + step] = np.argmin(d2, axis=1)
+            dist[lo:lo + step] = np.sqrt(d2[np.arange(len(block)), index[lo:lo + step]])
+        return dist, index
+
+
 def _exact(comp, tree, points: np.ndarray) -> list[np.ndarray] | None:
     """The component's rings in the input's exact coordinates when each of its vertices is an
     input vertex (Clipper only rounded it to its grid), else None."""
@@ -102,7 +128,6 @@ def build_regions(rings: Sequence[FlatRing], groups: Sequence[Hashable]) -> tupl
     Returns ``is_hole`` (per input ring) and the regions (connected obstacles) of all groups.
     """
     import manifold3d
-    from scipy.spatial import cKDTree
 
     is_hole = np.zeros(len(rings), dtype=bool)
     regions: list[Region] = []
@@ -131,7 +156,7 @@ def build_regions(rings: Sequence[FlatRing], groups: Sequence[Hashable]) -> tupl
             parts.append(manifold3d.CrossSection([(r - center) / scale for r in [moved[i]] + holes],
                                                  manifold3d.FillRule.Positive))
         union = manifold3d.CrossSection.batch_boolean(parts, manifold3d.OpType.Add)
-        tree = cKDTree((allpts - center) / scale)
+        tree = _Nearest((allpts - center) / scale)
         found: list[tuple[np.ndarray, tuple[np.ndarray, ...]]] = []
         for comp in union.decompose():
             polys = _exact(comp, tree, allpts)
