@@ -15,6 +15,7 @@ import numpy as np
 from .errors import InputError
 from .geometry.bspline import BSplineCurve, make_knots
 from .geometry.obstacles import Obstacle
+from .limits import LimitsSettings
 
 INSIDE_MODES = ("constant", "depth")
 CURVATURE_MODES = ("minimize", "bound")
@@ -79,7 +80,8 @@ class AnnealSettings:
     guarantee: bool = True
 
 
-SECTIONS: dict[str, type] = {"curve": CurveSettings, "cost": CostSettings, "anneal": AnnealSettings}
+SECTIONS: dict[str, type] = {"curve": CurveSettings, "cost": CostSettings, "anneal": AnnealSettings,
+                             "limits": LimitsSettings}
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,7 @@ class Problem:
     end_tangent: np.ndarray | None = None
     variable_knots: bool = False
     knot_spacing: float = 0.02
+    limits: LimitsSettings = field(default_factory=LimitsSettings)
 
     @property
     def chord(self) -> float:
@@ -212,6 +215,8 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
             return choice(value, CURVATURE_MODES)
         if key == "curvature_max":
             return number(value, positive=True)
+    if section == "limits":
+        return number(value, positive=True) if key == "time" else integer(value, 1)
     if section == "anneal":
         if key in ("seed",):
             value = integer(value, 1)
@@ -334,6 +339,7 @@ def make_problem(obstacles: Sequence[Obstacle], path: np.ndarray | Sequence,
         raise InputError(f"{where}: both end tangents need at least 4 control points, got {count}")
     if any(t is not None for t in tangents) and count < 3:
         raise InputError(f"{where}: an end tangent needs at least 3 control points, got {count}")
+    _check_ends(obstacles, path, where)
     control = _onto_tangents(np.array(control, dtype=float), *tangents)
     curve = BSplineCurve(control, curve_s.order, knots)
     if cost_s.curvature == "bound" and cost_s.curvature_max is None:
@@ -343,7 +349,25 @@ def make_problem(obstacles: Sequence[Obstacle], path: np.ndarray | Sequence,
     cost_s = dataclasses.replace(cost_s, tolerance=_resolve_length(cost_s.tolerance, chord))
     anneal_s = dataclasses.replace(anneal_s, eps_max=_resolve_length(anneal_s.eps_max, chord))
     return Problem(tuple(obstacles), curve, cost_s, anneal_s, source, source_hash, config, units,
-                   tangents[0], tangents[1], curve_s.variable_knots, curve_s.knot_spacing)
+                   tangents[0], tangents[1], curve_s.variable_knots, curve_s.knot_spacing,
+                   LimitsSettings(**settings.get("limits", {})))
+
+
+def _check_ends(obstacles: Sequence[Obstacle], path: np.ndarray, where: str) -> None:
+    """Refuse a path end strictly inside an obstacle: no curve through it can keep any clearance,
+    and it is almost always a drawing mistake (an end snapped into a part, a wrong layer). An end
+    merely closer than the tolerance is left to the run, which reports it infeasible (exit 3)."""
+    for name, end in (("start", path[0]), ("end", path[-1])):
+        if end.shape[0] != 2:
+            continue
+        for obstacle in obstacles:
+            for piece in obstacle.pieces:
+                edge = np.roll(piece, -1, axis=0) - piece
+                rel = end[:2] - piece
+                if np.all(edge[:, 0] * rel[:, 1] - edge[:, 1] * rel[:, 0] > 0):
+                    label = obstacle.source.removeprefix(f"{where}: ") or obstacle.layer or "an obstacle"
+                    raise InputError(f"{where}: the path's {name} ({end[0]:.6g}, {end[1]:.6g}) lies inside "
+                                     f"{label}: no curve can keep the tolerance; move the path's {name} out of it")
 
 
 def _unit(direction: tuple[float, ...] | None, dim: int, name: str) -> np.ndarray | None:
@@ -382,13 +406,14 @@ def load_problem(path: str | Path, config: str | Path | None = None,
     from .io.dxf import read_drawing
 
     path = Path(path)
-    drawing = read_drawing(path, **(import_options or {}))
     sidecar = Path(config) if config is not None else path.with_suffix(".toml")
     layers = []
     if config is not None or sidecar.is_file():
         layers.append(read_settings(sidecar))
     layers.append(validate_settings(overrides, "overrides"))
     layers.append(parse_assignments(assignments))
+    limits = LimitsSettings(**merge_settings(*layers).get("limits", {}))  # known before the drawing is read
+    drawing = read_drawing(path, **(import_options or {}), limits=limits)
     if drawing.path is None:
         raise InputError(f"{path}: no path found (an open polyline or LINE on layer {drawing.path_layer})")
     if not drawing.obstacles:

@@ -17,7 +17,9 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
+from ..limits import LimitsSettings, check
 from ..geometry.chains import join_runs
+from ..geometry.crossing import crosses_itself
 from ..geometry.flatten import FlatRing, flatten_ring
 from ..geometry.obstacles import Obstacle
 from ..geometry.regions import build_regions
@@ -193,7 +195,8 @@ class _Reader:
 
 def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers: Sequence[str] = ("*",),
                  gap_tolerance: float | None = None, chord_tolerance: float | None = None,
-                 units: str | None = None, separate_layers: bool = False) -> Drawing:
+                 units: str | None = None, separate_layers: bool = False,
+                 limits: LimitsSettings | None = None) -> Drawing:
     """Read obstacles and the path of a DXF drawing.
 
     Parameters
@@ -206,8 +209,12 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
         default 1e-4 of the diagonal); the polygon always contains the true shape.
     units : convert to these units (``mm``, ``in``, ... ) from the drawing's $INSUNITS.
     separate_layers : nest holes and union overlaps per layer instead of over all obstacle layers.
+    limits : file size, entity, vertex and piece limits (InputError beyond them; default LimitsSettings()).
     """
     path = Path(path)
+    limits = LimitsSettings() if limits is None else limits
+    if path.is_file():
+        check(limits, "file_size", path.stat().st_size, str(path), "the file's bytes")
     if chord_tolerance is not None and not chord_tolerance > 0:
         raise InputError(f"{path}: chord tolerance must be > 0, got {chord_tolerance}")
     if gap_tolerance is not None and not gap_tolerance >= 0:
@@ -219,7 +226,8 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
         msp = doc.modelspace()
     except Exception as exc:  # noqa: BLE001 -- a recovered file may have lost its layouts
         raise InputError(f"{path}: no modelspace in the drawing ({one_line(exc)})") from None
-    closed, runs, loose, paths = _collect(msp, reader, path_layer, _layer_matcher(obstacle_layers, path_layer))
+    closed, runs, loose, paths = _collect(msp, reader, path_layer, _layer_matcher(obstacle_layers, path_layer),
+                                         limits)
     hull = [s.hull() for r in closed + runs + loose for s in r.segments]       # the obstacles' extent
     diag = float(np.linalg.norm(np.ptp(np.concatenate(hull), axis=0))) if hull else 0.0
     gap = GAP_FRACTION * diag if gap_tolerance is None else float(gap_tolerance) / scale
@@ -227,13 +235,14 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
     contours = [([*r.segments], [r.found]) for r in closed] + _join(runs, gap, reader, "runs")
     for run in loose:
         contours += _join([_Run((s,), run.found) for s in run.segments], gap, reader, "hatch boundary")
-    rings, infos = _flatten(contours, chord, reader)
+    rings, infos = _flatten(contours, chord, reader, limits)
     groups = [m[0].layer for m in infos] if separate_layers else [""] * len(rings)
     is_hole, regions = build_regions(rings, groups) if rings else ([], [])
     for members, hole in zip(infos, is_hole):
         for f in members:
             reader.outcome(f, "hole" if hole else "outline")
     obstacles = _obstacles(regions, infos, scale, path, reader)
+    check(limits, "pieces", sum(len(o.pieces) for o in obstacles), str(path), "the obstacles' convex pieces")
     path_pts, path_source = _path(paths, path, path_layer)
     contour_info = tuple(
         ContourInfo(members[0].layer, tuple(f.dxftype for f in members), tuple(f.label for f in members),
@@ -250,7 +259,7 @@ def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers:
         path_source=path_source, obstacle_layers=tuple(obstacle_layers))
 
 
-def _collect(msp, reader: _Reader, path_layer: str, is_obstacle):
+def _collect(msp, reader: _Reader, path_layer: str, is_obstacle, limits: LimitsSettings):
     """Walk the modelspace: (closed contours, open runs, loose hatch edges, path candidates)."""
     import ezdxf
 
@@ -258,7 +267,8 @@ def _collect(msp, reader: _Reader, path_layer: str, is_obstacle):
     runs: list[_Run] = []
     loose: list[_Run] = []
     paths: list[tuple[np.ndarray, Found]] = []
-    for found in walk(msp, reader.skip, reader.expanded):
+    for count, found in enumerate(walk(msp, reader.skip, reader.expanded), 1):
+        check(limits, "entities", count, str(reader.path), "the entities (block references expanded)")
         if found.layer.casefold() == path_layer.casefold():
             try:
                 vertices = path_vertices(found)
@@ -290,14 +300,27 @@ def _collect(msp, reader: _Reader, path_layer: str, is_obstacle):
     return closed, runs, loose, paths
 
 
-def _flatten(contours, chord: float, reader: _Reader) -> tuple[list[FlatRing], list[list[Found]]]:
-    """Flattened rings of the contours, and the entities that form each; zero-area ones skipped."""
+def _flatten(contours, chord: float, reader: _Reader,
+             limits: LimitsSettings) -> tuple[list[FlatRing], list[list[Found]]]:
+    """Flattened rings of the contours, and the entities that form each; zero-area ones skipped,
+    self-crossing ones refused (which side is material is then a guess), InputError beyond the
+    vertex limit (checked before the crossing test and the decomposition, which grow faster)."""
     rings, infos = [], []
+    vertices = 0
     for segs, members in contours:
         try:
             ring = flatten_ring(segs, chord)
+            vertices += len(ring.points)
+            check(limits, "vertices", vertices, str(reader.path), "the obstacle contours' vertices")
+            if len(ring.points) >= 3 and crosses_itself(ring.points):
+                label = ", ".join(f"{f.label} on layer {f.layer}" for f in members[:3])
+                raise InputError(f"{reader.path}: {label}: the contour crosses itself; redraw it as "
+                                 f"contours that do not cross (a self-crossing outline is refused: which "
+                                 f"side is material would be a guess)")
             if len(ring.points) < 3 or ring.area == 0.0:
                 raise ValueError("zero area")
+        except InputError:
+            raise
         except ValueError as exc:
             for f in members:
                 reader.skip(f, Skip(f"contour has no area ({one_line(exc)})"))

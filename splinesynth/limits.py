@@ -1,0 +1,35 @@
+"""Resource limits of one run (``[limits]`` in the settings, ``--max-*`` / ``--time-limit`` on the
+command line): a drawing beyond them is refused with an InputError that names the limit and how to
+raise it, before the work that would take unbounded time or memory. The time limit is different:
+a run that reaches it stops cleanly with the best curve found so far (see ``pipeline.synth``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class LimitsSettings:
+    """``[limits]``: file_size (bytes of a drawing), entities (DXF entities read, block references
+    expanded), vertices (of all flattened obstacle contours), pieces (convex pieces of all
+    obstacles), time (seconds per run; checked between restarts and guard rounds)."""
+
+    file_size: int = 64 * 2**20
+    entities: int = 100_000
+    vertices: int = 20_000
+    pieces: int = 10_000
+    time: float = 600.0
+
+
+OPTIONS = {"file_size": "--max-file-size", "entities": "--max-entities", "vertices": "--max-vertices",
+           "pieces": "--max-pieces", "time": "--time-limit"}
+
+
+def check(limits: LimitsSettings, name: str, count: float, where: str, what: str) -> None:
+    """InputError when ``count`` exceeds the limit ``name``; the message says how to raise it."""
+    limit = getattr(limits, name)
+    if count > limit:
+        raise InputError(f"{where}: {what} ({count:g}) exceed the limit [limits] {name} = {limit:g}; "
+                         f"raise it with {OPTIONS[name]} N or --set limits.{name}=N")
