@@ -1,20 +1,34 @@
 """Command line: ``splinesynth synth | inspect | view | batch``. Heavy modules are imported inside
 the command that needs them. Exit status: 0 done, 2 bad input (one line, no traceback unless
 --debug), 3 infeasible (the best curve found is still written, marked infeasible), 130
-interrupted."""
+interrupted (SIGINT), 143 terminated (SIGTERM)."""
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 import warnings
 from pathlib import Path
 from typing import Sequence
 
 from .errors import InputError, SynthError
+from .limits import LimitsSettings
 from .io.viewer import add_view_parser
 
-EXIT_OK, EXIT_INPUT, EXIT_INFEASIBLE, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_OK, EXIT_INPUT, EXIT_INFEASIBLE, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 2, 3, 130, 143
+LIMIT_OPTIONS = (("--max-file-size", "file_size", int, "BYTES"), ("--max-entities", "entities", int, "N"),
+                 ("--max-vertices", "vertices", int, "N"), ("--max-pieces", "pieces", int, "N"),
+                 ("--time-limit", "time", float, "S"))
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like Ctrl-C, so every cleanup path runs."""
+
+
+def _terminate(signum, frame) -> None:
+    raise Terminated()
 
 
 def _add_synth_parser(subparsers) -> None:
@@ -33,14 +47,25 @@ def _add_synth_parser(subparsers) -> None:
     p.add_argument("--view", action="store_true", help="open the run log in the rerun viewer afterwards")
     from .io.inspect import add_import_options
     add_import_options(p)
+    limits = p.add_argument_group("limits (also [limits] in the settings): a drawing beyond one is refused "
+                                  "(exit status 2); at the time limit the run stops with the best curve so far")
+    for option, key, kind, metavar in LIMIT_OPTIONS:
+        limits.add_argument(option, dest=f"limit_{key}", type=kind, metavar=metavar,
+                            help=f"[limits] {key} (default {getattr(LimitsSettings, key)})")
     p.set_defaults(func=_run_synth)
+
+
+def limit_assignments(args: argparse.Namespace) -> list[str]:
+    """The --max-* / --time-limit options as ``limits.KEY=VALUE`` settings (checked like --set)."""
+    return [f"limits.{key}={getattr(args, f'limit_{key}')!r}" for _, key, _, _ in LIMIT_OPTIONS
+            if getattr(args, f"limit_{key}", None) is not None]
 
 
 def _run_synth(args: argparse.Namespace) -> int:
     from . import load_problem, synthesize, write
 
     from .io.inspect import import_options
-    problem = load_problem(args.input, config=args.config, assignments=args.set,
+    problem = load_problem(args.input, config=args.config, assignments=[*args.set, *limit_assignments(args)],
                            import_options=import_options(args))
     outputs = [Path(o) for o in args.output]
     from .io.writers import writer_for
@@ -50,6 +75,9 @@ def _run_synth(args: argparse.Namespace) -> int:
     print(f"{args.input}: {problem.initial_curve.n_control} control points, order "
           f"{problem.initial_curve.order}, {len(problem.obstacles)} obstacles")
     print(result.summary())
+    if result.stopped:
+        print(f"splinesynth: warning: {args.input}: {result.stopped}; the best curve so far is written",
+              file=sys.stderr)
     for out in outputs:
         write(result, out)
         print(f"wrote {out}")
@@ -88,17 +116,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     warnings.simplefilter("default")
     warnings.showwarning = _show_warning
+    previous = signal.getsignal(signal.SIGTERM)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.func(args)
-    except KeyboardInterrupt:
-        print("splinesynth: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:
+        terminated = isinstance(exc, Terminated)
+        print(f"splinesynth: {'terminated' if terminated else 'interrupted'}; no partial output left",
+              file=sys.stderr)
+        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
     except (SynthError, OSError) as exc:
         if args.debug:
             raise
         message = str(exc) if isinstance(exc, SynthError) else f"{exc.filename or ''}: {exc.strerror or exc}"
         print(f"splinesynth: error: {message}", file=sys.stderr)
         return EXIT_INPUT if isinstance(exc, (InputError, OSError)) else 1
+    finally:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:

@@ -68,7 +68,8 @@ class Result:
     restarts : (seed, best total) of every anneal run; guard_samples : parameters the clearance
     guarantee added to C_o where the continuous curve broke the tolerance between samples;
     max_curvature, max_curvature_parameter : the largest curvature of the continuous curve and
-    the parameter where it occurs (geometry/curvature.py).
+    the parameter where it occurs (geometry/curvature.py);
+    stopped : why the run stopped early ("" when it did not: ``[limits] time`` reached).
     """
 
     curve: BSplineCurve
@@ -86,6 +87,7 @@ class Result:
     guard_samples: tuple[float, ...] = ()
     max_curvature: float = float("nan")
     max_curvature_parameter: float = float("nan")
+    stopped: str = ""
 
     @property
     def feasible(self) -> bool:
@@ -106,4 +108,5 @@ class Result:
                 f"{self.problem.cost.tolerance:.6g}: {status})\n"
                 f"curvature max {self.max_curvature:.6g} at u = {self.max_curvature_parameter:.6g}\n"
                 f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
-                f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}")
+                f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}"
+                + (f"\nstopped   {self.stopped} (the best curve so far)" if self.stopped else ""))

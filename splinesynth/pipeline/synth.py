@@ -135,11 +135,12 @@ def _polish(problem: Problem, k: dict, P: np.ndarray, step: float) -> tuple[np.n
     return P, terms, int(n)
 
 
-def _guarantee(problem: Problem, k: dict, P: np.ndarray) -> tuple[np.ndarray, Clearance, list[float], int]:
+def _guarantee(problem: Problem, k: dict, P: np.ndarray,
+               deadline: float = float("inf")) -> tuple[np.ndarray, Clearance, list[float], int]:
     """Keep the tolerance along the whole curve, not only at the N samples: while the certified
     clearance is below the tolerance, add guard samples (counted in C_o only) at the parameter
     where it is smallest and beside it, and polish again. Gives up after GUARD_ROUNDS rounds;
-    the result then says infeasible."""
+    the result then says infeasible. No new round starts after ``deadline`` (perf_counter)."""
     tol, packed = problem.cost.tolerance, k["packed"]
     curve = k["curve"]
     clearance = certified_clearance(curve.with_control_points(P), packed)
@@ -148,7 +149,7 @@ def _guarantee(problem: Problem, k: dict, P: np.ndarray) -> tuple[np.ndarray, Cl
     a, b = curve.domain
     spacing = (b - a) / (problem.cost.samples - 1)
     for _ in range(GUARD_ROUNDS if problem.anneal.guarantee else 0):
-        if not clearance.distance < tol:
+        if not clearance.distance < tol or time.perf_counter() > deadline:
             break
         u = clearance.parameter
         guards.extend(float(np.clip(u + d * spacing, a, b)) for d in (0.0, -0.25, 0.25))
@@ -172,11 +173,16 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     k.update(moves(problem), knot_moves=knot_moves(problem))
     seeds = restart_seeds(seed, a.restarts)
     start = time.perf_counter()
+    deadline = start + problem.limits.time  # [limits] time: checked between anneals and guard rounds
+
+    def one(index: int) -> dict | None:  # the first anneal always runs; a later one not past the deadline
+        return None if index and time.perf_counter() > deadline else _anneal(problem, k, seeds[index])
     if len(seeds) == 1:
-        runs = [_anneal(problem, k, seeds[0])]
+        runs = [one(0)]
     else:
         with ThreadPoolExecutor(max_workers=min(len(seeds), os.cpu_count() or 1)) as pool:
-            runs = list(pool.map(lambda s: _anneal(problem, k, s), seeds))
+            runs = list(pool.map(one, range(len(seeds))))
+    runs = [r for r in runs if r is not None]
     best = min(range(len(runs)), key=lambda i: (runs[i]["terms"][0], i))
     trace = runs[best]["trace"]
     P = runs[best]["P"]
@@ -188,7 +194,10 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     if a.polish:
         P, _, n = _polish(problem, k, P, float(trace.step[-1]) if len(trace) else float(a.eps_max))
         evaluations += n
-    P, clearance, guards, n = _guarantee(problem, k, P)
+    P, clearance, guards, n = _guarantee(problem, k, P, deadline)
+    guard_cut = a.guarantee and clearance.distance < problem.cost.tolerance and time.perf_counter() > deadline
+    stopped = (f"time limit {problem.limits.time:g} s reached: {len(runs)} of {len(seeds)} anneals run"
+               + (", guarantee cut short" if guard_cut else "")) if len(runs) < len(seeds) or guard_cut else ""
     evaluations += n
     terms = np.empty(5)
     n_rows = problem.cost.samples
@@ -204,4 +213,4 @@ def run(problem: Problem, seed: int | None = None) -> Result:
                   anneal_cost=float(runs[best]["terms"][0]),
                   restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs),
                   guard_samples=tuple(guards), max_curvature=float(kappa),
-                  max_curvature_parameter=float(kappa_at))
+                  max_curvature_parameter=float(kappa_at), stopped=stopped)
