@@ -331,8 +331,12 @@ def make_problem(obstacles: Sequence[Obstacle], path: np.ndarray | Sequence,
     if curve_s.order > count:
         raise InputError(f"{where}: [curve] order {curve_s.order} is larger than the control-point count {count}")
     control = path if len(path) == count else _resample_polyline(path, count)
-    knots = make_knots(list(curve_s.knots) if isinstance(curve_s.knots, tuple) else curve_s.knots,
-                       count, curve_s.order)
+    try:
+        knots = make_knots(list(curve_s.knots) if isinstance(curve_s.knots, tuple) else curve_s.knots,
+                           count, curve_s.order)
+        BSplineCurve(np.asarray(control, dtype=float), curve_s.order, knots)  # validates the knots
+    except InputError as exc:
+        raise InputError(f"{where}: [curve] knots: {exc}") from None
     tangents = [_unit(getattr(curve_s, key), path.shape[1], f"{where}: [curve] {key}")
                 for key in ("start_tangent", "end_tangent")]
     if tangents[0] is not None and tangents[1] is not None and count < 4:

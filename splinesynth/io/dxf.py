@@ -267,6 +267,7 @@ def _collect(msp, reader: _Reader, path_layer: str, is_obstacle, limits: LimitsS
     runs: list[_Run] = []
     loose: list[_Run] = []
     paths: list[tuple[np.ndarray, Found]] = []
+    drawn = 0   # polyline vertices on obstacle layers: the vertex limit before the (slower) conversion
     for count, found in enumerate(walk(msp, reader.skip, reader.expanded), 1):
         check(limits, "entities", count, str(reader.path), "the entities (block references expanded)")
         if found.layer.casefold() == path_layer.casefold():
@@ -282,6 +283,9 @@ def _collect(msp, reader: _Reader, path_layer: str, is_obstacle, limits: LimitsS
         if not is_obstacle(found.layer):
             reader.outcome(found, "other layer")
             continue
+        if found.dxftype in ("LWPOLYLINE", "POLYLINE"):
+            drawn += len(found.entity)
+            check(limits, "vertices", drawn, str(reader.path), "the obstacle polylines' vertices")
         try:
             shapes = convert(found)
         except Skip as reason:
