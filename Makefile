@@ -17,7 +17,7 @@ RUN ?= out/fig09.rrd
 DIR ?= data/designs
 BATCH_OUT ?= out/batch
 
-.PHONY: help setup synth view batch test bench clean
+.PHONY: help setup synth view batch test fuzz bench clean
 
 help: ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  make %-8s %s\n", $$1, $$2}'
@@ -46,6 +46,9 @@ batch: $(STAMP) ## synthesize a folder of designs: make batch DIR=designs OUT=re
 
 test: $(STAMP) ## run the test suite
 	$(BIN)/python -m pytest -q
+
+fuzz: $(STAMP) ## fuzz the readers longer (FUZZ_EXAMPLES=5000 per test) and report the inputs tried
+	FUZZ_EXAMPLES=$${FUZZ_EXAMPLES:-5000} $(BIN)/python -m pytest -q tests/fuzz
 
 bench: $(BENCH_STAMP) ## run the benchmarks and print their tables
 	$(BIN)/python benchmarks/paper_table1.py

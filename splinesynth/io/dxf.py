@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import fnmatch
+import inspect
 import logging
 import warnings
 from collections import Counter
@@ -193,7 +194,21 @@ class _Reader:
         return out
 
 
-def read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers: Sequence[str] = ("*",),
+def read_drawing(path: str | Path, *args, **options) -> Drawing:
+    """Read obstacles and the path of a DXF drawing (arguments: ``_read_drawing``). The reader's
+    boundary: any failure that is not already an InputError (a damaged file can trip ezdxf or the
+    geometry in ways no list foresees) becomes one naming the file and the exception type; the
+    original stays chained for ``--debug``."""
+    inspect.signature(_read_drawing).bind(path, *args, **options)   # a wrong call stays a TypeError
+    try:
+        return _read_drawing(path, *args, **options)
+    except InputError:
+        raise
+    except Exception as exc:  # noqa: BLE001 -- MemoryError and RecursionError included
+        raise InputError(f"{path}: cannot read the drawing ({one_line(exc)})") from exc
+
+
+def _read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers: Sequence[str] = ("*",),
                  gap_tolerance: float | None = None, chord_tolerance: float | None = None,
                  units: str | None = None, separate_layers: bool = False,
                  limits: LimitsSettings | None = None) -> Drawing:

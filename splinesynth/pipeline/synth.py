@@ -181,7 +181,11 @@ def run(problem: Problem, seed: int | None = None) -> Result:
         runs = [one(0)]
     else:
         with ThreadPoolExecutor(max_workers=min(len(seeds), os.cpu_count() or 1)) as pool:
-            runs = list(pool.map(one, range(len(seeds))))
+            try:
+                runs = list(pool.map(one, range(len(seeds))))
+            except BaseException:  # Ctrl-C / SIGTERM: the anneals not started yet never start
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
     runs = [r for r in runs if r is not None]
     best = min(range(len(runs)), key=lambda i: (runs[i]["terms"][0], i))
     trace = runs[best]["trace"]
