@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -358,9 +359,9 @@ def make_problem(obstacles: Sequence[Obstacle], path: np.ndarray | Sequence,
 
 
 def _check_ends(obstacles: Sequence[Obstacle], path: np.ndarray, where: str) -> None:
-    """Refuse a path end strictly inside an obstacle: no curve through it can keep any clearance,
-    and it is almost always a drawing mistake (an end snapped into a part, a wrong layer). An end
-    merely closer than the tolerance is left to the run, which reports it infeasible (exit 3)."""
+    """Warn, before the run, of a path end strictly inside an obstacle: no curve through it can keep
+    the tolerance. The run still goes on (issue 8: an infeasible problem writes the best curve found,
+    marked infeasible, exit status 3), so the user gets the best curve and the reason up front."""
     for name, end in (("start", path[0]), ("end", path[-1])):
         if end.shape[0] != 2:
             continue
@@ -370,8 +371,10 @@ def _check_ends(obstacles: Sequence[Obstacle], path: np.ndarray, where: str) -> 
                 rel = end[:2] - piece
                 if np.all(edge[:, 0] * rel[:, 1] - edge[:, 1] * rel[:, 0] > 0):
                     label = obstacle.source.removeprefix(f"{where}: ") or obstacle.layer or "an obstacle"
-                    raise InputError(f"{where}: the path's {name} ({end[0]:.6g}, {end[1]:.6g}) lies inside "
-                                     f"{label}: no curve can keep the tolerance; move the path's {name} out of it")
+                    warnings.warn(f"{where}: the path's {name} ({end[0]:.6g}, {end[1]:.6g}) lies inside {label}: "
+                                  f"no curve can keep the tolerance (the result will be infeasible); move the "
+                                  f"path's {name} out of it", UserWarning, stacklevel=3)
+                    return
 
 
 def _unit(direction: tuple[float, ...] | None, dim: int, name: str) -> np.ndarray | None:

@@ -94,6 +94,8 @@ def store(outdir: Path, base: str, outcome, inputs: set[Path]) -> dict[str, Any]
                 rel = f"{base}.{fmt}"
                 if (outdir / rel).resolve() in inputs:
                     raise InputError(f"{outdir / rel}: refusing to overwrite an input design")
+                if not (outdir / rel).resolve().is_relative_to(outdir.resolve()):
+                    raise InputError(f"{outdir / rel}: refusing to write outside OUTDIR (a symlink leads out)")
                 stack.enter_context(atomic_path(outdir / rel)).write_bytes(data)
                 written.append(rel)
     except (OSError, InputError) as exc:

@@ -77,10 +77,16 @@ def test_no_path(tmp_path, capsys):
     refused(capsys, tmp_path, drawing(tmp_path / "nopath.dxf", route=None), "no path found")
 
 
-def test_path_end_inside_an_obstacle(tmp_path, capsys):
-    line = refused(capsys, tmp_path, drawing(tmp_path / "inside.dxf", route=[(0, 0), (6, 0)]),
-                   "the path's end (6, 0) lies inside", "LWPOLYLINE")
-    assert "move the path's end out of it" in line
+def test_path_end_inside_an_obstacle_warns_and_ends_infeasible(tmp_path, capsys):
+    """Not refused: the run writes the best curve, marked infeasible, exit 3 (issue 8, item 2); the
+    warning before the run says why it cannot succeed."""
+    out = tmp_path / "c.dxf"
+    source = drawing(tmp_path / "inside.dxf", route=[(0, 0), (6, 0)])
+    assert main(["synth", str(source), "-o", str(out), *QUICK]) == 3
+    err = capsys.readouterr().err
+    assert "splinesynth: warning: " in err and "inside.dxf: the path's end (6, 0) lies inside LWPOLYLINE" in err
+    assert "move the path's end out of it" in err and "infeasible" in err and "Traceback" not in err
+    assert len(ezdxf.readfile(out).modelspace().query('TEXT[layer=="SYNTH_INFEASIBLE"]')) == 1
 
 
 def test_contour_that_does_not_close(tmp_path, capsys):
