@@ -97,8 +97,6 @@ def test_ellipse(tmp_path, center, major, ratio, angle, tol):
        tol=st.sampled_from([1e-3, 1e-2, 5e-2]))
 def test_bulge_polyline(tmp_path, bulges, tol):
     corners = [(0, 0), (10, 0), (10, 6), (0, 6)]
-    drawing = read_one(tmp_path, lambda msp: msp.add_lwpolyline(
-        [(x, y, 0, 0, b) for (x, y), b in zip(corners, bulges)], format="xyseb", close=True), chord_tolerance=tol)
     true = []
     for i, b in enumerate(bulges):
         p, q = corners[i], corners[(i + 1) % 4]
@@ -110,7 +108,9 @@ def test_bulge_polyline(tmp_path, bulges, tol):
         pts = np.array([(v.x, v.y) for v in arc.vertices(arc.angles(400))])
         true.append(pts if b > 0 else pts[::-1])
     true = np.concatenate(true)
-    assume(shapely.Polygon(true).is_valid)
+    assume(shapely.Polygon(true).is_valid)  # a self-crossing outline is refused by the reader
+    drawing = read_one(tmp_path, lambda msp: msp.add_lwpolyline(
+        [(x, y, 0, 0, b) for (x, y), b in zip(corners, bulges)], format="xyseb", close=True), chord_tolerance=tol)
     union = shapely.union_all([obstacle_shape(o) for o in drawing.obstacles])
     assert_covers(union, true, 20.0)
 
