@@ -57,6 +57,7 @@ bench: $(BENCH_STAMP) ## run the benchmarks and print their tables
 	$(BIN)/python benchmarks/scaling.py
 	$(BIN)/python benchmarks/peers.py
 	$(BIN)/python benchmarks/whole_process.py
+	$(BIN)/python benchmarks/batch_throughput.py
 
 clean: ## remove the virtual environment, outputs and caches
 	rm -rf $(VENV) out .pytest_cache .hypothesis build *.egg-info

@@ -23,7 +23,7 @@ PAPER = report.ROOT / "data" / "paper"
 CASE_A = [453675415, 12345678, 87654321, 462383, 9725]
 CASE_B = [12345678, 29, 19483, 675391, 583]
 BOX_TOP = 16.0
-SINGLE_RUN = {"restarts": 1, "polish": False}  # the paper's single anneal, no polish
+SINGLE_RUN = {"restarts": 1, "polish": False, "guarantee": False}  # the paper's single anneal, as it was
 
 
 def over_the_obstacle(result: ss.Result) -> bool:
@@ -35,6 +35,7 @@ def table1() -> tuple[list[dict], str]:
     rows = []
     for case, name, seeds in (("A", "fig05", CASE_A), ("B", "fig06", CASE_B)):
         problem = ss.load_problem(PAPER / f"{name}.dxf", anneal=SINGLE_RUN)
+        ss.synthesize(problem, seed=1)  # load the compiled kernels before timing
         for seed in seeds:
             r = ss.synthesize(problem, seed=seed)
             rows.append(dict(case=case, seed=seed, points=r.curve.control_points[1:-1].round(2).tolist(),

@@ -52,7 +52,7 @@ def test_fig05_has_two_minima_over_is_global():
 
 @pytest.mark.parametrize("case,seeds", [("fig05", CASE_A_SEEDS), ("fig06", CASE_B_SEEDS)])
 def test_table1_every_run_ends_over_the_obstacle(case, seeds):
-    problem = ss.load_problem(PAPER / f"{case}.dxf", anneal={"restarts": 1, "polish": False})  # the paper's single runs
+    problem = ss.load_problem(PAPER / f"{case}.dxf", anneal={"restarts": 1, "polish": False, "guarantee": False})  # as the paper
     costs = []
     for seed in seeds:
         result = ss.synthesize(problem, seed=seed)
