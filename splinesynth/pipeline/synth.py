@@ -163,10 +163,26 @@ def _guarantee(problem: Problem, k: dict, P: np.ndarray,
     return P, clearance, guards, evaluations
 
 
+def _anneals(problem: Problem, k: dict, seeds: list[int], deadline: float) -> list[dict]:
+    """The restarts in threads (the kernel releases the GIL); the first always runs, a later one
+    only before the deadline; on Ctrl-C / SIGTERM the ones not started never start."""
+    def one(index: int) -> dict | None:
+        return None if index and time.perf_counter() > deadline else _anneal(problem, k, seeds[index])
+    if len(seeds) == 1:
+        return [one(0)]
+    with ThreadPoolExecutor(max_workers=min(len(seeds), os.cpu_count() or 1)) as pool:
+        try:
+            runs = list(pool.map(one, range(len(seeds))))
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+    return [r for r in runs if r is not None]
+
+
 def run(problem: Problem, seed: int | None = None) -> Result:
     """Synthesize the curve of ``problem``: ``restarts`` anneals (in parallel threads), the best
     one kept, the local polish, then the clearance guarantee. Bit-identical for the same problem
-    and seed."""
+    and seed (unless ``[limits] time`` cuts the run short, which the result then says)."""
     a = problem.anneal
     seed = a.seed if seed is None else int(seed)
     k = kernel_inputs(problem)
@@ -174,39 +190,25 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     seeds = restart_seeds(seed, a.restarts)
     start = time.perf_counter()
     deadline = start + problem.limits.time  # [limits] time: checked between anneals and guard rounds
-
-    def one(index: int) -> dict | None:  # the first anneal always runs; a later one not past the deadline
-        return None if index and time.perf_counter() > deadline else _anneal(problem, k, seeds[index])
-    if len(seeds) == 1:
-        runs = [one(0)]
-    else:
-        with ThreadPoolExecutor(max_workers=min(len(seeds), os.cpu_count() or 1)) as pool:
-            try:
-                runs = list(pool.map(one, range(len(seeds))))
-            except BaseException:  # Ctrl-C / SIGTERM: the anneals not started yet never start
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
-    runs = [r for r in runs if r is not None]
+    runs = _anneals(problem, k, seeds, deadline)
     best = min(range(len(runs)), key=lambda i: (runs[i]["terms"][0], i))
-    trace = runs[best]["trace"]
-    P = runs[best]["P"]
+    trace, P = runs[best]["trace"], runs[best]["P"]
     evaluations = sum(r["evaluations"] for r in runs)
-    if k["knot_moves"][0].size:  # the polish and the guarantee work on the knots found
-        k.update({key: value for key, value in kernel_inputs(
-            problem, curve=problem.initial_curve.with_knots(runs[best]["K"])).items() if key in ("first", "basis")})
     k["curve"] = problem.initial_curve.with_knots(runs[best]["K"])
+    if k["knot_moves"][0].size:  # the polish and the guarantee work on the knots found
+        k.update({key: value for key, value in kernel_inputs(problem, curve=k["curve"]).items()
+                  if key in ("first", "basis")})
     if a.polish:
         P, _, n = _polish(problem, k, P, float(trace.step[-1]) if len(trace) else float(a.eps_max))
         evaluations += n
     P, clearance, guards, n = _guarantee(problem, k, P, deadline)
+    evaluations += n
     guard_cut = a.guarantee and clearance.distance < problem.cost.tolerance and time.perf_counter() > deadline
     stopped = (f"time limit {problem.limits.time:g} s reached: {len(runs)} of {len(seeds)} anneals run"
                + (", guarantee cut short" if guard_cut else "")) if len(runs) < len(seeds) or guard_cut else ""
-    evaluations += n
     terms = np.empty(5)
-    n_rows = problem.cost.samples
-    curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], np.empty((n_rows, problem.dim)),
-               np.empty((n_rows, problem.dim)), np.empty((n_rows, problem.dim)), terms)
+    buffers = [np.empty((problem.cost.samples, problem.dim)) for _ in range(3)]
+    curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], *buffers, terms)
     seconds = time.perf_counter() - start
     curve = k["curve"].with_control_points(P)
     kappa, kappa_at = max_curvature(curve)
