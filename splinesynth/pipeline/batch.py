@@ -68,18 +68,25 @@ def default_jobs() -> int:
 
 @contextlib.contextmanager
 def deferred_interrupt() -> Iterator[None]:
-    """Hold Ctrl-C until the block is done (the files of one design are renamed together)."""
+    """Hold Ctrl-C and SIGTERM until the block is done (the files of one design are renamed
+    together); then deliver the first one to the handler that was in place."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     received: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    held = (signal.SIGINT, signal.SIGTERM)
+    previous = {sig: signal.signal(sig, lambda signum, frame: received.append(signum)) for sig in held}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
-        if received and callable(previous):
-            previous(signal.SIGINT, None)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if received:
+            first = received[0]
+            if callable(previous[first]):
+                previous[first](first, None)
+            elif previous[first] == signal.SIG_DFL:
+                signal.raise_signal(first)
 
 
 def store(outdir: Path, base: str, outcome, inputs: set[Path]) -> dict[str, Any]:
