@@ -62,13 +62,46 @@ def limit_assignments(args: argparse.Namespace) -> list[str]:
 
 
 def _run_synth(args: argparse.Namespace) -> int:
-    from . import load_problem, synthesize, write
+    import contextlib
 
+    outputs = [Path(o) for o in args.output]
+    rrd = None if args.no_rrd else (Path(args.rrd) if args.rrd else outputs[0].with_suffix(".rrd"))
+    with contextlib.ExitStack() as stack:
+        if rrd is not None:  # start the run-log writer now: it imports rerun while we work
+            from .io.runlog_process import RunLogWriter
+            logger = stack.enter_context(RunLogWriter(rrd))
+        status = _synth(args, outputs)
+        if rrd is not None:
+            logger.write(status.result)
+            print(f"wrote {rrd}  (open with: splinesynth view {rrd})")
+            if args.view:
+                from .io.viewer import view
+                view(rrd)
+    return status.finish()
+
+
+class _SynthStatus:
+    """The result of `synth` and the exit status it calls for, once every file is written."""
+
+    def __init__(self, args: argparse.Namespace, result) -> None:
+        self.args, self.result = args, result
+
+    def finish(self) -> int:
+        result = self.result
+        if not result.feasible:
+            print(f"splinesynth: {self.args.input}: infeasible: the best curve found keeps {result.clearance:.6g} "
+                  f"of the tolerance {result.problem.cost.tolerance:.6g}; written anyway", file=sys.stderr)
+            return EXIT_INFEASIBLE
+        return EXIT_OK
+
+
+def _synth(args: argparse.Namespace, outputs: list[Path]) -> _SynthStatus:
+    from . import load_problem, synthesize, write
     from .io.inspect import import_options
+    from .io.writers import writer_for
+
     problem = load_problem(args.input, config=args.config, assignments=[*args.set, *limit_assignments(args)],
                            import_options=import_options(args))
-    outputs = [Path(o) for o in args.output]
-    from .io.writers import writer_for
     for out in outputs:  # fail on an unknown format before the run, not after it
         writer_for(out)
     result = synthesize(problem, seed=args.seed)
@@ -81,19 +114,7 @@ def _run_synth(args: argparse.Namespace) -> int:
     for out in outputs:
         write(result, out)
         print(f"wrote {out}")
-    if not args.no_rrd:
-        from .io.runlog import write_rrd
-        rrd = Path(args.rrd) if args.rrd else outputs[0].with_suffix(".rrd")
-        write_rrd(result, rrd)
-        print(f"wrote {rrd}  (open with: splinesynth view {rrd})")
-        if args.view:
-            from .io.viewer import view
-            view(rrd)
-    if not result.feasible:
-        print(f"splinesynth: {args.input}: infeasible: the best curve found keeps {result.clearance:.6g} "
-              f"of the tolerance {problem.cost.tolerance:.6g}; written anyway", file=sys.stderr)
-        return EXIT_INFEASIBLE
-    return EXIT_OK
+    return _SynthStatus(args, result)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -10,6 +10,8 @@ files on every executor and machine.
 
 from __future__ import annotations
 
+import os
+
 import dataclasses
 import math
 import importlib.util

@@ -163,14 +163,25 @@ def _guarantee(problem: Problem, k: dict, P: np.ndarray,
     return P, clearance, guards, evaluations
 
 
+THREADS_ENV = "SPLINESYNTH_THREADS"  # restart threads per run (default: one per core); batch workers set 1
+
+
+def restart_threads() -> int:
+    """Threads for the restarts: $SPLINESYNTH_THREADS if set, else the core count. Results do not
+    depend on it (each restart has its own seed and buffers); only the wall time does."""
+    value = os.environ.get(THREADS_ENV, "")
+    return max(1, int(value)) if value.isdigit() else (os.cpu_count() or 1)
+
+
 def _anneals(problem: Problem, k: dict, seeds: list[int], deadline: float) -> list[dict]:
     """The restarts in threads (the kernel releases the GIL); the first always runs, a later one
     only before the deadline; on Ctrl-C / SIGTERM the ones not started never start."""
     def one(index: int) -> dict | None:
         return None if index and time.perf_counter() > deadline else _anneal(problem, k, seeds[index])
-    if len(seeds) == 1:
-        return [one(0)]
-    with ThreadPoolExecutor(max_workers=min(len(seeds), os.cpu_count() or 1)) as pool:
+    threads = min(len(seeds), restart_threads())
+    if threads == 1:
+        return [r for r in map(one, range(len(seeds))) if r is not None]
+    with ThreadPoolExecutor(max_workers=threads) as pool:
         try:
             runs = list(pool.map(one, range(len(seeds))))
         except BaseException:

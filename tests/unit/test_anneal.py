@@ -174,3 +174,12 @@ def test_restarts_are_deterministic_and_keep_the_best(box_problem):
     single = synthesize(replace(problem, anneal=replace(problem.anneal, restarts=1)), seed=5)
     assert single.cost["total"] == a.restarts[0][1]
     assert a.evaluations > single.evaluations
+
+
+def test_thread_count_does_not_change_the_result(box_problem, monkeypatch):
+    problem = replace(box_problem, anneal=replace(box_problem.anneal, outer_max=40, restarts=3))
+    threaded = synthesize(problem, seed=11)
+    monkeypatch.setenv("SPLINESYNTH_THREADS", "1")
+    serial = synthesize(problem, seed=11)
+    assert np.array_equal(threaded.curve.control_points, serial.curve.control_points)
+    assert threaded.restarts == serial.restarts
