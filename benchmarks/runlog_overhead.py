@@ -1,9 +1,8 @@
-"""What the run log costs a fig09 run: synthesis alone vs synthesis + ``write_rrd``.
-
-Steady state: the numba kernels are compiled and rerun is imported before timing (``import
-rerun`` is reported on its own, timed in fresh interpreters). When the CLI has ``--no-rrd``, the
-end-to-end wall time of ``splinesynth synth`` in a fresh process is shown with and without the log.
-Prints a markdown table; exits 1 when logging adds more than ``--limit`` percent (default 10).
+"""What the run log costs a fig09 run. The target is on what a user waits for: the wall time of
+``splinesynth synth`` in a fresh process, with the log against ``--no-rrd`` (the CLI writes the
+log from a second process started with the command, so ``import rerun`` overlaps the run).
+Also shown, in process with everything imported: synthesis alone and ``write_rrd`` alone, and
+the hand-over to the writer process. Prints a markdown table (target met or MISSED).
 
     .venv/bin/python benchmarks/runlog_overhead.py [--case data/paper/fig09.dxf] [--repeat 7]
 """
@@ -57,6 +56,9 @@ def long_trace(result: ss.Result, rows: int) -> ss.Result:
     return dataclasses.replace(result, trace=dataclasses.replace(trace, **arrays))
 
 
+CLI_REPEAT = 7
+
+
 def cli_seconds(case: Path, out: Path, extra: list[str], repeat: int) -> float | None:
     """End-to-end ``splinesynth synth`` in a fresh process, or None when the CLI lacks ``--no-rrd``."""
     base = [sys.executable, "-m", "splinesynth", "synth", str(case), "-o", str(out)]
@@ -83,10 +85,11 @@ def main(argv: list[str] | None = None) -> int:
         size = rrd.stat().st_size
         longer = long_trace(result, problem.anneal.outer_max)
         log_long = median_seconds(lambda: write_rrd(longer, rrd), args.repeat)
-        cli_plain = cli_seconds(args.case, Path(tmp) / "a.dxf", ["--no-rrd"], 3)
-        cli_logged = cli_seconds(args.case, Path(tmp) / "b.dxf", [], 3) if cli_plain is not None else None
+        cli_plain = cli_seconds(args.case, Path(tmp) / "a.dxf", ["--no-rrd"], CLI_REPEAT)
+        cli_logged = cli_seconds(args.case, Path(tmp) / "b.dxf", [], CLI_REPEAT) if cli_plain is not None else None
     imported = import_seconds(3)
-    overhead = 100.0 * log / synth
+    in_process = 100.0 * log / synth
+    overhead = 100.0 * (cli_logged - cli_plain) / cli_plain if cli_logged else in_process
 
     steps, evaluations = len(result.trace), result.evaluations
     lines = [f"Run-log overhead on {args.case.name} ({steps} outer loops, {evaluations} evaluations):", "",
@@ -96,11 +99,11 @@ def main(argv: list[str] | None = None) -> int:
              f"| write_rrd, {problem.anneal.outer_max} steps | {log_long:.4f} | the trace repeated to outer_max |",
              f"| import rerun | {imported:.3f} | once per process, fresh interpreter, not in the overhead |"]
     if cli_plain is not None and cli_logged is not None:
-        lines += [f"| `splinesynth synth --no-rrd` | {cli_plain:.3f} | fresh process, median of 3 |",
-                  f"| `splinesynth synth` (+ .rrd) | {cli_logged:.3f} | "
-                  f"{100.0 * (cli_logged - cli_plain) / cli_plain:+.1f}% end to end, import included |"]
+        lines += [f"| `splinesynth synth --no-rrd` | {cli_plain:.3f} | fresh process, median of {CLI_REPEAT} |",
+                  f"| `splinesynth synth` (+ .rrd) | {cli_logged:.3f} | fresh process, median of {CLI_REPEAT} |"]
     verdict = "target met" if overhead <= args.limit else f"target ({args.limit:g}%) MISSED"
-    lines.append(f"| **logging overhead** | **{overhead:.1f}%** | write_rrd / synthesize, {verdict} |")
+    lines.append(f"| in process: write_rrd / synthesize | {in_process:.1f}% | what the log would add without the writer process |")
+    lines.append(f"| **logging overhead, end to end** | **{overhead:+.1f}%** | the user's wall time, {verdict} |")
     markdown = "\n".join(lines)
     print(markdown)
     report.save("runlog", dict(synthesize_s=synth, write_rrd_s=log, write_rrd_long_s=log_long,

@@ -70,9 +70,9 @@ def _run_synth(args: argparse.Namespace) -> int:
         if rrd is not None:  # start the run-log writer now: it imports rerun while we work
             from .io.runlog_process import RunLogWriter
             logger = stack.enter_context(RunLogWriter(rrd))
-        status = _synth(args, outputs)
+        status = _synth(args, outputs, logger.send if rrd is not None else None)
         if rrd is not None:
-            logger.write(status.result)
+            logger.write()
             print(f"wrote {rrd}  (open with: splinesynth view {rrd})")
             if args.view:
                 from .io.viewer import view
@@ -95,7 +95,7 @@ class _SynthStatus:
         return EXIT_OK
 
 
-def _synth(args: argparse.Namespace, outputs: list[Path]) -> _SynthStatus:
+def _synth(args: argparse.Namespace, outputs: list[Path], send_log=None) -> _SynthStatus:
     from . import load_problem, synthesize, write
     from .io.inspect import import_options
     from .io.writers import writer_for
@@ -105,6 +105,8 @@ def _synth(args: argparse.Namespace, outputs: list[Path]) -> _SynthStatus:
     for out in outputs:  # fail on an unknown format before the run, not after it
         writer_for(out)
     result = synthesize(problem, seed=args.seed)
+    if send_log is not None:  # the run log is written while the other outputs are
+        send_log(result)
     print(f"{args.input}: {problem.initial_curve.n_control} control points, order "
           f"{problem.initial_curve.order}, {len(problem.obstacles)} obstacles")
     print(result.summary())

@@ -7,6 +7,7 @@ writes PATH with :func:`splinesynth.io.runlog.write_rrd`."""
 
 from __future__ import annotations
 
+import os
 import pickle
 import subprocess
 import sys
@@ -21,25 +22,42 @@ if TYPE_CHECKING:
     from ..result import Result
 
 
+def _lower_priority() -> None:
+    """The writer yields the cores to the run it logs (its import has time to spare)."""
+    os.nice(10)
+
+
 class RunLogWriter:
-    """The writer process, started at once; :meth:`write` hands it the result and waits."""
+    """The writer process, started at once; :meth:`send` hands it the result, :meth:`write` waits
+    for the file (and sends the result first if :meth:`send` was not called)."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.process = subprocess.Popen([sys.executable, "-m", __name__, str(self.path)],
-                                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                        preexec_fn=_lower_priority)
 
-    def write(self, result: "Result") -> Path:
-        """Send the result; return once the .rrd is complete (ExportError if it could not be).
-        The writer says DONE when the file is in place; its own exit (rerun's shutdown, ~0.1 s)
-        is not waited for."""
+    def send(self, result: "Result") -> None:
+        """Hand the result over; the writer works while this process writes its other outputs."""
         try:
             self.process.stdin.write(pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL))
             self.process.stdin.close()
+        except BaseException:
+            self.close()
+            raise
+
+    def write(self, result: "Result | None" = None) -> Path:
+        """Send the result (unless :meth:`send` did); return once the .rrd is complete
+        (ExportError if it could not be). The writer says DONE when the file is in place; its own
+        exit (rerun's shutdown, ~0.1 s) is not waited for."""
+        if result is not None:
+            self.send(result)
+        try:
             said = self.process.stdout.readline()
         except BaseException:
             self.close()
             raise
+        self.process.stdout.close()
         if said.strip() != DONE:
             self.process.wait()
             message = self.process.stderr.read().decode(errors="replace").strip().splitlines()
@@ -50,7 +68,7 @@ class RunLogWriter:
         """Stop the writer without a log (an error or an interruption before the result): SIGTERM
         lets it remove a half-written temporary file; SIGKILL if it does not stop in 5 s. After a
         completed write the writer is left to exit by itself."""
-        if self.process.stdin.closed:
+        if self.process.stdin.closed and self.process.stdout.closed:
             return
         if self.process.poll() is None:
             self.process.terminate()
