@@ -138,6 +138,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     warnings.simplefilter("default")
+    warnings.simplefilter("ignore", ResourceWarning)  # Python's default; e.g. the run-log writer left to exit
     warnings.showwarning = _show_warning
     previous = signal.getsignal(signal.SIGTERM)
     if threading.current_thread() is threading.main_thread():

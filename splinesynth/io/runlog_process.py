@@ -61,7 +61,9 @@ class RunLogWriter:
         if said.strip() != DONE:
             self.process.wait()
             message = self.process.stderr.read().decode(errors="replace").strip().splitlines()
+            self.process.stderr.close()
             raise ExportError(f"{self.path}: cannot write the run log ({message[-1] if message else 'writer failed'})")
+        self.process.stderr.close()
         return self.path
 
     def close(self) -> None:
