@@ -48,23 +48,6 @@ def convex_signed_distance(px: float, py: float, vertices: np.ndarray, edges: np
 
 
 @njit(cache=True)
-def obstacle_signed_distance(px: float, py: float, vertices: np.ndarray, edges: np.ndarray,
-                             piece_start: np.ndarray, boxes: np.ndarray, first: int, last: int,
-                             cutoff: float) -> float:
-    """Minimum signed distance over the pieces first..last-1 of one obstacle; pieces whose
-    tolerance-grown box misses the point are skipped (they are at least ``cutoff`` away), so the
-    result is exact when below ``cutoff`` and ``cutoff`` otherwise."""
-    best = cutoff
-    for j in range(first, last):
-        if px < boxes[j, 0] or py < boxes[j, 1] or px > boxes[j, 2] or py > boxes[j, 3]:
-            continue
-        d = convex_signed_distance(px, py, vertices, edges, piece_start[j], piece_start[j + 1])
-        if d < best:
-            best = d
-    return best
-
-
-@njit(cache=True)
 def signed_distances(points: np.ndarray, vertices: np.ndarray, edges: np.ndarray,
                      piece_start: np.ndarray) -> np.ndarray:
     """(M, P) signed distance of every point to every piece (no cull): for tests and reports."""

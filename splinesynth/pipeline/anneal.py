@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .cost import curve_cost
+from .cost import curve_cost, scratch
 from .knots import basis_into, propose_knots
 from .rng import uniform
 from .schedule import (SCHEDULE_HYBRID, STOP_FINAL_TEMPERATURE, STOP_OUTER_MAX, STOP_UNCHANGED,
@@ -93,6 +93,15 @@ def take_trial(P, trial, K, trial_K, knot_moves, first, basis, trial_first, tria
         basis[:, :, :] = trial_basis
 
 
+@njit(cache=True)
+def restore(P, P0, K, K0, first, first0, basis, basis0) -> None:
+    """Back to the initial state (control points, knots and their basis)."""
+    P[:, :] = P0
+    K[:] = K0
+    first[:] = first0
+    basis[:, :, :] = basis0
+
+
 @njit(cache=True, nogil=True)
 def anneal(P0, free, axes, anchor, min_offset, K0, knot_moves, first, basis, scene, params,
            seed_state, alpha, eps_max, eps_floor, outer_max, schedule, target_acceptance,
@@ -106,12 +115,8 @@ def anneal(P0, free, axes, anchor, min_offset, K0, knot_moves, first, basis, sce
     Returns (best_P, best_K, best_terms (5,), evaluations, loops, stop_code, T0,
     melt_acceptance, melt_rounds). Trace arrays have outer_max rows; the first ``loops`` are filled.
     """
-    n_samples = first.size
     dim = P0.shape[1]
-    S = np.empty((n_samples, dim))
-    D1 = np.empty((n_samples, dim))
-    D2 = np.empty((n_samples, dim))
-    terms = np.empty(5)
+    S, D1, D2, terms = scratch(first.size, dim)
     n_dof = degrees_of_freedom(free, anchor, dim)
 
     P = P0.copy()
@@ -143,10 +148,7 @@ def anneal(P0, free, axes, anchor, min_offset, K0, knot_moves, first, basis, sce
     rounds = 0
     while rounds < MELT_MAX_ROUNDS:
         rounds += 1
-        P[:, :] = P0
-        K[:] = K0
-        first[:] = first0
-        basis[:, :, :] = basis0
+        restore(P, P0, K, K0, first, first0, basis, basis0)
         Cm = C
         accepted = 0
         for _ in range(n_melt):
@@ -167,10 +169,7 @@ def anneal(P0, free, axes, anchor, min_offset, K0, knot_moves, first, basis, sce
     T0 = T
     Tf = T0 * alpha ** outer_max
 
-    P[:, :] = P0
-    K[:] = K0
-    first[:] = first0
-    basis[:, :, :] = basis0
+    restore(P, P0, K, K0, first, first0, basis, basis0)
     previous = C
     n_same = 0
     loops = 0

@@ -41,6 +41,13 @@ def compact_basis(curve: BSplineCurve, u: np.ndarray, max_deriv: int = 2) -> tup
 
 
 @njit(cache=True)
+def scratch(n_samples: int, dim: int) -> tuple:
+    """The buffers curve_cost writes into: S, D1, D2 (n_samples, dim) and terms (5,)."""
+    return (np.empty((n_samples, dim)), np.empty((n_samples, dim)), np.empty((n_samples, dim)),
+            np.empty(5))
+
+
+@njit(cache=True)
 def evaluate_samples(P: np.ndarray, first: np.ndarray, weights: np.ndarray, out: np.ndarray) -> None:
     """out[i] = sum_r weights[i, r] * P[first[i] + r] (points or derivatives at the samples);
     all coordinates in one pass over the weights."""

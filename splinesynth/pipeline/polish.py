@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .cost import curve_cost
+from .cost import curve_cost, scratch
 
 
 @njit(cache=True, nogil=True)
@@ -18,12 +18,8 @@ def polish(P, free, axes, anchor, min_offset, first, basis, scene, params,
 
     Returns (P, terms (5,), evaluations)."""
     P = P.copy()
-    n_samples = first.size
     dim = P.shape[1]
-    S = np.empty((n_samples, dim))
-    D1 = np.empty((n_samples, dim))
-    D2 = np.empty((n_samples, dim))
-    terms = np.empty(5)
+    S, D1, D2, terms = scratch(first.size, dim)
     best_terms = np.empty(5)
     C = curve_cost(P, first, basis, scene, params,
                    S, D1, D2, best_terms)

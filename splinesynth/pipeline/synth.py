@@ -16,7 +16,7 @@ from ..geometry.obstacles import pack_obstacles
 from ..problem import Problem
 from ..result import COST_TERMS, Result, Trace
 from .anneal import anneal
-from .cost import PARAM_TOL, compact_basis, curve_cost
+from .cost import PARAM_TOL, compact_basis, curve_cost, scratch
 from .polish import polish
 from .knots import knot_groups
 from .rng import MODULUS, MULTIPLIER, make_state
@@ -52,8 +52,7 @@ def cost_function(problem: Problem) -> Callable[[np.ndarray], float]:
     """The compiled cost as a Python callable of the control points (n+1, dim): for benchmarks
     against other optimizers and for tests."""
     k = kernel_inputs(problem)
-    n, dim = problem.cost.samples, problem.dim
-    S, D1, D2, terms = np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim)), np.empty(5)
+    S, D1, D2, terms = scratch(problem.cost.samples, problem.dim)
 
     def cost(control_points: np.ndarray) -> float:
         P = np.ascontiguousarray(control_points, dtype=float)
@@ -217,9 +216,9 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     guard_cut = a.guarantee and clearance.distance < problem.cost.tolerance and time.perf_counter() > deadline
     stopped = (f"time limit {problem.limits.time:g} s reached: {len(runs)} of {len(seeds)} anneals run"
                + (", guarantee cut short" if guard_cut else "")) if len(runs) < len(seeds) or guard_cut else ""
-    terms = np.empty(5)
-    buffers = [np.empty((problem.cost.samples, problem.dim)) for _ in range(3)]
-    curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], *buffers, terms)
+    buffers = scratch(problem.cost.samples, problem.dim)
+    curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], *buffers)
+    terms = buffers[3]
     seconds = time.perf_counter() - start
     curve = k["curve"].with_control_points(P)
     kappa, kappa_at = max_curvature(curve)
