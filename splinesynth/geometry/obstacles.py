@@ -56,15 +56,29 @@ def is_convex(ring: np.ndarray) -> bool:
 
 @dataclass(frozen=True)
 class Obstacle:
-    """One obstacle: outline (m, 2) counter-clockwise, holes (each (h, 2) clockwise), and convex
-    pieces (each (p, 2) counter-clockwise) whose union is the obstacle. ``source`` says where it
-    came from (entity type and handle, or file), ``layer`` its DXF layer."""
+    """One obstacle. Planar: outline (m, 2) counter-clockwise, holes (each (h, 2) clockwise), and
+    convex pieces (each (p, 2) counter-clockwise) whose union is the obstacle. Solid (3D): outline
+    holds the mesh vertices (m, 3), faces its triangles (f, 3) int, and pieces the vertices
+    (p, 3) of convex polytopes whose union contains the solid. ``source`` says where it came from
+    (entity type and handle, or file and body), ``layer`` its DXF layer."""
 
     outline: np.ndarray
     holes: tuple[np.ndarray, ...] = ()
     pieces: tuple[np.ndarray, ...] = ()
     source: str = ""
     layer: str = ""
+    faces: np.ndarray | None = None
+
+    @classmethod
+    def from_mesh(cls, vertices: np.ndarray, faces: np.ndarray, pieces: Sequence[np.ndarray], *,
+                  source: str = "", layer: str = "") -> "Obstacle":
+        """A solid obstacle from its triangle mesh and its convex pieces (vertex sets)."""
+        return cls(np.asarray(vertices, dtype=float), (), tuple(np.asarray(p, dtype=float) for p in pieces),
+                   source, layer, np.asarray(faces, dtype=np.int64))
+
+    @property
+    def dim(self) -> int:
+        return int(self.outline.shape[1])
 
     @classmethod
     def from_polygon(cls, outline: np.ndarray | Sequence, holes: Sequence = (), *,
@@ -82,11 +96,12 @@ class Obstacle:
 
     @property
     def area(self) -> float:
+        """Area of a planar obstacle (holes subtracted)."""
         return signed_area(self.outline) + sum(signed_area(h) for h in self.holes)
 
     @property
     def bounds(self) -> np.ndarray:
-        """(2, 2): [[xmin, ymin], [xmax, ymax]]."""
+        """(2, dim): [[xmin, ymin(, zmin)], [xmax, ymax(, zmax)]]."""
         return np.array([self.outline.min(axis=0), self.outline.max(axis=0)])
 
 
@@ -94,17 +109,30 @@ class Obstacle:
 class PackedObstacles:
     """Convex pieces as flat arrays for the numba kernels (built once per problem).
 
+    Planar scenes:
     vertices : (V, 2) -- piece vertices (counter-clockwise).
     normals : (V, 3) -- outward unit normal (nx, ny) and length of the edge from each vertex to
         the next one of its piece.
     piece_start : (P+1,) int -- piece j owns vertices piece_start[j]:piece_start[j+1].
+
+    Solid scenes (3D), the same arrays read as triangles of the pieces' convex hulls:
+    vertices : (3T, 3) -- the corners of triangle t in rows 3t, 3t+1, 3t+2, counter-clockwise
+        seen from outside.
+    normals : (T, 4) -- outward unit normal (nx, ny, nz) and offset h of triangle t's plane
+        (n.x = h on it, n.x < h inside the piece).
+    piece_start : (P+1,) int -- piece j owns triangles piece_start[j]:piece_start[j+1].
+
+    Both:
     obstacle_start : (O+1,) int -- obstacle i owns pieces obstacle_start[i]:obstacle_start[i+1].
-    boxes : (P, 4) -- xmin, ymin, xmax, ymax of each piece grown by the tolerance (the cull).
+    boxes : (P, 2 dim) -- lower corner then upper corner of each piece grown by the tolerance
+        (the cull).
     piece_obstacle : (P,) int -- the obstacle each piece belongs to (non-decreasing).
-    grid : (6,) -- a uniform grid over the boxes: x0, y0, 1/cell width, 1/cell height, nx, ny.
-    cell_start, cell_pieces : (nx*ny+1,), (K,) int -- cell c lists the pieces (ascending) whose
-        box overlaps it, so a sample looks only at the pieces of its own cell: the spatial index
-        that keeps 1000 scattered pieces about as cheap per sample as 10.
+    grid : (3 dim,) -- a uniform grid over the boxes: lower corner, 1/cell size per axis, cell
+        count per axis (2D: x0, y0, 1/w, 1/h, nx, ny).
+    cell_start, cell_pieces : (cells+1,), (K,) int -- cell c (x fastest, then y, then z) lists the
+        pieces (ascending) whose box overlaps it, so a sample looks only at the pieces of its own
+        cell: the spatial index that keeps 1000 scattered pieces about as cheap per sample as 10.
+    The tuple types are the same in 2D and 3D, so one compiled kernel serves both.
     """
 
     vertices: np.ndarray
@@ -128,54 +156,90 @@ class PackedObstacles:
     def n_obstacles(self) -> int:
         return int(self.obstacle_start.size - 1)
 
+    @property
+    def dim(self) -> int:
+        return int(self.boxes.shape[1] // 2) if self.boxes.shape[0] else int(self.vertices.shape[1])
+
 
 MAX_CELLS = 1 << 16
 CELLS_PER_PIECE = 4
 
 
 def build_grid(boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Uniform grid over the union of the boxes with about CELLS_PER_PIECE cells per piece; each
-    cell lists the pieces whose box overlaps it (CSR: cell_start, cell_pieces)."""
+    """Uniform grid over the union of the boxes (P, 2 dim) with about CELLS_PER_PIECE cells per
+    piece, cells shaped like the boxes' union; each cell lists the pieces whose box overlaps it
+    (CSR: cell_start, cell_pieces)."""
+    dim = boxes.shape[1] // 2
     if len(boxes) == 0:
-        return np.array([0.0, 0.0, 1.0, 1.0, 1.0, 1.0]), np.zeros(2, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    lo = boxes[:, :2].min(axis=0)
-    hi = boxes[:, 2:].max(axis=0)
+        return (np.r_[np.zeros(dim), np.ones(2 * dim)], np.zeros(2, dtype=np.int64), np.zeros(0, dtype=np.int64))
+    lo = boxes[:, :dim].min(axis=0)
+    hi = boxes[:, dim:].max(axis=0)
     size = np.maximum(hi - lo, 1e-12 * max(1.0, float(np.abs(np.r_[lo, hi]).max())))
     cells = min(MAX_CELLS, CELLS_PER_PIECE * len(boxes))
-    nx = int(np.clip(round(np.sqrt(cells * size[0] / size[1])), 1, cells))
-    ny = int(np.clip(round(cells / nx), 1, cells))
-    inv = np.array([nx, ny]) / size
-    first = np.clip(np.floor((boxes[:, :2] - lo) * inv).astype(np.int64), 0, [nx - 1, ny - 1])
-    last = np.clip(np.floor((boxes[:, 2:] - lo) * inv).astype(np.int64), 0, [nx - 1, ny - 1])
-    members: list[list[int]] = [[] for _ in range(nx * ny)]
+    side = (np.prod(size) / cells) ** (1.0 / dim)  # a cube cell of the right volume
+    counts = np.clip(np.round(size / side), 1, cells).astype(np.int64)
+    inv = counts / size
+    first = np.clip(np.floor((boxes[:, :dim] - lo) * inv).astype(np.int64), 0, counts - 1)
+    last = np.clip(np.floor((boxes[:, dim:] - lo) * inv).astype(np.int64), 0, counts - 1)
+    strides = np.cumprod(np.r_[1, counts[:-1]])
+    members: list[list[int]] = [[] for _ in range(int(np.prod(counts)))]
     for j in range(len(boxes)):
-        for cy in range(first[j, 1], last[j, 1] + 1):
-            for cx in range(first[j, 0], last[j, 0] + 1):
-                members[cy * nx + cx].append(j)
-    cell_start = np.zeros(nx * ny + 1, dtype=np.int64)
+        ranges = np.meshgrid(*[np.arange(first[j, d], last[j, d] + 1) for d in range(dim)], indexing="ij")
+        for cell in np.sort(sum(r.ravel() * strides[d] for d, r in enumerate(ranges))):
+            members[int(cell)].append(j)
+    cell_start = np.zeros(len(members) + 1, dtype=np.int64)
     cell_start[1:] = np.cumsum([len(m) for m in members])
     cell_pieces = np.asarray([j for m in members for j in m], dtype=np.int64)
-    return np.array([lo[0], lo[1], inv[0], inv[1], nx, ny], dtype=float), cell_start, cell_pieces
+    return np.r_[lo, inv, counts.astype(float)], cell_start, cell_pieces
+
+
+def hull_triangles(points: np.ndarray, where: str = "piece") -> tuple[np.ndarray, np.ndarray]:
+    """The convex hull of points (p, 3) as triangles: corners (3T, 3), counter-clockwise seen from
+    outside, and planes (T, 4) = outward unit normal, offset. InputError for a flat point set."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(np.asarray(points, dtype=float))
+    except (QhullError, ValueError) as exc:
+        raise InputError(f"{where}: a convex piece has no volume (flat or too few points): "
+                         f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+    tri = hull.points[hull.simplices]                      # (T, 3, 3)
+    normal = hull.equations[:, :3]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    flip = np.einsum("ij,ij->i", cross, normal) < 0
+    tri[flip] = tri[flip][:, ::-1]
+    planes = np.column_stack([normal, -hull.equations[:, 3]])
+    return np.ascontiguousarray(tri.reshape(-1, 3)), np.ascontiguousarray(planes)
 
 
 def pack_obstacles(obstacles: Sequence[Obstacle], tolerance: float) -> PackedObstacles:
-    """Flatten the convex pieces of every obstacle; boxes grown by ``tolerance``; the grid."""
+    """Flatten the convex pieces of every obstacle; boxes grown by ``tolerance``; the grid.
+    Solid obstacles (3D pieces) are packed as their hulls' triangles (see PackedObstacles)."""
+    solid = any(o.dim == 3 for o in obstacles)
+    if solid and not all(o.dim == 3 for o in obstacles):
+        raise InputError("obstacles: planar and solid obstacles cannot be mixed in one problem")
     verts, normals, piece_start, obstacle_start, boxes = [], [], [0], [0], []
     for obstacle in obstacles:
         for piece in obstacle.pieces:
-            edge = np.roll(piece, -1, axis=0) - piece
-            length = np.linalg.norm(edge, axis=1)
-            verts.append(piece)
-            normals.append(np.column_stack([edge[:, 1] / length, -edge[:, 0] / length, length]))
-            piece_start.append(piece_start[-1] + len(piece))
-            lo, hi = piece.min(axis=0) - tolerance, piece.max(axis=0) + tolerance
-            boxes.append([lo[0], lo[1], hi[0], hi[1]])
+            if solid:
+                corners, planes = hull_triangles(piece, obstacle.source or "obstacle")
+                verts.append(corners)
+                normals.append(planes)
+                piece_start.append(piece_start[-1] + len(planes))
+            else:
+                edge = np.roll(piece, -1, axis=0) - piece
+                length = np.linalg.norm(edge, axis=1)
+                verts.append(piece)
+                normals.append(np.column_stack([edge[:, 1] / length, -edge[:, 0] / length, length]))
+                piece_start.append(piece_start[-1] + len(piece))
+            boxes.append(np.r_[piece.min(axis=0) - tolerance, piece.max(axis=0) + tolerance])
         obstacle_start.append(obstacle_start[-1] + len(obstacle.pieces))
-    boxes_array = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    dim = 3 if solid else 2
+    boxes_array = np.asarray(boxes, dtype=float).reshape(-1, 2 * dim)
     grid, cell_start, cell_pieces = build_grid(boxes_array)
     return PackedObstacles(
-        vertices=np.ascontiguousarray(np.concatenate(verts) if verts else np.zeros((0, 2))),
-        normals=np.ascontiguousarray(np.concatenate(normals) if normals else np.zeros((0, 3))),
+        vertices=np.ascontiguousarray(np.concatenate(verts) if verts else np.zeros((0, dim))),
+        normals=np.ascontiguousarray(np.concatenate(normals) if normals else np.zeros((0, dim + 1))),
         piece_start=np.asarray(piece_start, dtype=np.int64),
         obstacle_start=np.asarray(obstacle_start, dtype=np.int64),
         boxes=boxes_array,
