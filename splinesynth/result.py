@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .geometry.bspline import BSplineCurve
 
 if TYPE_CHECKING:
+    from .geometry.surface import BSplineSurface
     from .problem import Problem
 
 COST_TERMS = ("total", "obstacle", "length", "parametric", "curvature")
@@ -110,3 +111,56 @@ class Result:
                 f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
                 f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}"
                 + (f"\nstopped   {self.stopped} (the best curve so far)" if self.stopped else ""))
+
+
+SURFACE_COST_TERMS = ("total", "obstacle", "area", "parametric", "curvature")
+
+
+@dataclass(frozen=True)
+class SurfaceResult:
+    """The outcome of one surface synthesis (``pipeline.surface_synth``).
+
+    surface : the best BSplineSurface found (control_points (nu, nv, 3), outer index along u);
+    cost : its terms (SURFACE_COST_TERMS keys; the columns of trace.cost in that order);
+    clearance : certified lower bound of the minimum signed distance of the continuous surface to
+        all obstacles (negative = inside one); clearance_point : the (u, v) where it occurs;
+    clearance_obstacle : index into problem.obstacles (-1 without obstacles);
+    trace : the outer loops of the winning anneal; its control_points rows are (L, nu*nv, 3),
+        the net flattened u-major (row a*nv + b is control point (a, b));
+    problem : the SurfaceProblem (source, config, units, obstacles, cost.tolerance, initial_surface).
+    """
+
+    surface: "BSplineSurface"
+    cost: dict[str, float]
+    clearance: float
+    clearance_point: tuple[float, float]
+    clearance_obstacle: int
+    evaluations: int
+    seconds: float
+    seed: int
+    trace: Trace
+    problem: Any = field(repr=False)
+    anneal_cost: float = float("nan")
+    restarts: tuple[tuple[int, float], ...] = ()
+    stopped: str = ""
+
+    @property
+    def feasible(self) -> bool:
+        return bool(self.clearance >= self.problem.cost.tolerance)
+
+    @property
+    def initial_surface(self) -> "BSplineSurface":
+        return self.problem.initial_surface
+
+    def summary(self) -> str:
+        """A few lines for the terminal: each cost term, clearance, evaluations, seconds."""
+        terms = "  ".join(f"{k}={self.cost[k]:.6g}" for k in SURFACE_COST_TERMS)
+        status = "feasible" if self.feasible else "INFEASIBLE"
+        s = self.surface
+        return (f"surface   order {s.order_u}x{s.order_v}, {s.n_control_u}x{s.n_control_v} control points\n"
+                f"cost      {terms}\n"
+                f"clearance {self.clearance:.6g} (certified, continuous surface; tolerance "
+                f"{self.problem.cost.tolerance:.6g}: {status})\n"
+                f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
+                f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}"
+                + (f"\nstopped   {self.stopped} (the best surface so far)" if self.stopped else ""))
