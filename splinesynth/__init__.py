@@ -4,14 +4,15 @@
 from .errors import ExportError, InfeasibleError, InputError, SynthError
 from .geometry.bspline import BSplineCurve
 from .geometry.obstacles import Obstacle
+from .geometry.surface import BSplineSurface
 from .problem import Problem, load_problem, make_problem
 from .result import COST_TERMS, Result, Trace
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "BSplineCurve", "COST_TERMS", "ExportError", "InfeasibleError", "InputError", "Obstacle",
-    "Problem", "Result", "SynthError", "Trace", "load_problem", "make_problem", "read_curve",
+    "BSplineCurve", "BSplineSurface", "COST_TERMS", "ExportError", "InfeasibleError", "InputError",
+    "Obstacle", "Problem", "Result", "SynthError", "Trace", "load_problem", "make_problem", "read_curve",
     "read_obstacles", "synthesize", "write", "__version__",
 ]
 
