@@ -117,7 +117,8 @@ class BSplineSurface:
         function along each direction, so that ``S_{du,dv}[i, j] = Bu[i] @ P @ Bv[j]``."""
         u = _params(u, self.domain_u, "u")
         v = _params(v, self.domain_v, "v")
-        return basis_matrix(self.knots_u, self.order_u, u, du), basis_matrix(self.knots_v, self.order_v, v, dv)
+        return (basis_matrix(self.knots_u, self.order_u, u, du),
+                basis_matrix(self.knots_v, self.order_v, v, dv))
 
     def evaluate(self, u: Params, v: Params) -> np.ndarray:
         """Points on the grid u x v: ``(len(u), len(v), 3)``; a scalar u or v drops its axis

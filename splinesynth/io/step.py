@@ -1,5 +1,6 @@
 """ISO 10303-21 (STEP Part 21) writer, AP214 (``AUTOMOTIVE_DESIGN``): the curve as
-``B_SPLINE_CURVE_WITH_KNOTS`` over ``CARTESIAN_POINT``\\ s, inside the product structure a CAD
+``B_SPLINE_CURVE_WITH_KNOTS`` (or the surface as ``B_SPLINE_SURFACE_WITH_KNOTS``) over
+``CARTESIAN_POINT``\\ s, inside the product structure a CAD
 system needs before it imports anything (PRODUCT -> PRODUCT_DEFINITION_FORMATION ->
 PRODUCT_DEFINITION -> PRODUCT_DEFINITION_SHAPE -> SHAPE_DEFINITION_REPRESENTATION -> a shape
 representation with a length-unit and uncertainty context). Readers import nothing, silently,
@@ -8,8 +9,8 @@ when a link is missing, so every instance is written here on purpose.
 Layers, bottom up: :class:`Part21` numbers instances and encodes parameters (floats in ``repr``
 digits, so they read back exactly); ``add_*`` functions write one group of entities each; a
 :class:`ShapeKind` names the representation and item set for a kind of geometry (curves:
-GEOMETRICALLY_BOUNDED_WIREFRAME_SHAPE_REPRESENTATION + GEOMETRIC_CURVE_SET; a surface writer
-adds SHAPE_REPRESENTATION + GEOMETRIC_SET beside it and reuses everything else).
+GEOMETRICALLY_BOUNDED_WIREFRAME_SHAPE_REPRESENTATION + GEOMETRIC_CURVE_SET; surfaces:
+SHAPE_REPRESENTATION + GEOMETRIC_SET; everything else is shared).
 """
 
 from __future__ import annotations
@@ -18,16 +19,17 @@ import math
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 
 from ..errors import ExportError
 from ..geometry.bspline import BSplineCurve
-from .step_json import CURVE_NAME, curve_entity
+from ..geometry.surface import BSplineSurface
+from .step_json import CURVE_NAME, SURFACE_NAME, curve_entity, is_surface_result, surface_entity
 
 if TYPE_CHECKING:
-    from ..result import Result
+    from ..result import Result, SurfaceResult
 
 SCHEMA = "AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }"
 # SI prefixes of length units (None: the metre itself) and conversion-based units in millimetres
@@ -166,6 +168,7 @@ class ShapeKind:
 
 
 CURVES = ShapeKind("GEOMETRICALLY_BOUNDED_WIREFRAME_SHAPE_REPRESENTATION", "GEOMETRIC_CURVE_SET")
+SURFACES = ShapeKind("SHAPE_REPRESENTATION", "GEOMETRIC_SET")
 
 
 def length_unit(units: str) -> tuple[str | None, float, str | None]:
@@ -224,6 +227,17 @@ def add_curve(p21: Part21, curve: BSplineCurve, name: str = CURVE_NAME) -> Ref:
                    Enum(item["knot_spec"]))
 
 
+def add_surface(p21: Part21, surface: BSplineSurface, name: str = SURFACE_NAME) -> Ref:
+    """CARTESIAN_POINTs (row by row along u) + B_SPLINE_SURFACE_WITH_KNOTS, attributes checked by
+    :func:`surface_entity`."""
+    item = surface_entity(surface, name)
+    rows = [[p21.add("CARTESIAN_POINT", "", _xyz(p)) for p in row] for row in item["control_points_list"]]
+    return p21.add("B_SPLINE_SURFACE_WITH_KNOTS", item["name"], item["u_degree"], item["v_degree"], rows,
+                   Enum(item["surface_form"]), logical(item["u_closed"]), logical(item["v_closed"]),
+                   logical(item["self_intersect"]), item["u_multiplicities"], item["v_multiplicities"],
+                   item["u_knots"], item["v_knots"], Enum(item["knot_spec"]))
+
+
 def add_shape(p21: Part21, kind: ShapeKind, items: Sequence[Ref], context: Ref, name: str) -> Ref:
     """The shape representation holding the items (in one geometric set) and the placement."""
     item_set = p21.add(kind.item_set, "", list(items))
@@ -244,27 +258,47 @@ def add_product(p21: Part21, name: str, description: str, representation: Ref) -
     return p21.add("SHAPE_DEFINITION_REPRESENTATION", shape, representation)
 
 
-def curve_step(curve: BSplineCurve, *, name: str = CURVE_NAME, units: str = "mm",
-               description: str = "B-spline curve", timestamp: str | None = None) -> str:
-    """A complete Part 21 file holding one curve as one product."""
+def item_step(kind: ShapeKind, add_item: Callable[[Part21], Ref], *, name: str, units: str,
+              description: str, timestamp: str | None) -> str:
+    """A complete Part 21 file holding the one item ``add_item`` writes, as one product."""
     p21 = Part21()
     context = add_context(p21, units)
-    shape = add_shape(p21, CURVES, [add_curve(p21, curve, name)], context, name)
+    shape = add_shape(p21, kind, [add_item(p21)], context, name)
     add_product(p21, name, description, shape)
     stamp = timestamp or datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%S")
     return p21.text(description, name, stamp)
 
 
-def write_step(result: "Result", path: Path) -> tuple[str, ...]:
-    """Write the result's curve as an AP214 STEP file; a note when the drawing had no units."""
+def curve_step(curve: BSplineCurve, *, name: str = CURVE_NAME, units: str = "mm",
+               description: str = "B-spline curve", timestamp: str | None = None) -> str:
+    """A complete Part 21 file holding one curve as one product."""
+    return item_step(CURVES, lambda p21: add_curve(p21, curve, name), name=name, units=units,
+                     description=description, timestamp=timestamp)
+
+
+def surface_step(surface: BSplineSurface, *, name: str = SURFACE_NAME, units: str = "mm",
+                 description: str = "B-spline surface", timestamp: str | None = None) -> str:
+    """A complete Part 21 file holding one surface (in a GEOMETRIC_SET) as one product."""
+    return item_step(SURFACES, lambda p21: add_surface(p21, surface, name), name=name, units=units,
+                     description=description, timestamp=timestamp)
+
+
+def write_step(result: "Result | SurfaceResult", path: Path) -> tuple[str, ...]:
+    """Write the result's curve or surface as an AP214 STEP file; a note when the drawing had no
+    units."""
     from .. import __version__
 
     problem = result.problem
     source = Path(problem.source).stem if problem.source else "splinesynth"
-    description = (f"B-spline curve synthesized by splinesynth {__version__} (seed {result.seed}, "
+    what = "surface" if is_surface_result(result) else "curve"
+    description = (f"B-spline {what} synthesized by splinesynth {__version__} (seed {result.seed}, "
                    f"clearance {result.clearance:.6g} {problem.units})")
-    text = curve_step(result.curve, name=f"{source}_{CURVE_NAME}", units=problem.units,
-                      description=description)
+    if what == "surface":
+        text = surface_step(result.surface, name=f"{source}_{SURFACE_NAME}", units=problem.units,
+                            description=description)
+    else:
+        text = curve_step(result.curve, name=f"{source}_{CURVE_NAME}", units=problem.units,
+                          description=description)
     Path(path).write_text(text, encoding="ascii")
     known = problem.units in SI_LENGTH or problem.units in CONVERTED_LENGTH
     return () if known else (f"drawing units '{problem.units}': STEP written in millimetres",)

@@ -1,6 +1,6 @@
-"""STEP-like JSON: the curve as the attributes of ISO 10303-42 ``B_SPLINE_CURVE_WITH_KNOTS``
-(one object per geometric item, named by its ``entity``, so a ``B_SPLINE_SURFACE_WITH_KNOTS``
-item fits beside it later) plus a ``splinesynth`` block saying how the curve was made.
+"""STEP-like JSON: the curve or surface as the attributes of ISO 10303-42
+``B_SPLINE_CURVE_WITH_KNOTS`` / ``B_SPLINE_SURFACE_WITH_KNOTS`` (one object per geometric item,
+named by its ``entity``) plus a ``splinesynth`` block saying how it was made.
 
 Floats are written by ``json`` with ``repr`` precision, so they read back bit for bit. The knot
 checks here are shared with the Part 21 writer (:mod:`splinesynth.io.step`): a STEP reader given
@@ -9,6 +9,7 @@ bad multiplicities imports nothing and says nothing, so nothing leaves unchecked
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from functools import lru_cache
@@ -20,15 +21,18 @@ import numpy as np
 
 from ..errors import ExportError, InputError
 from ..geometry.bspline import BSplineCurve
+from ..geometry.surface import BSplineSurface
 
 if TYPE_CHECKING:
-    from ..result import Result
+    from ..result import Result, SurfaceResult
 
 FORMAT = "splinesynth/step-json"
 FORMAT_VERSION = 1
 SCHEMA_FILE = "step_json.schema.json"
 CURVE_ENTITY = "B_SPLINE_CURVE_WITH_KNOTS"
 CURVE_NAME = "synth_curve"
+SURFACE_ENTITY = "B_SPLINE_SURFACE_WITH_KNOTS"
+SURFACE_NAME = "synth_surface"
 
 
 def knot_problem(degree: int, n_control: int, multiplicities: Any, knots: Any) -> str | None:
@@ -147,14 +151,117 @@ def run_block(result: "Result") -> dict[str, Any]:
     }
 
 
-def document(result: "Result") -> dict[str, Any]:
-    """The whole STEP-like JSON document of a result."""
+def surface_entity(surface: BSplineSurface, name: str = SURFACE_NAME) -> dict[str, Any]:
+    """The attributes of ``B_SPLINE_SURFACE_WITH_KNOTS`` in ISO order, checked (ExportError).
+
+    control_points_list : nu lists of nv points (the outer list runs along u). u_closed / v_closed
+    say whether the first and last row / column of the net coincide (for clamped knots: whether
+    the boundary curves at the two ends coincide); ``self_intersect`` is UNKNOWN (None).
+    """
+    points = np.asarray(surface.control_points, dtype=float)
+    (u_values, u_counts), (v_values, v_counts) = surface.knot_multiplicities()
+    problem = (knot_problem(surface.degree_u, points.shape[0], u_counts, u_values)
+               or knot_problem(surface.degree_v, points.shape[1], v_counts, v_values))
+    if problem is None and not np.all(np.isfinite(points)):
+        problem = "control points hold NaN or infinite values"
+    if problem is not None:
+        raise ExportError(f"surface {name!r}: {problem}")
+    u_spec = knot_spec(surface.degree_u, u_counts, u_values)
+    v_spec = knot_spec(surface.degree_v, v_counts, v_values)
+    return {
+        "entity": SURFACE_ENTITY,
+        "name": name,
+        "u_degree": surface.degree_u,
+        "v_degree": surface.degree_v,
+        "control_points_list": points.tolist(),
+        "surface_form": "UNSPECIFIED",
+        "u_closed": bool(np.array_equal(points[0], points[-1])),
+        "v_closed": bool(np.array_equal(points[:, 0], points[:, -1])),
+        "self_intersect": None,
+        "u_multiplicities": u_counts.tolist(),
+        "v_multiplicities": v_counts.tolist(),
+        "u_knots": u_values.tolist(),
+        "v_knots": v_values.tolist(),
+        "knot_spec": u_spec if u_spec == v_spec else "UNSPECIFIED",
+    }
+
+
+def _plain(value: Any) -> Any:
+    """A settings value as JSON data: tuples and arrays as lists, numpy scalars as Python ones,
+    nan/inf as None."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        return _number(value)
+    return value
+
+
+def _settings(problem: Any) -> dict[str, Any]:
+    """The problem's resolved settings by section: ``problem.settings()`` when it has one, else
+    every dataclass attribute among surface / cost / anneal."""
+    if callable(getattr(problem, "settings", None)):
+        return _plain(problem.settings())
+    sections = {name: getattr(problem, name, None) for name in ("surface", "cost", "anneal")}
+    return {name: _plain(dataclasses.asdict(value)) for name, value in sections.items()
+            if dataclasses.is_dataclass(value) and not isinstance(value, type)}
+
+
+def surface_run_block(result: "SurfaceResult") -> dict[str, Any]:
+    """How the surface was made: problem (source file and hash, settings, tolerance), seed, cost
+    terms, certified clearance and where it occurs, effort, version and feasibility."""
+    from .. import __version__
+
+    problem = result.problem
+    u, v = result.clearance_point
+    return {
+        "version": __version__,
+        "units": problem.units,
+        "problem": {
+            "source": problem.source,
+            "source_hash": problem.source_hash,
+            "config": problem.config,
+            "obstacles": len(problem.obstacles),
+            "tolerance": float(problem.cost.tolerance),
+            "settings": _settings(problem),
+        },
+        "seed": int(result.seed),
+        "cost": {k: float(v) for k, v in result.cost.items()},
+        "clearance": {
+            "distance": _number(result.clearance),
+            "u": _number(u),
+            "v": _number(v),
+            "obstacle": int(result.clearance_obstacle) if result.clearance_obstacle >= 0 else None,
+        },
+        "feasible": result.feasible,
+        "evaluations": int(result.evaluations),
+        "seconds": float(result.seconds),
+        "outer_loops": len(result.trace),
+        "stop_reason": result.trace.stop_reason,
+    }
+
+
+def is_surface_result(result: Any) -> bool:
+    """True for a surface synthesis outcome (it has ``.surface``), False for a curve's (``.curve``)."""
+    return getattr(result, "surface", None) is not None
+
+
+def document(result: "Result | SurfaceResult") -> dict[str, Any]:
+    """The whole STEP-like JSON document of a result (curve or surface)."""
+    if is_surface_result(result):
+        items, run = [surface_entity(result.surface)], surface_run_block(result)
+    else:
+        items, run = [curve_entity(result.curve)], run_block(result)
     return {"format": FORMAT, "format_version": FORMAT_VERSION, "schema": "ISO 10303-42",
-            "items": [curve_entity(result.curve)], "splinesynth": run_block(result)}
+            "items": items, "splinesynth": run}
 
 
-def write_step_json(result: "Result", path: Path) -> None:
-    """Write the result's curve and run record as STEP-like JSON (UTF-8, exact floats)."""
+def write_step_json(result: "Result | SurfaceResult", path: Path) -> None:
+    """Write the result's curve or surface and its run record as STEP-like JSON (UTF-8, exact
+    floats)."""
     doc = document(result)
     try:
         text = json.dumps(doc, indent=1, allow_nan=False, ensure_ascii=False)
@@ -211,3 +318,32 @@ def read_curve(path: str | Path) -> BSplineCurve:
     if len(curves) != 1:
         raise InputError(f"{path}: expected one {CURVE_ENTITY} item, found {len(curves)}")
     return curve_from_entity(curves[0], f"{path}: curve {curves[0]['name']!r}")
+
+
+def surface_from_entity(item: dict[str, Any], where: str = "surface") -> BSplineSurface:
+    """A BSplineSurface from the attributes of a ``B_SPLINE_SURFACE_WITH_KNOTS`` item."""
+    rows = item["control_points_list"]
+    if len({len(row) for row in rows}) != 1:
+        raise InputError(f"{where}: control_points_list rows differ in length (the net must be rectangular)")
+    points = np.asarray(rows, dtype=float)
+    for axis, direction in enumerate("uv"):
+        problem = knot_problem(item[f"{direction}_degree"], points.shape[axis],
+                               item[f"{direction}_multiplicities"], item[f"{direction}_knots"])
+        if problem is not None:
+            raise InputError(f"{where}: {direction} direction: {problem}")
+    knots_u = np.repeat(np.asarray(item["u_knots"], dtype=float), item["u_multiplicities"])
+    knots_v = np.repeat(np.asarray(item["v_knots"], dtype=float), item["v_multiplicities"])
+    try:
+        return BSplineSurface(points, item["u_degree"] + 1, item["v_degree"] + 1, knots_u, knots_v)
+    except InputError as exc:  # valid STEP, but not a surface we model (e.g. unclamped knots)
+        raise InputError(f"{where}: {exc}") from None
+
+
+def read_surface(path: str | Path) -> BSplineSurface:
+    """The surface of a STEP-like JSON file, identical to the one written (floats exact).
+    The file must hold exactly one ``B_SPLINE_SURFACE_WITH_KNOTS`` item."""
+    doc = read_document(path)
+    surfaces = [item for item in doc["items"] if item["entity"] == SURFACE_ENTITY]
+    if len(surfaces) != 1:
+        raise InputError(f"{path}: expected one {SURFACE_ENTITY} item, found {len(surfaces)}")
+    return surface_from_entity(surfaces[0], f"{path}: surface {surfaces[0]['name']!r}")
