@@ -9,7 +9,7 @@ import tomllib
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
@@ -17,6 +17,10 @@ from .errors import InputError
 from .geometry.bspline import BSplineCurve, make_knots
 from .geometry.obstacles import Obstacle
 from .limits import LimitsSettings
+from .surface_settings import SurfaceSettings, check_surface_value
+
+if TYPE_CHECKING:
+    from .surface_problem import SurfaceProblem
 
 INSIDE_MODES = ("constant", "depth")
 CURVATURE_MODES = ("minimize", "bound")
@@ -29,7 +33,9 @@ class CurveSettings:
     (``"clamped"`` uniform, ``"bezier"``, or explicit values), and optional end tangent
     directions (G1 ends: the second and the last-but-one control point stay on those rays);
     variable_knots makes the interior knot values design variables (runs of equal knots move
-    together), kept at least knot_spacing x the domain apart."""
+    together), kept at least knot_spacing x the domain apart. ``start`` and ``end`` (the fixed
+    ends) or ``path`` (the initial control polygon) give the path where the input has none (a
+    mesh) and override the drawing's PATH where it has one."""
 
     order: int = 4
     control_points: int | None = None
@@ -38,6 +44,9 @@ class CurveSettings:
     end_tangent: tuple[float, ...] | None = None
     variable_knots: bool = False
     knot_spacing: float = 0.02
+    start: tuple[float, ...] | None = None
+    end: tuple[float, ...] | None = None
+    path: tuple[tuple[float, ...], ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -82,7 +91,8 @@ class AnnealSettings:
 
 
 SECTIONS: dict[str, type] = {"curve": CurveSettings, "cost": CostSettings, "anneal": AnnealSettings,
-                             "limits": LimitsSettings}
+                             "limits": LimitsSettings, "surface": SurfaceSettings}
+MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off")  # read as solids (io/stl.py); anything else as DXF
 
 
 @dataclass(frozen=True)
@@ -203,6 +213,16 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
             if not np.all(np.isfinite(vector)) or not np.any(vector):
                 raise InputError(f"{name} must be a finite, nonzero direction, got {value!r}")
             return tuple(float(x) for x in value)
+        if key in ("start", "end"):
+            point = _point_list([value], name)[0]
+            return point
+        if key == "path":
+            points = _point_list(value, name)
+            if len(points) < 2:
+                raise InputError(f"{name} needs at least 2 points, got {len(points)}")
+            return tuple(points)
+    if section == "surface":
+        return check_surface_value(key, value, name)
     if section == "cost":
         if key in ("K1", "K2", "K3", "K4", "K5"):
             return number(value)
@@ -239,6 +259,22 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
         if key == "stop_rtol":
             return number(value)
     raise AssertionError(f"unchecked setting {section}.{key}")  # pragma: no cover
+
+
+def _point_list(value: Any, name: str) -> list[tuple[float, ...]]:
+    """A list of points of 2 or 3 finite coordinates (all alike), or InputError."""
+    if not isinstance(value, (list, tuple)) or not all(isinstance(p, (list, tuple)) for p in value):
+        raise InputError(f"{name} must be a point [x, y(, z)] (path: a list of them), got {value!r}")
+    points = []
+    for p in value:
+        if len(p) not in (2, 3) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in p):
+            raise InputError(f"{name} must hold points of 2 or 3 numbers, got {p!r}")
+        if not all(np.isfinite(p)):
+            raise InputError(f"{name} holds NaN or infinite coordinates")
+        points.append(tuple(float(x) for x in p))
+    if len({len(p) for p in points}) > 1:
+        raise InputError(f"{name} mixes 2D and 3D points")
+    return points
 
 
 def validate_settings(raw: Mapping[str, Any], where: str) -> dict[str, dict[str, Any]]:
@@ -363,18 +399,28 @@ def _check_ends(obstacles: Sequence[Obstacle], path: np.ndarray, where: str) -> 
     the tolerance. The run still goes on (issue 8: an infeasible problem writes the best curve found,
     marked infeasible, exit status 3), so the user gets the best curve and the reason up front."""
     for name, end in (("start", path[0]), ("end", path[-1])):
-        if end.shape[0] != 2:
-            continue
         for obstacle in obstacles:
+            if obstacle.dim != end.shape[0] and obstacle.dim == 3:
+                continue
             for piece in obstacle.pieces:
-                edge = np.roll(piece, -1, axis=0) - piece
-                rel = end[:2] - piece
-                if np.all(edge[:, 0] * rel[:, 1] - edge[:, 1] * rel[:, 0] > 0):
+                if _strictly_inside(end, piece):
                     label = obstacle.source.removeprefix(f"{where}: ") or obstacle.layer or "an obstacle"
-                    warnings.warn(f"{where}: the path's {name} ({end[0]:.6g}, {end[1]:.6g}) lies inside {label}: "
+                    point = ", ".join(f"{x:.6g}" for x in end)
+                    warnings.warn(f"{where}: the path's {name} ({point}) lies inside {label}: "
                                   f"no curve can keep the tolerance (the result will be infeasible); move the "
                                   f"path's {name} out of it", UserWarning, stacklevel=3)
                     return
+
+
+def _strictly_inside(point: np.ndarray, piece: np.ndarray) -> bool:
+    """Is the point strictly inside the convex piece (a ccw polygon, or a polytope's vertices)?"""
+    if piece.shape[1] == 2:
+        edge = np.roll(piece, -1, axis=0) - piece
+        rel = point[:2] - piece
+        return bool(np.all(edge[:, 0] * rel[:, 1] - edge[:, 1] * rel[:, 0] > 0))
+    from .geometry.obstacles import hull_triangles
+    _, planes = hull_triangles(piece)
+    return bool(np.all(planes[:, :3] @ point - planes[:, 3] < 0))
 
 
 def _unit(direction: tuple[float, ...] | None, dim: int, name: str) -> np.ndarray | None:
@@ -406,12 +452,12 @@ def file_hash(path: str | Path) -> str:
 
 def load_problem(path: str | Path, config: str | Path | None = None,
                  assignments: Sequence[str] = (), import_options: Mapping[str, Any] | None = None,
-                 **overrides: Mapping[str, Any]) -> Problem:
-    """Read a drawing and its settings: the sidecar (``config``, else ``path`` with ``.toml``
-    beside it, if present), then ``overrides`` by section (``cost={"K1": 100}``), then
-    ``assignments`` (``"cost.K1=100"``)."""
-    from .io.dxf import read_drawing
-
+                 **overrides: Mapping[str, Any]) -> "Problem | SurfaceProblem":
+    """Read a drawing (DXF) or a mesh (STL, OBJ, PLY, OFF: solid obstacles) and its settings: the
+    sidecar (``config``, else ``path`` with ``.toml`` beside it, if present), then ``overrides``
+    by section (``cost={"K1": 100}``), then ``assignments`` (``"cost.K1=100"``). With a
+    ``[surface]`` section the problem is a surface patch (a SurfaceProblem); else a curve whose
+    path comes from ``[curve] path`` / ``start`` + ``end``, or the drawing's PATH."""
     path = Path(path)
     sidecar = Path(config) if config is not None else path.with_suffix(".toml")
     layers = []
@@ -419,12 +465,40 @@ def load_problem(path: str | Path, config: str | Path | None = None,
         layers.append(read_settings(sidecar))
     layers.append(validate_settings(overrides, "overrides"))
     layers.append(parse_assignments(assignments))
-    limits = LimitsSettings(**merge_settings(*layers).get("limits", {}))  # known before the drawing is read
-    drawing = read_drawing(path, **(import_options or {}), limits=limits)
-    if drawing.path is None:
-        raise InputError(f"{path}: no path found (an open polyline or LINE on layer {drawing.path_layer})")
-    if not drawing.obstacles:
-        raise InputError(f"{path}: no obstacles found (closed contours on layers other than {drawing.path_layer})")
-    return make_problem(drawing.obstacles, drawing.path, merge_settings(*layers), source=str(path),
-                        source_hash=file_hash(path), config=str(sidecar) if layers[0:1] and sidecar.is_file() else None,
-                        units=drawing.units, where=str(path))
+    settings = merge_settings(*layers)
+    limits = LimitsSettings(**settings.get("limits", {}))  # known before the drawing is read
+    options = dict(import_options or {})
+    if path.suffix.lower() in MESH_SUFFIXES:
+        from .io.stl import read_solids
+        solids = read_solids(path, limits=limits, **{k: options[k] for k in ("threshold",) if k in options})
+        for note in solids.notes:
+            warnings.warn(note, UserWarning, stacklevel=2)
+        obstacles, drawn_path, path_layer = solids.obstacles, None, None
+        units = options.get("units") or solids.units  # a mesh has no units of its own: --units names them
+    else:
+        from .io.dxf import read_drawing
+        options.pop("threshold", None)
+        drawing = read_drawing(path, **options, limits=limits)
+        obstacles, drawn_path, units, path_layer = drawing.obstacles, drawing.path, drawing.units, drawing.path_layer
+    if not obstacles:
+        what = "solid bodies" if path_layer is None else f"closed contours on layers other than {path_layer}"
+        raise InputError(f"{path}: no obstacles found ({what})")
+    common = dict(source=str(path), source_hash=file_hash(path),
+                  config=str(sidecar) if layers[0:1] and sidecar.is_file() else None, units=units, where=str(path))
+    if "surface" in settings:
+        from .surface_problem import make_surface_problem
+        return make_surface_problem(obstacles, settings, **common)
+    curve = settings.get("curve", {})
+    if "path" in curve:
+        drawn_path = np.array(curve["path"], dtype=float)
+    elif "start" in curve or "end" in curve:
+        if "start" not in curve or "end" not in curve:
+            raise InputError(f"{path}: [curve] needs both start and end (or a path)")
+        drawn_path = np.array([curve["start"], curve["end"]], dtype=float)
+    if drawn_path is None:
+        raise InputError(f"{path}: no path found ("
+                         + ("give [curve] start and end, or path, in the sidecar TOML)" if path_layer is None else
+                            f"an open polyline or LINE on layer {path_layer}, or [curve] start/end in the sidecar)"))
+    if obstacles[0].dim == 3 and drawn_path.shape[1] != 3:
+        raise InputError(f"{path}: the path around solid obstacles needs 3D points [x, y, z]")
+    return make_problem(obstacles, drawn_path, settings, **common)

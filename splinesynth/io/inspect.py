@@ -37,6 +37,9 @@ def add_import_options(parser: argparse.ArgumentParser) -> None:
                             "contains the curve (default 1e-4 of the drawing size)")
     group.add_argument("--separate-layers", action="store_true",
                        help="find holes and union overlaps per layer, not over all obstacle layers")
+    mesh = parser.add_argument_group("mesh import (STL, OBJ, PLY, OFF)")
+    mesh.add_argument("--coacd-threshold", type=float, metavar="X",
+                      help="CoACD concavity threshold for nonconvex bodies (default 0.05; smaller: more pieces)")
 
 
 def import_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -51,6 +54,8 @@ def import_options(args: argparse.Namespace) -> dict[str, Any]:
             out[name] = getattr(args, name)
     if getattr(args, "separate_layers", False):
         out["separate_layers"] = True
+    if getattr(args, "coacd_threshold", None) is not None:
+        out["threshold"] = args.coacd_threshold
     return out
 
 

@@ -3,16 +3,15 @@ as numba kernels over packed arrays.
 
 The basis is stored compactly: sample i depends on control points first[i] .. first[i]+k-1 with
 weights values[m][i, :] for the m-th derivative (built once per problem by ``compact_basis``).
-``params`` = [K1, K2, K3, K4, K5, tolerance, depth (0/1), chord, curvature_max (0: minimize), N].
-Rows of the basis past the first N are guard samples: they count in C_o only (the clearance
-guarantee adds them where the continuous curve breaks the tolerance between samples);
-``scene`` = PackedObstacles.scene. With curvature_max > 0 the curvature term is a bound: only
-curvature above it is charged (PAPER section 7's generalization), K5 * sum max(0, kappa - max).
+``params`` is laid out in ``params.py``. Rows of the basis past the first N are guard samples:
+they count in C_o only (the clearance guarantee adds them where the continuous curve breaks the
+tolerance between samples); ``scene`` = PackedObstacles.scene, planar or solid (C_o:
+``obstacle_cost.py``). With curvature_max > 0 the curvature term is a bound: only curvature above
+it is charged (PAPER section 7's generalization), K5 * sum max(0, kappa - max).
 
-Inside an obstacle, ``inside = "constant"`` charges K1 per sample (the paper's implementation);
-``"depth"`` charges K2*t + K1*|d| -- the paper writes K1*|d|, which would make a sample just inside
-cheaper than one just outside (K2*t); adding the band's boundary value keeps the charge continuous
-and increasing with depth, which is what "inside costs more than close" means."""
+``curve_cost`` is the one cost the annealer and the polish call: when params name a control net
+(PARAM_NET_V > 0) the state is a surface and ``surface_cost`` answers instead, so one compiled
+Metropolis loop serves curves and surfaces."""
 
 from __future__ import annotations
 
@@ -22,11 +21,12 @@ import numpy as np
 from numba import njit
 
 from ..geometry.bspline import BSplineCurve
-from ..geometry.distance import convex_signed_distance
+from .obstacle_cost import obstacle_term
+from .params import (PARAM_CHORD, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_KAPPA_MAX, PARAM_NET_V,
+                     PARAM_SAMPLES, PARAM_TOL, TERM_CURVATURE, TERM_LENGTH, TERM_OBSTACLE,
+                     TERM_PARAMETRIC, TERM_TOTAL)
+from .surface_cost import surface_cost
 
-(PARAM_K1, PARAM_K2, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_TOL, PARAM_DEPTH, PARAM_CHORD, PARAM_KAPPA_MAX,
- PARAM_SAMPLES) = range(10)
-TERM_TOTAL, TERM_OBSTACLE, TERM_LENGTH, TERM_PARAMETRIC, TERM_CURVATURE = range(5)
 
 
 def compact_basis(curve: BSplineCurve, u: np.ndarray, max_deriv: int = 2) -> tuple[np.ndarray, np.ndarray]:
@@ -69,59 +69,6 @@ def evaluate_samples(P: np.ndarray, first: np.ndarray, weights: np.ndarray, out:
         out[i, 1] = ay
         if not planar:
             out[i, 2] = az
-
-
-@njit(cache=True)
-def _charge(d: float, K1: float, K2: float, tol: float, depth: bool) -> float:
-    """C_o of one sample for one obstacle at signed distance d."""
-    if d <= 0.0:
-        return K2 * tol - K1 * d if depth else K1
-    if d < tol:
-        return K2 * (tol - d)
-    return 0.0
-
-
-@njit(cache=True)
-def obstacle_term(S: np.ndarray, scene: tuple, params: np.ndarray) -> float:
-    """C_o over all samples and obstacles (an obstacle's distance is the minimum over its pieces).
-    Each sample looks up its grid cell and measures only that cell's pieces whose
-    tolerance-grown box holds it; every other piece is at least t away and costs nothing."""
-    vertices, normals, piece_start, piece_obstacle, boxes, grid, cell_start, cell_pieces = scene
-    K1 = params[PARAM_K1]
-    K2 = params[PARAM_K2]
-    tol = params[PARAM_TOL]
-    depth = params[PARAM_DEPTH] != 0.0
-    nx = int(grid[4])
-    ny = int(grid[5])
-    total = 0.0
-    for i in range(S.shape[0]):
-        px = S[i, 0]
-        py = S[i, 1]
-        fx = (px - grid[0]) * grid[2]
-        fy = (py - grid[1]) * grid[3]
-        if fx < 0.0 or fy < 0.0 or fx >= nx + 1.0 or fy >= ny + 1.0:
-            continue
-        cx = min(int(fx), nx - 1)
-        cy = min(int(fy), ny - 1)
-        cell = cy * nx + cx
-        current = -1
-        d_min = tol
-        for q in range(cell_start[cell], cell_start[cell + 1]):
-            j = cell_pieces[q]
-            if px < boxes[j, 0] or py < boxes[j, 1] or px > boxes[j, 2] or py > boxes[j, 3]:
-                continue
-            o = piece_obstacle[j]
-            if o != current:
-                if current >= 0:
-                    total += _charge(d_min, K1, K2, tol, depth)
-                current = o
-                d_min = tol
-            d = convex_signed_distance(px, py, vertices, normals, piece_start[j], piece_start[j + 1])
-            if d < d_min:
-                d_min = d
-        if current >= 0:
-            total += _charge(d_min, K1, K2, tol, depth)
-    return total
 
 
 @njit(cache=True)
@@ -182,7 +129,10 @@ def curve_cost(P: np.ndarray, first: np.ndarray, basis: np.ndarray, scene: tuple
                params: np.ndarray, S: np.ndarray, D1: np.ndarray, D2: np.ndarray,
                terms: np.ndarray) -> float:
     """Total cost of control points P (n+1, dim); fills terms (5,) in COST_TERMS order.
-    scene is PackedObstacles.scene; S, D1, D2 are (N, dim) scratch buffers."""
+    scene is PackedObstacles.scene; S, D1, D2 are (N, dim) scratch buffers. A surface's state
+    (params[PARAM_NET_V] > 0) goes to surface_cost (its first/basis: surface_cost.tensor_basis)."""
+    if params.size > PARAM_NET_V and params[PARAM_NET_V] > 0.0:
+        return surface_cost(P, first, basis, scene, params, S, terms)
     n = int(params[PARAM_SAMPLES])
     evaluate_samples(P, first, basis[0], S)
     terms[TERM_OBSTACLE] = obstacle_term(S, scene, params)

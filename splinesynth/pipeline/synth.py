@@ -16,7 +16,8 @@ from ..geometry.obstacles import pack_obstacles
 from ..problem import Problem
 from ..result import COST_TERMS, Result, Trace
 from .anneal import anneal
-from .cost import PARAM_TOL, compact_basis, curve_cost, scratch
+from .cost import compact_basis, curve_cost, scratch
+from .params import PARAM_TOL
 from .polish import polish
 from .knots import knot_groups
 from .rng import MODULUS, MULTIPLIER, make_state
@@ -108,18 +109,18 @@ def knot_moves(problem: Problem) -> tuple:
 
 
 def _anneal(problem: Problem, k: dict, seed: int) -> dict:
-    """One anneal from the initial curve; the kernel releases the GIL, so restarts run in threads."""
+    """One anneal from the initial state k["P0"] (control points) and k["K0"] (knots); the kernel
+    releases the GIL, so restarts run in threads."""
     a = problem.anneal
-    curve = problem.initial_curve
-    shape = curve.control_points.shape
+    P0, K0 = k["P0"], k["K0"]
     rows = a.outer_max
     arrays = (np.zeros(rows), np.zeros(rows), np.zeros(rows), np.zeros(rows, dtype=np.int64),
-              np.zeros((rows, 5)), np.zeros(rows), np.zeros((rows,) + shape), np.zeros((rows,) + shape),
-              np.zeros((rows, len(curve.knots))), np.zeros((rows, len(curve.knots))))
+              np.zeros((rows, 5)), np.zeros(rows), np.zeros((rows,) + P0.shape), np.zeros((rows,) + P0.shape),
+              np.zeros((rows, len(K0))), np.zeros((rows, len(K0))))
     schedule = SCHEDULE_HYBRID if a.schedule == "hybrid" else SCHEDULE_GEOMETRIC
     best_P, best_K, best_terms, evaluations, loops, stop, T0, melt_acc, melt_rounds = anneal(
-        np.ascontiguousarray(curve.control_points, dtype=float), k["free"], k["axes"], k["anchor"],
-        k["min_offset"], np.array(curve.knots, dtype=float), k["knot_moves"], k["first"], k["basis"],
+        P0, k["free"], k["axes"], k["anchor"],
+        k["min_offset"], K0, k["knot_moves"], k["first"], k["basis"],
         k["scene"], k["params"], make_state(seed), a.alpha, float(a.eps_max), a.eps_floor,
         a.outer_max, schedule, a.acceptance, a.stop_loops, a.stop_rtol, *arrays)
     rows_used = [arr[:loops] for arr in arrays]
@@ -134,6 +135,15 @@ def _polish(problem: Problem, k: dict, P: np.ndarray, step: float) -> tuple[np.n
     return P, terms, int(n)
 
 
+def curve_clearance(curve: BSplineCurve, packed) -> Clearance:
+    """Certified clearance of the continuous curve: planar scenes (geometry/clearance.py) or
+    solid ones (geometry/clearance3d.py)."""
+    if packed.dim == 3:
+        from ..geometry.clearance3d import certified_clearance_3d
+        return certified_clearance_3d(curve, packed)
+    return certified_clearance(curve, packed)
+
+
 def _guarantee(problem: Problem, k: dict, P: np.ndarray,
                deadline: float = float("inf")) -> tuple[np.ndarray, Clearance, list[float], int]:
     """Keep the tolerance along the whole curve, not only at the N samples: while the certified
@@ -142,7 +152,7 @@ def _guarantee(problem: Problem, k: dict, P: np.ndarray,
     the result then says infeasible. No new round starts after ``deadline`` (perf_counter)."""
     tol, packed = problem.cost.tolerance, k["packed"]
     curve = k["curve"]
-    clearance = certified_clearance(curve.with_control_points(P), packed)
+    clearance = curve_clearance(curve.with_control_points(P), packed)
     guards: list[float] = []
     evaluations = 0
     a, b = curve.domain
@@ -158,7 +168,7 @@ def _guarantee(problem: Problem, k: dict, P: np.ndarray,
         guarded["params"][PARAM_TOL] = tol * (1.0 + GUARD_MARGIN)  # aim past t, or it is only approached
         P, _, n = _polish(problem, guarded, P, 2.0 * max(tol - clearance.distance, 1e-3 * tol))
         evaluations += n
-        clearance = certified_clearance(curve.with_control_points(P), packed)
+        clearance = curve_clearance(curve.with_control_points(P), packed)
     return P, clearance, guards, evaluations
 
 
@@ -196,7 +206,9 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     a = problem.anneal
     seed = a.seed if seed is None else int(seed)
     k = kernel_inputs(problem)
-    k.update(moves(problem), knot_moves=knot_moves(problem))
+    k.update(moves(problem), knot_moves=knot_moves(problem),
+             P0=np.ascontiguousarray(problem.initial_curve.control_points, dtype=float),
+             K0=np.array(problem.initial_curve.knots, dtype=float))
     seeds = restart_seeds(seed, a.restarts)
     start = time.perf_counter()
     deadline = start + problem.limits.time  # [limits] time: checked between anneals and guard rounds

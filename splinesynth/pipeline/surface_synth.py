@@ -1,0 +1,115 @@
+"""One surface run: SurfaceProblem -> tensor basis and packed solids (once) -> the same numba
+anneal and polish as curves (``cost.curve_cost`` hands a surface state to ``surface_cost``) ->
+certified clearance -> SurfaceResult. Restarts, seeds, threads and the time limit as for curves."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from ..geometry.obstacles import pack_obstacles
+from ..result import SURFACE_COST_TERMS, SurfaceResult
+from ..surface_problem import SurfaceProblem, bilinear_net
+from .cost import curve_cost, scratch
+from .params import PARAM_NET_V, PARAM_ORDER_V, PARAM_SAMPLES_V
+from .surface_cost import grid_area_and_spread, tensor_basis
+from .synth import MIN_TANGENT_OFFSET, _anneals, _polish, restart_seeds
+
+
+def reference_area(problem: SurfaceProblem) -> float:
+    """Area of the bilinear patch of the corners, measured like the cost measures the surface
+    (the triangles of the samples_u x samples_v grid): the zero of the area term."""
+    grid = bilinear_net(problem.corners, problem.samples_u, problem.samples_v)
+    return float(grid_area_and_spread(np.ascontiguousarray(grid.reshape(-1, 3)),
+                                      problem.samples_u, problem.samples_v)[0])
+
+
+def surface_params(problem: SurfaceProblem) -> np.ndarray:
+    """The kernel's params vector for a surface (layout: pipeline/params.py)."""
+    c, s = problem.cost, problem.initial_surface
+    params = np.zeros(PARAM_ORDER_V + 1)
+    params[:PARAM_NET_V] = [c.K1, c.K2, c.K3, c.K4, c.K5, c.tolerance, 1.0 if c.inside == "depth" else 0.0,
+                            reference_area(problem), c.curvature_max if c.curvature == "bound" else 0.0,
+                            float(problem.samples_u * problem.samples_v)]
+    params[PARAM_NET_V] = s.n_control_v
+    params[PARAM_SAMPLES_V] = problem.samples_v
+    params[PARAM_ORDER_V] = s.order_v
+    return params
+
+
+def surface_kernel_inputs(problem: SurfaceProblem) -> dict:
+    """What the kernels read: the tensor basis at the sample grid, the packed solids, params."""
+    s = problem.initial_surface
+    u, v = s.sample_parameters(problem.samples_u, problem.samples_v)
+    first, basis = tensor_basis(s.knots_u, s.knots_v, s.order_u, s.order_v, s.n_control_u, s.n_control_v, u, v)
+    packed = pack_obstacles(problem.obstacles, problem.cost.tolerance)
+    no_knot_moves = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.asarray(u, dtype=float), 0.0, 0.0)
+    return dict(first=first, basis=basis, scene=packed.scene, params=surface_params(problem), packed=packed,
+                knot_moves=no_knot_moves, P0=np.ascontiguousarray(s.control_points.reshape(-1, 3)),
+                K0=np.zeros(1))
+
+
+def surface_moves(problem: SurfaceProblem) -> dict:
+    """Corners fixed; other boundary points fixed, or sliding on the line from their edge's first
+    corner toward its second (axis and anchor, one degree of freedom); interior points free."""
+    s = problem.initial_surface
+    nu, nv = s.n_control_u, s.n_control_v
+    index = np.arange(nu * nv).reshape(nu, nv)
+    free = np.zeros((nu, nv), dtype=np.bool_)
+    free[1:-1, 1:-1] = True
+    axes = np.zeros((nu * nv, 3))
+    anchor = np.full(nu * nv, -1, dtype=np.int64)
+    if problem.edges == "sliding":
+        net = s.control_points
+        for edge in (np.s_[0, :], np.s_[-1, :], np.s_[:, 0], np.s_[:, -1]):
+            ids, points = index[edge], net[edge]
+            direction = (points[-1] - points[0]) / np.linalg.norm(points[-1] - points[0])
+            free[edge][1:-1] = True
+            anchor[ids[1:-1]] = ids[0]
+            axes[ids[1:-1]] = direction
+        free[0, 0] = free[-1, 0] = free[0, -1] = free[-1, -1] = False
+    return dict(free=free.ravel(), axes=axes, anchor=anchor, min_offset=MIN_TANGENT_OFFSET * problem.chord)
+
+
+def surface_clearance(surface, packed):
+    """Certified clearance of the continuous surface (geometry/clearance3d.py)."""
+    from ..geometry.clearance3d import certified_surface_clearance
+    return certified_surface_clearance(surface.control_points, surface.knots_u, surface.knots_v,
+                                       surface.order_u, surface.order_v, packed)
+
+
+def run_surface(problem: SurfaceProblem, seed: int | None = None) -> SurfaceResult:
+    """Synthesize the patch of ``problem``: ``restarts`` anneals (threads), the best kept, the
+    polish; the certified clearance says whether it keeps the tolerance. Bit-identical for the
+    same problem and seed."""
+    a = problem.anneal
+    seed = a.seed if seed is None else int(seed)
+    k = surface_kernel_inputs(problem)
+    k.update(surface_moves(problem))
+    seeds = restart_seeds(seed, a.restarts)
+    start = time.perf_counter()
+    runs = _anneals(problem, k, seeds, start + problem.limits.time)
+    best = min(range(len(runs)), key=lambda i: (runs[i]["terms"][0], i))
+    trace = dataclasses.replace(runs[best]["trace"], knots=None, best_knots=None)
+    P = runs[best]["P"]
+    evaluations = sum(r["evaluations"] for r in runs)
+    if a.polish:
+        P, _, n = _polish(problem, k, P, float(trace.step[-1]) if len(trace) else float(a.eps_max))
+        evaluations += n
+    buffers = scratch(k["first"].size, 3)
+    curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], *buffers)
+    surface = problem.initial_surface.with_control_points(P)
+    clearance = surface_clearance(surface, k["packed"])
+    stopped = (f"time limit {problem.limits.time:g} s reached: {len(runs)} of {len(seeds)} anneals run"
+               if len(runs) < len(seeds) else "")
+    return SurfaceResult(surface=surface, cost=dict(zip(SURFACE_COST_TERMS, map(float, buffers[3]))),
+                         clearance=float(clearance.distance), clearance_point=(float(clearance.u), float(clearance.v)),
+                         clearance_obstacle=int(clearance.obstacle), evaluations=evaluations,
+                         seconds=time.perf_counter() - start, seed=seed, trace=trace, problem=problem,
+                         anneal_cost=float(runs[best]["terms"][0]),
+                         restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs), stopped=stopped)
+
+
+

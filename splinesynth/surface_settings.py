@@ -1,0 +1,83 @@
+"""``[surface]`` in the settings: a B-spline patch to synthesize instead of a curve.
+
+The patch's corners (u, v) = (0, 0), (1, 0), (1, 1), (0, 1) are fixed; the other boundary
+control points are ``"sliding"`` along the straight lines that join the corners (one degree of
+freedom each: the paper's setup for its Fig. 15) or ``"fixed"``; interior control points move
+freely in 3D. The initial net is the bilinear patch of the corners, or ``control_net`` (nu rows
+of nv points, u-major; its boundary rows and columns then are the boundary curves)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+
+EDGE_MODES = ("sliding", "fixed")
+
+
+@dataclass(frozen=True)
+class SurfaceSettings:
+    """orders and control-point counts along u and v (counts default to the orders: a Bezier
+    patch), knots (``"clamped"``, ``"bezier"`` or values), corners or control_net, edges, and
+    the sample grid samples_u x samples_v the cost is measured on."""
+
+    order_u: int = 4
+    order_v: int = 4
+    control_points_u: int | None = None
+    control_points_v: int | None = None
+    knots_u: str | tuple[float, ...] = "clamped"
+    knots_v: str | tuple[float, ...] = "clamped"
+    corners: tuple[tuple[float, ...], ...] | None = None
+    control_net: tuple[tuple[tuple[float, ...], ...], ...] | None = None
+    edges: str = "sliding"
+    samples_u: int = 13
+    samples_v: int = 13
+
+
+def _points(value: Any, name: str) -> np.ndarray:
+    """A list of 3D points as an (m, 3) array, or InputError."""
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a list of [x, y, z] points, got {value!r}") from None
+    if array.ndim != 2 or array.shape[1] != 3 or isinstance(value, str):
+        raise InputError(f"{name} must be a list of [x, y, z] points, got {value!r}")
+    if not np.all(np.isfinite(array)):
+        raise InputError(f"{name} holds NaN or infinite coordinates")
+    return array
+
+
+def check_surface_value(key: str, value: Any, name: str) -> Any:
+    """Type and range checks of one ``[surface]`` setting; returns it normalized."""
+    if key in ("order_u", "order_v", "control_points_u", "control_points_v", "samples_u", "samples_v"):
+        low = 3 if key.startswith("samples") else 2
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise InputError(f"{name} must be an integer >= {low}, got {value!r}")
+        return int(value)
+    if key in ("knots_u", "knots_v"):
+        if isinstance(value, str):
+            return value
+        if not isinstance(value, (list, tuple)) or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
+            raise InputError(f"{name} must be 'clamped', 'bezier' or a list of numbers, got {value!r}")
+        return tuple(float(x) for x in value)
+    if key == "corners":
+        corners = _points(value, name)
+        if len(corners) != 4:
+            raise InputError(f"{name} must list 4 corners (u,v = 0,0 1,0 1,1 0,1), got {len(corners)}")
+        return tuple(tuple(map(float, c)) for c in corners)
+    if key == "control_net":
+        if not isinstance(value, (list, tuple)) or len(value) < 2:
+            raise InputError(f"{name} must be a list of at least 2 rows of [x, y, z] points")
+        rows = [_points(row, f"{name} row {i + 1}") for i, row in enumerate(value)]
+        if len({len(r) for r in rows}) != 1 or len(rows[0]) < 2:
+            raise InputError(f"{name}: every row needs the same number (>= 2) of points")
+        return tuple(tuple(tuple(map(float, p)) for p in row) for row in rows)
+    if key == "edges":
+        if value not in EDGE_MODES:
+            raise InputError(f"{name} must be one of {', '.join(EDGE_MODES)}, got {value!r}")
+        return value
+    raise AssertionError(f"unchecked setting surface.{key}")  # pragma: no cover
