@@ -29,6 +29,8 @@ WRITERS: dict[str, str] = {
     ".step": "splinesynth.io.step:write_step",
     ".stp": "splinesynth.io.step:write_step",
     ".png": "splinesynth.io.preview:write_preview",
+    ".stl": "splinesynth.io.tessellation:write_stl",
+    ".obj": "splinesynth.io.tessellation:write_obj",
 }
 
 
