@@ -2,6 +2,14 @@
 obstacles with their convex pieces, the tolerance band, the initial and final control polygons,
 the curve, and the point of minimum clearance with the gap it measures.
 
+Spatial results (a 3D curve, or a surface) are drawn in one 3D view (mpl_toolkits.mplot3d) from
+a fixed camera on the diagonal (elevation ELEVATION, azimuth AZIMUTH: looking from +x, -y, +z
+down at the scene, so a route along x and over its obstacles shows its height and its sideways
+swing), axes scaled equally: solid obstacles as shaded translucent meshes, the initial and final
+control polygon (or control net) and the curve (or the surface as a shaded mesh), and the point
+of minimum clearance joined to the nearest point of its obstacle. The image size is the planar
+one (SIZE at DPI).
+
 The band is the set of points within distance t of an obstacle: the Minkowski sum of the
 obstacle with a disk of radius t, which is the union over its convex pieces of each piece's
 rounded offset. All those rings run counter-clockwise and are drawn as one path, so matplotlib's
@@ -20,7 +28,7 @@ from ..errors import ExportError
 
 if TYPE_CHECKING:
     from ..geometry.obstacles import Obstacle
-    from ..result import Result
+    from ..result import Result, SurfaceResult
 
 COLORS = {"obstacle": "#8c8c8c", "piece": "#f2f2f2", "band": "#f4a259", "initial": "#9a9a9a",
           "control": "#2a9d8f", "curve": "#1d3f8f", "clearance": "#d62828"}
@@ -133,15 +141,21 @@ def _legend(ax) -> None:
               loc="best", fontsize=8, framealpha=0.85)
 
 
-def render(result: "Result"):
-    """The preview as a matplotlib Figure on an Agg canvas (no pyplot, no global state)."""
+def render(result: "Result | SurfaceResult"):
+    """The preview as a matplotlib Figure on an Agg canvas (no pyplot, no global state): planar
+    results in a 2D plot, 3D curves and surfaces in a 3D view (see the module notes)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    if result.curve.dim != 2:
-        raise ExportError(f"the PNG preview draws planar results; this curve has {result.curve.dim} coordinates")
+    spatial = hasattr(result, "surface") or result.curve.dim == 3
+    if not hasattr(result, "surface") and result.curve.dim != result.problem.dim:
+        raise ExportError(f"the curve has {result.curve.dim} coordinates but the problem is "
+                          f"{'planar' if result.problem.dim == 2 else 'spatial'}: nothing consistent to draw")
     figure = Figure(figsize=SIZE, layout="constrained")
     FigureCanvasAgg(figure)
+    if spatial:
+        _render_3d(figure, result)
+        return figure
     ax = figure.add_subplot()
     _draw_obstacles(ax, result)
     _draw_curves(ax, result)
@@ -156,6 +170,126 @@ def render(result: "Result"):
     _legend(ax)
     ax.set_title(title(result), fontsize=10)
     return figure
+
+
+ELEVATION, AZIMUTH = 28.0, -52.0  # degrees: the fixed 3D camera
+COLORS_3D = {"obstacle": "#8c8c8c", "surface": "#4f7cc4", "initial": COLORS["initial"],
+             "control": COLORS["control"], "curve": COLORS["curve"], "clearance": COLORS["clearance"]}
+OBSTACLE_ALPHA = 0.35
+SURFACE_ALPHA = 0.6
+SURFACE_GRID = 41  # samples per direction of the drawn surface (the files use io/tessellation's grid)
+
+
+def _draw_solids(ax, obstacles: Sequence["Obstacle"]) -> list[np.ndarray]:
+    """Solid obstacles as shaded translucent meshes (planar ones as polygons on z = 0); returns
+    their points for the axis limits."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    polygons, points = [], []
+    for obstacle in obstacles:
+        if obstacle.dim == 3 and obstacle.faces is not None:
+            polygons.extend(obstacle.outline[obstacle.faces])
+            points.append(obstacle.outline)
+        else:
+            for ring in (obstacle.outline, *obstacle.holes):
+                lifted = np.column_stack([ring[:, :2], np.zeros(len(ring))])
+                polygons.append(lifted)
+                points.append(lifted)
+    if polygons:
+        ax.add_collection3d(Poly3DCollection(polygons, facecolors=COLORS_3D["obstacle"], alpha=OBSTACLE_ALPHA,
+                                             edgecolors=OUTLINE_COLOR, linewidths=0.15, shade=True))
+    return points
+
+
+def _nearest_on_mesh(point: np.ndarray, obstacle: "Obstacle") -> np.ndarray:
+    """The point of a solid obstacle's surface (or a planar one's outline on z = 0) nearest to ``point``."""
+    if obstacle.dim == 2:
+        return np.r_[nearest_on_rings(point[:2], [obstacle.outline, *obstacle.holes]), 0.0]
+    from trimesh.triangles import closest_point
+
+    triangles = obstacle.outline[obstacle.faces]
+    feet = closest_point(triangles, np.repeat(point[None], len(triangles), axis=0))
+    return feet[int(np.argmin(np.linalg.norm(feet - point, axis=1)))]
+
+
+def _draw_route(ax, result: "Result") -> tuple[list[np.ndarray], np.ndarray | None]:
+    """Initial and final control polygon and the curve; returns the points drawn and the point
+    of minimum clearance."""
+    initial, final = result.problem.initial_curve.control_points, result.curve.control_points
+    ax.plot(*initial.T, "--o", color=COLORS_3D["initial"], markerfacecolor="none", markersize=4, linewidth=0.9,
+            label="initial control polygon")
+    ax.plot(*final.T, "-s", color=COLORS_3D["control"], markersize=4, linewidth=0.9, label="final control polygon")
+    points = result.curve.evaluate(result.curve.sample_parameters(CURVE_SAMPLES))
+    ax.plot(*points.T, color=COLORS_3D["curve"], linewidth=2.2,
+            label=f"B-spline (order {result.curve.order}, {result.curve.n_control} control points)")
+    u = result.clearance_parameter
+    return [initial, final, points], (result.curve.evaluate(u) if math.isfinite(u) else None)
+
+
+def _draw_surface(ax, result: "SurfaceResult") -> tuple[list[np.ndarray], np.ndarray | None]:
+    """The surface as a shaded mesh, the initial and final control nets; returns the points drawn
+    and the point of minimum clearance."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from .tessellation import control_net_lines, surface_mesh
+
+    surface = result.surface
+    vertices, triangles = surface_mesh(surface, (SURFACE_GRID, SURFACE_GRID))
+    ax.add_collection3d(Poly3DCollection(vertices[triangles], facecolors=COLORS_3D["surface"], alpha=SURFACE_ALPHA,
+                                         edgecolors=COLORS_3D["surface"], linewidths=0.0, shade=True))
+    for lines, style, key, label in ((control_net_lines(result.initial_surface.control_points), "--",
+                                      "initial", "initial control net"),
+                                     (control_net_lines(surface.control_points), "-", "control",
+                                      "final control net")):
+        for i, line in enumerate(lines):
+            ax.plot(*line.T, style, color=COLORS_3D[key], linewidth=0.8, marker="o", markersize=2.5,
+                    label=label if i == 0 else None)
+    u, v = result.clearance_point
+    where = surface.evaluate(u, v) if math.isfinite(u) and math.isfinite(v) else None
+    return [vertices, surface.control_points.reshape(-1, 3), result.initial_surface.control_points.reshape(-1, 3)], where
+
+
+def _equal_axes(ax, points: list[np.ndarray]) -> None:
+    """Limits around every point drawn, with equal scale on the three axes."""
+    cloud = np.concatenate([np.asarray(p, dtype=float).reshape(-1, 3) for p in points])
+    lo, hi = cloud.min(axis=0), cloud.max(axis=0)
+    pad = 0.04 * max(float((hi - lo).max()), 1e-9)
+    lo, hi = lo - pad, hi + pad
+    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]))
+    ax.set_box_aspect(hi - lo)
+
+
+def _render_3d(figure, result: "Result | SurfaceResult") -> None:
+    """Draw a spatial result (3D curve or surface) into ``figure``: one 3D axes."""
+    from matplotlib.patches import Patch
+
+    ax = figure.add_subplot(projection="3d")
+    ax.computed_zorder = False  # drawn in order: obstacles, surface, then every line and marker on top
+    problem = result.problem
+    points = _draw_solids(ax, problem.obstacles)
+    drawn, where = _draw_surface(ax, result) if hasattr(result, "surface") else _draw_route(ax, result)
+    points.extend(drawn)
+    if where is not None and result.clearance_obstacle >= 0:
+        foot = _nearest_on_mesh(np.asarray(where, dtype=float), problem.obstacles[result.clearance_obstacle])
+        ax.plot(*np.stack([where, foot]).T, color=COLORS_3D["clearance"], linewidth=1.2)
+        units = "" if problem.units == "unitless" else f" {problem.units}"
+        ax.plot(*np.asarray(where)[:, None], "o", color=COLORS_3D["clearance"], markersize=6,
+                label=f"minimum clearance {result.clearance:.4g}{units}")
+    _equal_axes(ax, points)
+    ax.view_init(elev=ELEVATION, azim=AZIMUTH)
+    units = problem.units
+    for name in "xyz":
+        getattr(ax, f"set_{name}label")(name if units == "unitless" else f"{name} [{units}]")
+    handles, labels = ax.get_legend_handles_labels()
+    if problem.obstacles:
+        handles.insert(0, Patch(facecolor=COLORS_3D["obstacle"], alpha=0.6, edgecolor=OUTLINE_COLOR))
+        labels.insert(0, "obstacles")
+    if hasattr(result, "surface"):
+        s = result.surface
+        handles.insert(1, Patch(facecolor=COLORS_3D["surface"]))
+        labels.insert(1, f"B-spline surface (order {s.order_u}x{s.order_v}, {s.n_control_u}x{s.n_control_v} net)")
+    ax.legend(handles, labels, loc="upper left", fontsize=8, framealpha=0.85)
+    ax.set_title(title(result), fontsize=10)
 
 
 def title(result: "Result") -> str:
