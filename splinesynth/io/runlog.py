@@ -4,17 +4,27 @@ This is the only module that imports rerun, and only inside :func:`write_rrd` (`
 costs 0.3-0.9 s). Everything per outer loop is sent in columns (one ``send_columns`` per entity),
 never a ``log`` call per step. Entities:
 
-- static: ``world/obstacles/{outlines,pieces,band}`` (a strip per ring, labelled with its obstacle),
+- static: ``world/obstacles/{outlines,pieces,band}`` (planar obstacles: a strip per ring,
+  labelled with its obstacle), ``world/obstacles/solids`` (solid obstacles: one Mesh3D),
   ``world/initial/{control_polygon,control_points,curve}``
 - timelines ``step`` (outer loop) and ``evaluations``: ``world/current/{curve,control_polygon,
   control_points}``, ``world/best/curve``, ``world/result/{curve,control_polygon}`` (last step),
   ``cost/<term>`` for every COST_TERMS entry and ``cost/best_total``,
   ``schedule/{temperature,step_size,acceptance}``, and the text log ``log``
 - recording properties ``run``, ``weights``, ``anneal``, ``outcome``
+
+A surface result (SurfaceResult) has ``world/initial/{surface,control_net}`` (static),
+``world/current/{surface,control_net,control_points}`` and ``world/best/control_net`` per outer
+loop, ``world/result/{surface,control_net}`` on the last step, and ``cost/<term>`` for the
+SURFACE_COST_TERMS. The per-step surface is a Mesh3D on a SURFACE_GRID x SURFACE_GRID grid whose
+triangles are logged once (static) and whose vertex positions and normals go in columns; the
+result surface uses the tessellation files' grid (io/tessellation.py). The 3D view is the
+default blueprint's for 3D curves and surfaces.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from pathlib import Path
@@ -22,12 +32,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..result import COST_TERMS
+from ..result import COST_TERMS, SURFACE_COST_TERMS
 from .atomic import atomic_path
 from .viewer import view
 
 if TYPE_CHECKING:
-    from ..result import Result
+    from ..result import Result, SurfaceResult
 
 __all__ = ["APP_ID", "CURVE_SAMPLES", "recording_id_for", "view", "write_rrd"]
 
@@ -48,10 +58,11 @@ def recording_id_for(result: "Result") -> str:
     problem = result.problem
     digest = hashlib.sha256()
     digest.update(json.dumps({"source": problem.source, "source_hash": problem.source_hash,
-                              "seed": int(result.seed), "settings": problem.settings()},
+                              "seed": int(result.seed), "settings": _settings(problem)},
                              sort_keys=True, default=str).encode())
     if problem.source_hash is None:
-        digest.update(np.ascontiguousarray(problem.initial_curve.control_points).tobytes())
+        initial = problem.initial_surface if hasattr(result, "surface") else problem.initial_curve
+        digest.update(np.ascontiguousarray(initial.control_points).tobytes())
         for obstacle in problem.obstacles:
             digest.update(np.ascontiguousarray(obstacle.outline).tobytes())
     h = digest.hexdigest()
@@ -67,7 +78,8 @@ def write_rrd(result: "Result", path: str | Path, *, recording_id: str | None = 
     import rerun as rr
 
     path = Path(path)
-    columns = _columns(result)
+    surface = hasattr(result, "surface")
+    columns = None if surface else _columns(result)
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id or recording_id_for(result),
                              send_properties=True)
     with atomic_path(path) as tmp:
@@ -75,10 +87,21 @@ def write_rrd(result: "Result", path: str | Path, *, recording_id: str | None = 
         with rec:
             rec.send_recording_name(_design_name(result))
             _send_properties(rec, result)
-            _send_static(rec, result, columns["initial"])
-            _send_trace(rec, result, columns)
+            if surface:
+                _send_surface(rec, result)
+            else:
+                _send_static(rec, result, columns["initial"])
+                _send_trace(rec, result, columns)
         rec.disconnect()
     return path
+
+
+def _settings(problem) -> dict:
+    """The problem's resolved settings (``settings()``, else its cost and anneal dataclasses)."""
+    if hasattr(problem, "settings"):
+        return problem.settings()
+    return {name: dataclasses.asdict(value) for name in ("cost", "anneal")
+            if dataclasses.is_dataclass(value := getattr(problem, name, None))}
 
 
 def _design_name(result: "Result") -> str:
@@ -135,7 +158,10 @@ def _send_static(rec, result: "Result", initial_curve: np.ndarray) -> None:
         rec.log("world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
     tolerance = float(result.problem.cost.tolerance)
     groups: dict[str, tuple[list, list]] = {"outlines": ([], []), "pieces": ([], []), "band": ([], [])}
+    _send_solids(rec, result.problem.obstacles)
     for i, obstacle in enumerate(result.problem.obstacles):
+        if obstacle.dim == 3:
+            continue
         label = f"{i}: {obstacle.source}" if obstacle.source else str(i)
         rings = {"outlines": [_closed(r) for r in (obstacle.outline, *obstacle.holes)],
                  "pieces": [_closed(p) for p in obstacle.pieces if np.ndim(p) == 2 and len(p) >= 3],
@@ -158,6 +184,38 @@ def _send_static(rec, result: "Result", initial_curve: np.ndarray) -> None:
                                          radii=rr.Radius.ui_points(1.0)), static=True)
 
 
+def _send_solids(rec, obstacles) -> None:
+    """Solid obstacles as one static Mesh3D ``world/obstacles/solids`` (every mesh, its vertices
+    and triangles in obstacle order), with per-vertex normals for shading."""
+    import rerun as rr
+
+    from .tessellation import vertex_normals
+
+    solids = [o for o in obstacles if o.dim == 3 and o.faces is not None]
+    if not solids:
+        return
+    offsets = np.cumsum([0] + [len(o.outline) for o in solids])
+    vertices = np.concatenate([o.outline for o in solids])
+    triangles = np.concatenate([o.faces + k for o, k in zip(solids, offsets)])
+    rec.log("world/obstacles/solids", rr.Mesh3D(vertex_positions=vertices, triangle_indices=triangles,
+                                                vertex_normals=vertex_normals(vertices, triangles),
+                                                albedo_factor=(*COLORS["obstacle"], 140)), static=True)
+
+
+def _send_series(rec, result: "Result | SurfaceResult", indexes) -> None:
+    """Cost terms (COST_TERMS or SURFACE_COST_TERMS), best total and schedule, one column each."""
+    trace = result.trace
+    for j, name in enumerate(_terms(result)):
+        _send_scalars(rec, f"cost/{name}", name, trace.cost[:, j], indexes())
+    _send_scalars(rec, "cost/best_total", "best total", trace.best_cost, indexes())
+    for name, attribute in SCHEDULE.items():
+        _send_scalars(rec, f"schedule/{name}", name.replace("_", " "), getattr(trace, attribute), indexes())
+
+
+def _terms(result: "Result | SurfaceResult") -> tuple[str, ...]:
+    return SURFACE_COST_TERMS if hasattr(result, "surface") else COST_TERMS
+
+
 def _send_trace(rec, result: "Result", columns: dict[str, np.ndarray]) -> None:
     """Everything on the ``step`` and ``evaluations`` timelines, one send_columns per entity."""
     import rerun as rr
@@ -173,12 +231,7 @@ def _send_trace(rec, result: "Result", columns: dict[str, np.ndarray]) -> None:
     def indexes(rows: np.ndarray = steps) -> list:
         return [rr.TimeColumn("step", sequence=rows), rr.TimeColumn("evaluations", sequence=evaluations[rows])]
 
-    for j, name in enumerate(COST_TERMS):
-        _send_scalars(rec, f"cost/{name}", name, trace.cost[:, j], indexes())
-    _send_scalars(rec, "cost/best_total", "best total", trace.best_cost, indexes())
-    for name, attribute in SCHEDULE.items():
-        _send_scalars(rec, f"schedule/{name}", name.replace("_", " "), getattr(trace, attribute), indexes())
-
+    _send_series(rec, result, indexes)
     lines, points = _archetypes(result.curve.dim)
     ones = np.ones(count, dtype=np.int64)
     n_control = columns["control"].shape[1]
@@ -204,6 +257,74 @@ def _send_trace(rec, result: "Result", columns: dict[str, np.ndarray]) -> None:
     _send_text(rec, result, steps, evaluations)
 
 
+SURFACE_GRID = 33  # samples per direction of the per-step surface meshes (the result: io/tessellation's grid)
+
+
+def _surface_mesh(rr, surface, size: tuple[int, int] | None, color: tuple[int, ...]):
+    """One surface as a Mesh3D with vertex normals (the tessellation grid unless ``size``)."""
+    from .tessellation import grid_size, meshes_along
+
+    vertices, normals, triangles = meshes_along(surface, surface.control_points[None], size or grid_size(surface))
+    return rr.Mesh3D(vertex_positions=vertices[0], vertex_normals=normals[0], triangle_indices=triangles,
+                     albedo_factor=color)
+
+
+def _send_surface(rec, result: "SurfaceResult") -> None:
+    """A surface run: solid obstacles and the initial surface and net (static); per outer loop
+    the current surface (Mesh3D: triangles static, vertex positions and normals in columns), the
+    current and best control nets (a strip per row and per column) and control points; the
+    result surface and net on the last step; cost terms, schedule and the text log."""
+    import rerun as rr
+
+    from .tessellation import control_net_lines, meshes_along
+
+    trace, surface = result.trace, result.surface
+    nu, nv = surface.n_control_u, surface.n_control_v
+    _send_solids(rec, result.problem.obstacles)
+    initial = result.initial_surface
+    rec.log("world/initial/surface", _surface_mesh(rr, initial, (SURFACE_GRID, SURFACE_GRID),
+                                                   (*COLORS["initial"], 110)), static=True)
+    rec.log("world/initial/control_net", rr.LineStrips3D(control_net_lines(initial.control_points),
+                                                         colors=COLORS["initial"], radii=rr.Radius.ui_points(1.0)),
+            static=True)
+    count = len(trace)
+    steps = np.arange(count, dtype=np.int64)
+    evaluations = np.asarray(trace.evaluations, dtype=np.int64)
+    if count == 0:
+        _send_text(rec, result, np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64))
+        return
+
+    def indexes(rows: np.ndarray = steps) -> list:
+        return [rr.TimeColumn("step", sequence=rows), rr.TimeColumn("evaluations", sequence=evaluations[rows])]
+
+    _send_series(rec, result, indexes)
+    vertices, normals, triangles = meshes_along(surface, trace.control_points, (SURFACE_GRID, SURFACE_GRID))
+    rec.log("world/current/surface", rr.Mesh3D.from_fields(triangle_indices=triangles,
+                                                           albedo_factor=(*COLORS["current"], 255)), static=True)
+    rec.send_columns("world/current/surface", indexes=indexes(),
+                     columns=rr.Mesh3D.columns(vertex_positions=vertices.reshape(-1, 3),
+                                               vertex_normals=normals.reshape(-1, 3))
+                     .partition(np.full(count, vertices.shape[1])))
+    for name, points in (("current", trace.control_points), ("best", trace.best_control_points)):
+        nets = np.asarray(points, dtype=np.float32).reshape(count, nu, nv, 3)
+        rec.log(f"world/{name}/control_net", rr.LineStrips3D.from_fields(
+            colors=COLORS[name], radii=rr.Radius.ui_points(1.0)), static=True)
+        rec.send_columns(f"world/{name}/control_net", indexes=indexes(),
+                         columns=rr.LineStrips3D.columns(strips=[s for net in nets for s in control_net_lines(net)])
+                         .partition(np.full(count, nu + nv)))
+    rec.log("world/current/control_points", rr.Points3D.from_fields(colors=COLORS["current"],
+                                                                   radii=rr.Radius.ui_points(3.0)), static=True)
+    rec.send_columns("world/current/control_points", indexes=indexes(),
+                     columns=rr.Points3D.columns(positions=np.asarray(trace.control_points, dtype=np.float32)
+                                                 .reshape(-1, 3)).partition(np.full(count, nu * nv)))
+    rec.set_time("step", sequence=int(steps[-1]))
+    rec.set_time("evaluations", sequence=int(evaluations[-1]))
+    rec.log("world/result/surface", _surface_mesh(rr, surface, None, (*COLORS["result"], 255)))
+    rec.log("world/result/control_net", rr.LineStrips3D(control_net_lines(surface.control_points),
+                                                        colors=COLORS["result"], radii=rr.Radius.ui_points(0.75)))
+    _send_text(rec, result, steps, evaluations)
+
+
 def _send_scalars(rec, entity: str, label: str, values: np.ndarray, indexes: list) -> None:
     import rerun as rr
     rec.log(entity, rr.SeriesLines(names=label), static=True)
@@ -225,7 +346,7 @@ def phase_messages(result: "Result") -> list[tuple[int, str, str]]:
         for i in range(1, len(leader) + 1):
             if i == len(leader) or leader[i] != leader[start]:
                 if i - start >= 3 and leader[start] != shown:
-                    name = COST_TERMS[1 + leader[start]]
+                    name = _terms(result)[1 + leader[start]]
                     total = float(trace.cost[start, 0])
                     share = terms[start, leader[start]] / total if total > 0 else 1.0
                     out.append((start, "INFO", f"phase: {name} leads the cost ({share:.0%} of the total) "
@@ -255,25 +376,33 @@ def _send_properties(rec, result: "Result") -> None:
     import rerun as rr
     from .. import __version__
 
-    problem, curve, trace = result.problem, result.curve, result.trace
+    problem, trace = result.problem, result.trace
     run: dict[str, Any] = {
-        "source": problem.source, "source_hash": problem.source_hash, "config": problem.config,
-        "units": problem.units, "seed": int(result.seed), "splinesynth_version": __version__,
-        "rerun_version": rr.__version__, "dim": curve.dim, "order": curve.order,
-        "control_points": curve.n_control, "knots": curve.knots.tolist(),
+        "source": problem.source, "source_hash": getattr(problem, "source_hash", None),
+        "config": problem.config, "units": problem.units, "seed": int(result.seed),
+        "splinesynth_version": __version__, "rerun_version": rr.__version__,
     }
+    if hasattr(result, "surface"):
+        s = result.surface
+        run.update(dim=3, order=[s.order_u, s.order_v], control_points=[s.n_control_u, s.n_control_v],
+                   knots_u=s.knots_u.tolist(), knots_v=s.knots_v.tolist())
+    else:
+        curve = result.curve
+        run.update(dim=curve.dim, order=curve.order, control_points=curve.n_control, knots=curve.knots.tolist())
     cost = problem.cost
-    weights = {"K1": cost.K1, "K2": cost.K2, "K3": cost.K3, "K4": cost.K4, "K5": cost.K5,
-               "tolerance": float(cost.tolerance), "samples": cost.samples, "inside": cost.inside}
-    anneal = {k: (float(v) if isinstance(v, float) else v) for k, v in vars(problem.anneal).items()}
-    outcome = {"cost_" + k: float(result.cost[k]) for k in COST_TERMS}
+    weights = {k: v for k, v in vars(cost).items() if k.startswith("K") or k in ("samples", "inside")}
+    weights["tolerance"] = float(cost.tolerance)
+    schedule = getattr(problem, "anneal", None)
+    anneal = {k: (float(v) if isinstance(v, float) else v) for k, v in vars(schedule).items()} if schedule else {}
+    outcome = {"cost_" + k: float(result.cost[k]) for k in _terms(result)}
     outcome.update(clearance=float(result.clearance), feasible=result.feasible,
                    evaluations=int(result.evaluations), seconds=float(result.seconds),
                    outer_loops=len(trace), stop_reason=trace.stop_reason,
                    melt_temperature=float(trace.melt_temperature),
                    melt_acceptance=float(trace.melt_acceptance), melt_rounds=int(trace.melt_rounds))
     for name, values in (("run", run), ("weights", weights), ("anneal", anneal), ("outcome", outcome)):
-        rec.send_property(name, rr.AnyValues(**{k: v for k, v in values.items() if v is not None}))
+        if values:
+            rec.send_property(name, rr.AnyValues(**{k: v for k, v in values.items() if v is not None}))
 
 
 def _axis(*series: np.ndarray):
@@ -294,12 +423,16 @@ def _blueprint(result: "Result"):
     import rerun.blueprint as rrb
 
     trace = result.trace
-    world = (rrb.Spatial3DView(origin="/world", name="curve") if result.curve.dim == 3 else
-             rrb.Spatial2DView(origin="/", contents="/world/**", name="curve"))  # "/" so the y-flip of /world applies
+    if hasattr(result, "surface"):
+        world = rrb.Spatial3DView(origin="/world", name="surface")
+    elif result.curve.dim == 3:
+        world = rrb.Spatial3DView(origin="/world", name="curve")
+    else:  # origin "/" so the y-flip of /world applies
+        world = rrb.Spatial2DView(origin="/", contents="/world/**", name="curve")
     series = rrb.Vertical(
         rrb.TimeSeriesView(origin="/cost", contents=["/cost/total", "/cost/best_total"], name="total cost",
                            axis_y=_axis(trace.cost[:, 0], trace.best_cost)),
-        rrb.TimeSeriesView(origin="/cost", contents=[f"/cost/{t}" for t in COST_TERMS[1:]], name="cost terms",
+        rrb.TimeSeriesView(origin="/cost", contents=[f"/cost/{t}" for t in _terms(result)[1:]], name="cost terms",
                            axis_y=_axis(trace.cost[:, 1:])),
         *(rrb.TimeSeriesView(origin=f"/schedule/{name}", name=title, axis_y=_axis(getattr(trace, SCHEDULE[name])))
           for name, title in (("temperature", "temperature"), ("step_size", "step size"),
