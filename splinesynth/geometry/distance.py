@@ -66,13 +66,13 @@ def signed_distances(points: np.ndarray, vertices: np.ndarray, edges: np.ndarray
 # --------------------------------------------------------------------------- solids (3D)
 
 @njit(cache=True)
-def _triangle_distance2(px: float, py: float, pz: float, corners: np.ndarray, t: int,
-                        offset: float) -> float:
-    """Squared distance from p to triangle t (corners rows 3t..3t+2) whose plane lies ``offset``
-    below p, by the Voronoi regions of its vertices, edges and face (Ericson, Real-Time Collision
-    Detection 5.1.5). The regions are told apart by signs of dot products only; the face region
-    returns offset**2 (the stored plane is exact there), so no barycentric division is needed and
-    a zero-area triangle cannot divide by zero."""
+def triangle_offset(px: float, py: float, pz: float, corners: np.ndarray, planes: np.ndarray,
+                    t: int, gap: float) -> tuple[float, float, float]:
+    """p minus its nearest point on triangle t (corners rows 3t..3t+2), p lying ``gap`` above
+    the triangle's plane, by the Voronoi regions of its vertices, edges and face (Ericson,
+    Real-Time Collision Detection 5.1.5). The regions are told apart by signs of dot products
+    only; the face region returns gap times the stored unit normal, so no barycentric division is
+    needed and a zero-area triangle cannot divide by zero."""
     r = 3 * t
     ax, ay, az = corners[r, 0], corners[r, 1], corners[r, 2]
     abx, aby, abz = corners[r + 1, 0] - ax, corners[r + 1, 1] - ay, corners[r + 1, 2] - az
@@ -81,37 +81,33 @@ def _triangle_distance2(px: float, py: float, pz: float, corners: np.ndarray, t:
     d1 = abx * apx + aby * apy + abz * apz
     d2 = acx * apx + acy * apy + acz * apz
     if d1 <= 0.0 and d2 <= 0.0:                                   # vertex a
-        return apx * apx + apy * apy + apz * apz
+        return apx, apy, apz
     bpx, bpy, bpz = apx - abx, apy - aby, apz - abz
     d3 = abx * bpx + aby * bpy + abz * bpz
     d4 = acx * bpx + acy * bpy + acz * bpz
     if d3 >= 0.0 and d4 <= d3:                                    # vertex b
-        return bpx * bpx + bpy * bpy + bpz * bpz
+        return bpx, bpy, bpz
     cpx, cpy, cpz = apx - acx, apy - acy, apz - acz
     d5 = abx * cpx + aby * cpy + abz * cpz
     d6 = acx * cpx + acy * cpy + acz * cpz
     if d6 >= 0.0 and d5 <= d6:                                    # vertex c
-        return cpx * cpx + cpy * cpy + cpz * cpz
+        return cpx, cpy, cpz
     vc = d1 * d4 - d3 * d2
     if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:                     # edge ab
         den = d1 - d3
         v = d1 / den if den > 0.0 else 0.0
-        qx, qy, qz = apx - v * abx, apy - v * aby, apz - v * abz
-        return qx * qx + qy * qy + qz * qz
+        return apx - v * abx, apy - v * aby, apz - v * abz
     vb = d5 * d2 - d1 * d6
     if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:                     # edge ac
         den = d2 - d6
         w = d2 / den if den > 0.0 else 0.0
-        qx, qy, qz = apx - w * acx, apy - w * acy, apz - w * acz
-        return qx * qx + qy * qy + qz * qz
+        return apx - w * acx, apy - w * acy, apz - w * acz
     va = d3 * d6 - d5 * d4
     if va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:           # edge bc
         den = (d4 - d3) + (d5 - d6)
         w = (d4 - d3) / den if den > 0.0 else 0.0
-        bcx, bcy, bcz = acx - abx, acy - aby, acz - abz
-        qx, qy, qz = bpx - w * bcx, bpy - w * bcy, bpz - w * bcz
-        return qx * qx + qy * qy + qz * qz
-    return offset * offset                                        # face
+        return bpx - w * (acx - abx), bpy - w * (acy - aby), bpz - w * (acz - abz)
+    return gap * planes[t, 0], gap * planes[t, 1], gap * planes[t, 2]   # face
 
 
 @njit(cache=True)
@@ -122,8 +118,9 @@ def polytope_signed_distance(px: float, py: float, pz: float, corners: np.ndarra
 
     Inside (every plane gap n.p - h <= 0) the distance to the boundary is the smallest gap, so the
     result is the largest gap, exact. Outside, the nearest boundary point lies on a triangle whose
-    plane has p strictly on its outer side, so only those triangles are measured exactly.
-    O(triangles), no allocation: the cost kernel calls it per sample and piece."""
+    plane has p strictly on its outer side, so only those triangles are measured exactly (and only
+    when their plane is nearer than the best so far). O(triangles), no allocation: the cost kernel
+    calls it per sample and piece."""
     max_gap = -1e300
     best = 1e300
     for t in range(start, stop):
@@ -131,12 +128,37 @@ def polytope_signed_distance(px: float, py: float, pz: float, corners: np.ndarra
         if gap > max_gap:
             max_gap = gap
         if gap > 0.0 and gap * gap < best:  # the plane distance bounds the triangle's from below
-            d2 = _triangle_distance2(px, py, pz, corners, t, gap)
+            ox, oy, oz = triangle_offset(px, py, pz, corners, planes, t, gap)
+            d2 = ox * ox + oy * oy + oz * oz
             if d2 < best:
                 best = d2
     if max_gap <= 0.0:
         return max_gap
     return math.sqrt(best)
+
+
+@njit(cache=True)
+def polytope_nearest_offset(px: float, py: float, pz: float, corners: np.ndarray,
+                            planes: np.ndarray, start: int,
+                            stop: int) -> tuple[float, float, float, float]:
+    """(signed distance, p minus the nearest boundary point) for the polytope of triangles
+    start..stop-1; the offset is zero inside. For bounds that need the direction to the point
+    (the certified clearance), not for the cost kernel."""
+    max_gap = -1e300
+    best = 1e300
+    bx = by = bz = 0.0
+    for t in range(start, stop):
+        gap = planes[t, 0] * px + planes[t, 1] * py + planes[t, 2] * pz - planes[t, 3]
+        if gap > max_gap:
+            max_gap = gap
+        if gap > 0.0 and gap * gap < best:
+            ox, oy, oz = triangle_offset(px, py, pz, corners, planes, t, gap)
+            d2 = ox * ox + oy * oy + oz * oz
+            if d2 < best:
+                best, bx, by, bz = d2, ox, oy, oz
+    if max_gap <= 0.0:
+        return max_gap, 0.0, 0.0, 0.0
+    return math.sqrt(best), bx, by, bz
 
 
 @njit(cache=True)

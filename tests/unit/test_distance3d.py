@@ -11,7 +11,7 @@ from splinesynth.geometry.obstacles import Obstacle, pack_obstacles
 
 def polytopes(rng):
     """(name, vertex set) of assorted convex polytopes: hulls of random points, boxes, thin
-    slabs, tetrahedra and an icosphere."""
+    slabs, tetrahedra, an icosphere and slivers."""
     out = []
     for i in range(8):
         n = int(rng.integers(4, 80))
@@ -26,6 +26,9 @@ def polytopes(rng):
     for i in range(3):
         out.append((f"tetra{i}", rng.uniform(-2, 2, (4, 3))))
     out.append(("icosphere", trimesh.creation.icosphere(subdivisions=2, radius=1.5).vertices))
+    # sliver hull triangles: a face with a corner 1e-7 off the opposite edge; a needle
+    out.append(("sliver", np.array([[0, 0, 0], [1, 0, 0], [0.5, 1e-7, 0], [0.5, 0.5, 1]])))
+    out.append(("needle", np.array([[0, 0, 0], [1e-6, 0, 0], [0, 1e-6, 0], [0.3, 0.2, 5]])))
     return out
 
 
@@ -132,12 +135,6 @@ def test_degenerate_triangles_do_not_break_it():
     dirty = signed_distances_3d(points, corners, planes, np.array([0, len(planes)]))[:, 0]
     assert np.all(np.isfinite(dirty))
     assert np.abs(dirty - clean).max() <= 1e-15
-    # slivers from qhull: a box whose face points are jittered by 1e-12
-    sliver = np.concatenate([cube, rng.uniform(0, 1, (40, 3)) * [1, 1, 0] + rng.normal(scale=1e-12, size=(40, 3))])
-    sliver = sliver[sliver[:, 2] <= 1e-12]
-    sliver = np.concatenate([cube, sliver])
-    _, packed_s = packed_of(sliver)
-    assert np.abs(ours(points, packed_s) - clean).max() <= 1e-9
 
 
 def test_several_pieces_and_the_scalar_kernel():
