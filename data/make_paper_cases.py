@@ -2,12 +2,15 @@
 data/paper/. Re-runnable: the output is deterministic and committed.
 
 Obstacles are closed LWPOLYLINEs on layer OBSTACLES; the path is an open LWPOLYLINE on layer PATH
-(its ends fixed, its vertices the initial control polygon). Units: mm."""
+(its ends fixed, its vertices the initial control polygon). Units: mm. Fig. 15 (the surface) is a
+block as a binary STL beside a TOML whose [surface] section names the patch's corners."""
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
+
+import struct
 
 import ezdxf
 import numpy as np
@@ -103,12 +106,53 @@ def write_case(name: str, case: dict, folder: Path = HERE) -> None:
     (folder / f"{name}.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
+# Figs. 15-16: a bicubic Bezier patch over a block; the 4 interior control points free, the 8
+# edge ones sliding on the lines joining the corners (PAPER section 6).
+BLOCK = ((3.0, 3.0, -3.0), (7.0, 7.0, 1.0))  # lower and upper corner, mm
+SURFACE_CASE = dict(
+    title="Figs. 15-16: bicubic Bezier patch over a block, interior points free, edge points sliding",
+    surface=dict(order_u=4, order_v=4, control_points_u=4, control_points_v=4, knots_u="bezier", knots_v="bezier",
+                 corners=[[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 10.0, 0.0], [0.0, 10.0, 0.0]],
+                 edges="sliding", samples_u=13, samples_v=13),
+    cost=dict(K1=200.0, K2=30.0, K3=1.0, K4=1.0, K5=0.0, tolerance=0.5),
+    anneal=dict(eps_max=1.0, restarts=2))
+
+
+def box_triangles(lower, upper) -> np.ndarray:
+    """(12, 3, 3): the box's faces as triangles, counter-clockwise seen from outside."""
+    lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    corner = lambda i: np.where([(i >> 0) & 1, (i >> 1) & 1, (i >> 2) & 1], hi, lo)  # noqa: E731
+    quads = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+    return np.array([[corner(a), corner(b), corner(c)] for q in quads for a, b, c in ((q[0], q[1], q[2]), (q[0], q[2], q[3]))])
+
+
+def write_binary_stl(path: Path, triangles: np.ndarray, header: bytes) -> None:
+    """Binary STL: 80-byte header, count, then normal + 3 corners (float32) + 2 spare bytes per facet."""
+    normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    out = [header.ljust(80, b" ")[:80], struct.pack("<I", len(triangles))]
+    for n, tri in zip(normals, triangles):
+        out.append(struct.pack("<12f", *n, *tri.ravel()) + b"\0\0")
+    path.write_bytes(b"".join(out))
+
+
+def write_surface_case(name: str, case: dict, folder: Path = HERE) -> None:
+    write_binary_stl(folder / f"{name}.stl", box_triangles(*BLOCK), b"splinesynth fig15 block, mm")
+    lines = [f"# {case['title']}"]
+    for section in ("surface", "cost", "anneal"):
+        lines.append(f"\n[{section}]")
+        lines += [f"{key} = {toml_value(value)}" for key, value in case[section].items()]
+    (folder / f"{name}.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
 def main(folder: Path = HERE) -> None:
     ezdxf.options.write_fixed_meta_data_for_testing = True  # no timestamps or GUIDs: reproducible files
     folder.mkdir(parents=True, exist_ok=True)
     for name, case in CASES.items():
         write_case(name, case, folder)
         print(f"wrote {folder / name}.dxf/.toml")
+    write_surface_case("fig15", SURFACE_CASE, folder)
+    print(f"wrote {folder / 'fig15'}.stl/.toml")
 
 
 if __name__ == "__main__":

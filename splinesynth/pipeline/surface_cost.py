@@ -12,6 +12,7 @@ serves both). The paper: "cost like the curve's"; our reading, term by term:
 
 The basis is stored like the curve's: sample i (= iu*Nv + iv, u-major) depends on the ku x kv
 block of control points whose first has flat index first[i] (point (a, b) is row a*nv + b);
+rows past the Nu*Nv grid are guard samples at single (u, v) points (``guard_basis``);
 basis[m][i, a*kv + b] is the weight for S, S_u, S_v, S_uu, S_uv, S_vv (m = 0..5)."""
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from numba import njit
 from ..geometry.bspline import basis_derivatives, find_spans
 from .obstacle_cost import obstacle_term
 from .params import (PARAM_CHORD, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_KAPPA_MAX, PARAM_NET_V,
-                     PARAM_ORDER_V, PARAM_SAMPLES_V, TERM_CURVATURE, TERM_LENGTH, TERM_OBSTACLE,
+                     PARAM_ORDER_V, PARAM_SAMPLES, PARAM_SAMPLES_V, TERM_CURVATURE, TERM_LENGTH, TERM_OBSTACLE,
                      TERM_PARAMETRIC, TERM_TOTAL)
 
 DERIVATIVES = ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))  # (d/du, d/dv) of basis[m]
@@ -44,6 +45,16 @@ def tensor_basis(knots_u: np.ndarray, knots_v: np.ndarray, order_u: int, order_v
         # (Nu, ku) x (Nv, kv) -> (Nu, Nv, ku, kv) -> rows u-major, weights a*kv + b
         basis[m] = np.einsum("ia,jb->ijab", du[:, mu, :], dv[:, mv, :]).reshape(u.size * v.size, -1)
     return first.astype(np.int64), np.ascontiguousarray(basis)
+
+
+def guard_basis(knots_u: np.ndarray, knots_v: np.ndarray, order_u: int, order_v: int, n_u: int, n_v: int,
+                points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """first, basis (as tensor_basis) for single (u, v) points (M, 2): the guard samples."""
+    parts = [tensor_basis(knots_u, knots_v, order_u, order_v, n_u, n_v, np.array([u]), np.array([v]))
+             for u, v in points]
+    if not parts:
+        return np.zeros(0, dtype=np.int64), np.zeros((len(DERIVATIVES), 0, order_u * order_v))
+    return np.concatenate([f for f, _ in parts]), np.concatenate([b for _, b in parts], axis=1)
 
 
 @njit(cache=True)
@@ -118,19 +129,21 @@ def mean_curvature(D: np.ndarray) -> float:
 @njit(cache=True)
 def surface_cost(P: np.ndarray, first: np.ndarray, basis: np.ndarray, scene: tuple,
                  params: np.ndarray, S: np.ndarray, terms: np.ndarray) -> float:
-    """Total cost of the control net P (nu*nv, 3) (u-major); fills S (N, 3) with the samples
-    and terms (5,) (the length column holds the area term)."""
+    """Total cost of the control net P (nu*nv, 3) (u-major); fills S with the samples and
+    terms (5,) (the length column holds the area term). Rows past the N = params[PARAM_SAMPLES]
+    of the grid are guard samples: they count in C_o only (the clearance guarantee's)."""
     n_net_v = int(params[PARAM_NET_V])
     n_v = int(params[PARAM_SAMPLES_V])
     order_v = int(params[PARAM_ORDER_V])
-    n = first.size
+    n = int(params[PARAM_SAMPLES])
+    n_all = first.size
     order_u = basis.shape[2] // order_v
     K5 = params[PARAM_K5]
     kappa_max = params[PARAM_KAPPA_MAX]
     n_terms = basis.shape[0] if K5 != 0.0 else 1
     D = np.zeros((6, 3))
     curvature = 0.0
-    for i in range(n):
+    for i in range(n_all):
         D[:n_terms, :] = 0.0
         f = first[i]
         for a in range(order_u):
@@ -145,12 +158,12 @@ def surface_cost(P: np.ndarray, first: np.ndarray, basis: np.ndarray, scene: tup
         S[i, 0] = D[0, 0]
         S[i, 1] = D[0, 1]
         S[i, 2] = D[0, 2]
-        if K5 != 0.0:
+        if K5 != 0.0 and i < n:
             h = mean_curvature(D)
             if kappa_max > 0.0:
                 h = h - kappa_max if h > kappa_max else 0.0
             curvature += h
-    terms[TERM_OBSTACLE] = obstacle_term(S[:n], scene, params)
+    terms[TERM_OBSTACLE] = obstacle_term(S[:n_all], scene, params)
     area, spread = grid_area_and_spread(S, n // n_v, n_v)
     terms[TERM_LENGTH] = params[PARAM_K3] * (area - params[PARAM_CHORD])
     terms[TERM_PARAMETRIC] = params[PARAM_K4] * spread

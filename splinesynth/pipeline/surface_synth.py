@@ -14,8 +14,12 @@ from ..result import SURFACE_COST_TERMS, SurfaceResult
 from ..surface_problem import SurfaceProblem, bilinear_net
 from .cost import curve_cost, scratch
 from .params import PARAM_NET_V, PARAM_ORDER_V, PARAM_SAMPLES_V
-from .surface_cost import grid_area_and_spread, tensor_basis
-from .synth import MIN_TANGENT_OFFSET, _anneals, _polish, restart_seeds
+from .surface_cost import grid_area_and_spread, guard_basis, tensor_basis
+from .synth import MIN_TANGENT_OFFSET, _anneals, _polish, guarantee, restart_seeds
+
+
+SURFACE_GUARD_MIN_STEP = 1e-6  # the guard rounds' polish stops at steps of 1e-6 x the chord: it only
+# has to lift the patch past t (1 + GUARD_MARGIN); finer steps cost time and change ~nothing
 
 
 def reference_area(problem: SurfaceProblem) -> float:
@@ -80,6 +84,26 @@ def surface_clearance(surface, packed):
                                        surface.order_u, surface.order_v, packed)
 
 
+def _surface_guarantee(problem: SurfaceProblem, k: dict, P: np.ndarray, deadline: float):
+    """The clearance guarantee (synth.guarantee) for a surface: guard samples at the clearance's
+    (u, v) and a quarter grid spacing to each side along u and v."""
+    s, packed = problem.initial_surface, k["packed"]
+    (u0, u1), (v0, v1) = s.domain_u, s.domain_v
+    du, dv = (u1 - u0) / (problem.samples_u - 1), (v1 - v0) / (problem.samples_v - 1)
+
+    def inputs(guards: list) -> dict:
+        first, basis = guard_basis(s.knots_u, s.knots_v, s.order_u, s.order_v, s.n_control_u, s.n_control_v,
+                                   np.array(guards).reshape(-1, 2))
+        return dict(first=np.concatenate([k["first"], first]), basis=np.concatenate([k["basis"], basis], axis=1))
+
+    def new_guards(c) -> list:
+        return [(float(np.clip(c.u + a * du, u0, u1)), float(np.clip(c.v + b * dv, v0, v1)))
+                for a, b in ((0, 0), (-0.25, 0), (0.25, 0), (0, -0.25), (0, 0.25))]
+
+    return guarantee(problem, k, P, lambda Q: surface_clearance(s.with_control_points(Q), packed), inputs,
+                     new_guards, deadline, SURFACE_GUARD_MIN_STEP)
+
+
 def run_surface(problem: SurfaceProblem, seed: int | None = None) -> SurfaceResult:
     """Synthesize the patch of ``problem``: ``restarts`` anneals (threads), the best kept, the
     polish; the certified clearance says whether it keeps the tolerance. Bit-identical for the
@@ -98,12 +122,15 @@ def run_surface(problem: SurfaceProblem, seed: int | None = None) -> SurfaceResu
     if a.polish:
         P, _, n = _polish(problem, k, P, float(trace.step[-1]) if len(trace) else float(a.eps_max))
         evaluations += n
+    P, clearance, guards, n = _surface_guarantee(problem, k, P, start + problem.limits.time)
+    evaluations += n
     buffers = scratch(k["first"].size, 3)
     curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], *buffers)
     surface = problem.initial_surface.with_control_points(P)
-    clearance = surface_clearance(surface, k["packed"])
+    guard_cut = a.guarantee and clearance.distance < problem.cost.tolerance and \
+        time.perf_counter() > start + problem.limits.time
     stopped = (f"time limit {problem.limits.time:g} s reached: {len(runs)} of {len(seeds)} anneals run"
-               if len(runs) < len(seeds) else "")
+               + (", guarantee cut short" if guard_cut else "")) if len(runs) < len(seeds) or guard_cut else ""
     return SurfaceResult(surface=surface, cost=dict(zip(SURFACE_COST_TERMS, map(float, buffers[3]))),
                          clearance=float(clearance.distance), clearance_point=(float(clearance.u), float(clearance.v)),
                          clearance_obstacle=int(clearance.obstacle), evaluations=evaluations,

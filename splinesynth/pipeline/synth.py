@@ -129,9 +129,11 @@ def _anneal(problem: Problem, k: dict, seed: int) -> dict:
     return dict(P=best_P, K=best_K, terms=best_terms, evaluations=int(evaluations), trace=trace, seed=seed)
 
 
-def _polish(problem: Problem, k: dict, P: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray, int]:
+def _polish(problem: Problem, k: dict, P: np.ndarray, step: float,
+            min_step: float = POLISH_MIN_STEP) -> tuple[np.ndarray, np.ndarray, int]:
+    """The compass search from P down to steps of min_step x the chord."""
     P, terms, n = polish(P, k["free"], k["axes"], k["anchor"], k["min_offset"], k["first"], k["basis"],
-                         k["scene"], k["params"], step, POLISH_MIN_STEP * problem.chord, POLISH_MAX_EVALUATIONS)
+                         k["scene"], k["params"], step, min_step * problem.chord, POLISH_MAX_EVALUATIONS)
     return P, terms, int(n)
 
 
@@ -144,32 +146,47 @@ def curve_clearance(curve: BSplineCurve, packed) -> Clearance:
     return certified_clearance(curve, packed)
 
 
-def _guarantee(problem: Problem, k: dict, P: np.ndarray,
-               deadline: float = float("inf")) -> tuple[np.ndarray, Clearance, list[float], int]:
-    """Keep the tolerance along the whole curve, not only at the N samples: while the certified
-    clearance is below the tolerance, add guard samples (counted in C_o only) at the parameter
-    where it is smallest and beside it, and polish again. Gives up after GUARD_ROUNDS rounds;
-    the result then says infeasible. No new round starts after ``deadline`` (perf_counter)."""
-    tol, packed = problem.cost.tolerance, k["packed"]
-    curve = k["curve"]
-    clearance = curve_clearance(curve.with_control_points(P), packed)
-    guards: list[float] = []
+def guarantee(problem, k: dict, P: np.ndarray, clearance_of: Callable, guard_inputs: Callable,
+              new_guards: Callable, deadline: float = float("inf"),
+              min_step: float = POLISH_MIN_STEP) -> tuple[np.ndarray, Clearance, list, int]:
+    """Keep the tolerance along the whole curve or surface, not only at the samples: while the
+    certified clearance (``clearance_of(P)``) is below the tolerance, add guard samples (counted in
+    C_o only; ``new_guards(clearance)`` places them where it is smallest and beside it,
+    ``guard_inputs(guards)`` gives the kernel's first/basis with them) and polish again, aiming at
+    t (1 + GUARD_MARGIN). Gives up after GUARD_ROUNDS rounds; the result then says infeasible. No
+    new round starts after ``deadline`` (perf_counter)."""
+    tol = problem.cost.tolerance
+    clearance = clearance_of(P)
+    guards: list = []
     evaluations = 0
-    a, b = curve.domain
-    spacing = (b - a) / (problem.cost.samples - 1)
     for _ in range(GUARD_ROUNDS if problem.anneal.guarantee else 0):
         if not clearance.distance < tol or time.perf_counter() > deadline:
             break
-        u = clearance.parameter
-        guards.extend(float(np.clip(u + d * spacing, a, b)) for d in (0.0, -0.25, 0.25))
-        guarded = dict(k, **{key: value for key, value in kernel_inputs(problem, guards, curve).items()
-                             if key in ("first", "basis")})
+        guards.extend(new_guards(clearance))
+        guarded = dict(k, **guard_inputs(guards))
         guarded["params"] = k["params"].copy()
         guarded["params"][PARAM_TOL] = tol * (1.0 + GUARD_MARGIN)  # aim past t, or it is only approached
-        P, _, n = _polish(problem, guarded, P, 2.0 * max(tol - clearance.distance, 1e-3 * tol))
+        P, _, n = _polish(problem, guarded, P, 2.0 * max(tol - clearance.distance, 1e-3 * tol), min_step)
         evaluations += n
-        clearance = curve_clearance(curve.with_control_points(P), packed)
+        clearance = clearance_of(P)
     return P, clearance, guards, evaluations
+
+
+def _guarantee(problem: Problem, k: dict, P: np.ndarray,
+               deadline: float = float("inf")) -> tuple[np.ndarray, Clearance, list[float], int]:
+    """The guarantee for a curve: guard parameters at the clearance's u and a quarter sample
+    spacing to either side."""
+    curve, packed = k["curve"], k["packed"]
+    a, b = curve.domain
+    spacing = (b - a) / (problem.cost.samples - 1)
+
+    def inputs(guards: list[float]) -> dict:
+        k_guarded = kernel_inputs(problem, guards, curve)
+        return dict(first=k_guarded["first"], basis=k_guarded["basis"])
+
+    return guarantee(problem, k, P, lambda Q: curve_clearance(curve.with_control_points(Q), packed), inputs,
+                     lambda c: [float(np.clip(c.parameter + d * spacing, a, b)) for d in (0.0, -0.25, 0.25)],
+                     deadline)
 
 
 THREADS_ENV = "SPLINESYNTH_THREADS"  # restart threads per run (default: one per core); batch workers set 1

@@ -24,7 +24,7 @@ def test_generator_reproduces_the_committed_files(tmp_path):
     spec.loader.exec_module(module)
     module.main(tmp_path)
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == sorted(p.name for p in PAPER.iterdir() if p.suffix in (".dxf", ".toml"))
+    assert names == sorted(p.name for p in PAPER.iterdir() if p.suffix in (".dxf", ".toml", ".stl"))
     for name in names:
         assert (tmp_path / name).read_bytes() == (PAPER / name).read_bytes(), name
 
