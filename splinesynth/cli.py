@@ -32,9 +32,12 @@ def _terminate(signum, frame) -> None:
 
 
 def _add_synth_parser(subparsers) -> None:
-    p = subparsers.add_parser("synth", help="synthesize a curve around the obstacles of a drawing",
-                              description="Synthesize a B-spline around the obstacles of IN and write it.")
-    p.add_argument("input", metavar="IN", help="drawing (.dxf) with obstacles and a PATH polyline")
+    p = subparsers.add_parser("synth", help="synthesize a curve (or a surface patch) around the obstacles of a drawing",
+                              description="Synthesize a B-spline curve, or with a [surface] section a B-spline "
+                                          "patch, around the obstacles of IN and write it.")
+    p.add_argument("input", metavar="IN", help="drawing (.dxf) with obstacles and a PATH polyline, or a mesh "
+                                                "(.stl, .obj, .ply, .off) of solid obstacles with the path or "
+                                                "patch in the settings")
     p.add_argument("-o", "--output", action="append", metavar="OUT", required=True,
                    help="output file; the extension picks the format; may be given several times")
     p.add_argument("--config", metavar="F", help="settings TOML (default: IN's .toml sidecar if present)")
@@ -89,7 +92,8 @@ class _SynthStatus:
     def finish(self) -> int:
         result = self.result
         if not result.feasible:
-            print(f"splinesynth: {self.args.input}: infeasible: the best curve found keeps {result.clearance:.6g} "
+            what = "surface" if hasattr(result, "surface") else "curve"
+            print(f"splinesynth: {self.args.input}: infeasible: the best {what} found keeps {result.clearance:.6g} "
                   f"of the tolerance {result.problem.cost.tolerance:.6g}; written anyway", file=sys.stderr)
             return EXIT_INFEASIBLE
         return EXIT_OK
@@ -107,16 +111,26 @@ def _synth(args: argparse.Namespace, outputs: list[Path], send_log=None) -> _Syn
     result = synthesize(problem, seed=args.seed)
     if send_log is not None:  # the run log is written while the other outputs are
         send_log(result)
-    print(f"{args.input}: {problem.initial_curve.n_control} control points, order "
-          f"{problem.initial_curve.order}, {len(problem.obstacles)} obstacles")
+    print(f"{args.input}: {_describe(problem)}, {len(problem.obstacles)} obstacles "
+          f"({sum(len(o.pieces) for o in problem.obstacles)} convex pieces)")
     print(result.summary())
     if result.stopped:
-        print(f"splinesynth: warning: {args.input}: {result.stopped}; the best curve so far is written",
+        print(f"splinesynth: warning: {args.input}: {result.stopped}; the best result so far is written",
               file=sys.stderr)
     for out in outputs:
         write(result, out)
         print(f"wrote {out}")
     return _SynthStatus(args, result)
+
+
+def _describe(problem) -> str:
+    """What is synthesized, in a few words."""
+    surface = getattr(problem, "initial_surface", None)
+    if surface is not None:
+        return (f"surface patch of {surface.n_control_u}x{surface.n_control_v} control points, order "
+                f"{surface.order_u}x{surface.order_v}, edges {problem.edges}")
+    curve = problem.initial_curve
+    return f"{curve.dim}D curve of {curve.n_control} control points, order {curve.order}"
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -166,7 +166,7 @@ def test_time_limit_stops_with_the_best_curve_so_far(tmp_path, capsys):
     captured = capsys.readouterr()
     assert status in (0, 3) and out.is_file()
     assert "time limit 1e-06 s reached: 1 of 4 anneals run" in captured.out
-    assert "the best curve so far is written" in captured.err
+    assert "the best result so far is written" in captured.err
 
 
 # --- settings ------------------------------------------------------------------------------------------
