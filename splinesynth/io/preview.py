@@ -174,10 +174,12 @@ def render(result: "Result | SurfaceResult"):
 
 ELEVATION, AZIMUTH = 28.0, -52.0  # degrees: the fixed 3D camera
 COLORS_3D = {"obstacle": "#8c8c8c", "surface": "#4f7cc4", "initial": COLORS["initial"],
-             "control": COLORS["control"], "curve": COLORS["curve"], "clearance": COLORS["clearance"]}
+             "control": COLORS["control"], "curve": COLORS["curve"], "clearance": COLORS["clearance"],
+             "iso": "#1d3f8f"}
 OBSTACLE_ALPHA = 0.35
 SURFACE_ALPHA = 0.6
 SURFACE_GRID = 41  # samples per direction of the drawn surface (the files use io/tessellation's grid)
+ISO_STEP = 5  # every 5th grid row and column drawn as an isoparametric line (9 per direction)
 
 
 def _draw_solids(ax, obstacles: Sequence["Obstacle"]) -> list[np.ndarray]:
@@ -237,6 +239,9 @@ def _draw_surface(ax, result: "SurfaceResult") -> tuple[list[np.ndarray], np.nda
     vertices, triangles = surface_mesh(surface, (SURFACE_GRID, SURFACE_GRID))
     ax.add_collection3d(Poly3DCollection(vertices[triangles], facecolors=COLORS_3D["surface"], alpha=SURFACE_ALPHA,
                                          edgecolors=COLORS_3D["surface"], linewidths=0.0, shade=True))
+    grid = vertices.reshape(SURFACE_GRID, SURFACE_GRID, 3)
+    for line in (*grid[::ISO_STEP], *grid[:, ::ISO_STEP].transpose(1, 0, 2)):  # isoparametric lines show the shape
+        ax.plot(*line.T, color=COLORS_3D["iso"], linewidth=0.5, alpha=0.8)
     for lines, style, key, label in ((control_net_lines(result.initial_surface.control_points), "--",
                                       "initial", "initial control net"),
                                      (control_net_lines(surface.control_points), "-", "control",
