@@ -1,0 +1,90 @@
+"""Spatial curves and surface patches synthesized around solid obstacles: the constraints hold
+exactly (fixed ends, corners, sliding edge points on their lines), the certified clearance is
+checked against trimesh on a dense sampling, and runs are reproducible."""
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+import splinesynth as ss
+from splinesynth.geometry.obstacles import Obstacle
+from splinesynth.pipeline.surface_synth import surface_moves
+from splinesynth.surface_problem import make_surface_problem
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def box_obstacle(lower, upper, name="box"):
+    box = trimesh.creation.box(bounds=[lower, upper])
+    return Obstacle.from_mesh(box.vertices, box.faces, [box.vertices], source=name)
+
+
+def dense_clearance(points, obstacles):
+    """min over obstacles of our signed distance (trimesh's is positive inside)."""
+    return min(float(np.min(-trimesh.proximity.signed_distance(trimesh.Trimesh(o.outline, o.faces), points)))
+               for o in obstacles)
+
+
+def test_spatial_curve_clears_two_blocks():
+    obstacles = [box_obstacle([-1, -1, -1], [1, 1, 1], "a"), box_obstacle([2.5, -2, -0.5], [3.5, 0.6, 2], "b")]
+    ends = [[-3.0, 0.1, 0.2], [6.0, -0.3, 0.4]]
+    problem = ss.make_problem(obstacles, ends, {"curve": {"control_points": 7}, "cost": {"tolerance": 0.3}})
+    assert problem.dim == 3
+    result = ss.synthesize(problem)
+    P = result.curve.control_points
+    np.testing.assert_array_equal(P[[0, -1]], ends)
+    assert result.feasible and result.clearance >= 0.3
+    points = result.curve.evaluate(np.linspace(*result.curve.domain, 4001))
+    dense = dense_clearance(points, obstacles)
+    assert result.clearance <= dense + 1e-9           # certified: a lower bound of every sample
+    assert dense - result.clearance < 1e-3            # and close to the true minimum
+    assert ss.synthesize(problem).curve == result.curve  # same seed, same curve
+
+
+def fig15_problem():
+    block = trimesh.load(ROOT / "data" / "paper" / "fig15.stl")
+    settings = tomllib.loads((ROOT / "data" / "paper" / "fig15.toml").read_text())
+    return make_surface_problem([Obstacle.from_mesh(block.vertices, block.faces, [block.vertices], source="block")],
+                                settings)
+
+
+def test_fig15_patch_clears_the_block_with_sliding_edges():
+    problem = fig15_problem()
+    moves = surface_moves(problem)
+    assert moves["free"].sum() == 12 and (moves["anchor"] >= 0).sum() == 8  # 4 interior + 8 sliding
+    result = ss.synthesize(problem)
+    net, start = result.surface.control_points, problem.initial_surface.control_points
+    corners = np.array([net[0, 0], net[-1, 0], net[-1, -1], net[0, -1]])
+    np.testing.assert_array_equal(corners, problem.corners)
+    for edge in (net[0, :], net[-1, :], net[:, 0], net[:, -1]):  # edge points on their corner line
+        a, b = edge[0], edge[-1]
+        off_line = np.cross(edge[1:-1] - a, b - a) / np.linalg.norm(b - a)
+        assert np.abs(off_line).max() < 1e-12
+    assert np.abs(net[1:-1, 1:-1] - start[1:-1, 1:-1]).max() > 1.0  # the interior rose over the block
+    assert result.feasible and result.clearance >= problem.cost.tolerance
+    grid = result.surface.evaluate(np.linspace(0, 1, 201), np.linspace(0, 1, 201)).reshape(-1, 3)
+    dense = dense_clearance(grid, problem.obstacles)
+    assert result.clearance <= dense + 1e-9
+    assert dense - result.clearance < 1e-2
+    assert result.cost["obstacle"] == 0.0 and result.cost["area"] > 0.0
+
+
+@pytest.mark.parametrize("key,value,message", [
+    ("corners", [[0, 0, 0], [1, 0, 0], [1, 1, 0]], "4 corners"),
+    ("edges", "loose", "sliding, fixed"),
+    ("order_u", 1, ">= 2"),
+    ("control_net", [[[0, 0, 0], [1, 0, 0]], [[0, 1, 0]]], "same number"),
+])
+def test_bad_surface_settings_are_one_line_errors(key, value, message):
+    settings = {"surface": {"corners": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], key: value}}
+    with pytest.raises(ss.InputError, match=message):
+        make_surface_problem([box_obstacle([0.3, 0.3, -1], [0.6, 0.6, 0.2])], settings)
+
+
+def test_surface_needs_solid_obstacles():
+    square = ss.Obstacle.from_polygon([[0, 0], [1, 0], [1, 1], [0, 1]])
+    with pytest.raises(ss.InputError, match="solid obstacles"):
+        make_surface_problem([square], {"surface": {"corners": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]}})
