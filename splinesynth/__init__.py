@@ -6,19 +6,25 @@ from .geometry.bspline import BSplineCurve
 from .geometry.obstacles import Obstacle
 from .geometry.surface import BSplineSurface
 from .problem import Problem, load_problem, make_problem
-from .result import COST_TERMS, Result, Trace
+from .result import COST_TERMS, Result, SurfaceResult, Trace
+from .surface_problem import SurfaceProblem, make_surface_problem
 
 __version__ = "0.1.0"
 
 __all__ = [
     "BSplineCurve", "BSplineSurface", "COST_TERMS", "ExportError", "InfeasibleError", "InputError",
-    "Obstacle", "Problem", "Result", "SynthError", "Trace", "load_problem", "make_problem", "read_curve",
-    "read_obstacles", "synthesize", "write", "__version__",
+    "Obstacle", "Problem", "Result", "SurfaceProblem", "SurfaceResult", "SynthError", "Trace", "load_problem",
+    "make_problem", "make_surface_problem", "read_curve", "read_obstacles", "read_surface", "synthesize", "write",
+    "__version__",
 ]
 
 
-def synthesize(problem: Problem, seed: int | None = None) -> Result:
-    """Run the annealer on a problem (seed: the problem's ``anneal.seed`` unless given)."""
+def synthesize(problem: "Problem | SurfaceProblem", seed: int | None = None) -> "Result | SurfaceResult":
+    """Run the annealer on a problem (seed: the problem's ``anneal.seed`` unless given): a
+    Problem gives a Result (a curve), a SurfaceProblem a SurfaceResult (a patch)."""
+    if isinstance(problem, SurfaceProblem):
+        from .pipeline.surface_synth import run_surface
+        return run_surface(problem, seed=seed)
     from .pipeline.synth import run
     return run(problem, seed=seed)
 
@@ -27,6 +33,12 @@ def read_obstacles(path) -> list[Obstacle]:
     """The obstacles of a drawing, each with its convex pieces."""
     from .io.dxf import read_drawing
     return list(read_drawing(path).obstacles)
+
+
+def read_surface(path) -> BSplineSurface:
+    """The surface of a STEP-like JSON file written by ``write(result, "patch.json")``, exactly."""
+    from .io.step_json import read_surface as _read_surface
+    return _read_surface(path)
 
 
 def read_curve(path) -> BSplineCurve:
