@@ -1,7 +1,13 @@
 """Read a drawing: obstacles (every closed contour off the path layer, holes by nesting, overlaps
 unioned, flattened conservatively, split into convex pieces) and the path (an open polyline or
 LINE on the path layer). The entity converters live in ``dxf_entities``; the geometry steps in
-``geometry.chains`` (joining runs), ``geometry.flatten`` and ``geometry.regions``."""
+``geometry.chains`` (joining runs), ``geometry.flatten`` and ``geometry.regions``.
+
+3D drawings: MESH entities and polyface POLYLINEs on the obstacle layers are solid obstacles
+(``dxf_solids``) when the drawing has no planar contour; then the path is 3D, (m, 3), a flat one
+at its own z. A drawing that has both keeps its planar contours (it reads exactly as before) and
+skips the solids with a warning that counts the contours. Around planar contours a path that is
+not flat in z is skipped ("not in the XY plane") and a flat one read as (m, 2)."""
 
 from __future__ import annotations
 
@@ -24,7 +30,8 @@ from ..geometry.crossing import crosses_itself
 from ..geometry.flatten import FlatRing, flatten_ring
 from ..geometry.obstacles import Obstacle
 from ..geometry.regions import build_regions
-from .dxf_entities import Found, Skip, convert, one_line, path_vertices, walk
+from .dxf_entities import Found, Skip, convert, is_flat, one_line, path_vertices, walk
+from .dxf_solids import is_solid, mesh_arrays, mesh_obstacles, not_planar
 
 INSUNITS = {0: "unitless", 1: "in", 2: "ft", 3: "mi", 4: "mm", 5: "cm", 6: "m", 7: "km",
             8: "uin", 9: "mil", 10: "yd", 11: "A", 12: "nm", 13: "um", 14: "dm"}
@@ -53,7 +60,8 @@ class ContourInfo:
 
 @dataclass(frozen=True)
 class Drawing:
-    """What a drawing holds for us: obstacles, the path polyline (m, 2) or None, units. Lengths are
+    """What a drawing holds for us: obstacles (planar, or all solid), the path polyline (m, 2), or
+    (m, 3) around solids, or None, units. Lengths are
     in ``units`` (``scale`` times the drawing's own ``drawing_units``); the tolerances used are
     recorded; ``skipped`` and ``warnings`` say what was left out and why; ``entities`` counts
     (layer, DXF type, outcome) for the inspect report."""
@@ -211,7 +219,7 @@ def read_drawing(path: str | Path, *args, **options) -> Drawing:
 def _read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers: Sequence[str] = ("*",),
                  gap_tolerance: float | None = None, chord_tolerance: float | None = None,
                  units: str | None = None, separate_layers: bool = False,
-                 limits: LimitsSettings | None = None) -> Drawing:
+                 limits: LimitsSettings | None = None, threshold: float = 0.05) -> Drawing:
     """Read obstacles and the path of a DXF drawing.
 
     Parameters
@@ -225,6 +233,7 @@ def _read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers
     units : convert to these units (``mm``, ``in``, ... ) from the drawing's $INSUNITS.
     separate_layers : nest holes and union overlaps per layer instead of over all obstacle layers.
     limits : file size, entity, vertex and piece limits (InputError beyond them; default LimitsSettings()).
+    threshold : CoACD's concavity threshold for nonconvex solid obstacles (MESH, polyface).
     """
     path = Path(path)
     limits = LimitsSettings() if limits is None else limits
@@ -241,8 +250,8 @@ def _read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers
         msp = doc.modelspace()
     except Exception as exc:  # noqa: BLE001 -- a recovered file may have lost its layouts
         raise InputError(f"{path}: no modelspace in the drawing ({one_line(exc)})") from None
-    closed, runs, loose, paths = _collect(msp, reader, path_layer, _layer_matcher(obstacle_layers, path_layer),
-                                         limits)
+    closed, runs, loose, paths, solids = _collect(msp, reader, path_layer,
+                                                  _layer_matcher(obstacle_layers, path_layer), limits)
     hull = [s.hull() for r in closed + runs + loose for s in r.segments]       # the obstacles' extent
     diag = float(np.linalg.norm(np.ptp(np.concatenate(hull), axis=0))) if hull else 0.0
     gap = GAP_FRACTION * diag if gap_tolerance is None else float(gap_tolerance) / scale
@@ -257,13 +266,21 @@ def _read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers
         for f in members:
             reader.outcome(f, "hole" if hole else "outline")
     obstacles = _obstacles(regions, infos, scale, path, reader)
+    solid_notes: list[str] = []
+    if solids and obstacles:
+        for _, _, found in solids:
+            reader.skip(found, Skip(f"{not_planar(found)} (the drawing's obstacles are its {len(rings)} planar "
+                                    f"contours: solids are read only from drawings without any)"))
+    elif solids:
+        obstacles = mesh_obstacles(solids, str(path), scale=scale, threshold=threshold, limits=limits,
+                                   skip=reader.skip, used=lambda f: reader.outcome(f, "solid"), notes=solid_notes)
     check(limits, "pieces", sum(len(o.pieces) for o in obstacles), str(path), "the obstacles' convex pieces")
-    path_pts, path_source = _path(paths, path, path_layer)
+    path_pts, path_source = _path(paths, path, path_layer, reader, solid=bool(obstacles) and obstacles[0].dim == 3)
     contour_info = tuple(
         ContourInfo(members[0].layer, tuple(f.dxftype for f in members), tuple(f.label for f in members),
                     bool(hole), len(ring.points), abs(ring.area) * scale ** 2)
         for ring, members, hole in zip(rings, infos, is_hole))
-    said = notes + unit_notes + reader.warnings()
+    said = notes + unit_notes + reader.warnings() + solid_notes
     for message in said:
         warnings.warn(message, DrawingWarning, stacklevel=2)
     return Drawing(
@@ -275,13 +292,16 @@ def _read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers
 
 
 def _collect(msp, reader: _Reader, path_layer: str, is_obstacle, limits: LimitsSettings):
-    """Walk the modelspace: (closed contours, open runs, loose hatch edges, path candidates)."""
+    """Walk the modelspace: (closed contours, open runs, loose hatch edges, path candidates (WCS
+    (m, 3)), solid meshes (vertices, triangles, entity))."""
     import ezdxf
 
     closed: list[_Run] = []
     runs: list[_Run] = []
     loose: list[_Run] = []
     paths: list[tuple[np.ndarray, Found]] = []
+    solids: list[tuple[np.ndarray, np.ndarray, Found]] = []
+    meshed = 0  # solid mesh vertices on obstacle layers
     drawn = 0   # polyline vertices on obstacle layers: the vertex limit before the (slower) conversion
     for count, found in enumerate(walk(msp, reader.skip, reader.expanded), 1):
         check(limits, "entities", count, str(reader.path), "the entities (block references expanded)")
@@ -291,12 +311,21 @@ def _collect(msp, reader: _Reader, path_layer: str, is_obstacle, limits: LimitsS
                 if not np.all(np.abs(vertices) < LARGEST):
                     raise Skip(f"coordinates beyond +-{LARGEST:g} or not finite")
                 paths.append((vertices, found))
-                reader.outcome(found, "path")
             except Skip as reason:
                 reader.skip(found, reason)
             continue
         if not is_obstacle(found.layer):
             reader.outcome(found, "other layer")
+            continue
+        if is_solid(found.entity):
+            try:
+                V, F = mesh_arrays(found)
+            except Skip as reason:
+                reader.skip(found, reason)
+                continue
+            meshed += len(V)
+            check(limits, "vertices", meshed, str(reader.path), "the obstacle meshes' vertices")
+            solids.append((V, F, found))
             continue
         if found.dxftype in ("LWPOLYLINE", "POLYLINE"):
             drawn += len(found.entity)
@@ -316,7 +345,7 @@ def _collect(msp, reader: _Reader, path_layer: str, is_obstacle, limits: LimitsS
         for shape in shapes:
             (loose if shape.loose else closed if shape.closed else runs).append(_Run(shape.segments, found))
         reader.outcome(found, "shape")
-    return closed, runs, loose, paths
+    return closed, runs, loose, paths, solids
 
 
 def _flatten(contours, chord: float, reader: _Reader,
@@ -382,8 +411,18 @@ def _join(runs: list[_Run], gap: float, reader: _Reader, what: str) -> list[tupl
     return [(segs, list(dict.fromkeys(runs[i].found for i in members))) for segs, members in chains.closed]
 
 
-def _path(paths: list[tuple[np.ndarray, Found]], path: Path, path_layer: str) -> tuple[np.ndarray | None, str]:
-    """The one path of the drawing (or None); InputError when the path layer holds several."""
+def _path(paths: list[tuple[np.ndarray, Found]], path: Path, path_layer: str, reader: _Reader, *,
+          solid: bool) -> tuple[np.ndarray | None, str]:
+    """The one path of the drawing (or None): (m, 3) around solids, else (m, 2), a path that is not
+    flat in z skipped; InputError when the path layer holds several."""
+    if not solid:
+        for pts, found in paths:
+            if not is_flat(pts):
+                reader.skip(found, Skip(f"not in the XY plane (vertices at z from {pts[:, 2].min():.6g} to "
+                                        f"{pts[:, 2].max():.6g}; a 3D path needs solid obstacles)"))
+        paths = [(pts[:, :2], found) for pts, found in paths if is_flat(pts)]
+    for _, found in paths:
+        reader.outcome(found, "path")
     if len(paths) > 1:
         raise InputError(f"{path}: {len(paths)} paths on layer {path_layer} "
                          f"({', '.join(f.label for _, f in paths[:4])}), expected one")

@@ -369,17 +369,38 @@ def convert(found: Found) -> list[Shape]:
 
 
 def path_vertices(found: Found) -> np.ndarray:
-    """The vertices (m, 2) of a path entity: an open LWPOLYLINE / POLYLINE or a LINE."""
+    """The WCS vertices (m, 3) of a path entity: an open LWPOLYLINE / POLYLINE (2D or 3D) or a
+    LINE. x, y of a polyline parallel to XY are those of the planar reading (as for obstacles); a
+    tilted one goes through ezdxf's OCS. Whether z matters is the reader's call (``is_flat``)."""
     e, kind = found.entity, found.dxftype
     if kind == "LINE":
-        return flat_points([e.dxf.start, e.dxf.end], "end points")
+        return _xyz([e.dxf.start, e.dxf.end])
     if kind == "LWPOLYLINE" and not e.closed:
-        m = planar(e)
-        return np.asarray([p[:2] for p in e.get_points("xy")], dtype=float) @ m.T
+        return _ocs_path(e, [p[:2] for p in e.get_points("xy")], float(e.dxf.get("elevation", 0.0)))
     if kind == "POLYLINE" and not e.is_closed and (e.is_2d_polyline or e.is_3d_polyline):
         pts = [v.dxf.location for v in e.vertices if not v.dxf.flags & 16]
         if e.is_2d_polyline:
-            m = planar(e)
-            return np.asarray([tuple(p)[:2] for p in pts], dtype=float) @ m.T
-        return flat_points(pts)
+            return _ocs_path(e, [tuple(p)[:2] for p in pts], float(e.dxf.get("elevation", (0, 0, 0))[2]))
+        return _xyz(pts)
     raise Skip("on the path layer but not an open polyline or LINE")
+
+
+def is_flat(points: np.ndarray) -> bool:
+    """Do the points (n, 3) lie in one plane parallel to XY (to the tolerance of ``flat_points``)?"""
+    return not (len(points) and np.ptp(points[:, 2]) > _flat_tolerance(points))
+
+
+def _xyz(points) -> np.ndarray:
+    return np.asarray([(p[0], p[1], p[2] if len(p) > 2 else 0.0) for p in points], dtype=float).reshape(-1, 3)
+
+
+def _ocs_path(e, xy: list, elevation: float) -> np.ndarray:
+    """WCS points of OCS vertices ``xy`` at ``elevation``; x, y computed as the planar reading does
+    when the entity is parallel to XY, so planar drawings read exactly as before."""
+    wcs = _xyz(e.ocs().points_to_wcs([(x, y, elevation) for x, y in xy]))
+    try:
+        m = planar(e)
+    except Skip:
+        return wcs
+    wcs[:, :2] = np.asarray(xy, dtype=float).reshape(-1, 2) @ m.T
+    return wcs
