@@ -19,7 +19,6 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..geometry.decompose3d import convex_pieces_3d, hull_vertices, mesh_volume
 from ..geometry.obstacles import Obstacle
 from ..limits import LimitsSettings, check
 from .dxf_entities import Found, Skip, one_line
@@ -96,6 +95,8 @@ def solid_obstacles(V: np.ndarray, F: np.ndarray, found: Found, where: str, *, s
     """The solid obstacles (scaled by ``scale``) of one mesh entity, one per body, and notes on
     what was replaced or dropped; ``where`` names the file. Skip when no body has volume."""
     from scipy.spatial import ConvexHull
+
+    from ..geometry.decompose3d import convex_pieces_3d, hull_vertices, mesh_volume
 
     source = f"{where}: {found.label}"
     bodies = _bodies(np.asarray(V, dtype=float) * scale, F)
