@@ -58,6 +58,7 @@ bench: $(BENCH_STAMP) ## run the benchmarks and print their tables
 	$(BIN)/python benchmarks/peers.py
 	$(BIN)/python benchmarks/whole_process.py
 	$(BIN)/python benchmarks/batch_throughput.py
+	$(BIN)/python benchmarks/solids.py
 
 clean: ## remove the virtual environment, outputs and caches
 	rm -rf $(VENV) out .pytest_cache .hypothesis build *.egg-info

@@ -47,3 +47,11 @@ def update_readme(section: str, markdown: str) -> None:
         return
     pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
     README.write_text(pattern.sub(lambda _: f"{begin}\n{markdown.strip()}\n{end}", text))
+
+
+def publish(section: str, lines: list[str], data: dict) -> None:
+    """Print a script's table (after the machine line), save its data, and put it in the README."""
+    markdown = f"Machine: {machine()}\n\n" + "\n".join(lines)
+    print(markdown)
+    save(section, data)
+    update_readme(section, markdown)

@@ -36,7 +36,8 @@ def scattered_squares(count: int, seed: int = 1) -> list[Obstacle]:
 
 
 @njit(cache=True)
-def _loop(P, n, first, basis, scene, params):
+def cost_loop(P, n, first, basis, scene, params):
+    """n cost evaluations in compiled code (P nudged each time), for the evaluations/s figures."""
     S = np.empty((first.size, P.shape[1]))
     D1 = np.empty_like(S)
     D2 = np.empty_like(S)
@@ -55,12 +56,16 @@ def rate(problem: ss.Problem, single_cell: bool = False, seconds: float = 0.4) -
         n_pieces = k["packed"].boxes.shape[0]
         grid = np.array([-1e300, -1e300, 0.0, 0.0, 1.0, 1.0])
         scene = scene[:5] + (grid, np.array([0, n_pieces], dtype=np.int64), np.arange(n_pieces, dtype=np.int64))
-    P = problem.initial_curve.control_points.copy()
-    _loop(P, 10, k["first"], k["basis"], scene, k["params"])
+    return evaluation_rate(problem.initial_curve.control_points.copy(), dict(k, scene=scene), seconds)
+
+
+def evaluation_rate(P, k: dict, seconds: float = 0.4) -> float:
+    """Cost evaluations per second of the state P with kernel inputs k (first, basis, scene, params)."""
+    cost_loop(P, 10, k["first"], k["basis"], k["scene"], k["params"])
     n = 1000
     while True:
         start = time.perf_counter()
-        _loop(P, n, k["first"], k["basis"], scene, k["params"])
+        cost_loop(P, n, k["first"], k["basis"], k["scene"], k["params"])
         elapsed = time.perf_counter() - start
         if elapsed > seconds:
             return n / elapsed
@@ -91,10 +96,7 @@ def main() -> int:
         lines.append(f"| {samples} | {r:.3g} | {r * samples:.3g} |")
     ratio = by_pieces[10]["grid"] / by_pieces[1000]["grid"]
     lines.append(f"\n1000 scattered pieces cost {ratio:.2f}x per evaluation what 10 cost (target <= 3x).")
-    markdown = f"Machine: {report.machine()}\n\n" + "\n".join(lines)
-    print(markdown)
-    report.save("scaling", dict(pieces=by_pieces, samples=by_samples, ratio_1000_vs_10=ratio))
-    report.update_readme("scaling", markdown)
+    report.publish("scaling", lines, dict(pieces=by_pieces, samples=by_samples, ratio_1000_vs_10=ratio))
     return 0
 
 

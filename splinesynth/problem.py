@@ -477,7 +477,6 @@ def load_problem(path: str | Path, config: str | Path | None = None,
         units = options.get("units") or solids.units  # a mesh has no units of its own: --units names them
     else:
         from .io.dxf import read_drawing
-        options.pop("threshold", None)
         drawing = read_drawing(path, **options, limits=limits)
         obstacles, drawn_path, units, path_layer = drawing.obstacles, drawing.path, drawing.units, drawing.path_layer
     if not obstacles:
