@@ -30,7 +30,13 @@ def synthesize(problem: "Problem | SurfaceProblem", seed: int | None = None) -> 
 
 
 def read_obstacles(path) -> list[Obstacle]:
-    """The obstacles of a drawing, each with its convex pieces."""
+    """The obstacles of a drawing (DXF: planar) or of a mesh file (.stl .obj .ply .off: solid,
+    one per body), each with its convex pieces."""
+    from pathlib import Path
+    from .io.stl import SUFFIXES
+    if Path(path).suffix.lower() in SUFFIXES:
+        from .io.stl import read_solids
+        return list(read_solids(path).obstacles)
     from .io.dxf import read_drawing
     return list(read_drawing(path).obstacles)
 
