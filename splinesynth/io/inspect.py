@@ -63,7 +63,7 @@ def add_inspect_parser(subparsers) -> None:
     """Register ``inspect`` with the CLI's subparsers."""
     p = subparsers.add_parser("inspect", help="show what a drawing holds: obstacles, holes, pieces, path, skips",
                               description="Report what the DXF importer finds in FILE, per layer and entity type.")
-    p.add_argument("file", metavar="FILE", help="drawing (.dxf)")
+    p.add_argument("file", metavar="FILE", help="drawing (.dxf) or mesh (.stl, .obj, .ply, .off)")
     p.add_argument("--png", metavar="OUT.png", help="also draw obstacles, convex pieces and the path")
     add_import_options(p)
     p.set_defaults(func=run_inspect)
@@ -71,6 +71,9 @@ def add_inspect_parser(subparsers) -> None:
 
 def run_inspect(args: argparse.Namespace) -> int:
     """Print the report (warnings included in it, not repeated on stderr); write the PNG if asked."""
+    from ..problem import MESH_SUFFIXES
+    if Path(args.file).suffix.lower() in MESH_SUFFIXES:
+        return _inspect_mesh(args)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DrawingWarning)
         drawing = read_drawing(args.file, **import_options(args))
@@ -81,6 +84,50 @@ def run_inspect(args: argparse.Namespace) -> int:
             draw(drawing, tmp)
         print(f"wrote {args.png}")
     return 0
+
+
+def _inspect_mesh(args: argparse.Namespace) -> int:
+    """The report of a mesh file: its bodies, their convex pieces, the decomposition time."""
+    from .stl import read_solids
+    options = import_options(args)
+    solids = read_solids(args.file, **({"threshold": options["threshold"]} if "threshold" in options else {}))
+    lo, hi = solids.bounds
+    lines = [f"{solids.source}: mesh, units {solids.units}, bounds ({', '.join(map(_fmt, lo))}) -> "
+             f"({', '.join(map(_fmt, hi))})",
+             f"solid obstacles: {len(solids.obstacles)}, convex pieces: "
+             f"{sum(len(o.pieces) for o in solids.obstacles)} ({solids.seconds:.2f} s)"]
+    lines += [f"  {o.source}: {len(o.outline)} vertices, {len(o.faces)} triangles, {len(o.pieces)} convex pieces"
+              for o in solids.obstacles]
+    if solids.notes:
+        lines += ["", f"warnings ({len(solids.notes)}):"] + [f"  {n}" for n in solids.notes]
+    print("\n".join(lines))
+    if args.png:
+        from .atomic import atomic_path
+        with atomic_path(args.png) as tmp:
+            draw_solids(solids.obstacles, None, f"{Path(solids.source).name}: {len(solids.obstacles)} solids, "
+                        f"{sum(len(o.pieces) for o in solids.obstacles)} convex pieces", tmp)
+        print(f"wrote {args.png}")
+    return 0
+
+
+def draw_solids(obstacles, path: np.ndarray | None, title: str, out: Path | str) -> None:
+    """PNG of solid obstacles (shaded meshes) and the path, from the previews' diagonal camera."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .preview import _draw_solids, _equal_axes
+    fig = plt.figure(figsize=(8, 6), dpi=120)
+    ax = fig.add_subplot(projection="3d")
+    points = _draw_solids(ax, obstacles)
+    if path is not None:
+        ax.plot(path[:, 0], path[:, 1], path[:, 2], color="#d62728", linewidth=1.2, marker="o", markersize=3)
+        points.append(path)
+    _equal_axes(ax, points)
+    ax.view_init(elev=28, azim=-52)
+    ax.set_title(title, fontsize=9)
+    fig.savefig(out, format="png")
+    plt.close(fig)
 
 
 def _fmt(x: float) -> str:
@@ -114,7 +161,7 @@ def report(drawing: Drawing) -> str:
         row[0] += 1
         row[1] += len(o.holes)
         row[2] += len(o.pieces)
-        row[3] += o.area
+        row[3] += o.area if o.dim == 2 else 0.0
     lines += ["", f"contours: {len(drawing.contours)} "
               f"({sum(c.hole for c in drawing.contours)} holes) on "
               + (", ".join(f"{layer} ({n} outlines, {h} holes)" for layer, (n, h) in sorted(contours.items())) or "no layer"),
@@ -128,8 +175,8 @@ def report(drawing: Drawing) -> str:
         lines.append(f"path: none (no open polyline or LINE on layer {drawing.path_layer})")
     else:
         p = drawing.path
-        lines.append(f"path: {drawing.path_source}: {len(p)} vertices, ({_fmt(p[0, 0])}, {_fmt(p[0, 1])}) -> "
-                     f"({_fmt(p[-1, 0])}, {_fmt(p[-1, 1])})")
+        lines.append(f"path: {drawing.path_source}: {len(p)} vertices, ({', '.join(map(_fmt, p[0]))}) -> "
+                     f"({', '.join(map(_fmt, p[-1]))})")
     if drawing.skipped:
         lines += ["", f"skipped ({len(drawing.skipped)}):"]
         groups: dict[str, list[str]] = defaultdict(list)
@@ -147,7 +194,12 @@ def report(drawing: Drawing) -> str:
 
 
 def draw(drawing: Drawing, out: Path | str) -> None:
-    """PNG of the obstacles (filled, holes open), their convex pieces (outlined) and the path."""
+    """PNG of the obstacles (filled, holes open), their convex pieces (outlined) and the path;
+    solid obstacles (a DXF of MESH / polyface entities) in a 3D view."""
+    if any(o.dim == 3 for o in drawing.obstacles):
+        draw_solids(drawing.obstacles, drawing.path, f"{Path(drawing.source).name}: {len(drawing.obstacles)} solids, "
+                    f"{sum(len(o.pieces) for o in drawing.obstacles)} convex pieces ({drawing.units})", out)
+        return
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
