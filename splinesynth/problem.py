@@ -479,14 +479,8 @@ def load_problem(path: str | Path, config: str | Path | None = None,
         from .io.dxf import read_drawing
         drawing = read_drawing(path, **options, limits=limits)
         obstacles, drawn_path, units, path_layer = drawing.obstacles, drawing.path, drawing.units, drawing.path_layer
-    if not obstacles:
-        what = "solid bodies" if path_layer is None else f"closed contours on layers other than {path_layer}"
-        raise InputError(f"{path}: no obstacles found ({what})")
     common = dict(source=str(path), source_hash=file_hash(path),
                   config=str(sidecar) if layers[0:1] and sidecar.is_file() else None, units=units, where=str(path))
-    if "surface" in settings:
-        from .surface_problem import make_surface_problem
-        return make_surface_problem(obstacles, settings, **common)
     curve = settings.get("curve", {})
     if "path" in curve:
         drawn_path = np.array(curve["path"], dtype=float)
@@ -494,10 +488,16 @@ def load_problem(path: str | Path, config: str | Path | None = None,
         if "start" not in curve or "end" not in curve:
             raise InputError(f"{path}: [curve] needs both start and end (or a path)")
         drawn_path = np.array([curve["start"], curve["end"]], dtype=float)
-    if drawn_path is None:
+    if drawn_path is None and "surface" not in settings:
         raise InputError(f"{path}: no path found ("
                          + ("give [curve] start and end, or path, in the sidecar TOML)" if path_layer is None else
                             f"an open polyline or LINE on layer {path_layer}, or [curve] start/end in the sidecar)"))
+    if not obstacles:
+        what = "solid bodies" if path_layer is None else f"closed contours on layers other than {path_layer}"
+        raise InputError(f"{path}: no obstacles found ({what})")
+    if "surface" in settings:
+        from .surface_problem import make_surface_problem
+        return make_surface_problem(obstacles, settings, **common)
     if obstacles[0].dim == 3 and drawn_path.shape[1] != 3:
         raise InputError(f"{path}: the path around solid obstacles needs 3D points [x, y, z]")
     return make_problem(obstacles, drawn_path, settings, **common)
