@@ -11,7 +11,7 @@ each design anneals in well under a second. The tree exercises every discovery r
   of its chord (an easy part: feasible for any sensible annealer).
 - broken/ fails on purpose: no path on layer PATH; a sidecar with an unknown key; a path whose
   end lies inside an obstacle (the run finishes but is infeasible).
-- solids/cover.stl is a mesh design (a row says STL input is not supported yet).
+- solids/cover.stl is a mesh design: a 3D curve past a tetrahedron, its ends in cover.toml.
 
 Obstacles are closed LWPOLYLINEs on layer OBSTACLES, the path an open LWPOLYLINE on PATH. Units: mm.
 """
@@ -86,6 +86,9 @@ DESIGNS: dict[str, dict] = {
 COVER = [((0, 0, 0), (1, 0, 0), (0, 1, 0)), ((0, 0, 0), (0, 0, 1), (1, 0, 0)),
          ((0, 0, 0), (0, 1, 0), (0, 0, 1)), ((1, 0, 0), (0, 0, 1), (0, 1, 0))]
 
+COVER_ROUTE = dict(curve=dict(start=[-0.5, 0.3, 0.3], end=[1.5, 0.3, 0.3], control_points=6),
+                   cost=dict(tolerance=0.1))
+
 
 def toml_value(value) -> str:
     if isinstance(value, str):
@@ -141,6 +144,8 @@ def main(out: Path = HERE) -> None:
     (out / "harness" / "splinesynth.toml").write_text(
         toml_text(HARNESS, "folder default for harness/: quadratic, geometric cooling"), encoding="utf-8")
     write_stl(out / "solids" / "cover.stl")
+    (out / "solids" / "cover.toml").write_text(toml_text(COVER_ROUTE, "sidecar of cover.stl: the ends of a 3D curve"),
+                                               encoding="utf-8")
     print(f"wrote {len(DESIGNS) + 1} designs under {out}")
 
 

@@ -14,7 +14,6 @@ import os
 
 import dataclasses
 import math
-import importlib.util
 import tempfile
 import time
 import warnings
@@ -126,8 +125,6 @@ def _render(task: Task, local_result, result, folder: Path) -> dict[str, bytes]:
 def _run(task: Task, folder: Path) -> Outcome:
     from .. import load_problem, synthesize
 
-    if Path(task.source).suffix.lower() == ".stl" and importlib.util.find_spec("splinesynth.io.stl") is None:
-        raise InputError("STL input not supported yet")
     local, local_config = _materialize(task, folder)
     problem = load_problem(local, config=local_config)
     local_result = synthesize(problem)

@@ -122,9 +122,7 @@ def test_rows_say_why(local_run):
     assert "valid keys" in bad_key["error"] and "splinesynth-batch-" not in bad_key["error"]
     inside = rows["broken/end_inside.dxf"]
     assert inside["status"] in ("infeasible", "failed") and "inside" in inside["error"]
-    if importlib.util.find_spec("splinesynth.io.stl") is None:
-        assert (rows["solids/cover.stl"]["status"], rows["solids/cover.stl"]["error"]) == \
-            ("failed", "STL input not supported yet")
+    assert rows["solids/cover.stl"]["status"] == "ok", rows["solids/cover.stl"]  # a 3D curve past the tetrahedron
     assert rows["harness/route_3.dxf"]["status"] == "ok" and rows["harness/route_3.dxf"]["error"] == ""
     for path in GOOD:
         row = rows[path]
@@ -187,7 +185,7 @@ def test_index_html_offline_failed_first(local_run):
     report.feed((local_run / "index.html").read_text(encoding="utf-8"))
     statuses = [row[0] for row in report.rows]
     assert len(statuses) == 15 and statuses == sorted(statuses, key=["failed", "infeasible", "ok"].index)
-    assert statuses[:3] == ["failed"] * 3
+    assert statuses[:2] == ["failed"] * 2  # no_path, bad_key (end_inside may fail or be infeasible)
     assert not [t for t, _ in report.links if t in ("link", "script")]
     targets = [ref for _, ref in report.links]
     assert all(ref and "://" not in ref and not ref.startswith("/") for ref in targets)
