@@ -80,15 +80,15 @@ class Moves:
     """How the control points may move (``splinesynth.pipeline.synth.moves``).
 
     free : (n+1,) bool -- the design variables (every point but the fixed ends);
-    axes : (n+1, dim) float and anchor : (n+1,) int -- for a point held on an end tangent, its unit
-    axis and the index of the end it hangs from (anchor -1: a point that moves in every axis);
-    min_offset : the least distance out along the axis.
+    axes : (n+1, dim) float and anchor : (n+1,) int -- for a point held on a line (an end tangent,
+    a surface edge), its unit axis and the index of the point it hangs from (anchor -1: a point
+    that moves in every axis); reach : (n+1, 2) -- its range out along the axis.
     """
 
     free: np.ndarray
     axes: np.ndarray
     anchor: np.ndarray
-    min_offset: float = 0.0
+    reach: np.ndarray
 
     @property
     def degrees_of_freedom(self) -> int:
@@ -99,8 +99,8 @@ class Moves:
 
 def propose(P: np.ndarray, moves: Moves, eps: float, rng: ParkMiller) -> np.ndarray:
     """A copy of P with every free point moved by U[-eps, eps] per coordinate, drawn point by
-    point in order; a point on an end tangent moves along its axis only (one draw) and stays at
-    least ``min_offset`` out from its anchor, so the end's tangent direction never changes."""
+    point in order; a point on a line moves along its axis only (one draw) and stays within
+    ``reach`` out from its anchor (on an end tangent: the tangent direction never changes)."""
     trial = P.copy()
     dim = P.shape[1]
     for i in np.flatnonzero(moves.free):
@@ -109,7 +109,7 @@ def propose(P: np.ndarray, moves: Moves, eps: float, rng: ParkMiller) -> np.ndar
             trial[i] = P[i] + eps * (2.0 * rng.uniforms(dim) - 1.0)
         else:
             along = sum((P[i, c] - P[a, c]) * moves.axes[i, c] for c in range(dim))
-            along = max(along + eps * (2.0 * rng.uniform() - 1.0), moves.min_offset)
+            along = min(max(along + eps * (2.0 * rng.uniform() - 1.0), moves.reach[i, 0]), moves.reach[i, 1])
             trial[i] = P[a] + along * moves.axes[i]
     return trial
 
@@ -236,7 +236,7 @@ def anneal_problem(problem, seed: int, cost: Callable[[np.ndarray], float]) -> A
 
     a = problem.anneal
     m = problem_moves(problem)
-    moves = Moves(m["free"], m["axes"], m["anchor"], float(m["min_offset"]))
+    moves = Moves(m["free"], m["axes"], m["anchor"], m["reach"])
     return anneal(cost, problem.initial_curve.control_points, moves, seed, alpha=a.alpha,
                   eps_max=float(a.eps_max), eps_floor=a.eps_floor, outer_max=a.outer_max, hybrid=a.schedule == "hybrid", acceptance=a.acceptance,
                   stop_loops=a.stop_loops, stop_rtol=a.stop_rtol)

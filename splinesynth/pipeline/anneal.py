@@ -25,10 +25,11 @@ MELT_HIGH = 0.95  # above this acceptance the system is over-melted: scale T0 do
 
 @njit(cache=True)
 def propose(P: np.ndarray, free: np.ndarray, axes: np.ndarray, anchor: np.ndarray,
-            min_offset: float, eps: float, state: np.ndarray, out: np.ndarray) -> None:
+            reach: np.ndarray, eps: float, state: np.ndarray, out: np.ndarray) -> None:
     """out = P with every free point moved by U[-eps, eps] per coordinate; a point with an anchor
-    (an end tangent) moves along its unit axis only and stays at least min_offset out along it
-    from the anchor, so the tangent direction at that end never changes."""
+    moves along its unit axis only, between reach[i, 0] and reach[i, 1] out along it from the
+    anchor: on an end tangent (so the tangent direction never changes; no upper end), or on a
+    surface edge between its two corners."""
     for i in range(P.shape[0]):
         if not free[i]:
             for c in range(P.shape[1]):
@@ -42,8 +43,10 @@ def propose(P: np.ndarray, free: np.ndarray, axes: np.ndarray, anchor: np.ndarra
             for c in range(P.shape[1]):
                 along += (P[i, c] - P[a, c]) * axes[i, c]
             along += eps * (2.0 * uniform(state) - 1.0)
-            if along < min_offset:
-                along = min_offset
+            if along < reach[i, 0]:
+                along = reach[i, 0]
+            elif along > reach[i, 1]:
+                along = reach[i, 1]
             for c in range(P.shape[1]):
                 out[i, c] = P[a, c] + along * axes[i, c]
 
@@ -69,11 +72,11 @@ def metropolis(delta: float, T: float, state: np.ndarray) -> bool:
 
 
 @njit(cache=True)
-def trial_cost(P, trial, K, trial_K, knot_moves, eps, eps_max, free, axes, anchor, min_offset, state,
+def trial_cost(P, trial, K, trial_K, knot_moves, eps, eps_max, free, axes, anchor, reach, state,
                first, basis, trial_first, trial_basis, scene, params, S, D1, D2, terms):
     """Propose a move (control points, and the interior knots when they are variables) and
     return its cost. With variable knots the basis at the samples is recomputed for trial_K."""
-    propose(P, free, axes, anchor, min_offset, eps, state, trial)
+    propose(P, free, axes, anchor, reach, eps, state, trial)
     groups, group_len, u, knot_step_max, min_spacing = knot_moves
     if groups.size == 0:
         return curve_cost(trial, first, basis, scene, params, S, D1, D2, terms)
@@ -103,13 +106,13 @@ def restore(P, P0, K, K0, first, first0, basis, basis0) -> None:
 
 
 @njit(cache=True, nogil=True)
-def anneal(P0, free, axes, anchor, min_offset, K0, knot_moves, first, basis, scene, params,
+def anneal(P0, free, axes, anchor, reach, K0, knot_moves, first, basis, scene, params,
            seed_state, alpha, eps_max, eps_floor, outer_max, schedule, target_acceptance,
            stop_loops, stop_rtol, trace_T, trace_eps, trace_acc, trace_evals, trace_cost,
            trace_best, trace_P, trace_best_P, trace_K, trace_best_K):
     """Run the anneal from control points P0 (n+1, dim) and knots K0; free (n+1,) bool marks
     design variables, axes (n+1, dim) and anchor (n+1,) the points held on an end tangent (see
-    ``propose``); knot_moves = (groups, group_len, sample parameters, largest knot step, minimum
+    ``propose``; reach (n+1, 2) their range along it); knot_moves = (groups, group_len, sample parameters, largest knot step, minimum
     knot spacing) makes the interior knots variables too (no groups: fixed knots).
 
     Returns (best_P, best_K, best_terms (5,), evaluations, loops, stop_code, T0,
@@ -137,7 +140,7 @@ def anneal(P0, free, axes, anchor, min_offset, K0, knot_moves, first, basis, sce
     uphill = 0.0
     n_up = 0
     for _ in range(n_melt):
-        dC = trial_cost(P0, trial, K0, trial_K, knot_moves, eps_max, eps_max, free, axes, anchor, min_offset,
+        dC = trial_cost(P0, trial, K0, trial_K, knot_moves, eps_max, eps_max, free, axes, anchor, reach,
                         seed_state, first, basis, trial_first, trial_basis, scene, params, S, D1, D2, terms) - C
         evaluations += 1
         if dC > 0.0:
@@ -152,7 +155,7 @@ def anneal(P0, free, axes, anchor, min_offset, K0, knot_moves, first, basis, sce
         Cm = C
         accepted = 0
         for _ in range(n_melt):
-            Cn = trial_cost(P, trial, K, trial_K, knot_moves, eps_max, eps_max, free, axes, anchor, min_offset,
+            Cn = trial_cost(P, trial, K, trial_K, knot_moves, eps_max, eps_max, free, axes, anchor, reach,
                             seed_state, first, basis, trial_first, trial_basis, scene, params, S, D1, D2, terms)
             evaluations += 1
             if metropolis(Cn - Cm, T, seed_state):
@@ -180,7 +183,7 @@ def anneal(P0, free, axes, anchor, min_offset, K0, knot_moves, first, basis, sce
         n_inner = inner_length(r, n_dof)
         accepted = 0
         for _ in range(n_inner):
-            Cn = trial_cost(P, trial, K, trial_K, knot_moves, eps, eps_max, free, axes, anchor, min_offset,
+            Cn = trial_cost(P, trial, K, trial_K, knot_moves, eps, eps_max, free, axes, anchor, reach,
                             seed_state, first, basis, trial_first, trial_basis, scene, params, S, D1, D2, terms)
             evaluations += 1
             if metropolis(Cn - C, T, seed_state):

@@ -10,7 +10,7 @@ from .cost import curve_cost, scratch
 
 
 @njit(cache=True, nogil=True)
-def polish(P, free, axes, anchor, min_offset, first, basis, scene, params,
+def polish(P, free, axes, anchor, reach, first, basis, scene, params,
            step, min_step, max_evaluations):
     """Try +-step on each free coordinate in turn (along its axis for a point on an end
     tangent), keep every improvement, halve the step when a whole sweep improves nothing; stop
@@ -36,7 +36,7 @@ def polish(P, free, axes, anchor, min_offset, first, basis, scene, params,
                     old = P[i].copy()
                     if anchor[i] >= 0:
                         a = anchor[i]
-                        along = max(np.dot(P[i] - P[a], axes[i]) + sign * h, min_offset)
+                        along = min(max(np.dot(P[i] - P[a], axes[i]) + sign * h, reach[i, 0]), reach[i, 1])
                         P[i] = P[a] + along * axes[i]
                     else:
                         P[i, c] = old[c] + sign * h

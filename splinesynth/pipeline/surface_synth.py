@@ -56,8 +56,9 @@ def surface_kernel_inputs(problem: SurfaceProblem) -> dict:
 
 
 def surface_moves(problem: SurfaceProblem) -> dict:
-    """Corners fixed; other boundary points fixed, or sliding on the line from their edge's first
-    corner toward its second (axis and anchor, one degree of freedom); interior points free."""
+    """Corners fixed; other boundary points fixed, or sliding on the segment between their edge's
+    corners (axis and anchor, one degree of freedom; reach keeps them MIN_TANGENT_OFFSET x the
+    chord inside it); interior points free."""
     s = problem.initial_surface
     nu, nv = s.n_control_u, s.n_control_v
     index = np.arange(nu * nv).reshape(nu, nv)
@@ -65,16 +66,19 @@ def surface_moves(problem: SurfaceProblem) -> dict:
     free[1:-1, 1:-1] = True
     axes = np.zeros((nu * nv, 3))
     anchor = np.full(nu * nv, -1, dtype=np.int64)
+    margin = MIN_TANGENT_OFFSET * problem.chord
+    reach = np.column_stack([np.full(nu * nv, margin), np.full(nu * nv, np.inf)])
     if problem.edges == "sliding":
         net = s.control_points
         for edge in (np.s_[0, :], np.s_[-1, :], np.s_[:, 0], np.s_[:, -1]):
             ids, points = index[edge], net[edge]
-            direction = (points[-1] - points[0]) / np.linalg.norm(points[-1] - points[0])
+            length = float(np.linalg.norm(points[-1] - points[0]))
             free[edge][1:-1] = True
             anchor[ids[1:-1]] = ids[0]
-            axes[ids[1:-1]] = direction
+            axes[ids[1:-1]] = (points[-1] - points[0]) / length
+            reach[ids[1:-1], 1] = length - margin
         free[0, 0] = free[-1, 0] = free[0, -1] = free[-1, -1] = False
-    return dict(free=free.ravel(), axes=axes, anchor=anchor, min_offset=MIN_TANGENT_OFFSET * problem.chord)
+    return dict(free=free.ravel(), axes=axes, anchor=anchor, reach=reach)
 
 
 def surface_clearance(surface, packed):

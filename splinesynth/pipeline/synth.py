@@ -66,7 +66,8 @@ MIN_TANGENT_OFFSET = 1e-6  # a point on an end tangent stays this share of the c
 
 def moves(problem: Problem) -> dict:
     """How each control point may move: free (every point but the fixed ends), and for the points
-    on an end tangent their unit axis and anchor (the end they hang from)."""
+    on an end tangent their unit axis, anchor (the end they hang from) and reach (how far out
+    along the axis: at least MIN_TANGENT_OFFSET x the chord, no upper end)."""
     n, dim = problem.initial_curve.n_control, problem.dim
     free = np.ones(n, dtype=np.bool_)
     free[0] = free[-1] = False
@@ -76,7 +77,8 @@ def moves(problem: Problem) -> dict:
         axes[1], anchor[1] = problem.start_tangent, 0
     if problem.end_tangent is not None:
         axes[n - 2], anchor[n - 2] = -problem.end_tangent, n - 1
-    return dict(free=free, axes=axes, anchor=anchor, min_offset=MIN_TANGENT_OFFSET * problem.chord)
+    reach = np.column_stack([np.full(n, MIN_TANGENT_OFFSET * problem.chord), np.full(n, np.inf)])
+    return dict(free=free, axes=axes, anchor=anchor, reach=reach)
 
 
 RESTART_STRIDE = 2**24  # draws between restart streams: far more than one anneal uses
@@ -120,7 +122,7 @@ def _anneal(problem: Problem, k: dict, seed: int) -> dict:
     schedule = SCHEDULE_HYBRID if a.schedule == "hybrid" else SCHEDULE_GEOMETRIC
     best_P, best_K, best_terms, evaluations, loops, stop, T0, melt_acc, melt_rounds = anneal(
         P0, k["free"], k["axes"], k["anchor"],
-        k["min_offset"], K0, k["knot_moves"], k["first"], k["basis"],
+        k["reach"], K0, k["knot_moves"], k["first"], k["basis"],
         k["scene"], k["params"], make_state(seed), a.alpha, float(a.eps_max), a.eps_floor,
         a.outer_max, schedule, a.acceptance, a.stop_loops, a.stop_rtol, *arrays)
     rows_used = [arr[:loops] for arr in arrays]
@@ -132,7 +134,7 @@ def _anneal(problem: Problem, k: dict, seed: int) -> dict:
 def _polish(problem: Problem, k: dict, P: np.ndarray, step: float,
             min_step: float = POLISH_MIN_STEP) -> tuple[np.ndarray, np.ndarray, int]:
     """The compass search from P down to steps of min_step x the chord."""
-    P, terms, n = polish(P, k["free"], k["axes"], k["anchor"], k["min_offset"], k["first"], k["basis"],
+    P, terms, n = polish(P, k["free"], k["axes"], k["anchor"], k["reach"], k["first"], k["basis"],
                          k["scene"], k["params"], step, min_step * problem.chord, POLISH_MAX_EVALUATIONS)
     return P, terms, int(n)
 

@@ -63,6 +63,8 @@ def test_fig15_patch_clears_the_block_with_sliding_edges():
         a, b = edge[0], edge[-1]
         off_line = np.cross(edge[1:-1] - a, b - a) / np.linalg.norm(b - a)
         assert np.abs(off_line).max() < 1e-12
+        along = (edge[1:-1] - a) @ (b - a) / np.linalg.norm(b - a)
+        assert np.all(along > 0) and np.all(along < np.linalg.norm(b - a))  # between the corners
     assert np.abs(net[1:-1, 1:-1] - start[1:-1, 1:-1]).max() > 1.0  # the interior rose over the block
     assert result.feasible and result.clearance >= problem.cost.tolerance
     grid = result.surface.evaluate(np.linspace(0, 1, 201), np.linspace(0, 1, 201)).reshape(-1, 3)
@@ -70,6 +72,22 @@ def test_fig15_patch_clears_the_block_with_sliding_edges():
     assert result.clearance <= dense + 1e-9
     assert dense - result.clearance < 1e-2
     assert result.cost["obstacle"] == 0.0 and result.cost["area"] > 0.0
+
+
+def test_sliding_points_stay_between_their_corners():
+    """Pushed far along their line either way, sliding points stop short of both corners."""
+    from splinesynth.pipeline.anneal import propose
+    from splinesynth.pipeline.rng import make_state
+    problem = fig15_problem()
+    m = surface_moves(problem)
+    P = np.ascontiguousarray(problem.initial_surface.control_points.reshape(-1, 3))
+    out = np.empty_like(P)
+    sliding = np.flatnonzero(m["anchor"] >= 0)
+    for seed in (7, 8, 9, 10):
+        propose(P, m["free"], m["axes"], m["anchor"], m["reach"], 1e3, make_state(seed), out)
+        along = np.einsum("ij,ij->i", out[sliding] - out[m["anchor"][sliding]], m["axes"][sliding])
+        assert np.all(along >= m["reach"][sliding, 0]) and np.all(along <= m["reach"][sliding, 1])
+        assert np.all(m["reach"][sliding, 1] < 10.0)  # each edge is 10 long
 
 
 @pytest.mark.parametrize("key,value,message", [
