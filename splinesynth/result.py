@@ -114,6 +114,7 @@ class Result:
 
 
 SURFACE_COST_TERMS = ("total", "obstacle", "area", "parametric", "curvature")
+ALL_COST_TERMS = ("total", "obstacle", "length", "area", "parametric", "curvature")  # a batch's columns
 
 
 @dataclass(frozen=True)

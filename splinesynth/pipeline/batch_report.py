@@ -13,10 +13,10 @@ from typing import Any, Iterable
 from urllib.parse import quote
 
 from ..io.atomic import atomic_path
-from ..result import COST_TERMS
+from ..result import ALL_COST_TERMS
 from .batch_task import STATUSES
 
-COLUMNS = ("path", "status", "error", *COST_TERMS, "clearance", "tolerance", "evaluations",
+COLUMNS = ("path", "status", "error", *ALL_COST_TERMS, "clearance", "tolerance", "evaluations",
            "seconds", "seed", "wall_seconds", "input_hash", "config", "settings_hash", "outputs",
            "notes", "resumed")
 SUMMARY_JSON, SUMMARY_CSV, INDEX_HTML = "summary.json", "summary.csv", "index.html"
@@ -86,7 +86,7 @@ def _row_html(row: dict[str, Any]) -> str:
     message = "; ".join(x for x in (row["error"], row["notes"]) if x)
     cells = [thumb, html.escape(row["path"]) + (" <small>(resumed)</small>" if row.get("resumed") else ""),
              f'<span class="badge">{row["status"]}</span>', f'<div class="msg">{html.escape(message)}</div>']
-    numbers = [row[t] for t in COST_TERMS] + [row["clearance"], row["tolerance"], row["evaluations"],
+    numbers = [row[t] for t in ALL_COST_TERMS] + [row["clearance"], row["tolerance"], row["evaluations"],
                                               row["seconds"], row["seed"]]
     return (f'<tr class="{row["status"]}">' + "".join(f"<td>{c}</td>" for c in cells)
             + "".join(f'<td class="n">{_number(v)}</td>' for v in numbers) + f"<td>{files}</td></tr>")
@@ -96,7 +96,7 @@ def write_index(outdir: Path, rows: list[dict[str, Any]], record: dict[str, Any]
     """index.html: failed rows first, then infeasible, then ok; by path within each."""
     rows = sorted(rows, key=lambda r: (ORDER[r["status"]], r["path"]))
     tally = ", ".join(f"{n} {status}" for status, n in counts(rows).items())
-    head = ["preview", "design", "status", "message", *COST_TERMS, "clearance", "tolerance",
+    head = ["preview", "design", "status", "message", *ALL_COST_TERMS, "clearance", "tolerance",
             "evaluations", "seconds", "seed", "files"]
     body = "\n".join(_row_html(row) for row in rows)
     text = f"""<!DOCTYPE html>

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, SynthError
-from ..result import COST_TERMS
+from ..result import ALL_COST_TERMS
 
 STATUSES = ("ok", "infeasible", "failed")
 RRD = "rrd"  # the run log is a format name in --formats, written by io.runlog, not io.writers
@@ -54,7 +54,7 @@ class Outcome:
 def base_row(task: Task) -> dict[str, Any]:
     """The row fields known before the run."""
     return {"path": task.path, "status": "failed", "error": "",
-            **{term: None for term in COST_TERMS}, "clearance": None, "tolerance": None,
+            **{term: None for term in ALL_COST_TERMS}, "clearance": None, "tolerance": None,
             "evaluations": None, "seconds": None, "seed": None, "wall_seconds": None,
             "input_hash": task.input_hash, "config": task.config or "",
             "settings_hash": task.settings_hash, "outputs": [], "notes": "", "resumed": False}
@@ -72,8 +72,14 @@ def failed(task: Task, message: str, wall_seconds: float | None = None) -> Outco
 
 
 def infeasibility(result) -> str:
-    """Why a finished run is infeasible, in a line: where the curve comes too close."""
+    """Why a finished run is infeasible, in a line: where the curve (or surface) comes too close."""
     problem = result.problem
+    if hasattr(result, "surface"):
+        i, (u, v), c = result.clearance_obstacle, result.clearance_point, result.clearance
+        where = f"obstacle {i}" + (f" ({problem.obstacles[i].source})" if 0 <= i < len(problem.obstacles) else "")
+        what = "the surface passes inside" if c < 0 else f"clearance {c:.4g} is below the tolerance " \
+            f"{problem.cost.tolerance:.4g} near"
+        return f"{what} {where} at (u, v) = ({u:.4g}, {v:.4g})" + (f": clearance {c:.4g}" if c < 0 else "")
     i, u, c = result.clearance_obstacle, result.clearance_parameter, result.clearance
     lo, hi = result.curve.domain
     where = f"obstacle {i}" + (f" ({problem.obstacles[i].source})" if 0 <= i < len(problem.obstacles) else "")
@@ -131,7 +137,7 @@ def _run(task: Task, folder: Path) -> Outcome:
     result = dataclasses.replace(local_result, problem=_relabel(problem, local, local_config, task))
     files = _render(task, local_result, result, folder)
     row = base_row(task)
-    row.update({term: _finite(result.cost[term]) for term in COST_TERMS})
+    row.update({term: _finite(value) for term, value in result.cost.items()})  # length or area
     row.update(status="ok" if result.feasible else "infeasible",
                error="" if result.feasible else infeasibility(result),
                clearance=_finite(result.clearance), tolerance=_finite(problem.cost.tolerance),
