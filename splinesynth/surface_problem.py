@@ -14,7 +14,7 @@ from .geometry.bspline import make_knots
 from .geometry.obstacles import Obstacle
 from .geometry.surface import BSplineSurface
 from .limits import LimitsSettings
-from .problem import AnnealSettings, CostSettings, _resolve_length, validate_settings
+from .settings import AnnealSettings, CostSettings, resolve_length, validate_settings
 from .surface_settings import SurfaceSettings
 
 
@@ -135,8 +135,8 @@ def make_surface_problem(obstacles: Sequence[Obstacle], settings: Mapping[str, M
     problem = SurfaceProblem(tuple(obstacles), surface, CostSettings(**settings.get("cost", {})),
                              AnnealSettings(**settings.get("anneal", {})), s.edges, s.samples_u, s.samples_v,
                              source, source_hash, config, units, LimitsSettings(**settings.get("limits", {})))
-    cost = dataclasses.replace(problem.cost, tolerance=_resolve_length(problem.cost.tolerance, problem.chord))
+    cost = dataclasses.replace(problem.cost, tolerance=resolve_length(problem.cost.tolerance, problem.chord))
     if cost.curvature == "bound" and cost.curvature_max is None:
         raise InputError(f"{where}: [cost] curvature = 'bound' needs curvature_max")
-    anneal = dataclasses.replace(problem.anneal, eps_max=_resolve_length(problem.anneal.eps_max, problem.chord))
+    anneal = dataclasses.replace(problem.anneal, eps_max=resolve_length(problem.anneal.eps_max, problem.chord))
     return dataclasses.replace(problem, cost=cost, anneal=anneal)
