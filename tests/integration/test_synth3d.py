@@ -28,6 +28,35 @@ def dense_clearance(points, obstacles):
                for o in obstacles)
 
 
+def test_degrees_of_freedom_count_six_per_free_point_in_space():
+    """The inner-loop length counts two signs per axis per free point (PAPER section 5)."""
+    from splinesynth.pipeline.anneal import degrees_of_freedom
+    from splinesynth.pipeline.synth import moves
+    problem = ss.make_problem([box_obstacle([-1, -1, -1], [1, 1, 1])], [[-3, 0, 0], [3, 0, 0]],
+                              {"curve": {"control_points": 7}})
+    m = moves(problem)
+    assert degrees_of_freedom(m["free"], m["anchor"], 3) == 6 * 5
+    s = surface_moves(fig15_problem())
+    assert degrees_of_freedom(s["free"], s["anchor"], 3) == 6 * 4 + 2 * 8  # interior free, edges sliding
+
+
+def test_boundary_curves_from_a_fixed_control_net():
+    """A control net with edges = "fixed": its boundary rows and columns are the boundary curves
+    and stay exactly; only the interior moves."""
+    net = np.zeros((4, 5, 3))
+    net[..., 0], net[..., 1] = np.meshgrid(np.linspace(0, 10, 4), np.linspace(0, 10, 5), indexing="ij")
+    net[0, :, 2] = [0.0, 0.8, 1.2, 0.8, 0.0]  # a curved boundary
+    problem = make_surface_problem([box_obstacle([3, 3, -3], [7, 7, 1])], {
+        "surface": {"control_net": net.tolist(), "order_u": 4, "order_v": 3, "edges": "fixed"},
+        "cost": {"tolerance": 0.5}, "anneal": {"restarts": 1}})
+    result = ss.synthesize(problem)
+    out = result.surface.control_points
+    for edge in (np.s_[0, :], np.s_[-1, :], np.s_[:, 0], np.s_[:, -1]):
+        np.testing.assert_array_equal(out[edge], net[edge])
+    assert np.abs(out[1:-1, 1:-1] - net[1:-1, 1:-1]).max() > 0.5
+    assert result.feasible
+
+
 def test_spatial_curve_clears_two_blocks():
     obstacles = [box_obstacle([-1, -1, -1], [1, 1, 1], "a"), box_obstacle([2.5, -2, -0.5], [3.5, 0.6, 2], "b")]
     ends = [[-3.0, 0.1, 0.2], [6.0, -0.3, 0.4]]
