@@ -20,6 +20,8 @@ from .synth import MIN_TANGENT_OFFSET, _anneals, _polish, guarantee, restart_see
 
 SURFACE_GUARD_MIN_STEP = 1e-6  # the guard rounds' polish stops at steps of 1e-6 x the chord: it only
 # has to lift the patch past t (1 + GUARD_MARGIN); finer steps cost time and change ~nothing
+SURFACE_POLISH_EVALUATIONS = 5000  # per polish: on fig15 (7 seeds) the curves' 20,000 gave the same
+# median cost (13.316 vs 13.311) 0.09 s slower; 2,000 cost 0.4% more
 
 
 def reference_area(problem: SurfaceProblem) -> float:
@@ -105,7 +107,7 @@ def _surface_guarantee(problem: SurfaceProblem, k: dict, P: np.ndarray, deadline
                 for a, b in ((0, 0), (-0.25, 0), (0.25, 0), (0, -0.25), (0, 0.25))]
 
     return guarantee(problem, k, P, lambda Q: surface_clearance(s.with_control_points(Q), packed), inputs,
-                     new_guards, deadline, SURFACE_GUARD_MIN_STEP)
+                     new_guards, deadline, SURFACE_GUARD_MIN_STEP, SURFACE_POLISH_EVALUATIONS)
 
 
 def run_surface(problem: SurfaceProblem, seed: int | None = None) -> SurfaceResult:
@@ -124,7 +126,8 @@ def run_surface(problem: SurfaceProblem, seed: int | None = None) -> SurfaceResu
     P = runs[best]["P"]
     evaluations = sum(r["evaluations"] for r in runs)
     if a.polish:
-        P, _, n = _polish(problem, k, P, float(trace.step[-1]) if len(trace) else float(a.eps_max))
+        P, _, n = _polish(problem, k, P, float(trace.step[-1]) if len(trace) else float(a.eps_max),
+                          max_evaluations=SURFACE_POLISH_EVALUATIONS)
         evaluations += n
     P, clearance, guards, n = _surface_guarantee(problem, k, P, start + problem.limits.time)
     evaluations += n

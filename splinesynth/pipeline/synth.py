@@ -131,11 +131,11 @@ def _anneal(problem: Problem, k: dict, seed: int) -> dict:
     return dict(P=best_P, K=best_K, terms=best_terms, evaluations=int(evaluations), trace=trace, seed=seed)
 
 
-def _polish(problem: Problem, k: dict, P: np.ndarray, step: float,
-            min_step: float = POLISH_MIN_STEP) -> tuple[np.ndarray, np.ndarray, int]:
-    """The compass search from P down to steps of min_step x the chord."""
+def _polish(problem: Problem, k: dict, P: np.ndarray, step: float, min_step: float = POLISH_MIN_STEP,
+            max_evaluations: int = POLISH_MAX_EVALUATIONS) -> tuple[np.ndarray, np.ndarray, int]:
+    """The compass search from P down to steps of min_step x the chord (or max_evaluations)."""
     P, terms, n = polish(P, k["free"], k["axes"], k["anchor"], k["reach"], k["first"], k["basis"],
-                         k["scene"], k["params"], step, min_step * problem.chord, POLISH_MAX_EVALUATIONS)
+                         k["scene"], k["params"], step, min_step * problem.chord, max_evaluations)
     return P, terms, int(n)
 
 
@@ -149,8 +149,8 @@ def curve_clearance(curve: BSplineCurve, packed) -> Clearance:
 
 
 def guarantee(problem, k: dict, P: np.ndarray, clearance_of: Callable, guard_inputs: Callable,
-              new_guards: Callable, deadline: float = float("inf"),
-              min_step: float = POLISH_MIN_STEP) -> tuple[np.ndarray, Clearance, list, int]:
+              new_guards: Callable, deadline: float = float("inf"), min_step: float = POLISH_MIN_STEP,
+              max_evaluations: int = POLISH_MAX_EVALUATIONS) -> tuple[np.ndarray, Clearance, list, int]:
     """Keep the tolerance along the whole curve or surface, not only at the samples: while the
     certified clearance (``clearance_of(P)``) is below the tolerance, add guard samples (counted in
     C_o only; ``new_guards(clearance)`` places them where it is smallest and beside it,
@@ -168,7 +168,8 @@ def guarantee(problem, k: dict, P: np.ndarray, clearance_of: Callable, guard_inp
         guarded = dict(k, **guard_inputs(guards))
         guarded["params"] = k["params"].copy()
         guarded["params"][PARAM_TOL] = tol * (1.0 + GUARD_MARGIN)  # aim past t, or it is only approached
-        P, _, n = _polish(problem, guarded, P, 2.0 * max(tol - clearance.distance, 1e-3 * tol), min_step)
+        P, _, n = _polish(problem, guarded, P, 2.0 * max(tol - clearance.distance, 1e-3 * tol), min_step,
+                          max_evaluations)
         evaluations += n
         clearance = clearance_of(P)
     return P, clearance, guards, evaluations
