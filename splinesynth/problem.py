@@ -106,6 +106,10 @@ def make_problem(obstacles: Sequence[Obstacle], path: np.ndarray | Sequence,
         raise InputError(f"{where}: both end tangents need at least 4 control points, got {count}")
     if any(t is not None for t in tangents) and count < 3:
         raise InputError(f"{where}: an end tangent needs at least 3 control points, got {count}")
+    dims = {o.dim for o in obstacles}
+    if dims and dims != {path.shape[1]}:
+        raise InputError(f"{where}: a {path.shape[1]}D path with {'solid' if 3 in dims else 'planar'} obstacles: "
+                         f"{'solids need a 3D path [x, y, z]' if 3 in dims else 'a 3D path needs solid obstacles (a mesh)'}")
     _check_ends(obstacles, path, where)
     control = _onto_tangents(np.array(control, dtype=float), *tangents)
     curve = BSplineCurve(control, curve_s.order, knots)
@@ -126,8 +130,6 @@ def _check_ends(obstacles: Sequence[Obstacle], path: np.ndarray, where: str) -> 
     marked infeasible, exit status 3), so the user gets the best curve and the reason up front."""
     for name, end in (("start", path[0]), ("end", path[-1])):
         for obstacle in obstacles:
-            if obstacle.dim != end.shape[0] and obstacle.dim == 3:
-                continue
             for piece in obstacle.pieces:
                 if _strictly_inside(end, piece):
                     label = obstacle.source.removeprefix(f"{where}: ") or obstacle.layer or "an obstacle"
@@ -224,6 +226,4 @@ def load_problem(path: str | Path, config: str | Path | None = None,
     if "surface" in settings:
         from .surface_problem import make_surface_problem
         return make_surface_problem(obstacles, settings, **common)
-    if obstacles[0].dim == 3 and drawn_path.shape[1] != 3:
-        raise InputError(f"{path}: the path around solid obstacles needs 3D points [x, y, z]")
     return make_problem(obstacles, drawn_path, settings, **common)

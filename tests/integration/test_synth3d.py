@@ -135,3 +135,11 @@ def test_surface_needs_solid_obstacles():
     square = ss.Obstacle.from_polygon([[0, 0], [1, 0], [1, 1], [0, 1]])
     with pytest.raises(ss.InputError, match="solid obstacles"):
         make_surface_problem([square], {"surface": {"corners": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]}})
+
+
+def test_path_and_obstacles_must_share_their_dimension():
+    square = ss.Obstacle.from_polygon([[0, 0], [1, 0], [1, 1], [0, 1]])
+    with pytest.raises(ss.InputError, match="a 3D path needs solid obstacles"):
+        ss.make_problem([square], [[-1, 0.5, 0], [2, 0.5, 1]])
+    with pytest.raises(ss.InputError, match="solids need a 3D path"):
+        ss.make_problem([box_obstacle([0, 0, 0], [1, 1, 1])], [[-1, 0.5], [2, 0.5]])
