@@ -1,5 +1,6 @@
 """Batch tasks on local worker processes: a ``ProcessPoolExecutor`` whose workers start by spawning
-(numba and fork do not mix well), warm up once, ignore Ctrl-C (the client handles it), and report
+(numba and fork do not mix well), run a design's restarts on their share of the cores (cores //
+jobs threads, $SPLINESYNTH_THREADS), warm up once, ignore Ctrl-C (the client handles it), and report
 each task's start (pid, time) on a queue. That report is what makes a per-design timeout real: the
 client kills the worker that overran, which breaks the pool; the pool is rebuilt and the designs
 that were cut short are run again. A worker that dies on its own is handled the same way; the
@@ -28,9 +29,11 @@ AHEAD = 2  # tasks handed to the pool per worker: one running, one waiting
 _events = None  # in a worker: the queue to report (kind, pid, task index, time) on
 
 
-def _init_worker(events, formats: tuple[str, ...]) -> None:
+def _init_worker(events, formats: tuple[str, ...], threads: int) -> None:
     global _events
+    from .synth import THREADS_ENV  # here, not at the top: the client need not load the kernels
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.environ[THREADS_ENV] = str(threads)  # the restarts' threads: the cores are shared by the workers
     _events = events
     warm_up(formats)
     events.put(("ready", os.getpid(), -1, time.time()))
@@ -52,8 +55,9 @@ class _Generation:
     def __init__(self, jobs: int, formats: tuple[str, ...]) -> None:
         ctx = multiprocessing.get_context(START_METHOD)
         self.events = ctx.SimpleQueue()
+        threads = max(1, (os.cpu_count() or 1) // jobs)
         self.pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker,
-                                        initargs=(self.events, formats))
+                                        initargs=(self.events, formats, threads))
         self.pids: set[int] = set()
         self.running: dict[int, tuple[int, float]] = {}
         self.futures: dict[Future, Task] = {}

@@ -10,8 +10,6 @@ files on every executor and machine.
 
 from __future__ import annotations
 
-import os
-
 import dataclasses
 import math
 import tempfile

@@ -68,3 +68,22 @@ def test_viewer_binds_to_loopback_unless_told_otherwise():
     assert DEFAULT_BIND == "127.0.0.1" and args[args.index("--bind") + 1] == "127.0.0.1"
     other = viewer_args("x.rrd", bind="10.0.0.7")
     assert other[other.index("--bind") + 1] == "10.0.0.7"
+
+
+def test_pool_workers_share_the_cores_between_their_restart_threads(monkeypatch):
+    """Each local worker runs a design's restarts on cores // jobs threads (no oversubscription)."""
+    import os
+    import queue
+    import signal
+
+    from splinesynth.pipeline import batch_pool
+    monkeypatch.setattr(batch_pool, "warm_up", lambda formats: None)
+    monkeypatch.setenv("SPLINESYNTH_THREADS", "")
+    previous = signal.getsignal(signal.SIGINT)
+    try:
+        events = queue.SimpleQueue()
+        batch_pool._init_worker(events, (), 1)
+        assert os.environ["SPLINESYNTH_THREADS"] == "1"
+        assert events.get()[0] == "ready"
+    finally:
+        signal.signal(signal.SIGINT, previous)
