@@ -43,6 +43,8 @@ def add_batch_parser(subparsers) -> None:
     p.add_argument("--formats", metavar="LIST",
                    help="comma-separated output formats (default: dxf,json,png,rrd, png if available)")
     p.add_argument("--timeout", type=float, metavar="S", help="seconds per design before it is stopped and failed")
+    from ..io.inspect import add_import_options
+    add_import_options(p)  # applied to every design, and part of its settings hash (--resume)
     p.set_defaults(func=run_batch)
 
 
@@ -127,7 +129,8 @@ def _task(index: int, design, root: Path, formats: tuple[str, ...], options: dic
     config_data = design.config.read_bytes() if design.config is not None else None
     return Task(index, design.path, str(design.source), data,
                 str(design.config) if design.config is not None else None, config_data, formats,
-                sha256(data), settings_hash(design.config, config_data, root, options))
+                sha256(data), settings_hash(design.config, config_data, root, options),
+                tuple(sorted(options.get("import", {}).items())))
 
 
 def plan(designs: list, root: Path, outdir: Path, formats: tuple[str, ...], options: dict,
@@ -179,7 +182,8 @@ def run_batch(args: argparse.Namespace) -> int:
     designs = discover(root, exclude=outdir)
     if not designs:
         raise InputError(f"{root}: no designs (*.dxf, *.stl) found")
-    options = {"formats": list(formats), "version": __version__}
+    from ..io.inspect import import_options
+    options = {"formats": list(formats), "version": __version__, "import": import_options(args)}
     rows, todo = plan(designs, root, outdir, formats, options, args.resume)
 
     def tasks() -> Iterator:  # read again when handed out: only the designs in flight are in memory

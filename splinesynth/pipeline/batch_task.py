@@ -28,7 +28,8 @@ RRD = "rrd"  # the run log is a format name in --formats, written by io.runlog, 
 
 @dataclass(frozen=True)
 class Task:
-    """What a worker needs for one design. ``formats`` are extensions without the dot."""
+    """What a worker needs for one design. ``formats`` are extensions without the dot;
+    ``import_options`` the reader's options of the batch command (``--units``, ...) as pairs."""
 
     index: int
     path: str
@@ -39,6 +40,7 @@ class Task:
     formats: tuple[str, ...]
     input_hash: str
     settings_hash: str
+    import_options: tuple[tuple[str, Any], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -130,7 +132,7 @@ def _run(task: Task, folder: Path) -> Outcome:
     from .. import load_problem, synthesize
 
     local, local_config = _materialize(task, folder)
-    problem = load_problem(local, config=local_config)
+    problem = load_problem(local, config=local_config, import_options=dict(task.import_options))
     local_result = synthesize(problem)
     result = dataclasses.replace(local_result, problem=_relabel(problem, local, local_config, task))
     files = _render(task, local_result, result, folder)

@@ -29,3 +29,18 @@ def test_batch_runs_a_surface_and_a_spatial_curve(tmp_path, monkeypatch):
     assert json.loads((out / "fig15.json").read_text())["items"][0]["entity"] == "B_SPLINE_SURFACE_WITH_KNOTS"
     assert "area" in (out / "summary.csv").read_text().splitlines()[0].split(",")
     assert (out / "index.html").read_text().count("<tr class=") == 2
+
+
+def test_batch_applies_the_import_options_to_every_design(tmp_path):
+    designs = tmp_path / "designs"
+    designs.mkdir()
+    for name in ("fig05.dxf", "fig05.toml"):
+        shutil.copy(ROOT / "data" / "paper" / name, designs / name)
+    runs = {}
+    for units in ("mm", "cm"):
+        out = tmp_path / units
+        assert main(["batch", str(designs), "-o", str(out), "--jobs", "1", "--formats", "json", "--units", units]) == 0
+        record = json.loads((out / "fig05.json").read_text())["splinesynth"]
+        runs[units] = (record["units"], json.loads((out / "summary.json").read_text())["designs"][0])
+    assert runs["mm"][0] != runs["cm"][0]  # the drawing was converted, so the design changed
+    assert runs["mm"][1]["settings_hash"] != runs["cm"][1]["settings_hash"]  # --resume reruns it
