@@ -14,13 +14,10 @@ from pathlib import Path
 from typing import Sequence
 
 from .errors import InputError, SynthError
-from .limits import LimitsSettings
+from .limits import add_limit_options, limit_assignments
 from .io.viewer import add_view_parser
 
 EXIT_OK, EXIT_INPUT, EXIT_INFEASIBLE, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 2, 3, 130, 143
-LIMIT_OPTIONS = (("--max-file-size", "file_size", int, "BYTES"), ("--max-entities", "entities", int, "N"),
-                 ("--max-vertices", "vertices", int, "N"), ("--max-pieces", "pieces", int, "N"),
-                 ("--time-limit", "time", float, "S"))
 
 
 class Terminated(KeyboardInterrupt):
@@ -50,18 +47,9 @@ def _add_synth_parser(subparsers) -> None:
     p.add_argument("--view", action="store_true", help="open the run log in the rerun viewer afterwards")
     from .io.inspect import add_import_options
     add_import_options(p)
-    limits = p.add_argument_group("limits (also [limits] in the settings): a drawing beyond one is refused "
-                                  "(exit status 2); at the time limit the run stops with the best curve so far")
-    for option, key, kind, metavar in LIMIT_OPTIONS:
-        limits.add_argument(option, dest=f"limit_{key}", type=kind, metavar=metavar,
-                            help=f"[limits] {key} (default {getattr(LimitsSettings, key)})")
+    add_limit_options(p, "a drawing beyond one is refused (exit status 2); at the time limit the run stops "
+                         "with the best curve so far")
     p.set_defaults(func=_run_synth)
-
-
-def limit_assignments(args: argparse.Namespace) -> list[str]:
-    """The --max-* / --time-limit options as ``limits.KEY=VALUE`` settings (checked like --set)."""
-    return [f"limits.{key}={getattr(args, f'limit_{key}')!r}" for _, key, _, _ in LIMIT_OPTIONS
-            if getattr(args, f"limit_{key}", None) is not None]
 
 
 def _run_synth(args: argparse.Namespace) -> int:

@@ -25,6 +25,29 @@ class LimitsSettings:
 
 OPTIONS = {"file_size": "--max-file-size", "entities": "--max-entities", "vertices": "--max-vertices",
            "pieces": "--max-pieces", "time": "--time-limit"}
+KINDS = {"file_size": (int, "BYTES"), "entities": (int, "N"), "vertices": (int, "N"), "pieces": (int, "N"),
+         "time": (float, "S")}
+
+
+def add_limit_options(parser, what: str) -> None:
+    """The --max-* / --time-limit options of a command (``what``: what happens beyond a limit)."""
+    group = parser.add_argument_group(f"limits (also [limits] in the settings): {what}")
+    for key, option in OPTIONS.items():
+        kind, metavar = KINDS[key]
+        group.add_argument(option, dest=f"limit_{key}", type=kind, metavar=metavar,
+                           help=f"[limits] {key} (default {getattr(LimitsSettings, key)})")
+
+
+def limit_assignments(args) -> list[str]:
+    """The --max-* / --time-limit options given, as ``limits.KEY=VALUE`` settings (checked like --set)."""
+    return [f"limits.{key}={getattr(args, f'limit_{key}')!r}" for key in OPTIONS
+            if getattr(args, f"limit_{key}", None) is not None]
+
+
+def limits_from(args) -> LimitsSettings:
+    """The limits a command's options ask for (the defaults for the others), validated."""
+    from .settings import parse_assignments
+    return LimitsSettings(**parse_assignments(limit_assignments(args)).get("limits", {}))
 
 
 def check(limits: LimitsSettings, name: str, count: float, where: str, what: str) -> None:

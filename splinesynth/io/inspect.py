@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from ..limits import add_limit_options, limits_from
 from .dxf import INSUNITS, Drawing, DrawingWarning, read_drawing
 
 
@@ -66,6 +67,7 @@ def add_inspect_parser(subparsers) -> None:
     p.add_argument("file", metavar="FILE", help="drawing (.dxf) or mesh (.stl, .obj, .ply, .off)")
     p.add_argument("--png", metavar="OUT.png", help="also draw obstacles, convex pieces and the path")
     add_import_options(p)
+    add_limit_options(p, "a drawing beyond one is refused (exit status 2)")
     p.set_defaults(func=run_inspect)
 
 
@@ -76,7 +78,7 @@ def run_inspect(args: argparse.Namespace) -> int:
         return _inspect_mesh(args)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DrawingWarning)
-        drawing = read_drawing(args.file, **import_options(args))
+        drawing = read_drawing(args.file, **import_options(args), limits=limits_from(args))
     print(report(drawing))
     if args.png:
         from .atomic import atomic_path
@@ -90,7 +92,8 @@ def _inspect_mesh(args: argparse.Namespace) -> int:
     """The report of a mesh file: its bodies, their convex pieces, the decomposition time."""
     from .stl import read_solids
     options = import_options(args)
-    solids = read_solids(args.file, **({"threshold": options["threshold"]} if "threshold" in options else {}))
+    solids = read_solids(args.file, limits=limits_from(args),
+                         **({"threshold": options["threshold"]} if "threshold" in options else {}))
     lo, hi = solids.bounds
     lines = [f"{solids.source}: mesh, units {solids.units}, bounds ({', '.join(map(_fmt, lo))}) -> "
              f"({', '.join(map(_fmt, hi))})",

@@ -1,5 +1,5 @@
-"""`splinesynth inspect` on solids: a mesh file (bodies, triangles, pieces) and a DXF of MESH
-obstacles with a 3D path, both with a 3D PNG."""
+"""`splinesynth inspect`: solids (a mesh file, a DXF of MESH obstacles with a 3D path, both with a
+3D PNG) and the limit options."""
 
 from pathlib import Path
 
@@ -28,3 +28,8 @@ def test_inspect_a_drawing_of_solids(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "path:" in out and out.count(", ") >= 4  # the path's ends with their z
     assert Image.open(png).size[0] > 500
+
+
+def test_inspect_takes_the_limit_options(capsys):
+    assert main(["inspect", str(ROOT / "data" / "paper" / "fig09.dxf"), "--max-entities", "2"]) == 2
+    assert "exceed the limit [limits] entities = 2" in capsys.readouterr().err
