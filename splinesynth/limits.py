@@ -39,9 +39,13 @@ def add_limit_options(parser, what: str) -> None:
 
 
 def limit_assignments(args) -> list[str]:
-    """The --max-* / --time-limit options given, as ``limits.KEY=VALUE`` settings (checked like --set)."""
-    return [f"limits.{key}={getattr(args, f'limit_{key}')!r}" for key in OPTIONS
-            if getattr(args, f"limit_{key}", None) is not None]
+    """The --max-* / --time-limit options given, as ``limits.KEY=VALUE`` settings, each checked
+    first under its option's name (so an error says --max-pieces, not --set)."""
+    from .settings import validate_settings
+    given = {key: getattr(args, f"limit_{key}") for key in OPTIONS if getattr(args, f"limit_{key}", None) is not None}
+    for key, value in given.items():
+        validate_settings({"limits": {key: value}}, OPTIONS[key])
+    return [f"limits.{key}={value!r}" for key, value in given.items()]
 
 
 def limits_from(args) -> LimitsSettings:

@@ -215,6 +215,8 @@ def load_problem(path: str | Path, config: str | Path | None = None,
     elif "start" in curve or "end" in curve:
         if "start" not in curve or "end" not in curve:
             raise InputError(f"{path}: [curve] needs both start and end (or a path)")
+        if len(curve["start"]) != len(curve["end"]):
+            raise InputError(f"{path}: [curve] start and end must both be 2D or both 3D points")
         drawn_path = np.array([curve["start"], curve["end"]], dtype=float)
     if drawn_path is None and "surface" not in settings:
         raise InputError(f"{path}: no path found ("

@@ -96,6 +96,21 @@ def onto_edges(net: np.ndarray) -> np.ndarray:
     return net
 
 
+def _check_sliding_net(net: np.ndarray, where: str) -> None:
+    """A given net with sliding edges: its boundary points must lie on the segments joining the
+    corners (where they can slide); a curved boundary needs edges = "fixed"."""
+    scale = float(np.abs(net).max()) or 1.0
+    for name, edge in (("u = 0", net[0, :]), ("u = 1", net[-1, :]), ("v = 0", net[:, 0]), ("v = 1", net[:, -1])):
+        a, b = edge[0], edge[-1]
+        length = float(np.linalg.norm(b - a))
+        axis = (b - a) / length
+        along = (edge[1:-1] - a) @ axis
+        off = np.linalg.norm(edge[1:-1] - a - np.outer(along, axis), axis=1)
+        if np.any(off > 1e-9 * scale) or np.any(along <= 0) or np.any(along >= length):
+            raise InputError(f"{where}: [surface] control_net: the edge {name} is not on the segment joining its "
+                             f"corners, where sliding points live; set edges = \"fixed\" to keep it as a boundary curve")
+
+
 def make_surface_problem(obstacles: Sequence[Obstacle], settings: Mapping[str, Mapping[str, Any]], *,
                          source: str | None = None, source_hash: str | None = None, config: str | None = None,
                          units: str = "unitless", where: str = "problem") -> SurfaceProblem:
@@ -104,6 +119,8 @@ def make_surface_problem(obstacles: Sequence[Obstacle], settings: Mapping[str, M
     s = SurfaceSettings(**settings.get("surface", {}))
     if obstacles and any(o.dim != 3 for o in obstacles):
         raise InputError(f"{where}: a surface needs solid obstacles (an STL/OBJ/PLY/OFF mesh), not a planar drawing")
+    if s.control_net is not None and s.corners is not None:
+        raise InputError(f"{where}: [surface] give corners or a control_net, not both (the net's corners are its own)")
     if s.control_net is not None:
         net = np.array(s.control_net, dtype=float)
         for key, count in (("control_points_u", net.shape[0]), ("control_points_v", net.shape[1])):
@@ -125,6 +142,8 @@ def make_surface_problem(obstacles: Sequence[Obstacle], settings: Mapping[str, M
         if np.linalg.norm(corners[i] - corners[j]) == 0.0:
             raise InputError(f"{where}: [surface] corners {i + 1} and {j + 1} coincide")
     if s.edges == "sliding":
+        if s.control_net is not None:
+            _check_sliding_net(net, where)
         net = onto_edges(net)
     try:
         surface = BSplineSurface(net, s.order_u, s.order_v,
@@ -132,11 +151,15 @@ def make_surface_problem(obstacles: Sequence[Obstacle], settings: Mapping[str, M
                                  list(s.knots_v) if isinstance(s.knots_v, tuple) else s.knots_v)
     except InputError as exc:
         raise InputError(f"{where}: [surface] {exc}") from None
+    if max(np.linalg.norm(corners[2] - corners[0]), np.linalg.norm(corners[3] - corners[1])) == 0.0:
+        raise InputError(f"{where}: [surface] both diagonals of the corners have zero length")
     problem = SurfaceProblem(tuple(obstacles), surface, CostSettings(**settings.get("cost", {})),
                              AnnealSettings(**settings.get("anneal", {})), s.edges, s.samples_u, s.samples_v,
                              source, source_hash, config, units, LimitsSettings(**settings.get("limits", {})))
     cost = dataclasses.replace(problem.cost, tolerance=resolve_length(problem.cost.tolerance, problem.chord))
     if cost.curvature == "bound" and cost.curvature_max is None:
         raise InputError(f"{where}: [cost] curvature = 'bound' needs curvature_max")
+    if cost.curvature_max is not None and "curvature" not in settings.get("cost", {}):
+        cost = dataclasses.replace(cost, curvature="bound")  # as for curves: a bound given is a bound
     anneal = dataclasses.replace(problem.anneal, eps_max=resolve_length(problem.anneal.eps_max, problem.chord))
     return dataclasses.replace(problem, cost=cost, anneal=anneal)

@@ -4,7 +4,8 @@ The patch's corners (u, v) = (0, 0), (1, 0), (1, 1), (0, 1) are fixed; the other
 control points are ``"sliding"`` along the straight lines that join the corners (one degree of
 freedom each: the paper's setup for its Fig. 15) or ``"fixed"``; interior control points move
 freely in 3D. The initial net is the bilinear patch of the corners, or ``control_net`` (nu rows
-of nv points, u-major; its boundary rows and columns then are the boundary curves)."""
+of nv points, u-major); with ``edges = "fixed"`` its boundary rows and columns are the boundary
+curves, with ``"sliding"`` they must lie on the segments joining its corners."""
 
 from __future__ import annotations
 
@@ -39,6 +40,9 @@ class SurfaceSettings:
 
 def _points(value: Any, name: str) -> np.ndarray:
     """A list of 3D points as an (m, 3) array, or InputError."""
+    if any(isinstance(x, bool) for p in (value if isinstance(value, (list, tuple)) else ()) for x in
+           (p if isinstance(p, (list, tuple)) else ())):
+        raise InputError(f"{name} must be a list of [x, y, z] points of numbers, got {value!r}")
     try:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError):

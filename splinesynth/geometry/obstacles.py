@@ -178,6 +178,9 @@ def build_grid(boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     cells = min(MAX_CELLS, CELLS_PER_PIECE * len(boxes))
     side = (np.prod(size) / cells) ** (1.0 / dim)  # a cube cell of the right volume
     counts = np.clip(np.round(size / side), 1, cells).astype(np.int64)
+    while np.prod(counts) > MAX_CELLS:  # rounding up a flat layout's axes can overshoot the cap
+        side *= 1.1
+        counts = np.clip(np.round(size / side), 1, cells).astype(np.int64)
     inv = counts / size
     first = np.clip(np.floor((boxes[:, :dim] - lo) * inv).astype(np.int64), 0, counts - 1)
     last = np.clip(np.floor((boxes[:, dim:] - lo) * inv).astype(np.int64), 0, counts - 1)
@@ -212,10 +215,11 @@ def hull_triangles(points: np.ndarray, where: str = "piece") -> tuple[np.ndarray
     return np.ascontiguousarray(tri.reshape(-1, 3)), np.ascontiguousarray(planes)
 
 
-def pack_obstacles(obstacles: Sequence[Obstacle], tolerance: float) -> PackedObstacles:
+def pack_obstacles(obstacles: Sequence[Obstacle], tolerance: float, dim: int | None = None) -> PackedObstacles:
     """Flatten the convex pieces of every obstacle; boxes grown by ``tolerance``; the grid.
-    Solid obstacles (3D pieces) are packed as their hulls' triangles (see PackedObstacles)."""
-    solid = any(o.dim == 3 for o in obstacles)
+    Solid obstacles (3D pieces) are packed as their hulls' triangles (see PackedObstacles);
+    ``dim`` says which layout an obstacle-free scene gets (default: planar)."""
+    solid = any(o.dim == 3 for o in obstacles) or (not obstacles and dim == 3)
     if solid and not all(o.dim == 3 for o in obstacles):
         raise InputError("obstacles: planar and solid obstacles cannot be mixed in one problem")
     verts, normals, piece_start, obstacle_start, boxes = [], [], [0], [0], []

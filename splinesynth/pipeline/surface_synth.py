@@ -50,7 +50,7 @@ def surface_kernel_inputs(problem: SurfaceProblem) -> dict:
     s = problem.initial_surface
     u, v = s.sample_parameters(problem.samples_u, problem.samples_v)
     first, basis = tensor_basis(s.knots_u, s.knots_v, s.order_u, s.order_v, s.n_control_u, s.n_control_v, u, v)
-    packed = pack_obstacles(problem.obstacles, problem.cost.tolerance)
+    packed = pack_obstacles(problem.obstacles, problem.cost.tolerance, 3)
     no_knot_moves = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.asarray(u, dtype=float), 0.0, 0.0)
     return dict(first=first, basis=basis, scene=packed.scene, params=surface_params(problem), packed=packed,
                 knot_moves=no_knot_moves, P0=np.ascontiguousarray(s.control_points.reshape(-1, 3)),
@@ -78,7 +78,7 @@ def surface_moves(problem: SurfaceProblem) -> dict:
             free[edge][1:-1] = True
             anchor[ids[1:-1]] = ids[0]
             axes[ids[1:-1]] = (points[-1] - points[0]) / length
-            reach[ids[1:-1], 1] = length - margin
+            reach[ids[1:-1], 1] = max(length - margin, margin)  # an edge shorter than 2 margins: pinned
         free[0, 0] = free[-1, 0] = free[0, -1] = free[-1, -1] = False
     return dict(free=free.ravel(), axes=axes, anchor=anchor, reach=reach)
 

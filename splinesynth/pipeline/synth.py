@@ -45,7 +45,7 @@ def kernel_inputs(problem: Problem, guards: Sequence[float] = (), curve: BSpline
     curve = problem.initial_curve if curve is None else curve
     u = np.concatenate([curve.sample_parameters(problem.cost.samples), np.asarray(guards, dtype=float)])
     first, basis = compact_basis(curve, u)
-    packed = pack_obstacles(problem.obstacles, problem.cost.tolerance)
+    packed = pack_obstacles(problem.obstacles, problem.cost.tolerance, problem.dim)
     return dict(first=first, basis=basis, scene=packed.scene, params=cost_params(problem), packed=packed)
 
 

@@ -143,3 +143,30 @@ def test_path_and_obstacles_must_share_their_dimension():
         ss.make_problem([square], [[-1, 0.5, 0], [2, 0.5, 1]])
     with pytest.raises(ss.InputError, match="solids need a 3D path"):
         ss.make_problem([box_obstacle([0, 0, 0], [1, 1, 1])], [[-1, 0.5], [2, 0.5]])
+
+
+def test_surface_settings_that_contradict_each_other_are_refused():
+    block = [box_obstacle([3, 3, -3], [7, 7, 1])]
+    corners = [[0, 0, 0], [10, 0, 0], [10, 10, 0], [0, 10, 0]]
+    net = np.zeros((4, 4, 3))
+    net[..., 0], net[..., 1] = np.meshgrid(np.linspace(0, 10, 4), np.linspace(0, 10, 4), indexing="ij")
+    with pytest.raises(ss.InputError, match="not both"):
+        make_surface_problem(block, {"surface": {"corners": corners, "control_net": net.tolist()}})
+    curved = net.copy()
+    curved[0, 1:3, 2] = 2.0
+    with pytest.raises(ss.InputError, match='edge u = 0 is not on the segment.*edges = "fixed"'):
+        make_surface_problem(block, {"surface": {"control_net": curved.tolist()}})
+    make_surface_problem(block, {"surface": {"control_net": curved.tolist(), "edges": "fixed"}})
+    with pytest.raises(ss.InputError, match="diagonals"):
+        make_surface_problem(block, {"surface": {"corners": [[0, 0, 0], [1, 0, 0], [0, 0, 0], [1, 0, 0]]}})
+    bound = make_surface_problem(block, {"surface": {"corners": corners}, "cost": {"curvature_max": 0.1, "K5": 1.0}})
+    assert bound.cost.curvature == "bound"
+
+
+def test_mixed_start_and_end_and_an_obstacle_free_3d_curve(tmp_path):
+    config = tmp_path / "route.toml"
+    config.write_text("[curve]\nstart = [0.0, 0.0]\nend = [1.0, 2.0, 3.0]\n")
+    with pytest.raises(ss.InputError, match="both be 2D or both 3D"):
+        ss.load_problem(ROOT / "data" / "paper" / "fig15.stl", config=config)
+    result = ss.synthesize(ss.make_problem([], [[0, 0, 0], [10, 0, 5]], {"anneal": {"restarts": 1}}))
+    assert result.clearance == float("inf") and result.feasible
