@@ -161,11 +161,14 @@ def guarantee(problem, k: dict, P: np.ndarray, clearance_of: Callable, guard_inp
     clearance = clearance_of(P)
     guards: list = []
     evaluations = 0
+    scene = None  # the boxes grown by the raised tolerance too, or the cull would hide the margin
     for _ in range(GUARD_ROUNDS if problem.anneal.guarantee else 0):
         if not clearance.distance < tol or time.perf_counter() > deadline:
             break
         guards.extend(new_guards(clearance))
-        guarded = dict(k, **guard_inputs(guards))
+        if scene is None:
+            scene = pack_obstacles(problem.obstacles, tol * (1.0 + GUARD_MARGIN), k["packed"].dim).scene
+        guarded = dict(k, scene=scene, **guard_inputs(guards))
         guarded["params"] = k["params"].copy()
         guarded["params"][PARAM_TOL] = tol * (1.0 + GUARD_MARGIN)  # aim past t, or it is only approached
         P, _, n = _polish(problem, guarded, P, 2.0 * max(tol - clearance.distance, 1e-3 * tol), min_step,
