@@ -227,5 +227,9 @@ def load_problem(path: str | Path, config: str | Path | None = None,
         raise InputError(f"{path}: no obstacles found ({what})")
     if "surface" in settings:
         from .surface_problem import make_surface_problem
+        ignored = [f"[curve] {k}" for k in settings.get("curve", {})] + \
+            (["[cost] samples (the patch uses [surface] samples_u, samples_v)"] if "samples" in settings.get("cost", {}) else [])
+        if ignored:
+            warnings.warn(f"{path}: a surface problem ignores {', '.join(ignored)}", UserWarning, stacklevel=2)
         return make_surface_problem(obstacles, settings, **common)
     return make_problem(obstacles, drawn_path, settings, **common)

@@ -170,3 +170,8 @@ def test_mixed_start_and_end_and_an_obstacle_free_3d_curve(tmp_path):
         ss.load_problem(ROOT / "data" / "paper" / "fig15.stl", config=config)
     result = ss.synthesize(ss.make_problem([], [[0, 0, 0], [10, 0, 5]], {"anneal": {"restarts": 1}}))
     assert result.clearance == float("inf") and result.feasible
+
+
+def test_curve_settings_in_a_surface_problem_are_named_as_ignored():
+    with pytest.warns(UserWarning, match=r"ignores \[curve\] order, \[cost\] samples"):
+        ss.load_problem(ROOT / "data" / "paper" / "fig15.stl", assignments=["curve.order=3", "cost.samples=50"])
