@@ -1,14 +1,25 @@
 """Shared fixtures. ``exporter_result`` builds a realistic Result by hand (a paper-like case:
 three convex obstacles, a clamped cubic with 7 control points routed above them) so the exporter
-tests run without the annealer; its clearance is measured with shapely, not with our code."""
+tests run without the annealer; its clearance is measured with shapely, not with our code.
+
+Hypothesis runs derandomized by default (profile "ci": the same examples on every run, so CI is
+reproducible); ``HYPOTHESIS_PROFILE=explore`` draws new random examples and keeps failures in the
+example database, for hunting bugs locally (a random run found the decomposition's square-hole
+degeneracy in session 2)."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 import pytest
+from hypothesis import settings
+
+settings.register_profile("ci", derandomize=True, database=None)
+settings.register_profile("explore")
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 import splinesynth as ss
 from splinesynth.problem import file_hash

@@ -124,10 +124,13 @@ def convex_pieces(outer: np.ndarray, holes: Sequence[np.ndarray] = ()) -> list[n
     nxt = starts + (index - starts + 1) % sizes
     pieces = [vertices[piece] for piece in _merge_convex(vertices, tris, prev, nxt)]
     reflex = int(np.count_nonzero(_cross(vertices[prev], vertices, vertices[nxt]) < 0))
-    if len(pieces) > reflex + 1:
-        cut = _bisector_cuts(vertices, [list(range(a, b)) for a, b in zip(ring_ends - [len(r) for r in rings], ring_ends)])
+    for turn in CUT_TURNS if len(pieces) > reflex + 1 else ():
+        cut = _bisector_cuts(vertices, [list(range(a, b)) for a, b in zip(ring_ends - [len(r) for r in rings], ring_ends)],
+                             turn)
         if cut is not None and len(cut) < len(pieces):
-            return cut
+            pieces = cut
+        if len(pieces) <= reflex + 1:
+            break
     return pieces
 
 
@@ -183,10 +186,18 @@ def _drop_straight(piece: np.ndarray) -> np.ndarray:
     return piece[_cross(prev, piece, nxt) > 1e-9 * size]
 
 
-def _bisector_cuts(vertices: np.ndarray, rings: list[list[int]]) -> list[np.ndarray] | None:
-    """Convex pieces by cutting from every reflex vertex along its angle bisector to the nearest
-    boundary point (at most reflex + 1 pieces). Rings hold vertex indices, material on the left;
-    a cut to another ring joins the two rings, a cut to its own ring splits the polygon."""
+# Cuts run along the bisector turned by these angles (radians), tried in turn until one gives at most
+# reflex + 1 pieces: any direction inside a reflex angle resolves it, and a small turn takes a cut
+# off a degenerate alignment (a square hole's opposite corners cut along one diagonal line, whose
+# ray then runs exactly through the other cut's end).
+CUT_TURNS = (0.0, 1e-6, -1e-6, 1e-3)
+
+
+def _bisector_cuts(vertices: np.ndarray, rings: list[list[int]], turn: float = 0.0) -> list[np.ndarray] | None:
+    """Convex pieces by cutting from every reflex vertex along its angle bisector (turned by
+    ``turn`` radians) to the nearest boundary point (at most reflex + 1 pieces). Rings hold vertex
+    indices, material on the left; a cut to another ring joins the two rings, a cut to its own
+    ring splits the polygon."""
     pts: list = [tuple(p) for p in vertices]
     scale = float(np.abs(vertices).max())
     queue, done = [rings], []
@@ -208,6 +219,9 @@ def _bisector_cuts(vertices: np.ndarray, rings: list[list[int]]) -> list[np.ndar
         bisector = -(to_next / np.hypot(*to_next) + to_prev / np.hypot(*to_prev))
         if np.hypot(*bisector) < 1e-12:
             bisector = np.array([-to_next[1], to_next[0]])
+        if turn:
+            c, s_ = np.cos(turn), np.sin(turn)
+            bisector = np.array([c * bisector[0] - s_ * bisector[1], s_ * bisector[0] + c * bisector[1]])
         hit = _ray_hit(pts, poly, r, i, v, bisector / np.hypot(*bisector), scale)
         if hit is None:
             return None

@@ -156,3 +156,13 @@ def test_gear_outline(capsys):
     with capsys.disabled():
         print(f"\ngear: {len(outer)} + {sum(map(len, holes))} vertices, {reflex_vertices(outer, holes)} reflex, "
               f"{len(pieces)} convex pieces, best of 5: {1e3 * min(runs):.1f} ms")
+
+
+def test_square_hole_whose_diagonal_cuts_line_up():
+    """A random run's find: the bisector cuts from a square hole's opposite corners run along one
+    line, and the third cut's ray met the first cut's end exactly; a slightly turned cut resolves it."""
+    outer = np.array([[-2355.718022471526, 29907.366861671435], [-41614.68365471424, 90929.74268256818],
+                      [-98999.24966004454, 14112.000805986721], [32194.24506243066, -53092.13180099397]])
+    hole = np.array([[3808.8667919957497, -3239.218078615888], [-3239.2180786158874, -3808.86679199575],
+                     [-3808.86679199575, 3239.2180786158874], [3239.218078615888, 3808.8667919957497]])
+    assert len(check_decomposition(outer, [hole])) <= 5
