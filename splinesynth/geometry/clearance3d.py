@@ -21,11 +21,12 @@ import numpy as np
 from numba import njit
 
 from ..errors import InputError
-from .bspline import BSplineCurve, validate_knots
+from .bspline import BSplineCurve
 from .clearance import (DENSE_SAMPLES, MAX_DEPTH, RELATIVE_ACCURACY, SEED_SAMPLES, Clearance,
                         _bezier_extract, _split_half, bezier_segments)
 from .distance import polytope_nearest_offset, polytope_signed_distance, signed_distances_3d
 from .obstacles import PackedObstacles
+from .surface import BSplineSurface
 
 
 @dataclass(frozen=True)
@@ -394,33 +395,24 @@ def bezier_patches(control_points: np.ndarray, knots_u: np.ndarray, knots_v: np.
     return np.ascontiguousarray(nets), np.asarray(params, dtype=float)
 
 
-def certified_surface_clearance(control_points: np.ndarray, knots_u: np.ndarray,
-                                knots_v: np.ndarray, order_u: int, order_v: int,
-                                packed: PackedObstacles,
+def certified_surface_clearance(surface: BSplineSurface, packed: PackedObstacles,
                                 accuracy: float | None = None) -> SurfaceClearance:
     """Exact minimum signed distance of the tensor-product B-spline surface
     ``S(u, v) = sum_ij P_ij N_i(u) M_j(v)`` to the solid obstacles.
 
-    control_points : (nu, nv, 3); knots_u : (nu + order_u,), knots_v : (nv + order_v,) clamped
-    (validated like curve knots); orders 2..10. The surface is cut into Bezier patches
-    (:func:`bezier_patches`), then a branch and bound halves patches in u or v (the direction of
-    the longer control polygon) by tensor de Casteljau, bounding each from below by the support
-    gaps of its control net's hull (see the module docstring) and from above by surface points
-    (seed grids, patch centres), until the bounds meet within ``accuracy`` (default 1e-9 times
-    the scene diagonal). Returns ``distance <= true minimum <= upper_bound``, the (u, v) of the
-    point found and the obstacle nearest there; no obstacles gives (inf, nan, nan, -1, inf).
+    The surface (any orders 2..10, clamped knots, validated by BSplineSurface) is cut into Bezier
+    patches (:func:`bezier_patches`), then a branch and bound halves patches in u or v (the
+    direction of the longer control polygon) by tensor de Casteljau, bounding each from below by
+    the support gaps of its control net's hull (see the module docstring) and from above by
+    surface points (seed grids, patch centres), until the bounds meet within ``accuracy``
+    (default 1e-9 times the scene diagonal). Returns ``distance <= true minimum <= upper_bound``,
+    the (u, v) of the point found and the obstacle nearest there; no obstacles gives
+    (inf, nan, nan, -1, inf).
     """
-    points = np.array(control_points, dtype=float)
-    if points.ndim != 3 or points.shape[2] != 3:
-        raise InputError(f"surface control points must be an (nu, nv, 3) array, got shape {points.shape}")
-    if not np.all(np.isfinite(points)):
-        raise InputError("surface control points hold NaN or infinite values")
-    order_u, order_v = int(order_u), int(order_v)
-    validate_knots(knots_u, points.shape[0], order_u)
-    validate_knots(knots_v, points.shape[1], order_v)
     _check_solid(packed)
     if packed.n_obstacles == 0 or packed.piece_start[-1] == 0:
         return SurfaceClearance(float("inf"), float("nan"), float("nan"), -1, float("inf"))
-    nets, params = bezier_patches(points, knots_u, knots_v, order_u, order_v)
+    points = np.asarray(surface.control_points, dtype=float)
+    nets, params = bezier_patches(points, surface.knots_u, surface.knots_v, surface.order_u, surface.order_v)
     lower, u, v, obstacle, upper = _run(nets, params, packed, accuracy, points)
     return SurfaceClearance(lower, u, v, obstacle, upper)

@@ -9,13 +9,13 @@ import time
 
 import numpy as np
 
+from ..geometry.clearance3d import certified_surface_clearance
 from ..geometry.obstacles import pack_obstacles
 from ..result import SURFACE_COST_TERMS, SurfaceResult
 from ..surface_problem import SurfaceProblem, bilinear_net
-from .cost import curve_cost, scratch
 from .params import PARAM_NET_V, PARAM_ORDER_V, PARAM_SAMPLES_V
 from .surface_cost import grid_area_and_spread, guard_basis, tensor_basis
-from .synth import MIN_TANGENT_OFFSET, _anneals, _polish, guarantee, restart_seeds
+from .synth import MIN_TANGENT_OFFSET, _polish, best_of_restarts, final_terms, guarantee, stop_note
 
 
 SURFACE_GUARD_MIN_STEP = 1e-6  # the guard rounds' polish stops at steps of 1e-6 x the chord: it only
@@ -83,13 +83,6 @@ def surface_moves(problem: SurfaceProblem) -> dict:
     return dict(free=free.ravel(), axes=axes, anchor=anchor, reach=reach)
 
 
-def surface_clearance(surface, packed):
-    """Certified clearance of the continuous surface (geometry/clearance3d.py)."""
-    from ..geometry.clearance3d import certified_surface_clearance
-    return certified_surface_clearance(surface.control_points, surface.knots_u, surface.knots_v,
-                                       surface.order_u, surface.order_v, packed)
-
-
 def _surface_guarantee(problem: SurfaceProblem, k: dict, P: np.ndarray, deadline: float):
     """The clearance guarantee (synth.guarantee) for a surface: guard samples at the clearance's
     (u, v) and a quarter grid spacing to each side along u and v."""
@@ -106,7 +99,7 @@ def _surface_guarantee(problem: SurfaceProblem, k: dict, P: np.ndarray, deadline
         return [(float(np.clip(c.u + a * du, u0, u1)), float(np.clip(c.v + b * dv, v0, v1)))
                 for a, b in ((0, 0), (-0.25, 0), (0.25, 0), (0, -0.25), (0, 0.25))]
 
-    return guarantee(problem, k, P, lambda Q: surface_clearance(s.with_control_points(Q), packed), inputs,
+    return guarantee(problem, k, P, lambda Q: certified_surface_clearance(s.with_control_points(Q), packed), inputs,
                      new_guards, deadline, SURFACE_GUARD_MIN_STEP, SURFACE_POLISH_EVALUATIONS)
 
 
@@ -118,32 +111,23 @@ def run_surface(problem: SurfaceProblem, seed: int | None = None) -> SurfaceResu
     seed = a.seed if seed is None else int(seed)
     k = surface_kernel_inputs(problem)
     k.update(surface_moves(problem))
-    seeds = restart_seeds(seed, a.restarts)
     start = time.perf_counter()
-    runs = _anneals(problem, k, seeds, start + problem.limits.time)
-    best = min(range(len(runs)), key=lambda i: (runs[i]["terms"][0], i))
-    trace = dataclasses.replace(runs[best]["trace"], knots=None, best_knots=None)
-    P = runs[best]["P"]
+    deadline = start + problem.limits.time
+    runs, best, asked = best_of_restarts(problem, k, seed, deadline)
+    trace = dataclasses.replace(best["trace"], knots=None, best_knots=None)
+    P = best["P"]
     evaluations = sum(r["evaluations"] for r in runs)
     if a.polish:
         P, _, n = _polish(problem, k, P, float(trace.step[-1]) if len(trace) else float(a.eps_max),
                           max_evaluations=SURFACE_POLISH_EVALUATIONS)
         evaluations += n
-    P, clearance, guards, n = _surface_guarantee(problem, k, P, start + problem.limits.time)
+    P, clearance, guards, n = _surface_guarantee(problem, k, P, deadline)
     evaluations += n
-    buffers = scratch(k["first"].size, 3)
-    curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], *buffers)
     surface = problem.initial_surface.with_control_points(P)
-    guard_cut = a.guarantee and clearance.distance < problem.cost.tolerance and \
-        time.perf_counter() > start + problem.limits.time
-    stopped = (f"time limit {problem.limits.time:g} s reached: {len(runs)} of {len(seeds)} anneals run"
-               + (", guarantee cut short" if guard_cut else "")) if len(runs) < len(seeds) or guard_cut else ""
-    return SurfaceResult(surface=surface, cost=dict(zip(SURFACE_COST_TERMS, map(float, buffers[3]))),
+    return SurfaceResult(surface=surface, cost=dict(zip(SURFACE_COST_TERMS, map(float, final_terms(k, P)))),
                          clearance=float(clearance.distance), clearance_point=(float(clearance.u), float(clearance.v)),
                          clearance_obstacle=int(clearance.obstacle), evaluations=evaluations,
                          seconds=time.perf_counter() - start, seed=seed, trace=trace, problem=problem,
-                         anneal_cost=float(runs[best]["terms"][0]),
-                         restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs), stopped=stopped)
-
-
-
+                         anneal_cost=float(best["terms"][0]),
+                         restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs),
+                         stopped=stop_note(problem, len(runs), asked, clearance.distance, deadline))

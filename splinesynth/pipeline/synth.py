@@ -222,6 +222,31 @@ def _anneals(problem: Problem, k: dict, seeds: list[int], deadline: float) -> li
     return [r for r in runs if r is not None]
 
 
+def best_of_restarts(problem, k: dict, seed: int, deadline: float) -> tuple[list[dict], dict, int]:
+    """The ``[anneal] restarts`` anneals from ``seed`` (threads; a later one only before the
+    deadline): (the runs done, the best of them (lowest total, first on ties), how many were asked)."""
+    seeds = restart_seeds(seed, problem.anneal.restarts)
+    runs = _anneals(problem, k, seeds, deadline)
+    return runs, min(runs, key=lambda r: r["terms"][0]), len(seeds)
+
+
+def stop_note(problem, done: int, asked: int, clearance: float, deadline: float) -> str:
+    """Why the run stopped early ("" when it did not): the time limit cut the restarts short, or
+    the guarantee before the clearance reached the tolerance."""
+    guard_cut = problem.anneal.guarantee and clearance < problem.cost.tolerance and time.perf_counter() > deadline
+    if done == asked and not guard_cut:
+        return ""
+    return (f"time limit {problem.limits.time:g} s reached: {done} of {asked} anneals run"
+            + (", guarantee cut short" if guard_cut else ""))
+
+
+def final_terms(k: dict, P: np.ndarray) -> np.ndarray:
+    """The cost terms (5,) of the state P at the kernel inputs' own samples (no guard samples)."""
+    buffers = scratch(k["first"].size, P.shape[1])
+    curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], *buffers)
+    return buffers[3]
+
+
 def run(problem: Problem, seed: int | None = None) -> Result:
     """Synthesize the curve of ``problem``: ``restarts`` anneals (in parallel threads), the best
     one kept, the local polish, then the clearance guarantee. Bit-identical for the same problem
@@ -232,14 +257,12 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     k.update(moves(problem), knot_moves=knot_moves(problem),
              P0=np.ascontiguousarray(problem.initial_curve.control_points, dtype=float),
              K0=np.array(problem.initial_curve.knots, dtype=float))
-    seeds = restart_seeds(seed, a.restarts)
     start = time.perf_counter()
     deadline = start + problem.limits.time  # [limits] time: checked between anneals and guard rounds
-    runs = _anneals(problem, k, seeds, deadline)
-    best = min(range(len(runs)), key=lambda i: (runs[i]["terms"][0], i))
-    trace, P = runs[best]["trace"], runs[best]["P"]
+    runs, best, asked = best_of_restarts(problem, k, seed, deadline)
+    trace, P = best["trace"], best["P"]
     evaluations = sum(r["evaluations"] for r in runs)
-    k["curve"] = problem.initial_curve.with_knots(runs[best]["K"])
+    k["curve"] = problem.initial_curve.with_knots(best["K"])
     if k["knot_moves"][0].size:  # the polish and the guarantee work on the knots found
         k.update({key: value for key, value in kernel_inputs(problem, curve=k["curve"]).items()
                   if key in ("first", "basis")})
@@ -248,12 +271,8 @@ def run(problem: Problem, seed: int | None = None) -> Result:
         evaluations += n
     P, clearance, guards, n = _guarantee(problem, k, P, deadline)
     evaluations += n
-    guard_cut = a.guarantee and clearance.distance < problem.cost.tolerance and time.perf_counter() > deadline
-    stopped = (f"time limit {problem.limits.time:g} s reached: {len(runs)} of {len(seeds)} anneals run"
-               + (", guarantee cut short" if guard_cut else "")) if len(runs) < len(seeds) or guard_cut else ""
-    buffers = scratch(problem.cost.samples, problem.dim)
-    curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], *buffers)
-    terms = buffers[3]
+    stopped = stop_note(problem, len(runs), asked, clearance.distance, deadline)
+    terms = final_terms(k, P)
     seconds = time.perf_counter() - start
     curve = k["curve"].with_control_points(P)
     kappa, kappa_at = max_curvature(curve)
@@ -261,7 +280,7 @@ def run(problem: Problem, seed: int | None = None) -> Result:
                   clearance=clearance.distance, clearance_parameter=clearance.parameter,
                   clearance_obstacle=clearance.obstacle, evaluations=evaluations,
                   seconds=seconds, seed=seed, trace=trace, problem=problem,
-                  anneal_cost=float(runs[best]["terms"][0]),
+                  anneal_cost=float(best["terms"][0]),
                   restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs),
                   guard_samples=tuple(guards), max_curvature=float(kappa),
                   max_curvature_parameter=float(kappa_at), stopped=stopped)

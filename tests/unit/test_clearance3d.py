@@ -23,6 +23,7 @@ from splinesynth.geometry.clearance3d import (SurfaceClearance, bezier_patches,
                                               certified_clearance_3d, certified_surface_clearance,
                                               sampled_clearance_3d)
 from splinesynth.geometry.obstacles import Obstacle, pack_obstacles
+from splinesynth.geometry.surface import BSplineSurface
 
 ROUNDING = 1e-12  # times the scene size
 
@@ -207,7 +208,7 @@ def test_no_obstacles_and_bad_input():
     assert math.isnan(result.parameter)
     assert sampled_clearance_3d(CURVES["bezier"], packed).obstacle == -1
     flat = np.array([[[0, 0, 0], [0, 1, 0]], [[1, 0, 0], [1, 1, 0]]], dtype=float)
-    s = certified_surface_clearance(flat, [0, 0, 1, 1], [0, 0, 1, 1], 2, 2, packed)
+    s = certified_surface_clearance(BSplineSurface(flat, 2, 2, [0, 0, 1, 1], [0, 0, 1, 1]), packed)
     assert (s.distance, s.obstacle) == (math.inf, -1)
     solid = three_polytopes().packed()
     with pytest.raises(InputError):
@@ -215,9 +216,9 @@ def test_no_obstacles_and_bad_input():
     with pytest.raises(InputError):
         certified_clearance_3d(CURVES["bezier"], solid, accuracy=0.0)
     with pytest.raises(InputError):
-        certified_surface_clearance(np.zeros((3, 3, 2)), [0, 0, 0, 1, 1, 1], [0, 0, 0, 1, 1, 1], 3, 3, solid)
+        certified_surface_clearance(BSplineSurface(np.zeros((3, 3, 2)), 3, 3, [0, 0, 0, 1, 1, 1], [0, 0, 0, 1, 1, 1]), solid)
     with pytest.raises(InputError):
-        certified_surface_clearance(np.zeros((3, 3, 3)), [0, 0, 1, 1], [0, 0, 0, 1, 1, 1], 3, 3, solid)
+        certified_surface_clearance(BSplineSurface(np.zeros((3, 3, 3)), 3, 3, [0, 0, 1, 1], [0, 0, 0, 1, 1, 1]), solid)
 
 
 # --------------------------------------------------------------------------- surfaces
@@ -251,7 +252,7 @@ def test_bicubic_patch_near_a_box(lift):
     solids = Solids([[box([-1, -1, -0.5], [1, 1, 0.5])]])
     packed = solids.packed()
     control, tu, tv = bicubic_over_box(lift)
-    result = certified_surface_clearance(control, tu, tv, 4, 4, packed)
+    result = certified_surface_clearance(BSplineSurface(control, 4, 4, tu, tv), packed)
     assert isinstance(result, SurfaceClearance)
     ref, obstacle = surface_reference(Surface(control, tu, tv, 4, 4), solids)
     scale = scale_of(control, packed)
@@ -272,7 +273,7 @@ def test_multi_patch_surface_near_two_obstacles():
     tetra = np.array([[1.5, -1, -1], [3, -1, -1], [2, 1, -1], [2.2, 0, 0.9]])
     solids = Solids([[box([-2, -1, -1], [0, 1, 0.5])], [tetra]])
     packed = solids.packed()
-    result = certified_surface_clearance(control, tu, tv, 3, 4, packed)
+    result = certified_surface_clearance(BSplineSurface(control, 3, 4, tu, tv), packed)
     ref, obstacle = surface_reference(Surface(control, tu, tv, 3, 4), solids)
     scale = scale_of(control, packed)
     check(result, ref, 1e-9 * scale, scale)
