@@ -14,6 +14,7 @@ import numpy as np
 
 from .errors import InputError
 from .limits import LimitsSettings
+from .setting_values import knot_spec, point_list
 from .surface_settings import SurfaceSettings, check_surface_value
 
 INSIDE_MODES = ("constant", "depth")
@@ -148,12 +149,7 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
         if key == "control_points":
             return integer(value, 2)
         if key == "knots":
-            if isinstance(value, str):
-                return value
-            if not isinstance(value, (list, tuple)) or not all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
-                raise InputError(f"{name} must be 'clamped', 'bezier' or a list of numbers, got {value!r}")
-            return tuple(float(x) for x in value)
+            return knot_spec(value, name)
         if key == "variable_knots":
             return boolean(value)
         if key == "knot_spacing":
@@ -170,10 +166,9 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
                 raise InputError(f"{name} must be a finite, nonzero direction, got {value!r}")
             return tuple(float(x) for x in value)
         if key in ("start", "end"):
-            point = _point_list([value], name)[0]
-            return point
+            return point_list([value], name)[0]
         if key == "path":
-            points = _point_list(value, name)
+            points = point_list(value, name)
             if len(points) < 2:
                 raise InputError(f"{name} needs at least 2 points, got {len(points)}")
             return tuple(points)
@@ -215,22 +210,6 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
         if key == "stop_rtol":
             return number(value)
     raise AssertionError(f"unchecked setting {section}.{key}")  # pragma: no cover
-
-
-def _point_list(value: Any, name: str) -> list[tuple[float, ...]]:
-    """A list of points of 2 or 3 finite coordinates (all alike), or InputError."""
-    if not isinstance(value, (list, tuple)) or not all(isinstance(p, (list, tuple)) for p in value):
-        raise InputError(f"{name} must be a point [x, y(, z)] (path: a list of them), got {value!r}")
-    points = []
-    for p in value:
-        if len(p) not in (2, 3) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in p):
-            raise InputError(f"{name} must hold points of 2 or 3 numbers, got {p!r}")
-        if not all(np.isfinite(p)):
-            raise InputError(f"{name} holds NaN or infinite coordinates")
-        points.append(tuple(float(x) for x in p))
-    if len({len(p) for p in points}) > 1:
-        raise InputError(f"{name} mixes 2D and 3D points")
-    return points
 
 
 def validate_settings(raw: Mapping[str, Any], where: str) -> dict[str, dict[str, Any]]:

@@ -12,9 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from .errors import InputError
+from .setting_values import knot_spec, point_list
 
 EDGE_MODES = ("sliding", "fixed")
 
@@ -38,22 +37,6 @@ class SurfaceSettings:
     samples_v: int = 13
 
 
-def _points(value: Any, name: str) -> np.ndarray:
-    """A list of 3D points as an (m, 3) array, or InputError."""
-    if any(isinstance(x, bool) for p in (value if isinstance(value, (list, tuple)) else ()) for x in
-           (p if isinstance(p, (list, tuple)) else ())):
-        raise InputError(f"{name} must be a list of [x, y, z] points of numbers, got {value!r}")
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a list of [x, y, z] points, got {value!r}") from None
-    if array.ndim != 2 or array.shape[1] != 3 or isinstance(value, str):
-        raise InputError(f"{name} must be a list of [x, y, z] points, got {value!r}")
-    if not np.all(np.isfinite(array)):
-        raise InputError(f"{name} holds NaN or infinite coordinates")
-    return array
-
-
 def check_surface_value(key: str, value: Any, name: str) -> Any:
     """Type and range checks of one ``[surface]`` setting; returns it normalized."""
     if key in ("order_u", "order_v", "control_points_u", "control_points_v", "samples_u", "samples_v"):
@@ -62,24 +45,19 @@ def check_surface_value(key: str, value: Any, name: str) -> Any:
             raise InputError(f"{name} must be an integer >= {low}, got {value!r}")
         return int(value)
     if key in ("knots_u", "knots_v"):
-        if isinstance(value, str):
-            return value
-        if not isinstance(value, (list, tuple)) or not all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
-            raise InputError(f"{name} must be 'clamped', 'bezier' or a list of numbers, got {value!r}")
-        return tuple(float(x) for x in value)
+        return knot_spec(value, name)
     if key == "corners":
-        corners = _points(value, name)
+        corners = point_list(value, name, (3,))
         if len(corners) != 4:
             raise InputError(f"{name} must list 4 corners (u,v = 0,0 1,0 1,1 0,1), got {len(corners)}")
-        return tuple(tuple(map(float, c)) for c in corners)
+        return tuple(corners)
     if key == "control_net":
         if not isinstance(value, (list, tuple)) or len(value) < 2:
             raise InputError(f"{name} must be a list of at least 2 rows of [x, y, z] points")
-        rows = [_points(row, f"{name} row {i + 1}") for i, row in enumerate(value)]
+        rows = [point_list(row, f"{name} row {i + 1}", (3,)) for i, row in enumerate(value)]
         if len({len(r) for r in rows}) != 1 or len(rows[0]) < 2:
             raise InputError(f"{name}: every row needs the same number (>= 2) of points")
-        return tuple(tuple(tuple(map(float, p)) for p in row) for row in rows)
+        return tuple(tuple(row) for row in rows)
     if key == "edges":
         if value not in EDGE_MODES:
             raise InputError(f"{name} must be one of {', '.join(EDGE_MODES)}, got {value!r}")
