@@ -313,11 +313,16 @@ def curve_from_entity(item: dict[str, Any], where: str = "curve") -> BSplineCurv
 def read_curve(path: str | Path) -> BSplineCurve:
     """The curve of a STEP-like JSON file, identical to the one written (floats exact).
     The file must hold exactly one ``B_SPLINE_CURVE_WITH_KNOTS`` item."""
-    doc = read_document(path)
-    curves = [item for item in doc["items"] if item["entity"] == CURVE_ENTITY]
-    if len(curves) != 1:
-        raise InputError(f"{path}: expected one {CURVE_ENTITY} item, found {len(curves)}")
-    return curve_from_entity(curves[0], f"{path}: curve {curves[0]['name']!r}")
+    item = _only_item(path, CURVE_ENTITY)
+    return curve_from_entity(item, f"{path}: curve {item['name']!r}")
+
+
+def _only_item(path: str | Path, entity: str) -> dict[str, Any]:
+    """The one item of this entity type in a STEP-like JSON file (validated), or InputError."""
+    items = [item for item in read_document(path)["items"] if item["entity"] == entity]
+    if len(items) != 1:
+        raise InputError(f"{path}: expected one {entity} item, found {len(items)}")
+    return items[0]
 
 
 def surface_from_entity(item: dict[str, Any], where: str = "surface") -> BSplineSurface:
@@ -342,8 +347,5 @@ def surface_from_entity(item: dict[str, Any], where: str = "surface") -> BSpline
 def read_surface(path: str | Path) -> BSplineSurface:
     """The surface of a STEP-like JSON file, identical to the one written (floats exact).
     The file must hold exactly one ``B_SPLINE_SURFACE_WITH_KNOTS`` item."""
-    doc = read_document(path)
-    surfaces = [item for item in doc["items"] if item["entity"] == SURFACE_ENTITY]
-    if len(surfaces) != 1:
-        raise InputError(f"{path}: expected one {SURFACE_ENTITY} item, found {len(surfaces)}")
-    return surface_from_entity(surfaces[0], f"{path}: surface {surfaces[0]['name']!r}")
+    item = _only_item(path, SURFACE_ENTITY)
+    return surface_from_entity(item, f"{path}: surface {item['name']!r}")
