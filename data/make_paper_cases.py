@@ -99,11 +99,16 @@ def write_case(name: str, case: dict, folder: Path = HERE) -> None:
                            dxfattribs={"layer": "OBSTACLES"})
     msp.add_lwpolyline([tuple(map(float, p)) for p in case["path"]], dxfattribs={"layer": "PATH"})
     doc.saveas(folder / f"{name}.dxf")
+    write_sidecar(folder / f"{name}.toml", case, ("curve", "cost", "anneal"))
+
+
+def write_sidecar(path: Path, case: dict, sections: tuple[str, ...]) -> None:
+    """The case's TOML sidecar: its title as a comment, then the sections in this order."""
     lines = [f"# {case['title']}"]
-    for section in ("curve", "cost", "anneal"):
+    for section in sections:
         lines.append(f"\n[{section}]")
         lines += [f"{key} = {toml_value(value)}" for key, value in case[section].items()]
-    (folder / f"{name}.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
 # Figs. 15-16: a bicubic Bezier patch over a block; the 4 interior control points free, the 8
@@ -138,11 +143,7 @@ def write_binary_stl(path: Path, triangles: np.ndarray, header: bytes) -> None:
 
 def write_surface_case(name: str, case: dict, folder: Path = HERE) -> None:
     write_binary_stl(folder / f"{name}.stl", box_triangles(*BLOCK), b"splinesynth fig15 block, mm")
-    lines = [f"# {case['title']}"]
-    for section in ("surface", "cost", "anneal"):
-        lines.append(f"\n[{section}]")
-        lines += [f"{key} = {toml_value(value)}" for key, value in case[section].items()]
-    (folder / f"{name}.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_sidecar(folder / f"{name}.toml", case, ("surface", "cost", "anneal"))
 
 
 def main(folder: Path = HERE) -> None:

@@ -4,7 +4,6 @@ import nothing, silently) and points on a (u, v) grid equal to ours to 1e-9 of t
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import re
 import types
@@ -17,19 +16,10 @@ import splinesynth as ss
 from splinesynth.result import SURFACE_COST_TERMS, SurfaceResult, Trace
 
 gmsh = pytest.importorskip("gmsh")
+from .test_step_gmsh import gmsh_session  # noqa: E402  (after the skip: it imports gmsh too)
 
 ONE_FACE = [(0, 1), (0, 2), (0, 3), (0, 4), (1, 1), (1, 2), (1, 3), (1, 4), (2, 1)]
 GRID = (23, 19)
-
-
-@contextlib.contextmanager
-def gmsh_session():
-    gmsh.initialize(["", "-noenv"], readConfigFiles=False, interruptible=False)
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        yield gmsh
-    finally:
-        gmsh.finalize()
 
 
 def import_step(path: Path) -> tuple[list[tuple[int, int]], list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
