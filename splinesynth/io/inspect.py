@@ -119,15 +119,15 @@ def draw_solids(obstacles, path: np.ndarray | None, title: str, out: Path | str)
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .preview import _draw_solids, _equal_axes
+    from .preview import AZIMUTH, ELEVATION, draw_solids_3d, equal_axes_3d
     fig = plt.figure(figsize=(8, 6), dpi=120)
     ax = fig.add_subplot(projection="3d")
-    points = _draw_solids(ax, obstacles)
+    points = draw_solids_3d(ax, obstacles)
     if path is not None:
         ax.plot(path[:, 0], path[:, 1], path[:, 2], color="#d62728", linewidth=1.2, marker="o", markersize=3)
         points.append(path)
-    _equal_axes(ax, points)
-    ax.view_init(elev=28, azim=-52)
+    equal_axes_3d(ax, points)
+    ax.view_init(elev=ELEVATION, azim=AZIMUTH)
     ax.set_title(title, fontsize=9)
     fig.savefig(out, format="png")
     plt.close(fig)

@@ -182,7 +182,7 @@ SURFACE_GRID = 41  # samples per direction of the drawn surface (the files use i
 ISO_STEP = 5  # every 5th grid row and column drawn as an isoparametric line (9 per direction)
 
 
-def _draw_solids(ax, obstacles: Sequence["Obstacle"]) -> list[np.ndarray]:
+def draw_solids_3d(ax, obstacles: Sequence["Obstacle"]) -> list[np.ndarray]:
     """Solid obstacles as shaded translucent meshes (planar ones as polygons on z = 0); returns
     their points for the axis limits."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -254,7 +254,7 @@ def _draw_surface(ax, result: "SurfaceResult") -> tuple[list[np.ndarray], np.nda
     return [vertices, surface.control_points.reshape(-1, 3), result.initial_surface.control_points.reshape(-1, 3)], where
 
 
-def _equal_axes(ax, points: list[np.ndarray]) -> None:
+def equal_axes_3d(ax, points: list[np.ndarray]) -> None:
     """Limits around every point drawn, with equal scale on the three axes."""
     cloud = np.concatenate([np.asarray(p, dtype=float).reshape(-1, 3) for p in points])
     lo, hi = cloud.min(axis=0), cloud.max(axis=0)
@@ -271,7 +271,7 @@ def _render_3d(figure, result: "Result | SurfaceResult") -> None:
     ax = figure.add_subplot(projection="3d")
     ax.computed_zorder = False  # drawn in order: obstacles, surface, then every line and marker on top
     problem = result.problem
-    points = _draw_solids(ax, problem.obstacles)
+    points = draw_solids_3d(ax, problem.obstacles)
     drawn, where = _draw_surface(ax, result) if hasattr(result, "surface") else _draw_route(ax, result)
     points.extend(drawn)
     if where is not None and result.clearance_obstacle >= 0:
@@ -280,7 +280,7 @@ def _render_3d(figure, result: "Result | SurfaceResult") -> None:
         units = "" if problem.units == "unitless" else f" {problem.units}"
         ax.plot(*np.asarray(where)[:, None], "o", color=COLORS_3D["clearance"], markersize=6,
                 label=f"minimum clearance {result.clearance:.4g}{units}")
-    _equal_axes(ax, points)
+    equal_axes_3d(ax, points)
     ax.view_init(elev=ELEVATION, azim=AZIMUTH)
     units = problem.units
     for name in "xyz":

@@ -23,7 +23,7 @@ from numba import njit
 from ..geometry.bspline import BSplineCurve
 from .obstacle_cost import obstacle_term
 from .params import (PARAM_CHORD, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_KAPPA_MAX, PARAM_NET_V,
-                     PARAM_SAMPLES, PARAM_TOL, TERM_CURVATURE, TERM_LENGTH, TERM_OBSTACLE,
+                     PARAM_SAMPLES, TERM_CURVATURE, TERM_LENGTH, TERM_OBSTACLE,
                      TERM_PARAMETRIC, TERM_TOTAL)
 from .surface_cost import surface_cost
 
