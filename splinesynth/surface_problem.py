@@ -96,6 +96,14 @@ def onto_edges(net: np.ndarray) -> np.ndarray:
     return net
 
 
+def _knots(spec, n_control: int, order: int, name: str) -> np.ndarray:
+    """One direction's knot vector, or InputError naming the setting."""
+    try:
+        return make_knots(spec, n_control, order)
+    except InputError as exc:
+        raise InputError(f"{name}: {exc}") from None
+
+
 def _check_sliding_net(net: np.ndarray, where: str) -> None:
     """A given net with sliding edges: its boundary points must lie on the segments joining the
     corners (where they can slide); a curved boundary needs edges = "fixed"."""
@@ -126,17 +134,15 @@ def make_surface_problem(obstacles: Sequence[Obstacle], settings: Mapping[str, M
         for key, count in (("control_points_u", net.shape[0]), ("control_points_v", net.shape[1])):
             if getattr(s, key) not in (None, count):
                 raise InputError(f"{where}: [surface] {key} = {getattr(s, key)} but control_net has {count}")
+        counts = net.shape[:2]
     elif s.corners is not None:
-        # at the Greville abscissae the initial surface is the bilinear patch, parametrized as it
         counts = (s.control_points_u or s.order_u, s.control_points_v or s.order_v)
-        try:
-            knots = [make_knots(list(k) if isinstance(k, tuple) else k, n, order)
-                     for k, n, order in ((s.knots_u, counts[0], s.order_u), (s.knots_v, counts[1], s.order_v))]
-        except InputError as exc:
-            raise InputError(f"{where}: [surface] {exc}") from None
-        net = bilinear_net(np.array(s.corners), greville(knots[0], s.order_u), greville(knots[1], s.order_v))
     else:
         raise InputError(f"{where}: [surface] needs corners (4 points) or a control_net")
+    knots_u, knots_v = (_knots(spec, n, order, f"{where}: [surface] {name}") for spec, n, order, name in
+                        ((s.knots_u, counts[0], s.order_u, "knots_u"), (s.knots_v, counts[1], s.order_v, "knots_v")))
+    if s.control_net is None:  # at the Greville abscissae the start is the bilinear patch, parametrized as it
+        net = bilinear_net(np.array(s.corners), greville(knots_u, s.order_u), greville(knots_v, s.order_v))
     corners = corners_of(net)
     for i, j in ((0, 1), (1, 2), (2, 3), (3, 0)):
         if np.linalg.norm(corners[i] - corners[j]) == 0.0:
@@ -146,16 +152,14 @@ def make_surface_problem(obstacles: Sequence[Obstacle], settings: Mapping[str, M
             _check_sliding_net(net, where)
         net = onto_edges(net)
     try:
-        surface = BSplineSurface(net, s.order_u, s.order_v,
-                                 list(s.knots_u) if isinstance(s.knots_u, tuple) else s.knots_u,
-                                 list(s.knots_v) if isinstance(s.knots_v, tuple) else s.knots_v)
+        surface = BSplineSurface(net, s.order_u, s.order_v, knots_u, knots_v)
     except InputError as exc:
         raise InputError(f"{where}: [surface] {exc}") from None
-    if max(np.linalg.norm(corners[2] - corners[0]), np.linalg.norm(corners[3] - corners[1])) == 0.0:
-        raise InputError(f"{where}: [surface] both diagonals of the corners have zero length")
     problem = SurfaceProblem(tuple(obstacles), surface, CostSettings(**settings.get("cost", {})),
                              AnnealSettings(**settings.get("anneal", {})), s.edges, s.samples_u, s.samples_v,
                              source, source_hash, config, units, LimitsSettings(**settings.get("limits", {})))
+    if problem.chord == 0.0:
+        raise InputError(f"{where}: [surface] both diagonals of the corners have zero length")
     cost = dataclasses.replace(problem.cost, tolerance=resolve_length(problem.cost.tolerance, problem.chord))
     if cost.curvature == "bound" and cost.curvature_max is None:
         raise InputError(f"{where}: [cost] curvature = 'bound' needs curvature_max")
