@@ -73,16 +73,15 @@ def failed(task: Task, message: str, wall_seconds: float | None = None) -> Outco
 
 def infeasibility(result) -> str:
     """Why a finished run is infeasible, in a line: where the curve (or surface) comes too close."""
-    problem = result.problem
+    problem, i, c = result.problem, result.clearance_obstacle, result.clearance
+    where = f"obstacle {i}" + (f" ({problem.obstacles[i].source})" if 0 <= i < len(problem.obstacles) else "")
     if hasattr(result, "surface"):
-        i, (u, v), c = result.clearance_obstacle, result.clearance_point, result.clearance
-        where = f"obstacle {i}" + (f" ({problem.obstacles[i].source})" if 0 <= i < len(problem.obstacles) else "")
+        u, v = result.clearance_point
         what = "the surface passes inside" if c < 0 else f"clearance {c:.4g} is below the tolerance " \
             f"{problem.cost.tolerance:.4g} near"
         return f"{what} {where} at (u, v) = ({u:.4g}, {v:.4g})" + (f": clearance {c:.4g}" if c < 0 else "")
-    i, u, c = result.clearance_obstacle, result.clearance_parameter, result.clearance
+    u = result.clearance_parameter
     lo, hi = result.curve.domain
-    where = f"obstacle {i}" + (f" ({problem.obstacles[i].source})" if 0 <= i < len(problem.obstacles) else "")
     if c < 0:
         end = u <= lo + 1e-9 * (hi - lo) or u >= hi - 1e-9 * (hi - lo)
         what = "a fixed end of the curve lies inside" if end else "the curve passes inside"
