@@ -300,14 +300,20 @@ def curve_from_entity(item: dict[str, Any], where: str = "curve") -> BSplineCurv
     points = item["control_points_list"]
     if len({len(p) for p in points}) != 1:
         raise InputError(f"{where}: control points mix 2 and 3 coordinates")
-    problem = knot_problem(degree, len(points), item["knot_multiplicities"], item["knots"])
-    if problem is not None:
-        raise InputError(f"{where}: {problem}")
-    knots = np.repeat(np.asarray(item["knots"], dtype=float), item["knot_multiplicities"])
+    knots = _expanded_knots(degree, len(points), item["knot_multiplicities"], item["knots"], where)
     try:
         return BSplineCurve(np.asarray(points, dtype=float), degree + 1, knots)
     except InputError as exc:  # valid STEP, but not a curve we model (e.g. unclamped knots)
         raise InputError(f"{where}: {exc}") from None
+
+
+def _expanded_knots(degree: int, n_control: int, multiplicities: list[int], values: list[float],
+                    where: str) -> np.ndarray:
+    """The full knot vector of STEP's (knots, multiplicities), checked first (InputError)."""
+    problem = knot_problem(degree, n_control, multiplicities, values)
+    if problem is not None:
+        raise InputError(f"{where}: {problem}")
+    return np.repeat(np.asarray(values, dtype=float), multiplicities)
 
 
 def read_curve(path: str | Path) -> BSplineCurve:
@@ -331,13 +337,8 @@ def surface_from_entity(item: dict[str, Any], where: str = "surface") -> BSpline
     if len({len(row) for row in rows}) != 1:
         raise InputError(f"{where}: control_points_list rows differ in length (the net must be rectangular)")
     points = np.asarray(rows, dtype=float)
-    for axis, direction in enumerate("uv"):
-        problem = knot_problem(item[f"{direction}_degree"], points.shape[axis],
-                               item[f"{direction}_multiplicities"], item[f"{direction}_knots"])
-        if problem is not None:
-            raise InputError(f"{where}: {direction} direction: {problem}")
-    knots_u = np.repeat(np.asarray(item["u_knots"], dtype=float), item["u_multiplicities"])
-    knots_v = np.repeat(np.asarray(item["v_knots"], dtype=float), item["v_multiplicities"])
+    knots_u, knots_v = (_expanded_knots(item[f"{d}_degree"], points.shape[axis], item[f"{d}_multiplicities"],
+                                        item[f"{d}_knots"], f"{where}: {d} direction") for axis, d in enumerate("uv"))
     try:
         return BSplineSurface(points, item["u_degree"] + 1, item["v_degree"] + 1, knots_u, knots_v)
     except InputError as exc:  # valid STEP, but not a surface we model (e.g. unclamped knots)
