@@ -77,7 +77,7 @@ def cpu_seconds() -> float:
 
 def batch_seconds(designs: Path, jobs: int, out: Path, cpu: list | None = None) -> float:
     """Wall seconds of one batch; its CPU seconds appended to ``cpu`` when given."""
-    from splinesynth.cli import main
+    from splinesynth.cli.main import main
 
     start, start_cpu = time.perf_counter(), cpu_seconds()
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
@@ -91,7 +91,7 @@ def batch_seconds(designs: Path, jobs: int, out: Path, cpu: list | None = None) 
 def loop_seconds(designs: Path, out: Path, cpu: list | None = None) -> float:
     """The same designs in a plain warm loop in this process: the synthesis and the writers."""
     import splinesynth as ss
-    from splinesynth.pipeline.batch_discovery import discover
+    from splinesynth.batch.discovery import discover
 
     start, start_cpu = time.perf_counter(), cpu_seconds()
     for design in discover(designs):
@@ -107,11 +107,11 @@ def pool_startup(method: str) -> float:
     """Seconds until two warm workers (spawn or forkserver with splinesynth preloaded) answer."""
     from concurrent.futures import ProcessPoolExecutor
 
-    from splinesynth.pipeline.batch_task import warm_up
+    from splinesynth.batch.task import warm_up
 
     ctx = multiprocessing.get_context(method)
     if method == "forkserver":
-        ctx.set_forkserver_preload(["splinesynth.pipeline.batch_task", "splinesynth.pipeline.synth"])
+        ctx.set_forkserver_preload(["splinesynth.batch.task", "splinesynth.pipeline.curve"])
     start = time.perf_counter()
     with ProcessPoolExecutor(2, mp_context=ctx, initializer=warm_up, initargs=(tuple(FORMATS.split(",")),)) as pool:
         list(pool.map(abs, range(2)))

@@ -77,7 +77,7 @@ def unchanged(cost: float, previous: float, rtol: float) -> bool:
 
 @dataclass(frozen=True)
 class Moves:
-    """How the control points may move (``splinesynth.pipeline.synth.moves``).
+    """How the control points may move (``splinesynth.pipeline.curve.moves``).
 
     free : (n+1,) bool -- the design variables (every point but the fixed ends);
     axes : (n+1, dim) float and anchor : (n+1,) int -- for a point held on a line (an end tangent,
@@ -182,7 +182,7 @@ def anneal(cost: Callable[[np.ndarray], float], P0: np.ndarray, moves: Moves, se
     """Anneal the control points P0 (n+1, dim), moved as ``moves`` allows.
 
     ``cost`` maps control points (n+1, dim) to the total cost; the other arguments are the
-    ``[anneal]`` settings of ``splinesynth.problem.AnnealSettings``.
+    ``[anneal]`` settings of ``splinesynth.model.problem.AnnealSettings``.
     """
     rng = ParkMiller(seed)
     P0 = np.array(P0, dtype=float)
@@ -232,7 +232,7 @@ def anneal(cost: Callable[[np.ndarray], float], P0: np.ndarray, moves: Moves, se
 def anneal_problem(problem, seed: int, cost: Callable[[np.ndarray], float]) -> AnnealRun:
     """One anneal of a ``splinesynth.Problem`` from its initial curve with its ``[anneal]``
     settings (restarts and polish are not part of the paper's loop and are not ported)."""
-    from splinesynth.pipeline.synth import moves as problem_moves
+    from splinesynth.pipeline.curve import moves as problem_moves
 
     a = problem.anneal
     m = problem_moves(problem)

@@ -70,7 +70,7 @@ from scipy.optimize import dual_annealing  # noqa: E402
 
 import splinesynth as ss  # noqa: E402
 from splinesynth.geometry.clearance import certified_clearance  # noqa: E402
-from splinesynth.pipeline.synth import cost_function, kernel_inputs  # noqa: E402
+from splinesynth.pipeline.curve import cost_function, kernel_inputs  # noqa: E402
 
 PAPER = report.ROOT / "data" / "paper"
 CASES = ("fig05", "fig09", "fig12")

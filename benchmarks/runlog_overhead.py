@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import report  # noqa: E402
 
 import splinesynth as ss
-from splinesynth.io.runlog import write_rrd
+from splinesynth.io.runlog.curve import write_rrd
 
 ROOT = Path(__file__).resolve().parents[1]
 IMPORT_RERUN = "import time; t = time.perf_counter(); import rerun; print(time.perf_counter() - t)"

@@ -17,8 +17,8 @@ import report  # noqa: E402
 
 import splinesynth as ss  # noqa: E402
 from splinesynth.geometry.obstacles import Obstacle, pack_obstacles  # noqa: E402
-from splinesynth.pipeline.cost import curve_cost  # noqa: E402
-from splinesynth.pipeline.synth import kernel_inputs  # noqa: E402
+from splinesynth.pipeline.kernels.curve_cost import curve_cost  # noqa: E402
+from splinesynth.pipeline.curve import kernel_inputs  # noqa: E402
 
 DOMAIN = 100.0
 

@@ -28,8 +28,8 @@ import splinesynth as ss  # noqa: E402
 from splinesynth.geometry.distance import signed_distances_3d  # noqa: E402
 from splinesynth.geometry.obstacles import pack_obstacles  # noqa: E402
 from scaling import evaluation_rate  # noqa: E402
-from splinesynth.pipeline.surface_synth import surface_kernel_inputs  # noqa: E402
-from splinesynth.pipeline.synth import kernel_inputs  # noqa: E402
+from splinesynth.pipeline.surface import surface_kernel_inputs  # noqa: E402
+from splinesynth.pipeline.curve import kernel_inputs  # noqa: E402
 
 FIG15 = report.ROOT / "data" / "paper" / "fig15.stl"
 ROUTE = report.ROOT / "data" / "routes" / "example012.toml"

@@ -22,7 +22,7 @@ settings.register_profile("explore")
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 import splinesynth as ss
-from splinesynth.problem import file_hash
+from splinesynth.model.problem import file_hash
 
 OBSTACLES = (
     [(2.0, -1.0), (4.0, -1.0), (4.0, 1.5), (2.0, 1.5)],

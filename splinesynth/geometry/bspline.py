@@ -9,7 +9,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import InputError
+from splinesynth.errors import InputError
 
 MIN_ORDER, MAX_ORDER = 2, 10
 

@@ -9,7 +9,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .segments import Line, Segment
+from splinesynth.geometry.segments import Line, Segment
 
 
 @dataclass(frozen=True)

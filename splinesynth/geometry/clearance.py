@@ -20,10 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..errors import InputError
-from .bspline import BSplineCurve
-from .distance import convex_signed_distance, signed_distances
-from .obstacles import PackedObstacles
+from splinesynth.errors import InputError
+from splinesynth.geometry.bspline import BSplineCurve
+from splinesynth.geometry.distance import convex_signed_distance, signed_distances
+from splinesynth.geometry.obstacles import PackedObstacles
 
 DENSE_SAMPLES = 4001
 RELATIVE_ACCURACY = 1e-9   # default accuracy of certified_clearance, times the scene diagonal

@@ -20,13 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..errors import InputError
-from .bspline import BSplineCurve
-from .clearance import (DENSE_SAMPLES, MAX_DEPTH, RELATIVE_ACCURACY, SEED_SAMPLES, Clearance,
+from splinesynth.errors import InputError
+from splinesynth.geometry.bspline import BSplineCurve
+from splinesynth.geometry.clearance import (DENSE_SAMPLES, MAX_DEPTH, RELATIVE_ACCURACY, SEED_SAMPLES, Clearance,
                         _bezier_extract, _split_half, bezier_segments)
-from .distance import polytope_nearest_offset, polytope_signed_distance, signed_distances_3d
-from .obstacles import PackedObstacles
-from .surface import BSplineSurface
+from splinesynth.geometry.distance import polytope_nearest_offset, polytope_signed_distance, signed_distances_3d
+from splinesynth.geometry.obstacles import PackedObstacles
+from splinesynth.geometry.surface import BSplineSurface
 
 
 @dataclass(frozen=True)

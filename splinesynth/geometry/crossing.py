@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .obstacles import signed_area
+from splinesynth.geometry.obstacles import signed_area
 
 _GRID = 1000.0   # coordinates scaled to about +-1000 for Clipper's integer grid (as in regions.py)
 _RTOL = 1e-7     # relative area difference that counts as a crossing (far above the grid's rounding)

@@ -32,8 +32,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.polynomial import chebyshev
 
-from .bspline import BSplineCurve
-from .clearance import bezier_segments
+from splinesynth.geometry.bspline import BSplineCurve
+from splinesynth.geometry.clearance import bezier_segments
 
 SPEED_FLOOR = 1e-12   # |P'| below this fraction of the span's largest counts as a stop (cusp)
 ROOT_IMAG = 1e-3      # roots with a larger imaginary part (in [-1, 1] units) are not candidates

@@ -14,8 +14,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import InputError
-from .obstacles import is_convex, signed_area
+from splinesynth.errors import InputError
+from splinesynth.geometry.obstacles import is_convex, signed_area
 
 
 def _triangles(vertices: np.ndarray, ring_ends: np.ndarray) -> np.ndarray:

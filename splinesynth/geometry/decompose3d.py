@@ -35,7 +35,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import InputError
+from splinesynth.errors import InputError
 
 # CoACD settings besides the threshold. Its preprocess (a manifold remesh) is off: the meshes
 # given here are closed and oriented already, and on the corpus's 780-triangle cylinder it took

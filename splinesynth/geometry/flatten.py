@@ -16,8 +16,8 @@ from typing import Sequence
 
 import numpy as np
 
-from .obstacles import signed_area
-from .segments import Segment
+from splinesynth.geometry.obstacles import signed_area
+from splinesynth.geometry.segments import Segment
 
 
 @dataclass(frozen=True)

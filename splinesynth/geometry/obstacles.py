@@ -7,7 +7,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import InputError
+from splinesynth.errors import InputError
 
 
 def signed_area(ring: np.ndarray) -> float:
@@ -90,7 +90,7 @@ class Obstacle:
         if not inner and is_convex(outer):
             pieces: tuple[np.ndarray, ...] = (outer,)
         else:
-            from .decompose import convex_pieces
+            from splinesynth.geometry.decompose import convex_pieces
             pieces = tuple(convex_pieces(outer, inner))
         return cls(outer, inner, pieces, source, layer)
 

@@ -10,8 +10,8 @@ from typing import Hashable, Sequence
 
 import numpy as np
 
-from .flatten import FlatRing, conservative_ring
-from .obstacles import signed_area
+from splinesynth.geometry.flatten import FlatRing, conservative_ring
+from splinesynth.geometry.obstacles import signed_area
 
 _SAMPLE = 64          # vertices of a ring tested against a possible parent
 _GRID = 1000.0        # coordinates are scaled to about +-1000 for the union (Clipper's 1e-8 grid) ...

@@ -8,8 +8,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import InputError
-from .bspline import basis_derivatives, find_spans, make_knots
+from splinesynth.errors import InputError
+from splinesynth.geometry.bspline import basis_derivatives, find_spans, make_knots
 
 Params = float | np.ndarray | Sequence[float]
 

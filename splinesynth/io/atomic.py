@@ -10,7 +10,7 @@ import shutil
 from pathlib import Path
 from typing import Iterator
 
-from ..errors import ExportError
+from splinesynth.errors import ExportError
 
 
 def _new_temp_file(target: Path) -> Path:

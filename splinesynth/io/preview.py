@@ -24,11 +24,11 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
-from ..errors import ExportError
+from splinesynth.errors import ExportError
 
 if TYPE_CHECKING:
-    from ..geometry.obstacles import Obstacle
-    from ..result import Result, SurfaceResult
+    from splinesynth.geometry.obstacles import Obstacle
+    from splinesynth.model.result import Result, SurfaceResult
 
 COLORS = {"obstacle": "#8c8c8c", "piece": "#f2f2f2", "band": "#f4a259", "initial": "#9a9a9a",
           "control": "#2a9d8f", "curve": "#1d3f8f", "clearance": "#d62828"}
@@ -233,7 +233,7 @@ def _draw_surface(ax, result: "SurfaceResult") -> tuple[list[np.ndarray], np.nda
     and the point of minimum clearance."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    from .tessellation import control_net_lines, surface_mesh
+    from splinesynth.io.tessellation import control_net_lines, surface_mesh
 
     surface = result.surface
     vertices, triangles = surface_mesh(surface, (SURFACE_GRID, SURFACE_GRID))
@@ -307,7 +307,7 @@ def title(result: "Result") -> str:
 
 def write_preview(result: "Result", path: Path) -> None:
     """Render and save as PNG (format given explicitly: ``path`` may be a temporary name)."""
-    from .. import __version__
+    from splinesynth import __version__
 
     figure = render(result)
     figure.savefig(path, format="png", dpi=DPI,

@@ -23,13 +23,13 @@ from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 
-from ..errors import ExportError
-from ..geometry.bspline import BSplineCurve
-from ..geometry.surface import BSplineSurface
-from .step_json import CURVE_NAME, SURFACE_NAME, curve_entity, is_surface_result, surface_entity
+from splinesynth.errors import ExportError
+from splinesynth.geometry.bspline import BSplineCurve
+from splinesynth.geometry.surface import BSplineSurface
+from splinesynth.io.step_json import CURVE_NAME, SURFACE_NAME, curve_entity, is_surface_result, surface_entity
 
 if TYPE_CHECKING:
-    from ..result import Result, SurfaceResult
+    from splinesynth.model.result import Result, SurfaceResult
 
 SCHEMA = "AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }"
 # SI prefixes of length units (None: the metre itself) and conversion-based units in millimetres
@@ -286,7 +286,7 @@ def surface_step(surface: BSplineSurface, *, name: str = SURFACE_NAME, units: st
 def write_step(result: "Result | SurfaceResult", path: Path) -> tuple[str, ...]:
     """Write the result's curve or surface as an AP214 STEP file; a note when the drawing had no
     units."""
-    from .. import __version__
+    from splinesynth import __version__
 
     problem = result.problem
     source = Path(problem.source).stem if problem.source else "splinesynth"

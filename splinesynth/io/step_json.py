@@ -19,12 +19,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import ExportError, InputError
-from ..geometry.bspline import BSplineCurve
-from ..geometry.surface import BSplineSurface
+from splinesynth.errors import ExportError, InputError
+from splinesynth.geometry.bspline import BSplineCurve
+from splinesynth.geometry.surface import BSplineSurface
 
 if TYPE_CHECKING:
-    from ..result import Result, SurfaceResult
+    from splinesynth.model.result import Result, SurfaceResult
 
 FORMAT = "splinesynth/step-json"
 FORMAT_VERSION = 1
@@ -111,7 +111,7 @@ def _number(value: float) -> float | None:
 def run_block(result: "Result") -> dict[str, Any]:
     """How the curve was made: problem (source file and hash, weights, tolerance, samples,
     schedule), seed, cost terms, clearance, effort, version and feasibility."""
-    from .. import __version__
+    from splinesynth import __version__
 
     problem = result.problem
     settings = problem.settings()
@@ -213,7 +213,7 @@ def _settings(problem: Any) -> dict[str, Any]:
 def surface_run_block(result: "SurfaceResult") -> dict[str, Any]:
     """How the surface was made: problem (source file and hash, settings, tolerance), seed, cost
     terms, certified clearance and where it occurs, effort, version and feasibility."""
-    from .. import __version__
+    from splinesynth import __version__
 
     problem = result.problem
     u, v = result.clearance_point

@@ -22,11 +22,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import ExportError
+from splinesynth.errors import ExportError
 
 if TYPE_CHECKING:
-    from ..geometry.surface import BSplineSurface
-    from ..result import SurfaceResult
+    from splinesynth.geometry.surface import BSplineSurface
+    from splinesynth.model.result import SurfaceResult
 
 MIN_SAMPLES = 64
 SAMPLES_PER_SPAN = 16
@@ -87,7 +87,7 @@ def _surface_of(result: "SurfaceResult", what: str) -> "BSplineSurface":
 
 def write_stl(result: "SurfaceResult", path: Path) -> None:
     """Binary STL of the surface's tessellation (see the module notes for the grid)."""
-    from .. import __version__
+    from splinesynth import __version__
 
     vertices, triangles = surface_mesh(_surface_of(result, "STL"))
     records = np.zeros(len(triangles), dtype=STL_RECORD)
@@ -102,7 +102,7 @@ def write_stl(result: "SurfaceResult", path: Path) -> None:
 
 def write_obj(result: "SurfaceResult", path: Path) -> None:
     """Wavefront OBJ of the surface's tessellation: exact vertices, (u, v) texture coordinates."""
-    from .. import __version__
+    from splinesynth import __version__
 
     surface = _surface_of(result, "OBJ")
     n_u, n_v = grid_size(surface)

@@ -16,15 +16,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..errors import ExportError, InputError
-from .atomic import atomic_path
+from splinesynth.errors import ExportError, InputError
+from splinesynth.io.atomic import atomic_path
 
 if TYPE_CHECKING:
-    from ..result import Result
+    from splinesynth.model.result import Result
 
 # extension -> "module:function"; modules are imported only when their format is written.
 WRITERS: dict[str, str] = {
-    ".dxf": "splinesynth.io.dxf_writer:write_dxf",
+    ".dxf": "splinesynth.io.dxf.write:write_dxf",
     ".json": "splinesynth.io.step_json:write_step_json",
     ".step": "splinesynth.io.step:write_step",
     ".stp": "splinesynth.io.step:write_step",

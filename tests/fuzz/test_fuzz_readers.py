@@ -15,10 +15,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from splinesynth.errors import InputError
-from splinesynth.io.dxf import read_drawing
-from splinesynth.problem import make_problem, read_settings
+from splinesynth.io.dxf.read import read_drawing
+from splinesynth.model.problem import make_problem, read_settings
 
-from .conftest import EXAMPLES, TALLY
+from tests.fuzz.conftest import EXAMPLES, TALLY
 
 CORPUS = Path(__file__).resolve().parents[2].parent / "shared" / "corpus" / "dxf"
 FILES = sorted(CORPUS.glob("*.dxf")) if CORPUS.is_dir() else []
@@ -152,7 +152,7 @@ def test_random_settings_raise_only_input_errors(text):
 def test_the_reader_boundary_turns_any_failure_into_an_input_error(monkeypatch):
     """A failure no converter foresaw (here: deep in the geometry) still leaves read_drawing as an
     InputError naming the file and the exception type, the original chained for --debug."""
-    import splinesynth.io.dxf as dxf
+    import splinesynth.io.dxf.read as dxf
 
     monkeypatch.setattr(dxf, "build_regions", lambda *a: 1 / 0)
     source = Path(__file__).resolve().parents[2] / "data" / "paper" / "fig12.dxf"

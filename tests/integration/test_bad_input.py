@@ -11,7 +11,7 @@ import ezdxf
 import numpy as np
 import pytest
 
-from splinesynth.cli import main
+from splinesynth.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[2]
 FIG05 = ROOT / "data" / "paper" / "fig05.dxf"

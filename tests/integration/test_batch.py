@@ -23,10 +23,10 @@ import ezdxf
 import pytest
 
 import splinesynth as ss
-from splinesynth.cli import main
+from splinesynth.cli.main import main
 from splinesynth.io.writers import WRITERS
-from splinesynth.pipeline import batch_dask
-from splinesynth.pipeline.batch_discovery import discover
+from splinesynth.batch import dask_cluster as batch_dask
+from splinesynth.batch.discovery import discover
 
 ROOT = Path(__file__).resolve().parents[2]
 DESIGNS = ROOT / "data" / "designs"

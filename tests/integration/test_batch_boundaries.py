@@ -6,8 +6,8 @@ import os
 import shutil
 from pathlib import Path
 
-from splinesynth.cli import main
-from splinesynth.io.viewer import DEFAULT_BIND, viewer_args
+from splinesynth.cli.main import main
+from splinesynth.cli.view import DEFAULT_BIND, viewer_args
 
 ROOT = Path(__file__).resolve().parents[2]
 FIG05 = ROOT / "data" / "paper" / "fig05.dxf"
@@ -76,7 +76,7 @@ def test_pool_workers_share_the_cores_between_their_restart_threads(monkeypatch)
     import queue
     import signal
 
-    from splinesynth.pipeline import batch_pool
+    from splinesynth.batch import pool as batch_pool
     monkeypatch.setattr(batch_pool, "warm_up", lambda formats: None)
     monkeypatch.setenv("SPLINESYNTH_THREADS", "")
     previous = signal.getsignal(signal.SIGINT)

@@ -5,7 +5,7 @@ import json
 import shutil
 from pathlib import Path
 
-from splinesynth.cli import main
+from splinesynth.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[2]
 

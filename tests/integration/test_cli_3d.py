@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from splinesynth.cli import main
+from splinesynth.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[2]
 PART = ROOT.parent / "shared" / "corpus" / "stl" / "openscad_example012_ascii.stl"

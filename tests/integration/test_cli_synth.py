@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import splinesynth as ss
-from splinesynth.cli import main
+from splinesynth.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[2]
 FIG05 = ROOT / "data" / "paper" / "fig05.dxf"

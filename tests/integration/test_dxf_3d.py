@@ -11,10 +11,10 @@ import pytest
 from ezdxf.render import forms
 
 import splinesynth as ss
-from splinesynth.cli import main
+from splinesynth.cli.main import main
 from splinesynth.errors import InputError
-from splinesynth.io.dxf import read_drawing
-from splinesynth.limits import LimitsSettings
+from splinesynth.io.dxf.read import read_drawing
+from splinesynth.model.limits import LimitsSettings
 
 
 def cube(lower, upper):

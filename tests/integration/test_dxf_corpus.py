@@ -14,7 +14,7 @@ import pytest
 import shapely
 
 from splinesynth.errors import InputError
-from splinesynth.io.dxf import read_drawing
+from splinesynth.io.dxf.read import read_drawing
 
 CORPUS = Path(__file__).resolve().parents[2] / ".." / "shared" / "corpus" / "dxf"
 FILES = sorted(CORPUS.glob("*.dxf")) if CORPUS.is_dir() else []

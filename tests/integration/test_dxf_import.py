@@ -13,7 +13,7 @@ import pytest
 import shapely
 
 from splinesynth.errors import InputError
-from splinesynth.io.dxf import DrawingWarning, read_drawing
+from splinesynth.io.dxf.read import DrawingWarning, read_drawing
 
 SQUARE = [(0, 0), (10, 0), (10, 10), (0, 10)]
 

@@ -13,7 +13,7 @@ import pytest
 import shapely
 from ezdxf import path as ezpath
 
-from splinesynth.cli import main
+from splinesynth.cli.main import main
 
 CORPUS = Path(__file__).resolve().parents[2] / ".." / "shared" / "corpus" / "dxf"
 

@@ -151,7 +151,7 @@ def test_cli_writes_all_four_formats(tmp_path, capsys):
     gmsh = pytest.importorskip("gmsh")
     from PIL import Image
 
-    from splinesynth.cli import main
+    from splinesynth.cli.main import main
 
     source = Path(__file__).parents[2] / "data" / "paper" / "fig05.dxf"
     outs = [tmp_path / "out" / f"c{ext}" for ext in (".dxf", ".json", ".step", ".png")]

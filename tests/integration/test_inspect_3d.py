@@ -5,9 +5,9 @@ from pathlib import Path
 
 from PIL import Image
 
-from splinesynth.cli import main
+from splinesynth.cli.main import main
 
-from .test_dxf_3d import two_boxes
+from tests.integration.test_dxf_3d import two_boxes
 
 ROOT = Path(__file__).resolve().parents[2]
 

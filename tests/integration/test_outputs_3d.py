@@ -16,10 +16,10 @@ from PIL import Image
 
 import splinesynth as ss
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.problem import make_problem
-from splinesynth.result import COST_TERMS, Result, Trace
+from splinesynth.model.problem import make_problem
+from splinesynth.model.result import COST_TERMS, Result, Trace
 
-from .test_dxf_writer import check_spline, read_back
+from tests.integration.test_dxf_writer import check_spline, read_back
 
 # an arch over two boxes, the way the annealer would route a tube past them
 FINAL_POINTS = [(0.0, 0.0, 0.0), (2.0, 0.6, 2.0), (4.0, 1.0, 2.7), (6.0, 1.0, 2.7), (8.0, 0.6, 2.0),
@@ -135,7 +135,7 @@ def test_ezdxf_reads_the_stl_drawing_with_recover_too(curve_result, tmp_path):
 def test_png_preview_is_a_3d_view(curve_result, tmp_path):
     from splinesynth.io.preview import COLORS_3D
 
-    from .test_preview import pixels_near, rgb
+    from tests.integration.test_preview import pixels_near, rgb
 
     path = Path(ss.write(curve_result, tmp_path / "tube.png"))
     with Image.open(path) as img:
@@ -161,9 +161,9 @@ def test_run_log_is_3d_with_mesh_obstacles(curve_result, tmp_path):
     import rerun as rr
     from rerun.chunk import RrdReader
 
-    from splinesynth.io.runlog import write_rrd
+    from splinesynth.io.runlog.curve import write_rrd
 
-    from .test_runlog import entity_paths, read_strips
+    from tests.integration.test_runlog import entity_paths, read_strips
 
     rr.set_strict_mode(True)
     try:

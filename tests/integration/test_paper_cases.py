@@ -9,7 +9,7 @@ import pytest
 from scipy.optimize import minimize
 
 import splinesynth as ss
-from splinesynth.pipeline.synth import cost_function
+from splinesynth.pipeline.curve import cost_function
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "data" / "paper"

@@ -11,10 +11,10 @@ from rerun.chunk import RrdReader
 
 from splinesynth.errors import InputError
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.io.runlog import CURVE_SAMPLES, band_strips, phase_messages, recording_id_for, write_rrd
-from splinesynth.io.viewer import view, viewer_args
-from splinesynth.problem import make_problem
-from splinesynth.result import COST_TERMS, Result, Trace
+from splinesynth.io.runlog.curve import CURVE_SAMPLES, band_strips, phase_messages, recording_id_for, write_rrd
+from splinesynth.cli.view import view, viewer_args
+from splinesynth.model.problem import make_problem
+from splinesynth.model.result import COST_TERMS, Result, Trace
 
 
 # --- read-back helper (the one place that knows the reader's API) ---------------------------------
@@ -303,7 +303,7 @@ def spawned(monkeypatch: pytest.MonkeyPatch) -> list[list[str]]:
 
 @pytest.mark.skipif(not FIG09.is_file(), reason="paper case fig09 not generated")
 def test_synth_writes_a_run_log_beside_the_output(tmp_path: Path, spawned: list) -> None:
-    from splinesynth.cli import main
+    from splinesynth.cli.main import main
 
     assert main(["synth", str(FIG09), "-o", str(tmp_path / "fig09.dxf")]) == 0
     _, total = read_scalars(tmp_path / "fig09.rrd", "/cost/total")
@@ -317,7 +317,7 @@ def test_synth_writes_a_run_log_beside_the_output(tmp_path: Path, spawned: list)
 
 
 def test_view_subcommand_opens_the_file_on_localhost(rrd: Path, spawned: list) -> None:
-    from splinesynth.cli import main
+    from splinesynth.cli.main import main
 
     assert main(["view", str(rrd)]) == 0
     (command,) = spawned

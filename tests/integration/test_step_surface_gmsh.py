@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 import splinesynth as ss
-from splinesynth.result import SURFACE_COST_TERMS, SurfaceResult, Trace
+from splinesynth.model.result import SURFACE_COST_TERMS, SurfaceResult, Trace
 
 gmsh = pytest.importorskip("gmsh")
-from .test_step_gmsh import gmsh_session  # noqa: E402  (after the skip: it imports gmsh too)
+from tests.integration.test_step_gmsh import gmsh_session  # noqa: E402  (after the skip: it imports gmsh too)
 
 ONE_FACE = [(0, 1), (0, 2), (0, 3), (0, 4), (1, 1), (1, 2), (1, 3), (1, 4), (2, 1)]
 GRID = (23, 19)

@@ -16,8 +16,8 @@ import splinesynth as ss
 from splinesynth.errors import InputError
 from splinesynth.geometry.decompose3d import uncovered_points
 from splinesynth.geometry.obstacles import pack_obstacles
-from splinesynth.io.stl import Solids, read_solids
-from splinesynth.limits import LimitsSettings
+from splinesynth.io.mesh import Solids, read_solids
+from splinesynth.model.limits import LimitsSettings
 
 CORPUS = Path(__file__).resolve().parents[3] / "shared" / "corpus" / "stl"
 FILES = sorted(CORPUS.glob("*.stl")) if CORPUS.is_dir() else []

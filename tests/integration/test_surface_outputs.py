@@ -20,12 +20,12 @@ from PIL import Image
 import splinesynth as ss
 from splinesynth.geometry.surface import BSplineSurface
 from splinesynth.io.tessellation import grid_size, surface_mesh
-from splinesynth.problem import CostSettings
-from splinesynth.result import SURFACE_COST_TERMS, SurfaceResult, Trace
+from splinesynth.model.problem import CostSettings
+from splinesynth.model.result import SURFACE_COST_TERMS, SurfaceResult, Trace
 
-from .test_dxf_writer import read_back
-from .test_outputs_3d import box_distance, box_obstacle
-from .test_runlog import entity_paths, read_column, read_scalars
+from tests.integration.test_dxf_writer import read_back
+from tests.integration.test_outputs_3d import box_distance, box_obstacle
+from tests.integration.test_runlog import entity_paths, read_column, read_scalars
 
 BLOCK = ((4.0, 4.0, 0.0), (6.0, 6.0, 1.5))
 
@@ -118,7 +118,7 @@ def test_obj_reads_back_with_trimesh_to_1e_12(result, tmp_path):
 
 
 def test_curve_result_refuses_tessellation(tmp_path):
-    from .test_outputs_3d import make_curve_result
+    from tests.integration.test_outputs_3d import make_curve_result
 
     with pytest.raises(ss.ExportError, match="tessellates a surface"):
         ss.write(make_curve_result(), tmp_path / "c.stl")
@@ -164,7 +164,7 @@ def test_infeasible_surface_is_marked_in_the_dxf(tmp_path):
 def test_png_preview_of_the_surface(result, tmp_path):
     from splinesynth.io.preview import COLORS_3D
 
-    from .test_preview import pixels_near, rgb
+    from tests.integration.test_preview import pixels_near, rgb
 
     path = Path(ss.write(result, tmp_path / "skin.png"))
     with Image.open(path) as img:
@@ -185,7 +185,7 @@ def strict_mode():
 
 
 def test_run_log_has_the_surface_per_outer_loop(result, tmp_path, strict_mode):
-    from splinesynth.io.runlog import SURFACE_GRID, write_rrd
+    from splinesynth.io.runlog.curve import SURFACE_GRID, write_rrd
 
     start = time.perf_counter()
     path = write_rrd(result, tmp_path / "skin.rrd")

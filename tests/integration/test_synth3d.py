@@ -11,8 +11,8 @@ import trimesh
 
 import splinesynth as ss
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.pipeline.surface_synth import surface_moves
-from splinesynth.surface_problem import make_surface_problem
+from splinesynth.pipeline.surface import surface_moves
+from splinesynth.model.surface_problem import make_surface_problem
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -30,8 +30,8 @@ def dense_clearance(points, obstacles):
 
 def test_degrees_of_freedom_count_six_per_free_point_in_space():
     """The inner-loop length counts two signs per axis per free point (PAPER section 5)."""
-    from splinesynth.pipeline.anneal import degrees_of_freedom
-    from splinesynth.pipeline.synth import moves
+    from splinesynth.pipeline.kernels.anneal import degrees_of_freedom
+    from splinesynth.pipeline.curve import moves
     problem = ss.make_problem([box_obstacle([-1, -1, -1], [1, 1, 1])], [[-3, 0, 0], [3, 0, 0]],
                               {"curve": {"control_points": 7}})
     m = moves(problem)
@@ -105,8 +105,8 @@ def test_fig15_patch_clears_the_block_with_sliding_edges():
 
 def test_sliding_points_stay_between_their_corners():
     """Pushed far along their line either way, sliding points stop short of both corners."""
-    from splinesynth.pipeline.anneal import propose
-    from splinesynth.pipeline.rng import make_state
+    from splinesynth.pipeline.kernels.anneal import propose
+    from splinesynth.pipeline.kernels.rng import make_state
     problem = fig15_problem()
     m = surface_moves(problem)
     P = np.ascontiguousarray(problem.initial_surface.control_points.reshape(-1, 3))

@@ -10,7 +10,7 @@ import pytest
 from splinesynth import make_problem, synthesize
 from splinesynth.geometry.obstacles import Obstacle
 
-from .test_cost import reference_cost
+from tests.unit.test_cost import reference_cost
 
 
 class ParkMiller:

@@ -7,8 +7,8 @@ from shapely.geometry import Point, Polygon
 
 from splinesynth import make_problem
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.pipeline.cost import curve_cost
-from splinesynth.pipeline.synth import kernel_inputs
+from splinesynth.pipeline.kernels.curve_cost import curve_cost
+from splinesynth.pipeline.curve import kernel_inputs
 
 
 def signed_distance(polygon: Polygon, xy) -> float:

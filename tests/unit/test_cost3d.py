@@ -8,11 +8,11 @@ import trimesh
 from scipy.interpolate import BSpline
 
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.pipeline.cost import curve_cost, scratch
-from splinesynth.pipeline.surface_synth import surface_kernel_inputs
-from splinesynth.pipeline.synth import kernel_inputs
-from splinesynth.problem import make_problem
-from splinesynth.surface_problem import bilinear_net, make_surface_problem
+from splinesynth.pipeline.kernels.curve_cost import curve_cost, scratch
+from splinesynth.pipeline.surface import surface_kernel_inputs
+from splinesynth.pipeline.curve import kernel_inputs
+from splinesynth.model.problem import make_problem
+from splinesynth.model.surface_problem import bilinear_net, make_surface_problem
 
 
 def hull_distance(piece: np.ndarray, points: np.ndarray) -> np.ndarray:

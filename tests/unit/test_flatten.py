@@ -18,7 +18,7 @@ from scipy.interpolate import BSpline as ScipyBSpline
 
 from splinesynth.geometry.flatten import FlatRing, conservative_ring
 from splinesynth.geometry.segments import bspline_beziers
-from splinesynth.io.dxf import read_drawing
+from splinesynth.io.dxf.read import read_drawing
 
 SLOW = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                        HealthCheck.filter_too_much])

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from splinesynth import InputError, load_problem, make_problem
-from splinesynth.problem import parse_assignments, read_settings
+from splinesynth.model.problem import parse_assignments, read_settings
 
 PAPER = __import__("pathlib").Path(__file__).resolve().parents[2] / "data" / "paper"
 

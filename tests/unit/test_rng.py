@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from splinesynth.pipeline.rng import MODULUS, make_state, next_int, uniform
+from splinesynth.pipeline.kernels.rng import MODULUS, make_state, next_int, uniform
 
 
 def test_ten_thousandth_value_from_seed_one():

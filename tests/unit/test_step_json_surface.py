@@ -17,7 +17,7 @@ from scipy.interpolate import NdBSpline
 
 import splinesynth as ss
 from splinesynth.io.step_json import read_curve, read_surface
-from splinesynth.result import SURFACE_COST_TERMS, SurfaceResult, Trace
+from splinesynth.model.result import SURFACE_COST_TERMS, SurfaceResult, Trace
 
 SCHEMA_PATH = Path(ss.__file__).parent / "io" / "step_json.schema.json"
 KEYS = ["entity", "name", "u_degree", "v_degree", "control_points_list", "surface_form", "u_closed",

@@ -7,8 +7,8 @@ from scipy.interpolate import BSpline
 
 from splinesynth import make_problem, synthesize
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.pipeline.knots import basis_into, knot_groups, propose_knots
-from splinesynth.pipeline.rng import make_state
+from splinesynth.pipeline.kernels.knots import basis_into, knot_groups, propose_knots
+from splinesynth.pipeline.kernels.rng import make_state
 
 
 @pytest.mark.parametrize("order,n_control", [(2, 5), (3, 6), (4, 7), (5, 9), (7, 12)])

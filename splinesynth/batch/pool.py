@@ -1,0 +1,169 @@
+"""Batch tasks on local worker processes: a ``ProcessPoolExecutor`` whose workers start by spawning
+(numba and fork do not mix well), run a design's restarts on their share of the cores (cores //
+jobs threads, $SPLINESYNTH_THREADS), warm up once, ignore Ctrl-C (the client handles it), and report
+each task's start (pid, time) on a queue. That report is what makes a per-design timeout real: the
+client kills the worker that overran, which breaks the pool; the pool is rebuilt and the designs
+that were cut short are run again. A worker that dies on its own is handled the same way; the
+designs it may have been running are then re-run one at a time, so the one that kills its worker
+is known and fails alone ("worker process died").
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import time
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import suppress
+from typing import Iterable, Iterator
+
+from splinesynth.errors import SynthError
+from splinesynth.batch.task import Outcome, Task, failed, run_design, warm_up
+
+START_METHOD = "spawn"
+POLL = 0.1  # seconds between checks of the timeouts while no design finishes
+AHEAD = 2  # tasks handed to the pool per worker: one running, one waiting
+
+_events = None  # in a worker: the queue to report (kind, pid, task index, time) on
+
+
+def _init_worker(events, formats: tuple[str, ...], threads: int) -> None:
+    global _events
+    from splinesynth.pipeline.curve import THREADS_ENV  # here, not at the top: the client need not load the kernels
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.environ[THREADS_ENV] = str(threads)  # the restarts' threads: the cores are shared by the workers
+    _events = events
+    warm_up(formats)
+    events.put(("ready", os.getpid(), -1, time.time()))
+
+
+def _run_reporting(task: Task) -> Outcome:
+    _events.put(("start", os.getpid(), task.index, time.time()))
+    return run_design(task)
+
+
+def _kill(pid: int) -> None:
+    with suppress(ProcessLookupError, PermissionError):
+        os.kill(pid, signal.SIGTERM)
+
+
+class _Generation:
+    """One pool and what is known about its workers (pids) and running tasks (index -> pid, t0)."""
+
+    def __init__(self, jobs: int, formats: tuple[str, ...]) -> None:
+        ctx = multiprocessing.get_context(START_METHOD)
+        self.events = ctx.SimpleQueue()
+        threads = max(1, (os.cpu_count() or 1) // jobs)
+        self.pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker,
+                                        initargs=(self.events, formats, threads))
+        self.pids: set[int] = set()
+        self.running: dict[int, tuple[int, float]] = {}
+        self.futures: dict[Future, Task] = {}
+        self.clean = False  # every task done: the workers may exit on their own
+
+    def submit(self, task: Task) -> None:
+        self.futures[self.pool.submit(_run_reporting, task)] = task
+
+    def drain(self) -> None:
+        while not self.events.empty():
+            kind, pid, index, t0 = self.events.get()
+            self.pids.add(pid)
+            if kind == "start":
+                self.running[index] = (pid, t0)
+
+    def close(self, kill: bool) -> None:
+        """Shut the pool down; ``kill``: stop its workers first (interrupt, timeout, crash), so
+        the shutdown finds them dead and joins them at once."""
+        if kill:
+            self.drain()
+            for pid in self.pids:
+                _kill(pid)
+        self.pool.shutdown(wait=True, cancel_futures=kill)
+
+
+class _Backlog:
+    """The tasks still to run: fresh ones (read lazily), ones cut short by another design's
+    timeout or crash (run again first), and suspects of a crash (run again one at a time)."""
+
+    def __init__(self, tasks: Iterable[Task]) -> None:
+        self.source = iter(tasks)
+        self.retry: list[Task] = []
+        self.suspects: list[Task] = []
+        self.exhausted = False
+
+    def done(self) -> bool:
+        return self.exhausted and not self.retry and not self.suspects
+
+    def take(self, alone: bool) -> Task | None:
+        if alone:
+            return self.suspects.pop(0) if self.suspects else None
+        if self.retry:
+            return self.retry.pop(0)
+        task = None if self.exhausted else next(self.source, None)
+        self.exhausted = task is None
+        return task
+
+
+def _run_generation(gen: _Generation, backlog: _Backlog, capacity: int, alone: bool,
+                    timeout: float | None) -> Iterator[Outcome]:
+    """Feed one pool until the backlog is empty (sets ``gen.clean``), a worker dies or a design
+    overruns (the pool is then broken: the caller builds the next one)."""
+    while True:
+        while len(gen.futures) < capacity and (task := backlog.take(alone)) is not None:
+            gen.submit(task)
+        if not gen.futures:
+            gen.clean = True
+            return
+        done, _ = wait(gen.futures, timeout=POLL, return_when=FIRST_COMPLETED)
+        gen.drain()
+        broken = False
+        for future in done:
+            task = gen.futures.pop(future)
+            try:
+                outcome = future.result()
+            except BrokenProcessPool:
+                gen.futures[future] = task
+                broken = True
+                continue
+            except Exception as exc:  # noqa: BLE001 -- e.g. an outcome that cannot be pickled
+                outcome = failed(task, f"{type(exc).__name__}: {exc}")
+            gen.running.pop(task.index, None)
+            yield outcome
+        cut = list(gen.futures.values())
+        started = [t for t in cut if t.index in gen.running]
+        waiting = [t for t in cut if t.index not in gen.running]
+        if broken:
+            gen.drain()
+            if not started:
+                raise SynthError("the batch's worker processes could not start (see the error above)")
+            if alone:
+                yield failed(started[0], "worker process died")
+                backlog.suspects[:0] = waiting
+            else:
+                backlog.suspects += started
+                backlog.retry[:0] = waiting
+            return
+        now = time.time()
+        overdue = [t for t in started if timeout is not None and now - gen.running[t.index][1] > timeout]
+        if overdue:
+            for task in overdue:
+                _kill(gen.running[task.index][0])
+                yield failed(task, f"timeout after {timeout:g} s", timeout)
+            late = {t.index for t in overdue}
+            (backlog.suspects if alone else backlog.retry)[:0] = [t for t in cut if t.index not in late]
+            return
+
+
+def run_local(tasks: Iterable[Task], jobs: int, formats: tuple[str, ...],
+              timeout: float | None = None) -> Iterator[Outcome]:
+    """Run ``tasks`` on ``jobs`` worker processes; yield each outcome as it finishes."""
+    backlog = _Backlog(tasks)
+    while not backlog.done():
+        alone = bool(backlog.suspects)
+        gen = _Generation(1 if alone else jobs, formats)
+        try:
+            yield from _run_generation(gen, backlog, 1 if alone else jobs * AHEAD, alone, timeout)
+        finally:
+            gen.close(kill=not gen.clean)

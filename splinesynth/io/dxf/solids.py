@@ -1,0 +1,156 @@
+"""Solid obstacles in a DXF: MESH entities and polyface POLYLINEs on the obstacle layers (inside
+block references too: the walk's ``virtual_entities`` has already moved them into WCS).
+
+Each entity's faces (triangles, quads or n-gons: fan-triangulated) are merged into one triangle
+mesh (coincident vertices joined, degenerate and repeated faces dropped) and split into its
+connected bodies; each body becomes one solid Obstacle with conservative convex pieces
+(``geometry.decompose3d.convex_pieces_3d``). A closed, consistently wound body is oriented
+outward; any other (open, or wound inconsistently) is replaced by its convex hull, with a note:
+the hull contains it, so the clearance stays conservative. A MESH is read as its control cage
+(subdivision levels are ignored). Flat bodies (no volume) are dropped with a note; an entity
+with no usable face raises ``Skip``, which the reader turns into a skipped-entity warning.
+
+Which wins in a drawing that has both solids and planar contours is decided by the reader
+(``io/dxf.py``): planar contours do, and the solids are skipped with a warning."""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+
+from splinesynth.geometry.obstacles import Obstacle
+from splinesynth.model.limits import LimitsSettings, check
+from splinesynth.io.dxf.entities import Found, Skip, one_line
+
+LARGEST = 1e12   # coordinates beyond this (or NaN) mark a damaged entity, as for planar entities
+
+
+def is_solid(entity) -> bool:
+    """A MESH, or a POLYLINE that is a polyface mesh."""
+    kind = entity.dxftype()
+    return kind == "MESH" or (kind == "POLYLINE" and bool(entity.is_poly_face_mesh))
+
+
+def not_planar(found: Found) -> str:
+    """Why a solid is not read in a drawing of planar contours (the wording of ``dxf_entities``)."""
+    return "a 3D solid or surface, not a planar contour" if found.dxftype == "MESH" else \
+        "a 3D mesh, not a planar contour"
+
+
+def fan_triangles(faces: Sequence[Sequence[int]], count: int) -> np.ndarray:
+    """Triangles (f, 3) of polygonal faces by fans from each face's first vertex (faces with
+    fewer than 3 distinct indices dropped); Skip when an index is outside ``0 .. count - 1``."""
+    tris: list[tuple[int, int, int]] = []
+    for face in faces:
+        idx = [int(i) for i in face]
+        idx = [i for k, i in enumerate(idx) if k == 0 or i != idx[k - 1]]
+        if len(idx) > 1 and idx[-1] == idx[0]:
+            idx.pop()
+        bad = [i for i in idx if not 0 <= i < count]
+        if bad:
+            raise Skip(f"a face refers to vertex {bad[0]}; the mesh has {count}")
+        tris += [(idx[0], idx[j], idx[j + 1]) for j in range(1, len(idx) - 1)]
+    return np.asarray(tris, dtype=np.int64).reshape(-1, 3)
+
+
+def mesh_arrays(found: Found) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices (n, 3) WCS, triangles (f, 3)) of a MESH or polyface POLYLINE; Skip when it has no
+    face, coordinates that are not finite or beyond +-LARGEST, or cannot be read."""
+    entity = found.entity
+    try:
+        if entity.dxftype() == "MESH":
+            vertices, faces = list(entity.vertices), list(entity.faces)
+        else:
+            from ezdxf.render import MeshBuilder
+            built = MeshBuilder.from_polyface(entity)
+            vertices, faces = built.vertices, built.faces
+        V = np.asarray([tuple(v)[:3] for v in vertices], dtype=float).reshape(-1, 3)
+    except Exception as exc:  # noqa: BLE001 -- damaged entities fail in ezdxf in many ways
+        raise Skip(f"unreadable mesh ({one_line(exc)})") from None
+    if not np.all(np.abs(V) < LARGEST):
+        raise Skip(f"coordinates beyond +-{LARGEST:g} or not finite")
+    F = fan_triangles(faces, len(V))
+    if not len(F):
+        raise Skip("a mesh without faces")
+    return V, F
+
+
+def _bodies(V: np.ndarray, F: np.ndarray):
+    """The connected bodies of a triangle soup, coincident vertices merged, degenerate and
+    repeated faces dropped (trimesh meshes)."""
+    import trimesh
+
+    mesh = trimesh.Trimesh(V, F, process=True)
+    mesh.update_faces(mesh.nondegenerate_faces())
+    mesh.update_faces(mesh.unique_faces())
+    mesh.remove_unreferenced_vertices()
+    if not len(mesh.faces):
+        return []
+    return list(mesh.split(only_watertight=False)) if mesh.body_count > 1 else [mesh]
+
+
+def solid_obstacles(V: np.ndarray, F: np.ndarray, found: Found, where: str, *, scale: float = 1.0,
+                    threshold: float = 0.05) -> tuple[list[Obstacle], list[str]]:
+    """The solid obstacles (scaled by ``scale``) of one mesh entity, one per body, and notes on
+    what was replaced or dropped; ``where`` names the file. Skip when no body has volume."""
+    from scipy.spatial import ConvexHull
+
+    from splinesynth.geometry.decompose3d import convex_pieces_3d, hull_vertices, mesh_volume
+
+    source = f"{where}: {found.label}"
+    bodies = _bodies(np.asarray(V, dtype=float) * scale, F)
+    obstacles: list[Obstacle] = []
+    notes: list[str] = []
+    for number, body in enumerate(bodies, 1):
+        name = source + (f" body {number}" if len(bodies) > 1 else "")
+        verts, tris = np.asarray(body.vertices, dtype=float), np.asarray(body.faces, dtype=np.int64)
+        hull = hull_vertices(verts)
+        if hull is None:
+            notes.append(f"{name} on layer {found.layer}: flat (no volume): dropped")
+            continue
+        if body.is_watertight and body.is_winding_consistent:
+            if mesh_volume(verts, tris) < 0:
+                tris = tris[:, ::-1].copy()
+        else:
+            notes.append(f"{name} on layer {found.layer}: not a closed surface: read as its convex hull")
+            verts, tris = _hull_mesh(ConvexHull(hull))
+        pieces = convex_pieces_3d(verts, tris, threshold=threshold, where=name)
+        obstacles.append(Obstacle.from_mesh(verts, tris, pieces, source=name, layer=found.layer))
+    if not obstacles:
+        raise Skip("a mesh without volume (flat or degenerate faces)")
+    return obstacles, notes
+
+
+def _hull_mesh(hull) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and outward triangles of a scipy ConvexHull (its simplices reindexed)."""
+    used = np.unique(hull.simplices)
+    index = np.full(len(hull.points), -1, dtype=np.int64)
+    index[used] = np.arange(len(used))
+    tris = index[hull.simplices]
+    verts = hull.points[used]
+    centre = verts.mean(axis=0)
+    a, b, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a - centre) < 0
+    tris[inward] = tris[inward][:, ::-1]
+    return verts, tris
+
+
+def mesh_obstacles(meshes: Sequence[tuple[np.ndarray, np.ndarray, Found]], where: str, *, scale: float,
+                   threshold: float, limits: LimitsSettings, skip: Callable[[Found, Skip], None],
+                   used: Callable[[Found], None], notes: list[str]) -> list[Obstacle]:
+    """Solid obstacles of the meshes (``mesh_arrays`` of each entity), one per connected body;
+    ``skip`` is told of entities that give none, ``used`` of the others; notes on bodies replaced
+    or dropped are appended to ``notes``; InputError beyond the piece limit."""
+    obstacles: list[Obstacle] = []
+    for V, F, found in meshes:
+        try:
+            bodies, said = solid_obstacles(V, F, found, where, scale=scale, threshold=threshold)
+        except Skip as reason:
+            skip(found, reason)
+            continue
+        obstacles += bodies
+        notes += said
+        used(found)
+        check(limits, "pieces", sum(len(o.pieces) for o in obstacles), where, "the obstacles' convex pieces")
+    return obstacles

@@ -1,0 +1,167 @@
+"""What a run returns: plain dataclasses that every writer reads, so io/ never imports pipeline/."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from splinesynth.geometry.bspline import BSplineCurve
+
+if TYPE_CHECKING:
+    from splinesynth.geometry.surface import BSplineSurface
+    from splinesynth.model.problem import Problem
+
+COST_TERMS = ("total", "obstacle", "length", "parametric", "curvature")
+
+
+@dataclass(frozen=True)
+class Trace:
+    """One row per outer loop of the anneal, recorded by the kernel into preallocated arrays.
+
+    temperature, step, acceptance : (L,) float -- T at the end of the loop, the step limit eps used,
+        the share of proposals accepted in the loop.
+    evaluations : (L,) int -- cumulative cost evaluations at the end of the loop.
+    cost : (L, 5) float -- the current state's cost terms, columns in COST_TERMS order.
+    best_cost : (L,) float -- the best total found so far.
+    control_points, best_control_points : (L, n+1, dim) float -- current and best state.
+    melt_temperature, melt_acceptance, melt_rounds -- the melting result (T0, acceptance at T0, rounds).
+    stop_reason : why the loop ended ("unchanged", "outer_max", "final_temperature").
+    knots, best_knots : (L, n+k+1) float -- the current and best knots (they change with
+        ``[curve] variable_knots``; None in hand-built traces: the result's knots throughout).
+    """
+
+    temperature: np.ndarray
+    step: np.ndarray
+    acceptance: np.ndarray
+    evaluations: np.ndarray
+    cost: np.ndarray
+    best_cost: np.ndarray
+    control_points: np.ndarray
+    best_control_points: np.ndarray
+    melt_temperature: float
+    melt_acceptance: float
+    melt_rounds: int
+    stop_reason: str
+    knots: np.ndarray | None = None
+    best_knots: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return int(self.temperature.shape[0])
+
+    def term(self, name: str) -> np.ndarray:
+        """The column of one cost term (see COST_TERMS) over the outer loops."""
+        return self.cost[:, COST_TERMS.index(name)]
+
+
+@dataclass(frozen=True)
+class Result:
+    """The outcome of one synthesis.
+
+    curve : the best curve found; cost : its cost terms (COST_TERMS keys);
+    clearance : certified minimum signed distance of the continuous curve to all obstacles
+        (negative = inside one), exact to 1e-9 of the scene size;
+    clearance_parameter : the curve parameter where it occurs (nan without obstacles);
+    clearance_obstacle : index into problem.obstacles (-1 without obstacles);
+    feasible : clearance >= the problem's tolerance.
+    trace : the outer loops of the winning anneal; anneal_cost : its best total before the polish;
+    restarts : (seed, best total) of every anneal run; guard_samples : parameters the clearance
+    guarantee added to C_o where the continuous curve broke the tolerance between samples;
+    max_curvature, max_curvature_parameter : the largest curvature of the continuous curve and
+    the parameter where it occurs (geometry/curvature.py);
+    stopped : why the run stopped early ("" when it did not: ``[limits] time`` reached).
+    """
+
+    curve: BSplineCurve
+    cost: dict[str, float]
+    clearance: float
+    clearance_parameter: float
+    clearance_obstacle: int
+    evaluations: int
+    seconds: float
+    seed: int
+    trace: Trace
+    problem: "Problem" = field(repr=False)
+    anneal_cost: float = float("nan")
+    restarts: tuple[tuple[int, float], ...] = ()
+    guard_samples: tuple[float, ...] = ()
+    max_curvature: float = float("nan")
+    max_curvature_parameter: float = float("nan")
+    stopped: str = ""
+
+    @property
+    def feasible(self) -> bool:
+        return bool(self.clearance >= self.problem.cost.tolerance)
+
+    @property
+    def initial_curve(self) -> BSplineCurve:
+        return self.problem.initial_curve
+
+    def summary(self) -> str:
+        """A few lines for the terminal: each cost term, clearance, evaluations, seconds."""
+        terms = "  ".join(f"{k}={self.cost[k]:.6g}" for k in COST_TERMS)
+        status = "feasible" if self.feasible else "INFEASIBLE"
+        knots = (f"knots     {' '.join(f'{k:.6g}' for k in self.curve.knots)} (variable)\n"
+                 if self.problem.variable_knots else "")
+        return (f"cost      {terms}\n{knots}"
+                f"clearance {self.clearance:.6g} (certified, continuous curve; tolerance "
+                f"{self.problem.cost.tolerance:.6g}: {status})\n"
+                f"curvature max {self.max_curvature:.6g} at u = {self.max_curvature_parameter:.6g}\n"
+                f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
+                f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}"
+                + (f"\nstopped   {self.stopped} (the best curve so far)" if self.stopped else ""))
+
+
+SURFACE_COST_TERMS = ("total", "obstacle", "area", "parametric", "curvature")
+ALL_COST_TERMS = ("total", "obstacle", "length", "area", "parametric", "curvature")  # a batch's columns
+
+
+@dataclass(frozen=True)
+class SurfaceResult:
+    """The outcome of one surface synthesis (``pipeline.surface_synth``).
+
+    surface : the best BSplineSurface found (control_points (nu, nv, 3), outer index along u);
+    cost : its terms (SURFACE_COST_TERMS keys; the columns of trace.cost in that order);
+    clearance : certified lower bound of the minimum signed distance of the continuous surface to
+        all obstacles (negative = inside one); clearance_point : the (u, v) where it occurs;
+    clearance_obstacle : index into problem.obstacles (-1 without obstacles);
+    trace : the outer loops of the winning anneal; its control_points rows are (L, nu*nv, 3),
+        the net flattened u-major (row a*nv + b is control point (a, b));
+    problem : the SurfaceProblem (source, config, units, obstacles, cost.tolerance, initial_surface).
+    """
+
+    surface: "BSplineSurface"
+    cost: dict[str, float]
+    clearance: float
+    clearance_point: tuple[float, float]
+    clearance_obstacle: int
+    evaluations: int
+    seconds: float
+    seed: int
+    trace: Trace
+    problem: Any = field(repr=False)
+    anneal_cost: float = float("nan")
+    restarts: tuple[tuple[int, float], ...] = ()
+    stopped: str = ""
+
+    @property
+    def feasible(self) -> bool:
+        return bool(self.clearance >= self.problem.cost.tolerance)
+
+    @property
+    def initial_surface(self) -> "BSplineSurface":
+        return self.problem.initial_surface
+
+    def summary(self) -> str:
+        """A few lines for the terminal: each cost term, clearance, evaluations, seconds."""
+        terms = "  ".join(f"{k}={self.cost[k]:.6g}" for k in SURFACE_COST_TERMS)
+        status = "feasible" if self.feasible else "INFEASIBLE"
+        s = self.surface
+        return (f"surface   order {s.order_u}x{s.order_v}, {s.n_control_u}x{s.n_control_v} control points\n"
+                f"cost      {terms}\n"
+                f"clearance {self.clearance:.6g} (certified, continuous surface; tolerance "
+                f"{self.problem.cost.tolerance:.6g}: {status})\n"
+                f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
+                f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}"
+                + (f"\nstopped   {self.stopped} (the best surface so far)" if self.stopped else ""))

@@ -1,0 +1,272 @@
+"""The settings of a run: the dataclasses that are the one home of the defaults (``[curve]``,
+``[cost]``, ``[anneal]``, ``[limits]``, ``[surface]``), and the TOML sidecar's and ``--set``'s
+validation and merging. ``problem.py`` turns validated settings into a Problem."""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from splinesynth.errors import InputError
+from splinesynth.model.limits import LimitsSettings
+from splinesynth.model.setting_values import knot_spec, point_list
+from splinesynth.model.surface_settings import SurfaceSettings, check_surface_value
+
+INSIDE_MODES = ("constant", "depth")
+CURVATURE_MODES = ("minimize", "bound")
+SCHEDULES = ("hybrid", "geometric")
+
+
+@dataclass(frozen=True)
+class CurveSettings:
+    """``[curve]``: order k, number of control points (None: the path's vertex count), knots
+    (``"clamped"`` uniform, ``"bezier"``, or explicit values), and optional end tangent
+    directions (G1 ends: the second and the last-but-one control point stay on those rays);
+    variable_knots makes the interior knot values design variables (runs of equal knots move
+    together), kept at least knot_spacing x the domain apart. ``start`` and ``end`` (the fixed
+    ends) or ``path`` (the initial control polygon) give the path where the input has none (a
+    mesh) and override the drawing's PATH where it has one."""
+
+    order: int = 4
+    control_points: int | None = None
+    knots: str | tuple[float, ...] = "clamped"
+    start_tangent: tuple[float, ...] | None = None
+    end_tangent: tuple[float, ...] | None = None
+    variable_knots: bool = False
+    knot_spacing: float = 0.02
+    start: tuple[float, ...] | None = None
+    end: tuple[float, ...] | None = None
+    path: tuple[tuple[float, ...], ...] | None = None
+
+
+@dataclass(frozen=True)
+class CostSettings:
+    """``[cost]``: weights K1..K5 (PAPER section 3), the tolerance band t (a length, or ``"p%"`` of
+    the chord), the sample count N, how a sample inside an obstacle is charged, and whether K5
+    minimizes curvature or only charges curvature above ``curvature_max`` (``"bound"``)."""
+
+    K1: float = 75.0
+    K2: float = 30.0
+    K3: float = 1.0
+    K4: float = 1.0
+    K5: float = 0.0
+    tolerance: float | str = "2.5%"
+    samples: int = 31
+    inside: str = "depth"
+    curvature: str = "minimize"
+    curvature_max: float | None = None
+
+
+@dataclass(frozen=True)
+class AnnealSettings:
+    """``[anneal]``: seed, cooling factor alpha, step limit eps_max (a length or ``"p%"`` of the
+    chord), eps_floor (smallest step as a share of eps_max), outer_max loops, schedule
+    (``"hybrid"`` or ``"geometric"``), melting acceptance target, and the stop rule (cost unchanged
+    to stop_rtol for stop_loops outer loops); polish (a local search after the anneal that never
+    raises the cost), restarts (independent anneals from derived seeds, the best kept) and
+    guarantee (guard samples until the continuous curve keeps the tolerance, or infeasible)."""
+
+    seed: int = 12345678
+    alpha: float = 0.9
+    eps_max: float | str = "5%"
+    eps_floor: float = 1e-3
+    outer_max: int = 100
+    schedule: str = "hybrid"
+    acceptance: float = 0.8
+    stop_loops: int = 3
+    stop_rtol: float = 1e-6
+    polish: bool = True
+    restarts: int = 4
+    guarantee: bool = True
+
+
+SECTIONS: dict[str, type] = {"curve": CurveSettings, "cost": CostSettings, "anneal": AnnealSettings,
+                             "limits": LimitsSettings, "surface": SurfaceSettings}
+
+def _field_types(cls: type) -> dict[str, str]:
+    return {f.name: str(f.type) for f in dataclasses.fields(cls)}
+
+
+def _check_value(section: str, key: str, value: Any, where: str) -> Any:
+    """Type and range checks of one setting; returns the value normalized."""
+    name = f"{where}: [{section}] {key}"
+
+    def number(v: Any, *, positive: bool = False, allow_zero: bool = True) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise InputError(f"{name} must be a number, got {v!r}")
+        v = float(v)
+        if not np.isfinite(v):
+            raise InputError(f"{name} must be finite, got {v}")
+        if v < 0 or (not allow_zero and v == 0) or (positive and v <= 0):
+            raise InputError(f"{name} must be {'> 0' if positive or not allow_zero else '>= 0'}, got {v}")
+        return v
+
+    def integer(v: Any, lo: int) -> int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise InputError(f"{name} must be an integer, got {v!r}")
+        if v < lo:
+            raise InputError(f"{name} must be >= {lo}, got {v}")
+        return int(v)
+
+    def boolean(v: Any) -> bool:
+        if not isinstance(v, bool):
+            raise InputError(f"{name} must be true or false, got {v!r}")
+        return v
+
+    def choice(v: Any, options: tuple[str, ...]) -> str:
+        if v not in options:
+            raise InputError(f"{name} must be one of {', '.join(options)}, got {v!r}")
+        return v
+
+    def below_one(v: Any, *, inclusive: bool = False) -> float:
+        """A number in (0, 1), or (0, 1] when inclusive."""
+        v = number(v, positive=True)
+        if v > 1 or (v == 1 and not inclusive):
+            raise InputError(f"{name} must be in (0, 1{']' if inclusive else ')'}, got {v}")
+        return v
+
+    def length_or_percent(v: Any, *, positive: bool) -> float | str:
+        if isinstance(v, str):
+            text = v.strip()
+            if not text.endswith("%"):
+                raise InputError(f"{name} must be a length or a percentage like '5%', got {v!r}")
+            try:
+                pct = float(text[:-1])
+            except ValueError:
+                raise InputError(f"{name} must be a length or a percentage like '5%', got {v!r}") from None
+            number(pct, positive=positive)
+            return text
+        return number(v, positive=positive)
+
+    if section == "curve":
+        if key == "order":
+            return integer(value, 2)
+        if key == "control_points":
+            return integer(value, 2)
+        if key == "knots":
+            return knot_spec(value, name)
+        if key == "variable_knots":
+            return boolean(value)
+        if key == "knot_spacing":
+            v = number(value, positive=True)
+            if v >= 0.5:
+                raise InputError(f"{name} must be in (0, 0.5), got {v}")
+            return v
+        if key in ("start_tangent", "end_tangent"):
+            if (not isinstance(value, (list, tuple)) or len(value) not in (2, 3) or not all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)):
+                raise InputError(f"{name} must be a direction [dx, dy] or [dx, dy, dz], got {value!r}")
+            vector = np.array(value, dtype=float)
+            if not np.all(np.isfinite(vector)) or not np.any(vector):
+                raise InputError(f"{name} must be a finite, nonzero direction, got {value!r}")
+            return tuple(float(x) for x in value)
+        if key in ("start", "end"):
+            return point_list([value], name)[0]
+        if key == "path":
+            points = point_list(value, name)
+            if len(points) < 2:
+                raise InputError(f"{name} needs at least 2 points, got {len(points)}")
+            return tuple(points)
+    if section == "surface":
+        return check_surface_value(key, value, name)
+    if section == "cost":
+        if key in ("K1", "K2", "K3", "K4", "K5"):
+            return number(value)
+        if key == "tolerance":
+            return length_or_percent(value, positive=False)
+        if key == "samples":
+            return integer(value, 3)
+        if key == "inside":
+            return choice(value, INSIDE_MODES)
+        if key == "curvature":
+            return choice(value, CURVATURE_MODES)
+        if key == "curvature_max":
+            return number(value, positive=True)
+    if section == "limits":
+        return number(value, positive=True) if key == "time" else integer(value, 1)
+    if section == "anneal":
+        if key in ("seed",):
+            value = integer(value, 1)
+            if value >= 2**31 - 1:
+                raise InputError(f"{name} must be below 2^31 - 1, got {value}")
+            return value
+        if key in ("alpha", "acceptance"):
+            return below_one(value)
+        if key == "eps_max":
+            return length_or_percent(value, positive=True)
+        if key == "eps_floor":
+            return below_one(value, inclusive=True)
+        if key in ("outer_max", "stop_loops", "restarts"):
+            return integer(value, 1)
+        if key in ("polish", "guarantee"):
+            return boolean(value)
+        if key == "schedule":
+            return choice(value, SCHEDULES)
+        if key == "stop_rtol":
+            return number(value)
+    raise AssertionError(f"unchecked setting {section}.{key}")  # pragma: no cover
+
+
+def validate_settings(raw: Mapping[str, Any], where: str) -> dict[str, dict[str, Any]]:
+    """Check sections and keys of a settings mapping (a parsed TOML file or overrides)."""
+    out: dict[str, dict[str, Any]] = {}
+    for section, values in raw.items():
+        if section not in SECTIONS:
+            raise InputError(f"{where}: unknown section [{section}]; valid sections: {', '.join(SECTIONS)}")
+        if not isinstance(values, Mapping):
+            raise InputError(f"{where}: [{section}] must be a table of settings, got {values!r}")
+        valid = _field_types(SECTIONS[section])
+        for key, value in values.items():
+            if key not in valid:
+                raise InputError(f"{where}: unknown key '{key}' in [{section}]; valid keys: {', '.join(valid)}")
+            out.setdefault(section, {})[key] = _check_value(section, key, value, where)
+    return out
+
+
+def read_settings(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Parse and validate a TOML sidecar."""
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{path}: config file not found") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    return validate_settings(raw, str(path))
+
+
+def parse_assignments(assignments: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """``["cost.K1=100", "anneal.schedule=geometric"]`` -> nested settings (values parsed as TOML)."""
+    out: dict[str, dict[str, Any]] = {}
+    for item in assignments:
+        key, sep, text = item.partition("=")
+        section, dot, name = key.strip().partition(".")
+        if not sep or not dot or not name:
+            raise InputError(f"--set {item!r}: expected section.key=value, e.g. cost.K1=100")
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()  # a bare word such as geometric
+        out.setdefault(section, {})[name] = value
+    return validate_settings(out, "--set")
+
+
+def merge_settings(*layers: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Later layers override earlier ones, key by key."""
+    out: dict[str, dict[str, Any]] = {}
+    for layer in layers:
+        for section, values in layer.items():
+            out.setdefault(section, {}).update(values)
+    return out
+
+
+def resolve_length(value: float | str, chord: float) -> float:
+    """A length setting: a number, or a percentage of the chord."""
+    if isinstance(value, str):
+        return float(value.rstrip("%")) / 100.0 * chord
+    return float(value)

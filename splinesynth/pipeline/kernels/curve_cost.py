@@ -1,0 +1,149 @@
+"""The cost of a curve, C = C_o + C_l + C_p + C_k summed over the N samples (PAPER section 3),
+as numba kernels over packed arrays.
+
+The basis is stored compactly: sample i depends on control points first[i] .. first[i]+k-1 with
+weights values[m][i, :] for the m-th derivative (built once per problem by ``compact_basis``).
+``params`` is laid out in ``params.py``. Rows of the basis past the first N are guard samples:
+they count in C_o only (the clearance guarantee adds them where the continuous curve breaks the
+tolerance between samples); ``scene`` = PackedObstacles.scene, planar or solid (C_o:
+``obstacle_cost.py``). With curvature_max > 0 the curvature term is a bound: only curvature above
+it is charged (PAPER section 7's generalization), K5 * sum max(0, kappa - max).
+
+``curve_cost`` is the one cost the annealer and the polish call: when params name a control net
+(PARAM_NET_V > 0) the state is a surface and ``surface_cost`` answers instead, so one compiled
+Metropolis loop serves curves and surfaces."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from splinesynth.geometry.bspline import BSplineCurve
+from splinesynth.pipeline.kernels.obstacle_cost import obstacle_term
+from splinesynth.pipeline.kernels.params import (PARAM_CHORD, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_KAPPA_MAX, PARAM_NET_V,
+                     PARAM_SAMPLES, TERM_CURVATURE, TERM_LENGTH, TERM_OBSTACLE,
+                     TERM_PARAMETRIC, TERM_TOTAL)
+from splinesynth.pipeline.kernels.surface_cost import surface_cost
+
+
+
+def compact_basis(curve: BSplineCurve, u: np.ndarray, max_deriv: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """first : (N,) int64 and values : (max_deriv+1, N, k): the nonzero basis values (and
+    derivatives) at the sample parameters u."""
+    from splinesynth.geometry.bspline import basis_derivatives, find_spans
+
+    spans = find_spans(curve.knots, curve.degree, curve.n_control, u)
+    ders = basis_derivatives(curve.knots, curve.degree, spans, u, max_deriv)
+    values = np.ascontiguousarray(np.transpose(ders, (1, 0, 2)))
+    return (spans - curve.degree).astype(np.int64), values
+
+
+@njit(cache=True)
+def scratch(n_samples: int, dim: int) -> tuple:
+    """The buffers curve_cost writes into: S, D1, D2 (n_samples, dim) and terms (5,)."""
+    return (np.empty((n_samples, dim)), np.empty((n_samples, dim)), np.empty((n_samples, dim)),
+            np.empty(5))
+
+
+@njit(cache=True)
+def evaluate_samples(P: np.ndarray, first: np.ndarray, weights: np.ndarray, out: np.ndarray) -> None:
+    """out[i] = sum_r weights[i, r] * P[first[i] + r] (points or derivatives at the samples);
+    all coordinates in one pass over the weights."""
+    n_samples = first.size  # may be fewer than weights' rows: the guard samples are skipped
+    order = weights.shape[1]
+    planar = P.shape[1] == 2
+    for i in range(n_samples):
+        f = first[i]
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        for r in range(order):
+            w = weights[i, r]
+            ax += w * P[f + r, 0]
+            ay += w * P[f + r, 1]
+            if not planar:
+                az += w * P[f + r, 2]
+        out[i, 0] = ax
+        out[i, 1] = ay
+        if not planar:
+            out[i, 2] = az
+
+
+@njit(cache=True)
+def intrinsic_terms(S: np.ndarray, params: np.ndarray, terms: np.ndarray) -> None:
+    """C_l and C_p from the sample points into terms[TERM_LENGTH], terms[TERM_PARAMETRIC].
+    One pass, one square root per segment: the spread around the mean comes from sums shifted by
+    the first segment's length (exact algebra; the shift keeps the cancellation small)."""
+    n_seg = S.shape[0] - 1
+    planar = S.shape[1] == 2
+    shift = 0.0
+    length = 0.0
+    sum_dev = 0.0
+    sum_dev2 = 0.0
+    for i in range(n_seg):
+        dx = S[i + 1, 0] - S[i, 0]
+        dy = S[i + 1, 1] - S[i, 1]
+        d2 = dx * dx + dy * dy
+        if not planar:
+            dz = S[i + 1, 2] - S[i, 2]
+            d2 += dz * dz
+        seg = math.sqrt(d2)
+        if i == 0:
+            shift = seg
+        length += seg
+        dev = seg - shift
+        sum_dev += dev
+        sum_dev2 += dev * dev
+    spread = sum_dev2 - sum_dev * sum_dev / n_seg
+    terms[TERM_LENGTH] = params[PARAM_K3] * (length - params[PARAM_CHORD])
+    terms[TERM_PARAMETRIC] = params[PARAM_K4] * (spread if spread > 0.0 else 0.0)
+
+
+@njit(cache=True)
+def curvature_term(D1: np.ndarray, D2: np.ndarray, K5: float, kappa_max: float) -> float:
+    """C_k = K5 * sum of kappa = |P' x P''| / |P'|^3 over the samples (2D or 3D; 0 where P' = 0),
+    or with kappa_max > 0 the bound's penalty K5 * sum max(0, kappa - kappa_max)."""
+    total = 0.0
+    for i in range(D1.shape[0]):
+        if D1.shape[1] == 2:
+            cross = abs(D1[i, 0] * D2[i, 1] - D1[i, 1] * D2[i, 0])
+            speed2 = D1[i, 0] ** 2 + D1[i, 1] ** 2
+        else:
+            cx = D1[i, 1] * D2[i, 2] - D1[i, 2] * D2[i, 1]
+            cy = D1[i, 2] * D2[i, 0] - D1[i, 0] * D2[i, 2]
+            cz = D1[i, 0] * D2[i, 1] - D1[i, 1] * D2[i, 0]
+            cross = math.sqrt(cx * cx + cy * cy + cz * cz)
+            speed2 = D1[i, 0] ** 2 + D1[i, 1] ** 2 + D1[i, 2] ** 2
+        if speed2 > 0.0:
+            kappa = cross / (speed2 * math.sqrt(speed2))
+            if kappa_max > 0.0:
+                kappa = kappa - kappa_max if kappa > kappa_max else 0.0
+            total += kappa
+    return K5 * total
+
+
+@njit(cache=True)
+def curve_cost(P: np.ndarray, first: np.ndarray, basis: np.ndarray, scene: tuple,
+               params: np.ndarray, S: np.ndarray, D1: np.ndarray, D2: np.ndarray,
+               terms: np.ndarray) -> float:
+    """Total cost of control points P (n+1, dim); fills terms (5,) in COST_TERMS order.
+    scene is PackedObstacles.scene; S, D1, D2 are (N, dim) scratch buffers. A surface's state
+    (params[PARAM_NET_V] > 0) goes to surface_cost (its first/basis: surface_cost.tensor_basis)."""
+    if params.size > PARAM_NET_V and params[PARAM_NET_V] > 0.0:
+        return surface_cost(P, first, basis, scene, params, S, terms)
+    n = int(params[PARAM_SAMPLES])
+    evaluate_samples(P, first, basis[0], S)
+    terms[TERM_OBSTACLE] = obstacle_term(S, scene, params)
+    intrinsic_terms(S[:n], params, terms)
+    K5 = params[PARAM_K5]
+    if K5 != 0.0:
+        evaluate_samples(P, first[:n], basis[1], D1)
+        evaluate_samples(P, first[:n], basis[2], D2)
+        terms[TERM_CURVATURE] = curvature_term(D1[:n], D2[:n], K5, params[PARAM_KAPPA_MAX])
+    else:
+        terms[TERM_CURVATURE] = 0.0
+    total = terms[TERM_OBSTACLE] + terms[TERM_LENGTH] + terms[TERM_PARAMETRIC] + terms[TERM_CURVATURE]
+    terms[TERM_TOTAL] = total
+    return total
