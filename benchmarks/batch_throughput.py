@@ -36,15 +36,23 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import report  # noqa: E402
 
 FORMATS = "dxf,json"
-SETTINGS = ("[curve]\ncontrol_points = 7\n[cost]\nK1 = 200.0\nK3 = 5.0\ntolerance = 0.5\n"
-            "samples = {samples}\ninside = \"constant\"\n[anneal]\neps_max = 1.0\nalpha = 0.95\n"
-            "outer_max = 300\n")
+SETTINGS = (
+    "[curve]\ncontrol_points = 7\n[cost]\nK1 = 200.0\nK3 = 5.0\ntolerance = 0.5\n"
+    'samples = {samples}\ninside = "constant"\n[anneal]\neps_max = 1.0\nalpha = 0.95\n'
+    "outer_max = 300\n"
+)
 WORKLOADS = {"light": 301, "heavy": 601}  # samples per curve: about 0.2 s and 0.5 s per design
 TINY = "[anneal]\nouter_max = 2\nrestarts = 1\n"
 
 
-def make_designs(root: Path, count: int, restarts: int | None = 1, seed: int = 7,
-                 settings: str | None = None, samples: int = WORKLOADS["light"]) -> Path:
+def make_designs(
+    root: Path,
+    count: int,
+    restarts: int | None = 1,
+    seed: int = 7,
+    settings: str | None = None,
+    samples: int = WORKLOADS["light"],
+) -> Path:
     """``count`` drawings in 4 subfolders: 3-5 random convex obstacles across a 30-unit chord."""
     import ezdxf
 
@@ -58,14 +66,14 @@ def make_designs(root: Path, count: int, restarts: int | None = 1, seed: int = 7
         for k in range(int(rng.integers(3, 6))):
             cx, cy = 5 + 20 * (k + rng.uniform(0.2, 0.8)) / 5, rng.uniform(-3, 3)
             r, n, turn = rng.uniform(1.0, 2.5), int(rng.integers(3, 8)), rng.uniform(0, np.pi)
-            ring = [(cx + r * np.cos(turn + 2 * np.pi * j / n), cy + r * np.sin(turn + 2 * np.pi * j / n))
-                    for j in range(n)]
+            ring = [
+                (cx + r * np.cos(turn + 2 * np.pi * j / n), cy + r * np.sin(turn + 2 * np.pi * j / n)) for j in range(n)
+            ]
             msp.add_lwpolyline(ring, close=True, dxfattribs={"layer": "OBSTACLES"})
         msp.add_lwpolyline([(0, 0), (30, 0)], dxfattribs={"layer": "PATH"})
         doc.saveas(folder / f"part{i:03d}.dxf")
     extra = f"restarts = {restarts}\n" if restarts is not None else ""
-    (root / "splinesynth.toml").write_text(settings or SETTINGS.format(samples=samples) + extra,
-                                           encoding="utf-8")
+    (root / "splinesynth.toml").write_text(settings or SETTINGS.format(samples=samples) + extra, encoding="utf-8")
     return root
 
 
@@ -131,9 +139,12 @@ def overhead(repeat: int, tmp: Path) -> dict:
         wall[f"b{n}"] = best(repeat, batch_seconds, designs, 1, tmp / "out" / f"b{n}", cpu[f"b{n}"])
     low = {k: min(v) for k, v in cpu.items()}
     slope = lambda t, k: (t[f"{k}120"] - t[f"{k}20"]) / 100  # noqa: E731
-    return {"tiny_loop_per_design_ms": 1e3 * slope(wall, "r"), "tiny_batch_per_design_ms": 1e3 * slope(wall, "b"),
-            "overhead_per_design_ms": 1e3 * (slope(wall, "b") - slope(wall, "r")),
-            "cpu_overhead_per_design_ms": 1e3 * (slope(low, "b") - slope(low, "r"))}
+    return {
+        "tiny_loop_per_design_ms": 1e3 * slope(wall, "r"),
+        "tiny_batch_per_design_ms": 1e3 * slope(wall, "b"),
+        "overhead_per_design_ms": 1e3 * (slope(wall, "b") - slope(wall, "r")),
+        "cpu_overhead_per_design_ms": 1e3 * (slope(low, "b") - slope(low, "r")),
+    }
 
 
 def scaling(repeat: int, tmp: Path, startup: tuple[float, float]) -> dict:
@@ -142,9 +153,13 @@ def scaling(repeat: int, tmp: Path, startup: tuple[float, float]) -> dict:
     for name, samples in WORKLOADS.items():
         designs = make_designs(tmp / name, 40, samples=samples)
         t1, t2 = (best(repeat, batch_seconds, designs, j, tmp / "out" / f"{name}{j}") for j in (1, 2))
-        out[name] = {"loop_per_design_ms": 1e3 * best(1, loop_seconds, designs, tmp / "out" / f"l{name}") / 40,
-                     "batch_1_s": t1, "batch_2_s": t2, "speedup_end_to_end": t1 / t2,
-                     "speedup_steady": (t1 - startup[0]) / (t2 - startup[1])}
+        out[name] = {
+            "loop_per_design_ms": 1e3 * best(1, loop_seconds, designs, tmp / "out" / f"l{name}") / 40,
+            "batch_1_s": t1,
+            "batch_2_s": t2,
+            "speedup_end_to_end": t1 / t2,
+            "speedup_steady": (t1 - startup[0]) / (t2 - startup[1]),
+        }
     threaded = make_designs(tmp / "threaded", 40, restarts=None)
     out["threaded"] = {f"batch_{j}_s": best(1, batch_seconds, threaded, j, tmp / "out" / f"t{j}") for j in (1, 2)}
     return out
@@ -152,8 +167,7 @@ def scaling(repeat: int, tmp: Path, startup: tuple[float, float]) -> dict:
 
 def table(data: dict) -> str:
     verdict = lambda ok: "met" if ok else "MISSED"  # noqa: E731
-    rows = [f"Batch throughput ({FORMATS}); {data['machine']}", "",
-            "| measure | value | target |", "|---|---|---|"]
+    rows = [f"Batch throughput ({FORMATS}); {data['machine']}", "", "| measure | value | target |", "|---|---|---|"]
     for name in WORKLOADS:
         w = data[name]
         rows += [
@@ -161,7 +175,8 @@ def table(data: dict) -> str:
             f"| {name}: batch with 1 worker / 2 workers | {w['batch_1_s']:.2f} s / {w['batch_2_s']:.2f} s | |",
             f"| {name}: speedup end to end | {w['speedup_end_to_end']:.2f}x "
             f"| >= 1.8x: {verdict(w['speedup_end_to_end'] >= 1.8)} |",
-            f"| {name}: speedup after the start-up | {w['speedup_steady']:.2f}x | |"]
+            f"| {name}: speedup after the start-up | {w['speedup_steady']:.2f}x | |",
+        ]
     t = data["threaded"]
     rows += [
         f"| start-up (a batch of 1 design): 1 worker / 2 workers | {data['startup_1_s']:.2f} s / "
@@ -174,7 +189,8 @@ def table(data: dict) -> str:
         f"| light, default 4 restarts in threads: 1 worker / 2 workers | {t['batch_1_s']:.2f} s / "
         f"{t['batch_2_s']:.2f} s ({t['batch_1_s'] / t['batch_2_s']:.2f}x) | |",
         f"| pool start-up, 2 warm workers: spawn / forkserver (modules preloaded) | "
-        f"{data['pool_startup_spawn_s']:.2f} s / {data['pool_startup_forkserver_s']:.2f} s | |"]
+        f"{data['pool_startup_spawn_s']:.2f} s / {data['pool_startup_forkserver_s']:.2f} s | |",
+    ]
     return "\n".join(rows)
 
 
@@ -187,10 +203,16 @@ def main() -> None:
         one = make_designs(tmp / "d1", 1)
         loop_seconds(one, tmp / "out" / "warm")  # numba cache and writers warm in this process
         startup = tuple(best(args.repeat, batch_seconds, one, j, tmp / "out" / f"s{j}") for j in (1, 2))
-        data = {"machine": report.machine(), "formats": FORMATS, "startup_1_s": startup[0],
-                "startup_2_s": startup[1], **overhead(args.repeat, tmp), **scaling(args.repeat, tmp, startup),
-                "pool_startup_spawn_s": best(args.repeat, pool_startup, "spawn"),
-                "pool_startup_forkserver_s": best(args.repeat, pool_startup, "forkserver")}
+        data = {
+            "machine": report.machine(),
+            "formats": FORMATS,
+            "startup_1_s": startup[0],
+            "startup_2_s": startup[1],
+            **overhead(args.repeat, tmp),
+            **scaling(args.repeat, tmp, startup),
+            "pool_startup_spawn_s": best(args.repeat, pool_startup, "spawn"),
+            "pool_startup_forkserver_s": best(args.repeat, pool_startup, "forkserver"),
+        }
     md = table(data)
     print(md)
     report.save("batch", data)

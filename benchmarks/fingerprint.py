@@ -34,14 +34,18 @@ def fingerprint(path: Path, config: Path | None) -> dict:
     """The fingerprint of one synthesis with the problem's own seed."""
     problem = ss.load_problem(path, config=config) if config else ss.load_problem(path)
     result = ss.synthesize(problem)
-    shape = getattr(result, "curve", None) or getattr(result, "surface")
+    shape = getattr(result, "curve", None) or result.surface
     digest = hashlib.sha256()
     digest.update(np.ascontiguousarray(shape.control_points).tobytes())
     for name in ("knots", "knots_u", "knots_v"):
         if hasattr(shape, name):
             digest.update(np.ascontiguousarray(getattr(shape, name)).tobytes())
-    return {"control_points": digest.hexdigest(), "cost": repr(sorted(result.cost.items())),
-            "clearance": repr(float(result.clearance)), "evaluations": int(result.evaluations)}
+    return {
+        "control_points": digest.hexdigest(),
+        "cost": repr(sorted(result.cost.items())),
+        "clearance": repr(float(result.clearance)),
+        "evaluations": int(result.evaluations),
+    }
 
 
 def main() -> int:

@@ -39,8 +39,11 @@ def median_cost(results: list[ss.Result]) -> float:
 
 def main() -> int:
     single = {"restarts": 1, "polish": False, "guarantee": False}
-    lines = ["| case | sampled only: certified >= t | guaranteed: certified >= t | single run | + polish | "
-             "4 restarts + polish | + variable knots | guaranteed (default) |", "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| case | sampled only: certified >= t | guaranteed: certified >= t | single run | + polish | "
+        "4 restarts + polish | + variable knots | guaranteed (default) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     data = {}
     for case in CASES:
         raw = runs(case, anneal=single)
@@ -48,17 +51,26 @@ def main() -> int:
         restarted = runs(case, anneal={"guarantee": False})
         knots = runs(case, anneal={"guarantee": False}, curve={"variable_knots": True})
         default = runs(case)
-        row = dict(sampled_share=certified_share(raw), guaranteed_share=certified_share(default),
-                   single=median_cost(raw), polish=median_cost(polished), restarts=median_cost(restarted),
-                   variable_knots=median_cost(knots), guaranteed=median_cost(default),
-                   guaranteed_ms=statistics.median(r.seconds for r in default) * 1e3)
+        row = dict(
+            sampled_share=certified_share(raw),
+            guaranteed_share=certified_share(default),
+            single=median_cost(raw),
+            polish=median_cost(polished),
+            restarts=median_cost(restarted),
+            variable_knots=median_cost(knots),
+            guaranteed=median_cost(default),
+            guaranteed_ms=statistics.median(r.seconds for r in default) * 1e3,
+        )
         data[case] = row
-        lines.append(f"| {case} | {100 * row['sampled_share']:.0f}% | {100 * row['guaranteed_share']:.0f}% | "
-                     f"{row['single']:.3f} | {row['polish']:.3f} | {row['restarts']:.3f} | "
-                     f"{row['variable_knots']:.3f} | {row['guaranteed']:.3f} ({row['guaranteed_ms']:.0f} ms) |")
-    markdown = (f"Machine: {report.machine()}; {len(SEEDS)} seeds per case, median final cost "
-                f"(the cost of the N samples; the guaranteed curve pays for keeping t between them).\n\n"
-                + "\n".join(lines))
+        lines.append(
+            f"| {case} | {100 * row['sampled_share']:.0f}% | {100 * row['guaranteed_share']:.0f}% | "
+            f"{row['single']:.3f} | {row['polish']:.3f} | {row['restarts']:.3f} | "
+            f"{row['variable_knots']:.3f} | {row['guaranteed']:.3f} ({row['guaranteed_ms']:.0f} ms) |"
+        )
+    markdown = (
+        f"Machine: {report.machine()}; {len(SEEDS)} seeds per case, median final cost "
+        f"(the cost of the N samples; the guaranteed curve pays for keeping t between them).\n\n" + "\n".join(lines)
+    )
     print(markdown)
     report.save("improvements", data)
     report.update_readme("improvements", markdown)

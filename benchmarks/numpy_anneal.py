@@ -24,15 +24,15 @@ compiled loop draw for draw; ``benchmarks/peers.py`` checks that it ends on the 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 MODULUS = 2147483647  # 2^31 - 1
 MULTIPLIER = 16807
 MELT_MAX_ROUNDS = 40  # as in splinesynth/pipeline/anneal.py
-MELT_HIGH = 0.95      # above this melting acceptance T0 is scaled down
+MELT_HIGH = 0.95  # above this melting acceptance T0 is scaled down
 
 
 class ParkMiller:
@@ -142,8 +142,16 @@ class AnnealRun:
     stop_reason: str
 
 
-def melt(cost: Callable[[np.ndarray], float], P0: np.ndarray, C0: float, moves: Moves,
-         eps_max: float, n_dof: int, target: float, rng: ParkMiller) -> tuple[float, int]:
+def melt(
+    cost: Callable[[np.ndarray], float],
+    P0: np.ndarray,
+    C0: float,
+    moves: Moves,
+    eps_max: float,
+    n_dof: int,
+    target: float,
+    rng: ParkMiller,
+) -> tuple[float, int]:
     """The initial temperature T0 and the evaluations spent finding it."""
     n_melt = max(50, 4 * n_dof)
     evaluations = 0
@@ -175,10 +183,21 @@ def melt(cost: Callable[[np.ndarray], float], P0: np.ndarray, C0: float, moves: 
     return T, evaluations
 
 
-def anneal(cost: Callable[[np.ndarray], float], P0: np.ndarray, moves: Moves, seed: int, *,
-           alpha: float = 0.9, eps_max: float = 1.0, eps_floor: float = 1e-3, outer_max: int = 100,
-           hybrid: bool = True, acceptance: float = 0.8, stop_loops: int = 3,
-           stop_rtol: float = 1e-6) -> AnnealRun:
+def anneal(
+    cost: Callable[[np.ndarray], float],
+    P0: np.ndarray,
+    moves: Moves,
+    seed: int,
+    *,
+    alpha: float = 0.9,
+    eps_max: float = 1.0,
+    eps_floor: float = 1e-3,
+    outer_max: int = 100,
+    hybrid: bool = True,
+    acceptance: float = 0.8,
+    stop_loops: int = 3,
+    stop_rtol: float = 1e-6,
+) -> AnnealRun:
     """Anneal the control points P0 (n+1, dim), moved as ``moves`` allows.
 
     ``cost`` maps control points (n+1, dim) to the total cost; the other arguments are the
@@ -191,7 +210,7 @@ def anneal(cost: Callable[[np.ndarray], float], P0: np.ndarray, moves: Moves, se
     T, melt_evaluations = melt(cost, P0, C0, moves, eps_max, n_dof, acceptance, rng)
     evaluations = 1 + melt_evaluations
     T0 = T
-    Tf = T0 * alpha ** outer_max
+    Tf = T0 * alpha**outer_max
 
     P, C = P0, C0
     best_P, best_C = P0, C0
@@ -225,8 +244,9 @@ def anneal(cost: Callable[[np.ndarray], float], P0: np.ndarray, moves: Moves, se
             stop_reason = "final_temperature"
             break
         T *= alpha
-    return AnnealRun(best_P.copy(), float(best_C), evaluations, np.array(trace_evaluations),
-                     np.array(trace_best), T0, stop_reason)
+    return AnnealRun(
+        best_P.copy(), float(best_C), evaluations, np.array(trace_evaluations), np.array(trace_best), T0, stop_reason
+    )
 
 
 def anneal_problem(problem, seed: int, cost: Callable[[np.ndarray], float]) -> AnnealRun:
@@ -237,6 +257,17 @@ def anneal_problem(problem, seed: int, cost: Callable[[np.ndarray], float]) -> A
     a = problem.anneal
     m = problem_moves(problem)
     moves = Moves(m["free"], m["axes"], m["anchor"], m["reach"])
-    return anneal(cost, problem.initial_curve.control_points, moves, seed, alpha=a.alpha,
-                  eps_max=float(a.eps_max), eps_floor=a.eps_floor, outer_max=a.outer_max, hybrid=a.schedule == "hybrid", acceptance=a.acceptance,
-                  stop_loops=a.stop_loops, stop_rtol=a.stop_rtol)
+    return anneal(
+        cost,
+        problem.initial_curve.control_points,
+        moves,
+        seed,
+        alpha=a.alpha,
+        eps_max=float(a.eps_max),
+        eps_floor=a.eps_floor,
+        outer_max=a.outer_max,
+        hybrid=a.schedule == "hybrid",
+        acceptance=a.acceptance,
+        stop_loops=a.stop_loops,
+        stop_rtol=a.stop_rtol,
+    )

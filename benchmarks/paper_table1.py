@@ -38,18 +38,32 @@ def table1() -> tuple[list[dict], str]:
         ss.synthesize(problem, seed=1)  # load the compiled kernels before timing
         for seed in seeds:
             r = ss.synthesize(problem, seed=seed)
-            rows.append(dict(case=case, seed=seed, points=r.curve.control_points[1:-1].round(2).tolist(),
-                             cost=r.cost["total"], evaluations=r.evaluations, ms=r.seconds * 1e3,
-                             over=over_the_obstacle(r)))
-    lines = ["| case | seed | interior control points | final cost | evaluations | ms | over the obstacle |",
-             "|---|---|---|---|---|---|---|"]
+            rows.append(
+                dict(
+                    case=case,
+                    seed=seed,
+                    points=r.curve.control_points[1:-1].round(2).tolist(),
+                    cost=r.cost["total"],
+                    evaluations=r.evaluations,
+                    ms=r.seconds * 1e3,
+                    over=over_the_obstacle(r),
+                )
+            )
+    lines = [
+        "| case | seed | interior control points | final cost | evaluations | ms | over the obstacle |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for row in rows:
         pts = ", ".join(f"({x:.2f}, {y:.2f})" for x, y in row["points"])
-        lines.append(f"| {row['case']} | {row['seed']} | {pts} | {row['cost']:.3f} | {row['evaluations']} | "
-                     f"{row['ms']:.1f} | {'yes' if row['over'] else 'no'} |")
+        lines.append(
+            f"| {row['case']} | {row['seed']} | {pts} | {row['cost']:.3f} | {row['evaluations']} | "
+            f"{row['ms']:.1f} | {'yes' if row['over'] else 'no'} |"
+        )
     costs = [r["cost"] for r in rows]
-    lines.append(f"\n{sum(r['over'] for r in rows)}/10 runs end over the obstacle; final cost "
-                 f"{min(costs):.3f}-{max(costs):.3f} (spread {100 * (max(costs) / min(costs) - 1):.1f}%).")
+    lines.append(
+        f"\n{sum(r['over'] for r in rows)}/10 runs end over the obstacle; final cost "
+        f"{min(costs):.3f}-{max(costs):.3f} (spread {100 * (max(costs) / min(costs) - 1):.1f}%)."
+    )
     return rows, "\n".join(lines)
 
 
@@ -60,26 +74,37 @@ def evaluations_to_within(result: ss.Result, share: float = 0.01) -> int:
 
 
 def ablation(seeds: list[int]) -> tuple[dict, str]:
-    out, lines = {}, ["| case | schedule | median evaluations to within 1% of the final cost | median evaluations "
-                      "(whole run) | median final cost | over the obstacle | median ms |",
-                      "|---|---|---|---|---|---|---|"]
+    out, lines = (
+        {},
+        [
+            "| case | schedule | median evaluations to within 1% of the final cost | median evaluations "
+            "(whole run) | median final cost | over the obstacle | median ms |",
+            "|---|---|---|---|---|---|---|",
+        ],
+    )
     for name in ("fig05", "fig06"):
         base = ss.load_problem(PAPER / f"{name}.dxf", anneal=SINGLE_RUN)
         for schedule in ("hybrid", "geometric"):
             problem = replace(base, anneal=replace(base.anneal, schedule=schedule))
             results = [ss.synthesize(problem, seed=s) for s in seeds]
-            stats = dict(to_1pct=statistics.median(evaluations_to_within(r) for r in results),
-                         evaluations=statistics.median(r.evaluations for r in results),
-                         cost=statistics.median(r.cost["total"] for r in results),
-                         over=sum(over_the_obstacle(r) for r in results),
-                         ms=statistics.median(r.seconds for r in results) * 1e3)
+            stats = dict(
+                to_1pct=statistics.median(evaluations_to_within(r) for r in results),
+                evaluations=statistics.median(r.evaluations for r in results),
+                cost=statistics.median(r.cost["total"] for r in results),
+                over=sum(over_the_obstacle(r) for r in results),
+                ms=statistics.median(r.seconds for r in results) * 1e3,
+            )
             out[f"{name}/{schedule}"] = stats
-            lines.append(f"| {name} | {schedule} | {stats['to_1pct']:.0f} | {stats['evaluations']:.0f} | "
-                         f"{stats['cost']:.3f} | {stats['over']}/{len(seeds)} | {stats['ms']:.1f} |")
+            lines.append(
+                f"| {name} | {schedule} | {stats['to_1pct']:.0f} | {stats['evaluations']:.0f} | "
+                f"{stats['cost']:.3f} | {stats['over']}/{len(seeds)} | {stats['ms']:.1f} |"
+            )
         geo, hyb = out[f"{name}/geometric"], out[f"{name}/hybrid"]
         out[f"{name}/ratio"] = geo["to_1pct"] / hyb["to_1pct"]
-        lines.append(f"| {name} | geometric / hybrid | {geo['to_1pct'] / hyb['to_1pct']:.2f}x | "
-                     f"{geo['evaluations'] / hyb['evaluations']:.2f}x | | | |")
+        lines.append(
+            f"| {name} | geometric / hybrid | {geo['to_1pct'] / hyb['to_1pct']:.2f}x | "
+            f"{geo['evaluations'] / hyb['evaluations']:.2f}x | | | |"
+        )
     return out, "\n".join(lines)
 
 
@@ -124,20 +149,40 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         first, second, cached = process_wall(Path(tmp))
     timing = [
-        "| measure | target | measured |", "|---|---|---|",
+        "| measure | target | measured |",
+        "|---|---|---|",
         f"| fig05 median wall per synthesis (warm) | <= 20 ms | {fig05 * 1e3:.1f} ms |",
         f"| fig09 median wall per synthesis (warm) | <= 100 ms | {fig09 * 1e3:.1f} ms |",
         f"| cost kernel, N = 31, one obstacle | >= 1e6 evaluations/s | {evals_per_s:.3g} evaluations/s |",
         f"| `splinesynth synth fig05` process, 1st / 2nd run | 2nd does not recompile | "
         f"{first:.2f} s / {second:.2f} s, {'no recompilation' if cached else 'RECOMPILED'} |",
     ]
-    md = "\n\n".join([f"Machine: {report.machine()}", "**Table 1** (paper: 10/10 over the obstacle, cost 2.64-2.95)",
-                      t1, "**Hybrid vs geometric schedule** (the paper's ablation: same cost, ~4-5x the time), "
-                      "seeds of both cases", abl_md, "**Timing targets**", "\n".join(timing)])
+    md = "\n\n".join(
+        [
+            f"Machine: {report.machine()}",
+            "**Table 1** (paper: 10/10 over the obstacle, cost 2.64-2.95)",
+            t1,
+            "**Hybrid vs geometric schedule** (the paper's ablation: same cost, ~4-5x the time), seeds of both cases",
+            abl_md,
+            "**Timing targets**",
+            "\n".join(timing),
+        ]
+    )
     print(md)
-    report.save("paper", dict(machine=report.machine(), table1=rows, ablation=abl,
-                              fig05_ms=fig05 * 1e3, fig09_ms=fig09 * 1e3, kernel_rate=evals_per_s,
-                              process_first_s=first, process_second_s=second, cached=cached))
+    report.save(
+        "paper",
+        dict(
+            machine=report.machine(),
+            table1=rows,
+            ablation=abl,
+            fig05_ms=fig05 * 1e3,
+            fig09_ms=fig09 * 1e3,
+            kernel_rate=evals_per_s,
+            process_first_s=first,
+            process_second_s=second,
+            cached=cached,
+        ),
+    )
     report.update_readme("paper", md)
     return 0
 

@@ -55,17 +55,16 @@ import statistics
 import sys
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import cma  # noqa: E402
 import numpy_anneal  # noqa: E402
 import report  # noqa: E402
-
-import cma  # noqa: E402
 from scipy.optimize import dual_annealing  # noqa: E402
 
 import splinesynth as ss  # noqa: E402
@@ -76,10 +75,10 @@ PAPER = report.ROOT / "data" / "paper"
 CASES = ("fig05", "fig09", "fig12")
 SEARCH_ONLY = {"guarantee": False}
 SINGLE_RUN = {"restarts": 1, "polish": False, "guarantee": False}
-BASIN = 0.05        # in the best-known basin: within 5% of the best-known cost
-WITHIN = 0.01       # "to 1%": within 1% of the best-known cost
-BOX_MARGIN = 0.25   # the search box: the scene's bounding box grown on every side by this share
-SIGMA0 = 0.10       # CMA-ES initial step, a share of the chord
+BASIN = 0.05  # in the best-known basin: within 5% of the best-known cost
+WITHIN = 0.01  # "to 1%": within 1% of the best-known cost
+BOX_MARGIN = 0.25  # the search box: the scene's bounding box grown on every side by this share
+SIGMA0 = 0.10  # CMA-ES initial step, a share of the chord
 METHODS = ("ours", "ours, search only", "ours, single anneal", "numpy port", "dual_annealing", "CMA-ES")
 
 
@@ -144,8 +143,7 @@ def search_bounds(problem: ss.Problem) -> tuple[np.ndarray, np.ndarray]:
     """Per free coordinate (lower, upper): the bounding box of every obstacle vertex and the initial
     control polygon, grown on every side by BOX_MARGIN times its extent."""
     P0 = problem.initial_curve.control_points
-    points = np.concatenate([P0] + [np.asarray(o.outline, dtype=float)[:, :P0.shape[1]]
-                                    for o in problem.obstacles])
+    points = np.concatenate([P0] + [np.asarray(o.outline, dtype=float)[:, : P0.shape[1]] for o in problem.obstacles])
     low, high = points.min(0), points.max(0)
     margin = BOX_MARGIN * (high - low)
     n_free = P0.shape[0] - 2
@@ -155,9 +153,10 @@ def search_bounds(problem: ss.Problem) -> tuple[np.ndarray, np.ndarray]:
 def run_ours(problem: ss.Problem, seed: int, single: bool) -> Run:
     r = ss.synthesize(problem, seed=seed)
     if single:  # the trace: best so far after every outer loop; time pro rata of evaluations
-        history = [(float(e), r.seconds * e / r.evaluations, float(b))
-                   for e, b in zip(r.trace.evaluations, r.trace.best_cost)]
-    else:       # the default run's answer exists only when all restarts and the polish are done
+        history = [
+            (float(e), r.seconds * e / r.evaluations, float(b)) for e, b in zip(r.trace.evaluations, r.trace.best_cost)
+        ]
+    else:  # the default run's answer exists only when all restarts and the polish are done
         history = [(float(r.evaluations), r.seconds, r.cost["total"])]
     return Run(r.cost["total"], r.curve.control_points.copy(), r.evaluations, r.seconds, history)
 
@@ -172,8 +171,7 @@ def run_dual_annealing(problem: ss.Problem, seed: int, recorder: Recorder, budge
     lower, upper = search_bounds(problem)
     x0 = np.clip(problem.initial_curve.control_points[1:-1].ravel(), lower, upper)
     recorder.start()
-    dual_annealing(recorder.of_free, list(zip(lower, upper)), maxfun=budget, x0=x0,
-                   rng=np.random.default_rng(seed))
+    dual_annealing(recorder.of_free, list(zip(lower, upper)), maxfun=budget, x0=x0, rng=np.random.default_rng(seed))
     return recorder.run(time.perf_counter() - recorder.t0)
 
 
@@ -231,9 +229,11 @@ def run_case(name: str, seeds: list[int], log: Callable[[str], None]) -> Case:
     case.runs["ours, single anneal"] = [run_ours(single, s, single=True) for s in seeds]
     recorder = Recorder(cost_function(default), default.initial_curve.control_points)
     recorder(default.initial_curve.control_points)  # warm the wrapper
-    peers = {"numpy port": lambda s: run_numpy_port(single, s, recorder),
-             "dual_annealing": lambda s: run_dual_annealing(default, s, recorder, case.budget),
-             "CMA-ES": lambda s: run_cma(default, s, recorder, case.budget)}
+    peers = {
+        "numpy port": lambda s: run_numpy_port(single, s, recorder),
+        "dual_annealing": lambda s: run_dual_annealing(default, s, recorder, case.budget),
+        "CMA-ES": lambda s: run_cma(default, s, recorder, case.budget),
+    }
     for method, run in peers.items():
         start = time.perf_counter()
         with warnings.catch_warnings():
@@ -266,15 +266,24 @@ def method_stats(runs: list[Run], best: float, tolerance: float) -> dict:
     spent_e, spent_s = sum(f[0] for f in floor), sum(f[1] for f in floor)
     basin = [r.cost <= (1 + BASIN) * best for r in runs]
     return dict(
-        runs=len(runs), success=sum(b and r.clearance >= tolerance for b, r in zip(basin, runs)),
-        basin=sum(basin), clear_t=sum(r.clearance >= tolerance for r in runs),
-        clear_0=sum(r.clearance >= 0 for r in runs), median_clearance=median(r.clearance for r in runs),
-        median_cost=median(r.cost for r in runs), worst_cost=max(r.cost for r in runs),
-        evaluations=median(r.evaluations for r in runs), seconds=median(r.seconds for r in runs),
-        reached=reached, evaluations_to_1pct=median(t[0] for t in to), seconds_to_1pct=median(t[1] for t in to),
+        runs=len(runs),
+        success=sum(b and r.clearance >= tolerance for b, r in zip(basin, runs)),
+        basin=sum(basin),
+        clear_t=sum(r.clearance >= tolerance for r in runs),
+        clear_0=sum(r.clearance >= 0 for r in runs),
+        median_clearance=median(r.clearance for r in runs),
+        median_cost=median(r.cost for r in runs),
+        worst_cost=max(r.cost for r in runs),
+        evaluations=median(r.evaluations for r in runs),
+        seconds=median(r.seconds for r in runs),
+        reached=reached,
+        evaluations_to_1pct=median(t[0] for t in to),
+        seconds_to_1pct=median(t[1] for t in to),
         seconds_to_1pct_floor=median(f[1] for f in floor),
         art_evaluations=spent_e / reached if reached else math.inf,
-        art_seconds=spent_s / reached if reached else math.inf, spent_seconds=spent_s)
+        art_seconds=spent_s / reached if reached else math.inf,
+        spent_seconds=spent_s,
+    )
 
 
 def speedups(peer: dict, ours: dict) -> dict:
@@ -321,15 +330,18 @@ def case_table(case: Case, stats: dict) -> str:
     ours = stats["ours"]
     method, seed, best = case.best()
     any_method, any_seed, lowest = case.best(valid_only=False)
-    lines = [f"**{case.name}**: best-known cost {best.cost:.4f} ({method}, seed {seed}, clearance "
-             f"{best.clearance:.3f}; its control points {'inside' if case.inside_box(best) else 'OUTSIDE'} "
-             f"dual_annealing's box); lowest cost of any curve {lowest.cost:.4f} ({any_method}, seed "
-             f"{any_seed}, clearance {lowest.clearance:.3f}); tolerance t = {case.problem.cost.tolerance:g}; "
-             f"budget {case.budget} evaluations (the median of ours)", "",
-             "| method | success | in basin | valid (clearance >= t), clearance >= 0 | median clearance | median cost | "
-             "worst cost | evaluations | ms per run | within 1% | evaluations to 1% | ms to 1% | "
-             "aRT ms to 1% | time to 1% / ours: median, aRT |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"**{case.name}**: best-known cost {best.cost:.4f} ({method}, seed {seed}, clearance "
+        f"{best.clearance:.3f}; its control points {'inside' if case.inside_box(best) else 'OUTSIDE'} "
+        f"dual_annealing's box); lowest cost of any curve {lowest.cost:.4f} ({any_method}, seed "
+        f"{any_seed}, clearance {lowest.clearance:.3f}); tolerance t = {case.problem.cost.tolerance:g}; "
+        f"budget {case.budget} evaluations (the median of ours)",
+        "",
+        "| method | success | in basin | valid (clearance >= t), clearance >= 0 | median clearance | median cost | "
+        "worst cost | evaluations | ms per run | within 1% | evaluations to 1% | ms to 1% | "
+        "aRT ms to 1% | time to 1% / ours: median, aRT |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for method in METHODS:
         s = stats[method]
         n = s["runs"]
@@ -340,7 +352,8 @@ def case_table(case: Case, stats: dict) -> str:
             f"{s['median_clearance']:.3f} | {s['median_cost']:.4f} | {s['worst_cost']:.4f} | "
             f"{s['evaluations']:.0f} | {s['seconds'] * 1e3:.1f} | {s['reached']}/{n} | {evals} | "
             f"{ms(s['seconds_to_1pct'])} | {ms(s['art_seconds'])} | "
-            f"{speedup_text(up['median'])}, {speedup_text(up['aRT'])} |")
+            f"{speedup_text(up['median'])}, {speedup_text(up['aRT'])} |"
+        )
     return "\n".join(lines)
 
 
@@ -356,9 +369,12 @@ def port_check(case: Case) -> dict:
 def targets_table(summary: dict) -> str:
     """Ours >= 20x faster to within 1% than dual_annealing (by aRT), success no lower; the speed-up
     over dual_annealing of the search alone (the same objective) is shown beside it."""
-    lines = ["| case | dual_annealing time to 1% / ours: median, aRT (target >= 20x) | the same / ours, "
-             "search only | success ours, dual_annealing (target: ours no lower) | in basin ours, "
-             "dual_annealing | verdict |", "|---|---|---|---|---|---|"]
+    lines = [
+        "| case | dual_annealing time to 1% / ours: median, aRT (target >= 20x) | the same / ours, "
+        "search only | success ours, dual_annealing (target: ours no lower) | in basin ours, "
+        "dual_annealing | verdict |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, s in summary.items():
         ours, search, da = (s["stats"][m] for m in ("ours", "ours, search only", "dual_annealing"))
         up, up_search = speedups(da, ours), speedups(da, search)
@@ -372,10 +388,12 @@ def targets_table(summary: dict) -> str:
             misses.append(f"success {ours['success']} < {da['success']}")
         verdict = "met" if not misses else "MISSED: " + "; ".join(misses)
         n = ours["runs"]
-        lines.append(f"| {name} | {speedup_text(up['median'])}, {speedup_text(up['aRT'])} | "
-                     f"{speedup_text(up_search['median'])}, {speedup_text(up_search['aRT'])} | "
-                     f"{ours['success']}/{n}, {da['success']}/{n} | {ours['basin']}/{n}, {da['basin']}/{n} | "
-                     f"{verdict} |")
+        lines.append(
+            f"| {name} | {speedup_text(up['median'])}, {speedup_text(up['aRT'])} | "
+            f"{speedup_text(up_search['median'])}, {speedup_text(up_search['aRT'])} | "
+            f"{ours['success']}/{n}, {da['success']}/{n} | {ours['basin']}/{n}, {da['basin']}/{n} | "
+            f"{verdict} |"
+        )
     return "\n".join(lines)
 
 
@@ -398,19 +416,36 @@ def main(argv: list[str] | None = None) -> int:
         stats = {m: method_stats(case.runs[m], best.cost, case.problem.cost.tolerance) for m in METHODS}
         check = port_check(case)
         lowest = case.best(valid_only=False)
-        summary[name] = dict(best_known=best.cost, best_method=method, best_seed=seed,
-                             best_points=best.points.tolist(), best_inside_box=case.inside_box(best),
-                             lowest_cost=lowest[2].cost, lowest_method=lowest[0], lowest_seed=lowest[1],
-                             tolerance=case.problem.cost.tolerance, budget=case.budget, stats=stats, port=check)
+        summary[name] = dict(
+            best_known=best.cost,
+            best_method=method,
+            best_seed=seed,
+            best_points=best.points.tolist(),
+            best_inside_box=case.inside_box(best),
+            lowest_cost=lowest[2].cost,
+            lowest_method=lowest[0],
+            lowest_seed=lowest[1],
+            tolerance=case.problem.cost.tolerance,
+            budget=case.budget,
+            stats=stats,
+            port=check,
+        )
         tables.append(case_table(case, stats))
-        tables.append(f"numpy port vs the compiled single anneal: the same evaluation count on "
-                      f"{check['same_evaluations']}/{check['runs']} seeds, final costs within "
-                      f"{check['max_relative_cost_difference']:.1e} (relative), {check['slowdown']:.1f}x "
-                      f"the wall time (Python's loop overhead).")
+        tables.append(
+            f"numpy port vs the compiled single anneal: the same evaluation count on "
+            f"{check['same_evaluations']}/{check['runs']} seeds, final costs within "
+            f"{check['max_relative_cost_difference']:.1e} (relative), {check['slowdown']:.1f}x "
+            f"the wall time (Python's loop overhead)."
+        )
     seconds = time.perf_counter() - start
-    md = "\n\n".join([f"Machine: {report.machine()}; {len(seeds)} seeds per case (1..{len(seeds)}); "
-                      f"{seconds:.0f} s in all.",
-                      *tables, "**Targets**", targets_table(summary)])
+    md = "\n\n".join(
+        [
+            f"Machine: {report.machine()}; {len(seeds)} seeds per case (1..{len(seeds)}); {seconds:.0f} s in all.",
+            *tables,
+            "**Targets**",
+            targets_table(summary),
+        ]
+    )
     print(md)
     if not args.print_only:
         report.save("peers", finite(dict(machine=report.machine(), seeds=seeds, seconds=seconds, cases=summary)))

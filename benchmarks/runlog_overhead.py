@@ -16,8 +16,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -42,8 +42,10 @@ def median_seconds(func: Callable[[], object], repeat: int) -> float:
 
 def import_seconds(repeat: int) -> float:
     """``import rerun`` in fresh interpreters (median)."""
-    runs = [float(subprocess.run([sys.executable, "-c", IMPORT_RERUN], check=True, capture_output=True,
-                                 text=True).stdout) for _ in range(repeat)]
+    runs = [
+        float(subprocess.run([sys.executable, "-c", IMPORT_RERUN], check=True, capture_output=True, text=True).stdout)
+        for _ in range(repeat)
+    ]
     return statistics.median(runs)
 
 
@@ -51,8 +53,11 @@ def long_trace(result: ss.Result, rows: int) -> ss.Result:
     """The same run with its trace repeated to ``rows`` outer loops (to show how logging scales)."""
     trace = result.trace
     index = np.arange(rows) % len(trace)
-    arrays = {f.name: getattr(trace, f.name)[index] for f in dataclasses.fields(trace)
-              if isinstance(getattr(trace, f.name), np.ndarray)}
+    arrays = {
+        f.name: getattr(trace, f.name)[index]
+        for f in dataclasses.fields(trace)
+        if isinstance(getattr(trace, f.name), np.ndarray)
+    }
     return dataclasses.replace(result, trace=dataclasses.replace(trace, **arrays))
 
 
@@ -92,23 +97,40 @@ def main(argv: list[str] | None = None) -> int:
     overhead = 100.0 * (cli_logged - cli_plain) / cli_plain if cli_logged else in_process
 
     steps, evaluations = len(result.trace), result.evaluations
-    lines = [f"Run-log overhead on {args.case.name} ({steps} outer loops, {evaluations} evaluations):", "",
-             "| measure | seconds | note |", "|---|---:|---|",
-             f"| synthesize | {synth:.4f} | median of {args.repeat}, kernels compiled |",
-             f"| write_rrd, {steps} steps | {log:.4f} | rerun imported; file {size / 1024:.0f} KiB |",
-             f"| write_rrd, {problem.anneal.outer_max} steps | {log_long:.4f} | the trace repeated to outer_max |",
-             f"| import rerun | {imported:.3f} | once per process, fresh interpreter, not in the overhead |"]
+    lines = [
+        f"Run-log overhead on {args.case.name} ({steps} outer loops, {evaluations} evaluations):",
+        "",
+        "| measure | seconds | note |",
+        "|---|---:|---|",
+        f"| synthesize | {synth:.4f} | median of {args.repeat}, kernels compiled |",
+        f"| write_rrd, {steps} steps | {log:.4f} | rerun imported; file {size / 1024:.0f} KiB |",
+        f"| write_rrd, {problem.anneal.outer_max} steps | {log_long:.4f} | the trace repeated to outer_max |",
+        f"| import rerun | {imported:.3f} | once per process, fresh interpreter, not in the overhead |",
+    ]
     if cli_plain is not None and cli_logged is not None:
-        lines += [f"| `splinesynth synth --no-rrd` | {cli_plain:.3f} | fresh process, median of {CLI_REPEAT} |",
-                  f"| `splinesynth synth` (+ .rrd) | {cli_logged:.3f} | fresh process, median of {CLI_REPEAT} |"]
+        lines += [
+            f"| `splinesynth synth --no-rrd` | {cli_plain:.3f} | fresh process, median of {CLI_REPEAT} |",
+            f"| `splinesynth synth` (+ .rrd) | {cli_logged:.3f} | fresh process, median of {CLI_REPEAT} |",
+        ]
     verdict = "target met" if overhead <= args.limit else f"target ({args.limit:g}%) MISSED"
-    lines.append(f"| in process: write_rrd / synthesize | {in_process:.1f}% | what the log would add without the writer process |")
+    lines.append(
+        f"| in process: write_rrd / synthesize | {in_process:.1f}% | what the log would add without the writer process |"
+    )
     lines.append(f"| **logging overhead, end to end** | **{overhead:+.1f}%** | the user's wall time, {verdict} |")
     markdown = "\n".join(lines)
     print(markdown)
-    report.save("runlog", dict(synthesize_s=synth, write_rrd_s=log, write_rrd_long_s=log_long,
-                               import_rerun_s=imported, overhead_percent=overhead,
-                               cli_plain_s=cli_plain, cli_logged_s=cli_logged))
+    report.save(
+        "runlog",
+        dict(
+            synthesize_s=synth,
+            write_rrd_s=log,
+            write_rrd_long_s=log_long,
+            import_rerun_s=imported,
+            overhead_percent=overhead,
+            cli_plain_s=cli_plain,
+            cli_logged_s=cli_logged,
+        ),
+    )
     report.update_readme("runlog", markdown)
     return 0
 

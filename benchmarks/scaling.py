@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -16,9 +15,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import report  # noqa: E402
 
 import splinesynth as ss  # noqa: E402
-from splinesynth.geometry.obstacles import Obstacle, pack_obstacles  # noqa: E402
-from splinesynth.pipeline.kernels.curve_cost import curve_cost  # noqa: E402
+from splinesynth.geometry.obstacles import Obstacle  # noqa: E402
 from splinesynth.pipeline.curve import kernel_inputs  # noqa: E402
+from splinesynth.pipeline.kernels.curve_cost import curve_cost  # noqa: E402
 
 DOMAIN = 100.0
 
@@ -74,14 +73,17 @@ def evaluation_rate(P, k: dict, seconds: float = 0.4) -> float:
 
 def problem_with(obstacles: list[Obstacle], samples: int = 31) -> ss.Problem:
     path = [[0.0, DOMAIN / 2], [DOMAIN * 0.3, DOMAIN * 0.8], [DOMAIN * 0.7, DOMAIN * 0.2], [DOMAIN, DOMAIN / 2]]
-    return ss.make_problem(obstacles, path, {"curve": {"order": 4, "control_points": 7},
-                                             "cost": {"samples": samples, "tolerance": 1.0}})
+    return ss.make_problem(
+        obstacles, path, {"curve": {"order": 4, "control_points": 7}, "cost": {"samples": samples, "tolerance": 1.0}}
+    )
 
 
 def main() -> int:
-    rows, by_pieces = [], {}
-    lines = ["| convex pieces | evaluations/s, grid | evaluations/s, box cull only | per evaluation vs 10 pieces (grid) |",
-             "|---|---|---|---|"]
+    by_pieces = {}
+    lines = [
+        "| convex pieces | evaluations/s, grid | evaluations/s, box cull only | per evaluation vs 10 pieces (grid) |",
+        "|---|---|---|---|",
+    ]
     for count in (1, 10, 100, 1000):
         problem = problem_with(scattered_squares(count))
         with_grid, cull_only = rate(problem), rate(problem, single_cell=True)

@@ -23,13 +23,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import report  # noqa: E402
+from scaling import evaluation_rate  # noqa: E402
 
 import splinesynth as ss  # noqa: E402
 from splinesynth.geometry.distance import signed_distances_3d  # noqa: E402
 from splinesynth.geometry.obstacles import pack_obstacles  # noqa: E402
-from scaling import evaluation_rate  # noqa: E402
-from splinesynth.pipeline.surface import surface_kernel_inputs  # noqa: E402
 from splinesynth.pipeline.curve import kernel_inputs  # noqa: E402
+from splinesynth.pipeline.surface import surface_kernel_inputs  # noqa: E402
 
 FIG15 = report.ROOT / "data" / "paper" / "fig15.stl"
 ROUTE = report.ROOT / "data" / "routes" / "example012.toml"
@@ -48,16 +48,22 @@ def fig15() -> dict:
         runs.append((time.perf_counter() - start, result))
     seconds = [s for s, _ in runs]
     k = surface_kernel_inputs(problem)
-    return dict(median_s=statistics.median(seconds), max_s=max(seconds),
-                feasible=sum(r.feasible for _, r in runs), runs=len(runs),
-                clearance_min=min(r.clearance for _, r in runs), tolerance=problem.cost.tolerance,
-                cost_median=statistics.median(r.cost["total"] for _, r in runs),
-                evaluations_median=statistics.median(r.evaluations for _, r in runs),
-                rate=evaluation_rate(k["P0"].copy(), k))
+    return dict(
+        median_s=statistics.median(seconds),
+        max_s=max(seconds),
+        feasible=sum(r.feasible for _, r in runs),
+        runs=len(runs),
+        clearance_min=min(r.clearance for _, r in runs),
+        tolerance=problem.cost.tolerance,
+        cost_median=statistics.median(r.cost["total"] for _, r in runs),
+        evaluations_median=statistics.median(r.evaluations for _, r in runs),
+        rate=evaluation_rate(k["P0"].copy(), k),
+    )
 
 
 def route() -> dict:
     import os
+
     with tempfile.TemporaryDirectory() as cache:
         os.environ["SPLINESYNTH_CACHE"] = cache
         start = time.perf_counter()
@@ -70,14 +76,22 @@ def route() -> dict:
     start = time.perf_counter()
     result = ss.synthesize(problem)
     k = kernel_inputs(problem)
-    return dict(load_cold_s=cold, load_cached_s=warm, pieces=sum(len(o.pieces) for o in problem.obstacles),
-                synth_s=time.perf_counter() - start, clearance=result.clearance, tolerance=problem.cost.tolerance,
-                feasible=result.feasible, evaluations=result.evaluations,
-                rate=evaluation_rate(problem.initial_curve.control_points.copy(), k))
+    return dict(
+        load_cold_s=cold,
+        load_cached_s=warm,
+        pieces=sum(len(o.pieces) for o in problem.obstacles),
+        synth_s=time.perf_counter() - start,
+        clearance=result.clearance,
+        tolerance=problem.cost.tolerance,
+        feasible=result.feasible,
+        evaluations=result.evaluations,
+        rate=evaluation_rate(problem.initial_curve.control_points.copy(), k),
+    )
 
 
 def distance_kernel() -> dict:
     import trimesh
+
     sphere = trimesh.load(report.ROOT.parent / "shared" / "corpus" / "stl" / "trimesh_unit_sphere.stl")
     rng = np.random.default_rng(1)
     out = {}
@@ -91,26 +105,33 @@ def distance_kernel() -> dict:
         start = time.perf_counter()
         theirs = -trimesh.proximity.signed_distance(mesh, points[:2000])
         theirs_us = (time.perf_counter() - start) / 2000 * 1e6
-        out[name] = dict(ours_us=ours_us, trimesh_us=theirs_us, max_difference=float(np.abs(ours[:2000] - theirs).max()))
+        out[name] = dict(
+            ours_us=ours_us, trimesh_us=theirs_us, max_difference=float(np.abs(ours[:2000] - theirs).max())
+        )
     return out
 
 
 def main() -> int:
     f, r, d = fig15(), route(), distance_kernel()
-    lines = ["| case | result |", "|---|---|",
-             f"| fig15 surface, warm, {f['runs']} seeds | median {f['median_s']:.2f} s, max {f['max_s']:.2f} s "
-             f"(target <= {TARGET_FIG15_S:g} s: {'met' if f['max_s'] <= TARGET_FIG15_S else 'MISSED'}; the paper ~275 s); "
-             f"feasible {f['feasible']}/{f['runs']}, certified clearance >= {f['clearance_min']:.4g} (t = {f['tolerance']:g}); "
-             f"median cost {f['cost_median']:.4g}, {f['evaluations_median']:.0f} evaluations |",
-             f"| fig15 surface cost kernel (13 x 13 samples) | {f['rate']:.3g} evaluations/s |",
-             f"| route past openscad example012 (nonconvex, 64 triangles) | CoACD {r['pieces']} pieces: "
-             f"{r['load_cold_s']:.2f} s with an empty cache, {r['load_cached_s'] * 1e3:.0f} ms cached; synthesis "
-             f"{r['synth_s'] * 1e3:.0f} ms, certified clearance {r['clearance']:.4g} (t = {r['tolerance']:g}, "
-             f"{'feasible' if r['feasible'] else 'INFEASIBLE'}), {r['evaluations']} evaluations |",
-             f"| 3D curve cost kernel (that route) | {r['rate']:.3g} evaluations/s |"]
+    lines = [
+        "| case | result |",
+        "|---|---|",
+        f"| fig15 surface, warm, {f['runs']} seeds | median {f['median_s']:.2f} s, max {f['max_s']:.2f} s "
+        f"(target <= {TARGET_FIG15_S:g} s: {'met' if f['max_s'] <= TARGET_FIG15_S else 'MISSED'}; the paper ~275 s); "
+        f"feasible {f['feasible']}/{f['runs']}, certified clearance >= {f['clearance_min']:.4g} (t = {f['tolerance']:g}); "
+        f"median cost {f['cost_median']:.4g}, {f['evaluations_median']:.0f} evaluations |",
+        f"| fig15 surface cost kernel (13 x 13 samples) | {f['rate']:.3g} evaluations/s |",
+        f"| route past openscad example012 (nonconvex, 64 triangles) | CoACD {r['pieces']} pieces: "
+        f"{r['load_cold_s']:.2f} s with an empty cache, {r['load_cached_s'] * 1e3:.0f} ms cached; synthesis "
+        f"{r['synth_s'] * 1e3:.0f} ms, certified clearance {r['clearance']:.4g} (t = {r['tolerance']:g}, "
+        f"{'feasible' if r['feasible'] else 'INFEASIBLE'}), {r['evaluations']} evaluations |",
+        f"| 3D curve cost kernel (that route) | {r['rate']:.3g} evaluations/s |",
+    ]
     for name, v in d.items():
-        lines.append(f"| polytope distance, {name} | {v['ours_us']:.2f} us/point (trimesh {v['trimesh_us']:.1f} us/point; "
-                     f"largest difference {v['max_difference']:.1e}) |")
+        lines.append(
+            f"| polytope distance, {name} | {v['ours_us']:.2f} us/point (trimesh {v['trimesh_us']:.1f} us/point; "
+            f"largest difference {v['max_difference']:.1e}) |"
+        )
     report.publish("solids", lines, dict(fig15=f, route=r, distance=d))
     return 0
 

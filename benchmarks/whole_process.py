@@ -44,9 +44,12 @@ ss.synthesize(problem)
 t4 = time.perf_counter()
 print(t1 - t0, t2 - t1, t3 - t2, t4 - t3)
 """
-STEP_NAMES = ("import splinesynth", "ss.load_problem (reads the DXF and sidecar)",
-              "first synthesis (loads the kernels)",
-              "second synthesis (search only)")
+STEP_NAMES = (
+    "import splinesynth",
+    "ss.load_problem (reads the DXF and sidecar)",
+    "first synthesis (loads the kernels)",
+    "second synthesis (search only)",
+)
 
 
 @dataclass(frozen=True)
@@ -97,8 +100,9 @@ def main(argv: list[str] | None = None) -> int:
         written_first = cache_files(cache)
         warm = [run_process(cmd, env, tmp) for _ in range(args.warm)]
         written_warm = cache_files(cache) - written_first
-        steps = [float(x) for x in run_process([sys.executable, "-c", STEPS.format(case=str(CASE))], env,
-                                                tmp).stdout.split()]
+        steps = [
+            float(x) for x in run_process([sys.executable, "-c", STEPS.format(case=str(CASE))], env, tmp).stdout.split()
+        ]
     second = warm[0]
     warm_s = statistics.median(r.seconds for r in warm)
     warm_cpu = statistics.median(r.cpu_seconds for r in warm)
@@ -109,34 +113,59 @@ def main(argv: list[str] | None = None) -> int:
 
     verdict = "met" if warm_s <= TARGET_WARM_S else f"MISSED by {warm_s - TARGET_WARM_S:.2f} s"
     cli_rest = warm_s - bare - sum(steps)
-    md = "\n".join([
-        f"Machine: {report.machine()}", "",
-        f"`splinesynth synth {CASE.relative_to(report.ROOT)} -o out.dxf --no-rrd`, a fresh process each time:", "",
-        "| run | wall s | CPU s | peak RSS MiB | numba cache files written |",
-        "|---|---|---|---|---|",
-        row("first (empty numba cache: compiles)", first.seconds, first.cpu_seconds, first.peak_mib,
-            str(written_first)),
-        row("second (cached)", second.seconds, second.cpu_seconds, second.peak_mib, str(written_warm)),
-        row(f"cached, median of {args.warm} (peak RSS: max)", warm_s, warm_cpu, warm_mib, "-"),
-        "",
-        "Where a cached run's wall time goes (one more fresh process, same cache):", "",
-        "| step | s |", "|---|---|",
-        f"| interpreter start (`python -c pass`) | {bare:.3f} |",
-        *(f"| {name} | {x:.3f} |" for name, x in zip(STEP_NAMES, steps)),
-        f"| the CLI's own work (its imports, writing the DXF): cached median minus the above | {cli_rest:.3f} |",
-        "",
-        f"Target: warm whole process <= {TARGET_WARM_S:g} s: {warm_s:.2f} s, {verdict}; "
-        f"compiling costs {first.seconds - warm_s:.1f} s once.",
-    ])
+    md = "\n".join(
+        [
+            f"Machine: {report.machine()}",
+            "",
+            f"`splinesynth synth {CASE.relative_to(report.ROOT)} -o out.dxf --no-rrd`, a fresh process each time:",
+            "",
+            "| run | wall s | CPU s | peak RSS MiB | numba cache files written |",
+            "|---|---|---|---|---|",
+            row(
+                "first (empty numba cache: compiles)",
+                first.seconds,
+                first.cpu_seconds,
+                first.peak_mib,
+                str(written_first),
+            ),
+            row("second (cached)", second.seconds, second.cpu_seconds, second.peak_mib, str(written_warm)),
+            row(f"cached, median of {args.warm} (peak RSS: max)", warm_s, warm_cpu, warm_mib, "-"),
+            "",
+            "Where a cached run's wall time goes (one more fresh process, same cache):",
+            "",
+            "| step | s |",
+            "|---|---|",
+            f"| interpreter start (`python -c pass`) | {bare:.3f} |",
+            *(f"| {name} | {x:.3f} |" for name, x in zip(STEP_NAMES, steps)),
+            f"| the CLI's own work (its imports, writing the DXF): cached median minus the above | {cli_rest:.3f} |",
+            "",
+            f"Target: warm whole process <= {TARGET_WARM_S:g} s: {warm_s:.2f} s, {verdict}; "
+            f"compiling costs {first.seconds - warm_s:.1f} s once.",
+        ]
+    )
     print(md)
     if not args.print_only:
-        report.save("process", dict(
-            machine=report.machine(), target_warm_s=TARGET_WARM_S,
-            first_s=first.seconds, first_cpu_s=first.cpu_seconds, first_peak_mib=first.peak_mib,
-            second_s=second.seconds, second_cpu_s=second.cpu_seconds, second_peak_mib=second.peak_mib,
-            warm_s=warm_s, warm_cpu_s=warm_cpu, warm_peak_mib=warm_mib,
-            cache_files_first=written_first, cache_files_warm=written_warm,
-            interpreter_s=bare, steps_s=dict(zip(STEP_NAMES, steps)), cli_rest_s=cli_rest))
+        report.save(
+            "process",
+            dict(
+                machine=report.machine(),
+                target_warm_s=TARGET_WARM_S,
+                first_s=first.seconds,
+                first_cpu_s=first.cpu_seconds,
+                first_peak_mib=first.peak_mib,
+                second_s=second.seconds,
+                second_cpu_s=second.cpu_seconds,
+                second_peak_mib=second.peak_mib,
+                warm_s=warm_s,
+                warm_cpu_s=warm_cpu,
+                warm_peak_mib=warm_mib,
+                cache_files_first=written_first,
+                cache_files_warm=written_warm,
+                interpreter_s=bare,
+                steps_s=dict(zip(STEP_NAMES, steps)),
+                cli_rest_s=cli_rest,
+            ),
+        )
         report.update_readme("process", md)
     return 0
 

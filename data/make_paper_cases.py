@@ -7,10 +7,9 @@ block as a binary STL beside a TOML whose [surface] section names the patch's co
 
 from __future__ import annotations
 
+import struct
 import sys
 from pathlib import Path
-
-import struct
 
 import ezdxf
 import numpy as np
@@ -36,48 +35,60 @@ SCENE_12 = [
 CASES = {
     "fig05": dict(
         title="Table 1 case A: cubic Bezier, one obstacle, interior points on the chord",
-        obstacles=[BOX], path=[START, END],
+        obstacles=[BOX],
+        path=[START, END],
         curve=dict(order=4, control_points=4, knots="bezier"),
         cost=dict(K1=75.0, K2=30.0, K3=1.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant"),
-        anneal=dict(eps_max=1.0)),
+        anneal=dict(eps_max=1.0),
+    ),
     "fig06": dict(
         title="Table 1 case B: as fig05, interior points displaced 3 units toward the local minimum",
         obstacles=[BOX],
         path=[START, START + (END - START) / 3 - [0, 3], START + 2 * (END - START) / 3 - [0, 3], END],
         curve=dict(order=4, knots="bezier"),
         cost=dict(K1=75.0, K2=30.0, K3=1.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant"),
-        anneal=dict(eps_max=1.0)),
+        anneal=dict(eps_max=1.0),
+    ),
     "fig08": dict(
         title="Fig. 8: fig05 with the curvature term, K5 = 1",
-        obstacles=[BOX], path=[START, END],
+        obstacles=[BOX],
+        path=[START, END],
         curve=dict(order=4, control_points=4, knots="bezier"),
         cost=dict(K1=75.0, K2=30.0, K3=1.0, K4=1.0, K5=1.0, tolerance=1.0, samples=31, inside="constant"),
-        anneal=dict(eps_max=1.0)),
+        anneal=dict(eps_max=1.0),
+    ),
     "fig09": dict(
         title="Figs. 9-10: uniform cubic B-spline, 7 control points, several obstacles, chord start",
-        obstacles=SCENE_9, path=[(0.0, 4.0), (34.0, 5.0)],
+        obstacles=SCENE_9,
+        path=[(0.0, 4.0), (34.0, 5.0)],
         curve=dict(order=4, control_points=7, knots="clamped"),
         cost=dict(K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant"),
-        anneal=dict(eps_max=1.0)),
+        anneal=dict(eps_max=1.0),
+    ),
     "fig11": dict(
         title="Fig. 11: fig09 from a start perturbed by hand toward the route under the obstacles",
         obstacles=SCENE_9,
         path=[(0.0, 4.0), (5.0, 0.0), (11.0, -1.5), (17.0, 1.0), (23.0, -1.5), (29.0, -2.5), (34.0, 5.0)],
         curve=dict(order=4, knots="clamped"),
         cost=dict(K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant"),
-        anneal=dict(eps_max=1.0)),
+        anneal=dict(eps_max=1.0),
+    ),
     "fig12": dict(
         title="Figs. 12-13: uniform cubic B-spline, another obstacle set",
-        obstacles=SCENE_12, path=[(0.0, 5.0), (33.0, 8.0)],
+        obstacles=SCENE_12,
+        path=[(0.0, 5.0), (33.0, 8.0)],
         curve=dict(order=4, control_points=7, knots="clamped"),
         cost=dict(K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant"),
-        anneal=dict(eps_max=1.0)),
+        anneal=dict(eps_max=1.0),
+    ),
     "fig14": dict(
         title="Fig. 14: fig12 with the interior knot repeated 3 times (a slope discontinuity)",
-        obstacles=SCENE_12, path=[(0.0, 5.0), (33.0, 8.0)],
+        obstacles=SCENE_12,
+        path=[(0.0, 5.0), (33.0, 8.0)],
         curve=dict(order=4, control_points=7, knots=[0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 2]),
         cost=dict(K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant"),
-        anneal=dict(eps_max=1.0)),
+        anneal=dict(eps_max=1.0),
+    ),
 }
 
 
@@ -95,8 +106,7 @@ def write_case(name: str, case: dict, folder: Path = HERE) -> None:
     doc.layers.add("PATH", color=3)
     msp = doc.modelspace()
     for outline in case["obstacles"]:
-        msp.add_lwpolyline([tuple(map(float, p)) for p in outline], close=True,
-                           dxfattribs={"layer": "OBSTACLES"})
+        msp.add_lwpolyline([tuple(map(float, p)) for p in outline], close=True, dxfattribs={"layer": "OBSTACLES"})
     msp.add_lwpolyline([tuple(map(float, p)) for p in case["path"]], dxfattribs={"layer": "PATH"})
     doc.saveas(folder / f"{name}.dxf")
     write_sidecar(folder / f"{name}.toml", case, ("curve", "cost", "anneal"))
@@ -116,11 +126,21 @@ def write_sidecar(path: Path, case: dict, sections: tuple[str, ...]) -> None:
 BLOCK = ((3.0, 3.0, -3.0), (7.0, 7.0, 1.0))  # lower and upper corner, mm
 SURFACE_CASE = dict(
     title="Figs. 15-16: bicubic Bezier patch over a block, interior points free, edge points sliding",
-    surface=dict(order_u=4, order_v=4, control_points_u=4, control_points_v=4, knots_u="bezier", knots_v="bezier",
-                 corners=[[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 10.0, 0.0], [0.0, 10.0, 0.0]],
-                 edges="sliding", samples_u=13, samples_v=13),
+    surface=dict(
+        order_u=4,
+        order_v=4,
+        control_points_u=4,
+        control_points_v=4,
+        knots_u="bezier",
+        knots_v="bezier",
+        corners=[[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 10.0, 0.0], [0.0, 10.0, 0.0]],
+        edges="sliding",
+        samples_u=13,
+        samples_v=13,
+    ),
     cost=dict(K1=200.0, K2=30.0, K3=1.0, K4=1.0, K5=0.0, tolerance=0.5),
-    anneal=dict(eps_max=1.0, restarts=2))
+    anneal=dict(eps_max=1.0, restarts=2),
+)
 
 
 def box_triangles(lower, upper) -> np.ndarray:
@@ -128,7 +148,9 @@ def box_triangles(lower, upper) -> np.ndarray:
     lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     corner = lambda i: np.where([(i >> 0) & 1, (i >> 1) & 1, (i >> 2) & 1], hi, lo)  # noqa: E731
     quads = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
-    return np.array([[corner(a), corner(b), corner(c)] for q in quads for a, b, c in ((q[0], q[1], q[2]), (q[0], q[2], q[3]))])
+    return np.array(
+        [[corner(a), corner(b), corner(c)] for q in quads for a, b, c in ((q[0], q[1], q[2]), (q[0], q[2], q[3]))]
+    )
 
 
 def write_binary_stl(path: Path, triangles: np.ndarray, header: bytes) -> None:

@@ -1,4 +1,5 @@
-from splinesynth.cli.main import main
 import sys
+
+from splinesynth.cli.main import main
 
 sys.exit(main())

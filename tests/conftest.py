@@ -10,8 +10,8 @@ degeneracy in session 2)."""
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pytest
@@ -21,8 +21,8 @@ settings.register_profile("ci", derandomize=True, database=None)
 settings.register_profile("explore")
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
-import splinesynth as ss
-from splinesynth.model.problem import file_hash
+import splinesynth as ss  # noqa: E402  (after the hypothesis profile)
+from splinesynth.io.readers import file_hash  # noqa: E402
 
 OBSTACLES = (
     [(2.0, -1.0), (4.0, -1.0), (4.0, 1.5), (2.0, 1.5)],
@@ -30,8 +30,10 @@ OBSTACLES = (
     [(8.5, -1.2), (10.0, -0.8), (10.3, 0.6), (9.2, 1.4), (8.3, 0.4)],
 )
 PATH = [(0.0, 0.0), (12.0, 0.0)]
-SETTINGS = {"curve": {"order": 4, "control_points": 7},
-            "cost": {"K1": 200.0, "K2": 30.0, "K3": 5.0, "K4": 1.0, "tolerance": "2.5%"}}
+SETTINGS = {
+    "curve": {"order": 4, "control_points": 7},
+    "cost": {"K1": 200.0, "K2": 30.0, "K3": 5.0, "K4": 1.0, "tolerance": "2.5%"},
+}
 # a curve of the kind the annealer returns for this case: over all three obstacles
 FINAL_POINTS = [(0.0, 0.0), (1.1, 2.4), (3.9, 2.61), (6.1, 3.05), (8.3, 2.37), (10.8, 2.05), (12.0, 0.0)]
 
@@ -78,15 +80,31 @@ def build_result(problem: ss.Problem, points, seed: int = 12345678) -> ss.Result
     path = np.stack([start, 0.5 * (start + curve.control_points), curve.control_points])
     cost = {"total": 31.25, "obstacle": 0.0, "length": 29.5, "parametric": 1.75, "curvature": 0.0}
     trace = ss.Trace(
-        temperature=np.array([10.0, 9.0, 8.1]), step=np.array([0.6, 0.55, 0.5]),
-        acceptance=np.array([0.8, 0.6, 0.4]), evaluations=np.array([100, 200, 300]),
-        cost=np.array([[90.0, 50.0, 35.0, 5.0, 0.0], [40.0, 5.0, 32.0, 3.0, 0.0],
-                       [31.25, 0.0, 29.5, 1.75, 0.0]]),
-        best_cost=np.array([90.0, 40.0, 31.25]), control_points=path, best_control_points=path,
-        melt_temperature=10.0, melt_acceptance=0.81, melt_rounds=2, stop_reason="unchanged")
-    return ss.Result(curve=curve, cost=cost, clearance=distance, clearance_parameter=parameter,
-                     clearance_obstacle=obstacle, evaluations=300, seconds=0.125, seed=seed,
-                     trace=trace, problem=problem)
+        temperature=np.array([10.0, 9.0, 8.1]),
+        step=np.array([0.6, 0.55, 0.5]),
+        acceptance=np.array([0.8, 0.6, 0.4]),
+        evaluations=np.array([100, 200, 300]),
+        cost=np.array([[90.0, 50.0, 35.0, 5.0, 0.0], [40.0, 5.0, 32.0, 3.0, 0.0], [31.25, 0.0, 29.5, 1.75, 0.0]]),
+        best_cost=np.array([90.0, 40.0, 31.25]),
+        control_points=path,
+        best_control_points=path,
+        melt_temperature=10.0,
+        melt_acceptance=0.81,
+        melt_rounds=2,
+        stop_reason="unchanged",
+    )
+    return ss.Result(
+        curve=curve,
+        cost=cost,
+        clearance=distance,
+        clearance_parameter=parameter,
+        clearance_obstacle=obstacle,
+        evaluations=300,
+        seconds=0.125,
+        seed=seed,
+        trace=trace,
+        problem=problem,
+    )
 
 
 @pytest.fixture
@@ -96,11 +114,14 @@ def make_exporter_result(tmp_path: Path) -> Callable[..., ss.Result]:
 
     def make(dxfversion: str = "R2000", insunits: int = 4, points=FINAL_POINTS) -> ss.Result:
         source = write_source_dxf(tmp_path / f"case_{dxfversion}.dxf", dxfversion, insunits)
-        obstacles = [ss.Obstacle.from_polygon(o, source=f"{source}: obstacle {i}", layer="OBSTACLES")
-                     for i, o in enumerate(OBSTACLES)]
+        obstacles = [
+            ss.Obstacle.from_polygon(o, source=f"{source}: obstacle {i}", layer="OBSTACLES")
+            for i, o in enumerate(OBSTACLES)
+        ]
         units = {0: "unitless", 1: "in", 4: "mm", 6: "m"}[insunits] if dxfversion != "R12" else "unitless"
-        problem = ss.make_problem(obstacles, PATH, SETTINGS, source=str(source),
-                                  source_hash=file_hash(source), units=units)
+        problem = ss.make_problem(
+            obstacles, PATH, SETTINGS, source=str(source), source_hash=file_hash(source), units=units
+        )
         return build_result(problem, points)
 
     return make

@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import queue
 import time
-from typing import Iterable, Iterator
+from collections.abc import Iterable, Iterator
 
-from splinesynth.errors import InputError, SynthError
 from splinesynth.batch.task import Outcome, Task, failed, run_design, warm_up
+from splinesynth.errors import InputError, SynthError
 
 POLL = 0.1
 CONNECT_TIMEOUT = 10.0  # seconds
@@ -38,8 +38,10 @@ def connect(address: str, formats: tuple[str, ...]):
         client.run(warm_up, formats)
     except Exception as exc:
         client.close()
-        raise SynthError(f"the Dask workers at {address} cannot run splinesynth ({type(exc).__name__}: "
-                         f"{exc}); install the same splinesynth[dask] on every worker") from None
+        raise SynthError(
+            f"the Dask workers at {address} cannot run splinesynth ({type(exc).__name__}: "
+            f"{exc}); install the same splinesynth[dask] on every worker"
+        ) from None
     return client
 
 
@@ -50,8 +52,9 @@ def _worker_of(client, key: str) -> str | None:
     return None
 
 
-def run_dask(tasks: Iterable[Task], client, formats: tuple[str, ...],
-             timeout: float | None = None) -> Iterator[Outcome]:
+def run_dask(
+    tasks: Iterable[Task], client, formats: tuple[str, ...], timeout: float | None = None
+) -> Iterator[Outcome]:
     """Run ``tasks`` on the cluster of ``client`` (see :func:`connect`; closed at the end); yield
     each outcome as it finishes."""
     pending: dict = {}  # future -> (task, submitted at)

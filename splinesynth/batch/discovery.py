@@ -17,8 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 from splinesynth.errors import InputError
+from splinesynth.io.readers import READERS
 
-DESIGN_SUFFIXES = (".dxf", ".stl")
+DESIGN_SUFFIXES = tuple(READERS)  # every format a reader is registered for
 FOLDER_DEFAULT = "splinesynth.toml"
 
 
@@ -75,8 +76,7 @@ def discover(root: str | Path, exclude: str | Path | None = None) -> list[Design
         dirs[:] = sorted(d for d in dirs if not d.startswith(".") and (here / d).resolve() != skip)
         for name in files:
             path = here / name
-            if (not name.startswith(".") and path.suffix.lower() in DESIGN_SUFFIXES
-                    and _inside(path, real_root)):
+            if not name.startswith(".") and path.suffix.lower() in DESIGN_SUFFIXES and _inside(path, real_root):
                 found.append(path)
     rel = {p: PurePosixPath(p.relative_to(root).as_posix()) for p in found}
     stems = Counter(str(r.with_suffix("")).lower() for r in rel.values())
@@ -94,11 +94,13 @@ def sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def settings_hash(config: Path | None, config_data: bytes | None, root: Path,
-                  options: dict) -> str:
+def settings_hash(config: Path | None, config_data: bytes | None, root: Path, options: dict) -> str:
     """Digest of everything but the input drawing that shapes a design's outputs: which settings
     file applies and its bytes, and the batch options (formats, version)."""
     name = Path(os.path.relpath(config, root)).as_posix() if config is not None else None
-    digest = {"config": name, "config_hash": sha256(config_data) if config_data is not None else None,
-              "options": options}
+    digest = {
+        "config": name,
+        "config_hash": sha256(config_data) if config_data is not None else None,
+        "options": options,
+    }
     return sha256(json.dumps(digest, sort_keys=True).encode())

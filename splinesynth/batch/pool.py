@@ -14,13 +14,13 @@ import multiprocessing
 import os
 import signal
 import time
+from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import suppress
-from typing import Iterable, Iterator
 
-from splinesynth.errors import SynthError
 from splinesynth.batch.task import Outcome, Task, failed, run_design, warm_up
+from splinesynth.errors import SynthError
 
 START_METHOD = "spawn"
 POLL = 0.1  # seconds between checks of the timeouts while no design finishes
@@ -32,6 +32,7 @@ _events = None  # in a worker: the queue to report (kind, pid, task index, time)
 def _init_worker(events, formats: tuple[str, ...], threads: int) -> None:
     global _events
     from splinesynth.pipeline.curve import THREADS_ENV  # here, not at the top: the client need not load the kernels
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.environ[THREADS_ENV] = str(threads)  # the restarts' threads: the cores are shared by the workers
     _events = events
@@ -56,8 +57,9 @@ class _Generation:
         ctx = multiprocessing.get_context(START_METHOD)
         self.events = ctx.SimpleQueue()
         threads = max(1, (os.cpu_count() or 1) // jobs)
-        self.pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker,
-                                        initargs=(self.events, formats, threads))
+        self.pool = ProcessPoolExecutor(
+            jobs, mp_context=ctx, initializer=_init_worker, initargs=(self.events, formats, threads)
+        )
         self.pids: set[int] = set()
         self.running: dict[int, tuple[int, float]] = {}
         self.futures: dict[Future, Task] = {}
@@ -106,8 +108,9 @@ class _Backlog:
         return task
 
 
-def _run_generation(gen: _Generation, backlog: _Backlog, capacity: int, alone: bool,
-                    timeout: float | None) -> Iterator[Outcome]:
+def _run_generation(
+    gen: _Generation, backlog: _Backlog, capacity: int, alone: bool, timeout: float | None
+) -> Iterator[Outcome]:
     """Feed one pool until the backlog is empty (sets ``gen.clean``), a worker dies or a design
     overruns (the pool is then broken: the caller builds the next one)."""
     while True:
@@ -156,8 +159,9 @@ def _run_generation(gen: _Generation, backlog: _Backlog, capacity: int, alone: b
             return
 
 
-def run_local(tasks: Iterable[Task], jobs: int, formats: tuple[str, ...],
-              timeout: float | None = None) -> Iterator[Outcome]:
+def run_local(
+    tasks: Iterable[Task], jobs: int, formats: tuple[str, ...], timeout: float | None = None
+) -> Iterator[Outcome]:
     """Run ``tasks`` on ``jobs`` worker processes; yield each outcome as it finishes."""
     backlog = _Backlog(tasks)
     while not backlog.done():

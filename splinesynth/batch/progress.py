@@ -10,23 +10,27 @@ from typing import Any, TextIO
 
 def _clock(seconds: float) -> str:
     seconds = int(round(seconds))
-    return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}" if seconds >= 3600 \
+    return (
+        f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
+        if seconds >= 3600
         else f"{seconds // 60}:{seconds % 60:02d}"
+    )
 
 
 class Progress:
     """``update(row)`` after each design; ``close()`` at the end (also after an interrupt)."""
 
-    def __init__(self, total: int, *, skipped: int = 0, stream: TextIO | None = None,
-                 bar: bool | None = None) -> None:
+    def __init__(self, total: int, *, skipped: int = 0, stream: TextIO | None = None, bar: bool | None = None) -> None:
         self.stream = stream or sys.stderr
         self.total, self.done, self.failed = total, 0, 0
         self.start = time.monotonic()
         self.bar = None
         if bar if bar is not None else self.stream.isatty():
             from tqdm import tqdm
-            self.bar = tqdm(total=total, unit="design", file=self.stream, dynamic_ncols=True,
-                            desc="batch", smoothing=0.1)
+
+            self.bar = tqdm(
+                total=total, unit="design", file=self.stream, dynamic_ncols=True, desc="batch", smoothing=0.1
+            )
         if skipped:
             self._print(f"batch: {skipped} designs unchanged since the last run, skipped (--resume)")
 
@@ -48,8 +52,10 @@ class Progress:
         elapsed = time.monotonic() - self.start
         eta = elapsed / self.done * (self.total - self.done)
         detail = f": {row['error']}" if row["status"] == "failed" else ""
-        self._print(f"batch [{self.done}/{self.total}] {row['path']} {row['status']}{detail} "
-                    f"(elapsed {_clock(elapsed)}, eta {_clock(eta)})")
+        self._print(
+            f"batch [{self.done}/{self.total}] {row['path']} {row['status']}{detail} "
+            f"(elapsed {_clock(elapsed)}, eta {_clock(eta)})"
+        )
 
     def close(self) -> None:
         if self.bar is not None:

@@ -8,17 +8,33 @@ import csv
 import html
 import io
 import json
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 from urllib.parse import quote
 
+from splinesynth.batch.task import STATUSES
 from splinesynth.io.atomic import atomic_path
 from splinesynth.model.result import ALL_COST_TERMS
-from splinesynth.batch.task import STATUSES
 
-COLUMNS = ("path", "status", "error", *ALL_COST_TERMS, "clearance", "tolerance", "evaluations",
-           "seconds", "seed", "wall_seconds", "input_hash", "config", "settings_hash", "outputs",
-           "notes", "resumed")
+COLUMNS = (
+    "path",
+    "status",
+    "error",
+    *ALL_COST_TERMS,
+    "clearance",
+    "tolerance",
+    "evaluations",
+    "seconds",
+    "seed",
+    "wall_seconds",
+    "input_hash",
+    "config",
+    "settings_hash",
+    "outputs",
+    "notes",
+    "resumed",
+)
 SUMMARY_JSON, SUMMARY_CSV, INDEX_HTML = "summary.json", "summary.csv", "index.html"
 
 
@@ -46,14 +62,21 @@ def read_previous(outdir: Path) -> dict[str, dict[str, Any]]:
 def write_summary(outdir: Path, rows: list[dict[str, Any]], record: dict[str, Any]) -> None:
     """summary.json and summary.csv, rows sorted by path."""
     rows = sorted(rows, key=lambda r: r["path"])
-    _write_text(outdir / SUMMARY_JSON, json.dumps({**record, "counts": counts(rows), "designs": rows},
-                                                  indent=1, allow_nan=False, default=str) + "\n")
+    _write_text(
+        outdir / SUMMARY_JSON,
+        json.dumps({**record, "counts": counts(rows), "designs": rows}, indent=1, allow_nan=False, default=str) + "\n",
+    )
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, COLUMNS, lineterminator="\n")
     writer.writeheader()
     for row in rows:
-        writer.writerow({**row, "outputs": ";".join(row["outputs"]),
-                         **{k: "" if row[k] is None else row[k] for k in COLUMNS if k != "outputs"}})
+        writer.writerow(
+            {
+                **row,
+                "outputs": ";".join(row["outputs"]),
+                **{k: "" if row[k] is None else row[k] for k in COLUMNS if k != "outputs"},
+            }
+        )
     _write_text(outdir / SUMMARY_CSV, buffer.getvalue())
 
 
@@ -80,24 +103,52 @@ def _link(rel: str, text: str) -> str:
 def _row_html(row: dict[str, Any]) -> str:
     outputs = row["outputs"]
     png = next((o for o in outputs if o.lower().endswith(".png")), None)
-    thumb = (f'<a href="{quote(png)}"><img src="{quote(png)}" alt="preview of {html.escape(row["path"])}" '
-             f'loading="lazy"></a>' if png else "")
+    thumb = (
+        f'<a href="{quote(png)}"><img src="{quote(png)}" alt="preview of {html.escape(row["path"])}" '
+        f'loading="lazy"></a>'
+        if png
+        else ""
+    )
     files = " ".join(_link(o, o.rsplit(".", 1)[-1]) for o in outputs)
     message = "; ".join(x for x in (row["error"], row["notes"]) if x)
-    cells = [thumb, html.escape(row["path"]) + (" <small>(resumed)</small>" if row.get("resumed") else ""),
-             f'<span class="badge">{row["status"]}</span>', f'<div class="msg">{html.escape(message)}</div>']
-    numbers = [row[t] for t in ALL_COST_TERMS] + [row["clearance"], row["tolerance"], row["evaluations"],
-                                              row["seconds"], row["seed"]]
-    return (f'<tr class="{row["status"]}">' + "".join(f"<td>{c}</td>" for c in cells)
-            + "".join(f'<td class="n">{_number(v)}</td>' for v in numbers) + f"<td>{files}</td></tr>")
+    cells = [
+        thumb,
+        html.escape(row["path"]) + (" <small>(resumed)</small>" if row.get("resumed") else ""),
+        f'<span class="badge">{row["status"]}</span>',
+        f'<div class="msg">{html.escape(message)}</div>',
+    ]
+    numbers = [row[t] for t in ALL_COST_TERMS] + [
+        row["clearance"],
+        row["tolerance"],
+        row["evaluations"],
+        row["seconds"],
+        row["seed"],
+    ]
+    return (
+        f'<tr class="{row["status"]}">'
+        + "".join(f"<td>{c}</td>" for c in cells)
+        + "".join(f'<td class="n">{_number(v)}</td>' for v in numbers)
+        + f"<td>{files}</td></tr>"
+    )
 
 
 def write_index(outdir: Path, rows: list[dict[str, Any]], record: dict[str, Any]) -> None:
     """index.html: failed rows first, then infeasible, then ok; by path within each."""
     rows = sorted(rows, key=lambda r: (ORDER[r["status"]], r["path"]))
     tally = ", ".join(f"{n} {status}" for status, n in counts(rows).items())
-    head = ["preview", "design", "status", "message", *ALL_COST_TERMS, "clearance", "tolerance",
-            "evaluations", "seconds", "seed", "files"]
+    head = [
+        "preview",
+        "design",
+        "status",
+        "message",
+        *ALL_COST_TERMS,
+        "clearance",
+        "tolerance",
+        "evaluations",
+        "seconds",
+        "seed",
+        "files",
+    ]
     body = "\n".join(_row_html(row) for row in rows)
     text = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>splinesynth batch: {html.escape(record["dir"])}</title>

@@ -53,11 +53,24 @@ class Outcome:
 
 def base_row(task: Task) -> dict[str, Any]:
     """The row fields known before the run."""
-    return {"path": task.path, "status": "failed", "error": "",
-            **{term: None for term in ALL_COST_TERMS}, "clearance": None, "tolerance": None,
-            "evaluations": None, "seconds": None, "seed": None, "wall_seconds": None,
-            "input_hash": task.input_hash, "config": task.config or "",
-            "settings_hash": task.settings_hash, "outputs": [], "notes": "", "resumed": False}
+    return {
+        "path": task.path,
+        "status": "failed",
+        "error": "",
+        **{term: None for term in ALL_COST_TERMS},
+        "clearance": None,
+        "tolerance": None,
+        "evaluations": None,
+        "seconds": None,
+        "seed": None,
+        "wall_seconds": None,
+        "input_hash": task.input_hash,
+        "config": task.config or "",
+        "settings_hash": task.settings_hash,
+        "outputs": [],
+        "notes": "",
+        "resumed": False,
+    }
 
 
 def _finite(value: float) -> float | None:
@@ -77,8 +90,11 @@ def infeasibility(result) -> str:
     where = f"obstacle {i}" + (f" ({problem.obstacles[i].source})" if 0 <= i < len(problem.obstacles) else "")
     if hasattr(result, "surface"):
         u, v = result.clearance_point
-        what = "the surface passes inside" if c < 0 else f"clearance {c:.4g} is below the tolerance " \
-            f"{problem.cost.tolerance:.4g} near"
+        what = (
+            "the surface passes inside"
+            if c < 0
+            else f"clearance {c:.4g} is below the tolerance {problem.cost.tolerance:.4g} near"
+        )
         return f"{what} {where} at (u, v) = ({u:.4g}, {v:.4g})" + (f": clearance {c:.4g}" if c < 0 else "")
     u = result.clearance_parameter
     lo, hi = result.curve.domain
@@ -104,8 +120,9 @@ def _materialize(task: Task, folder: Path) -> tuple[Path, Path | None]:
 
 def _relabel(problem, local: Path, local_config: Path | None, task: Task):
     """The problem with the user's names for the drawing and the settings file."""
-    obstacles = tuple(dataclasses.replace(o, source=o.source.replace(str(local), task.source))
-                      for o in problem.obstacles)
+    obstacles = tuple(
+        dataclasses.replace(o, source=o.source.replace(str(local), task.source)) for o in problem.obstacles
+    )
     config = task.config if local_config is not None and problem.config is not None else None
     return dataclasses.replace(problem, source=task.source, config=config, obstacles=obstacles)
 
@@ -120,6 +137,7 @@ def _render(task: Task, local_result, result, folder: Path) -> dict[str, bytes]:
         target = folder / "out" / f"{Path(task.source).stem}.{fmt}"
         if fmt == RRD:
             from splinesynth.io.runlog.curve import write_rrd
+
             write_rrd(result, target)
         else:
             write(local_result if fmt == "dxf" else result, target)
@@ -137,10 +155,15 @@ def _run(task: Task, folder: Path) -> Outcome:
     files = _render(task, local_result, result, folder)
     row = base_row(task)
     row.update({term: _finite(value) for term, value in result.cost.items()})  # length or area
-    row.update(status="ok" if result.feasible else "infeasible",
-               error="" if result.feasible else infeasibility(result),
-               clearance=_finite(result.clearance), tolerance=_finite(problem.cost.tolerance),
-               evaluations=int(result.evaluations), seconds=float(result.seconds), seed=int(result.seed))
+    row.update(
+        status="ok" if result.feasible else "infeasible",
+        error="" if result.feasible else infeasibility(result),
+        clearance=_finite(result.clearance),
+        tolerance=_finite(problem.cost.tolerance),
+        evaluations=int(result.evaluations),
+        seconds=float(result.seconds),
+        seed=int(result.seed),
+    )
     return Outcome(row, files)
 
 
@@ -185,8 +208,17 @@ def warm_up(formats: tuple[str, ...]) -> None:
     msp.add_lwpolyline([(0, 0), (3, 0)], dxfattribs={"layer": "PATH"})
     stream = io.StringIO()
     doc.write(stream)
-    task = Task(-1, "warm-up.dxf", "warm-up.dxf", stream.getvalue().encode(), "warm-up.toml",
-                b"[anneal]\nouter_max = 2\n", formats, "", "")
+    task = Task(
+        -1,
+        "warm-up.dxf",
+        "warm-up.dxf",
+        stream.getvalue().encode(),
+        "warm-up.toml",
+        b"[anneal]\nouter_max = 2\n",
+        formats,
+        "",
+        "",
+    )
     row = run_design(task).row
     if row["status"] == "failed":
         raise SynthError(f"the worker's warm-up run failed: {row['error']}")

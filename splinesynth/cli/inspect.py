@@ -1,7 +1,6 @@
 """``splinesynth inspect FILE [--png OUT.png]``: what the importer found in a drawing, per layer
 and entity type (contours, holes, obstacles, convex pieces), the path, the units and everything
-skipped and why; optionally a picture of obstacles, pieces and path. Also the import options
-(``--path-layer``, ``--obstacle-layers``, ...) shared with ``synth``."""
+skipped and why; optionally a picture of obstacles, pieces and path."""
 
 from __future__ import annotations
 
@@ -10,60 +9,20 @@ import re
 import warnings
 from collections import defaultdict
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from splinesynth.model.limits import add_limit_options, limits_from
-from splinesynth.io.dxf.read import INSUNITS, Drawing, DrawingWarning, read_drawing
-
-
-def _layer_patterns(text: str) -> list[str]:
-    return [p.strip() for p in text.split(",") if p.strip()]
-
-
-def add_import_options(parser: argparse.ArgumentParser) -> None:
-    """The options that steer the DXF import (for ``synth``, ``inspect`` and ``batch``)."""
-    group = parser.add_argument_group("DXF import")
-    group.add_argument("--path-layer", metavar="NAME", help="layer holding the path polyline (default PATH)")
-    group.add_argument("--obstacle-layers", metavar="GLOBS", action="append", type=_layer_patterns,
-                       help="layers whose contours are obstacles: comma-separated glob patterns, "
-                            "case-insensitive, repeatable (default: every layer but the path layer)")
-    group.add_argument("--units", choices=sorted(set(INSUNITS.values()) - {"unitless"}),
-                       help="convert the drawing to these units (from its $INSUNITS)")
-    group.add_argument("--gap-tolerance", type=float, metavar="LENGTH",
-                       help="join LINE/ARC/open-polyline ends closer than this (default 1e-5 of the drawing size)")
-    group.add_argument("--chord-tolerance", type=float, metavar="LENGTH",
-                       help="largest distance of a flattened curve from the true one; the polygon always "
-                            "contains the curve (default 1e-4 of the drawing size)")
-    group.add_argument("--separate-layers", action="store_true",
-                       help="find holes and union overlaps per layer, not over all obstacle layers")
-    mesh = parser.add_argument_group("mesh import (STL, OBJ, PLY, OFF)")
-    mesh.add_argument("--coacd-threshold", type=float, metavar="X",
-                      help="CoACD concavity threshold for nonconvex bodies (default 0.05; smaller: more pieces)")
-
-
-def import_options(args: argparse.Namespace) -> dict[str, Any]:
-    """Keyword arguments for ``read_drawing`` from parsed options (only the ones given)."""
-    out: dict[str, Any] = {}
-    if getattr(args, "path_layer", None):
-        out["path_layer"] = args.path_layer
-    if getattr(args, "obstacle_layers", None):
-        out["obstacle_layers"] = tuple(p for group in args.obstacle_layers for p in group)
-    for name in ("units", "gap_tolerance", "chord_tolerance"):
-        if getattr(args, name, None) is not None:
-            out[name] = getattr(args, name)
-    if getattr(args, "separate_layers", False):
-        out["separate_layers"] = True
-    if getattr(args, "coacd_threshold", None) is not None:
-        out["threshold"] = args.coacd_threshold
-    return out
+from splinesynth.cli.options import add_import_options, add_limit_options, import_options, limits_from
+from splinesynth.io.dxf.read import Drawing, DrawingWarning, read_drawing
 
 
 def add_inspect_parser(subparsers) -> None:
     """Register ``inspect`` with the CLI's subparsers."""
-    p = subparsers.add_parser("inspect", help="show what a drawing holds: obstacles, holes, pieces, path, skips",
-                              description="Report what the DXF importer finds in FILE, per layer and entity type.")
+    p = subparsers.add_parser(
+        "inspect",
+        help="show what a drawing holds: obstacles, holes, pieces, path, skips",
+        description="Report what the DXF importer finds in FILE, per layer and entity type.",
+    )
     p.add_argument("file", metavar="FILE", help="drawing (.dxf) or mesh (.stl, .obj, .ply, .off)")
     p.add_argument("--png", metavar="OUT.png", help="also draw obstacles, convex pieces and the path")
     add_import_options(p)
@@ -73,7 +32,8 @@ def add_inspect_parser(subparsers) -> None:
 
 def run_inspect(args: argparse.Namespace) -> int:
     """Print the report (warnings included in it, not repeated on stderr); write the PNG if asked."""
-    from splinesynth.model.problem import MESH_SUFFIXES
+    from splinesynth.io.readers import MESH_SUFFIXES
+
     if Path(args.file).suffix.lower() in MESH_SUFFIXES:
         return _inspect_mesh(args)
     with warnings.catch_warnings():
@@ -82,6 +42,7 @@ def run_inspect(args: argparse.Namespace) -> int:
     print(report(drawing))
     if args.png:
         from splinesynth.io.atomic import atomic_path
+
         with atomic_path(args.png) as tmp:
             draw(drawing, tmp)
         print(f"wrote {args.png}")
@@ -91,24 +52,36 @@ def run_inspect(args: argparse.Namespace) -> int:
 def _inspect_mesh(args: argparse.Namespace) -> int:
     """The report of a mesh file: its bodies, their convex pieces, the decomposition time."""
     from splinesynth.io.mesh import read_solids
+
     options = import_options(args)
-    solids = read_solids(args.file, limits=limits_from(args),
-                         **({"threshold": options["threshold"]} if "threshold" in options else {}))
+    solids = read_solids(
+        args.file, limits=limits_from(args), **({"threshold": options["threshold"]} if "threshold" in options else {})
+    )
     lo, hi = solids.bounds
-    lines = [f"{solids.source}: mesh, units {solids.units}, bounds ({', '.join(map(_fmt, lo))}) -> "
-             f"({', '.join(map(_fmt, hi))})",
-             f"solid obstacles: {len(solids.obstacles)}, convex pieces: "
-             f"{sum(len(o.pieces) for o in solids.obstacles)} ({solids.seconds:.2f} s)"]
-    lines += [f"  {o.source}: {len(o.outline)} vertices, {len(o.faces)} triangles, {len(o.pieces)} convex pieces"
-              for o in solids.obstacles]
+    lines = [
+        f"{solids.source}: mesh, units {solids.units}, bounds ({', '.join(map(_fmt, lo))}) -> "
+        f"({', '.join(map(_fmt, hi))})",
+        f"solid obstacles: {len(solids.obstacles)}, convex pieces: "
+        f"{sum(len(o.pieces) for o in solids.obstacles)} ({solids.seconds:.2f} s)",
+    ]
+    lines += [
+        f"  {o.source}: {len(o.outline)} vertices, {len(o.faces)} triangles, {len(o.pieces)} convex pieces"
+        for o in solids.obstacles
+    ]
     if solids.notes:
         lines += ["", f"warnings ({len(solids.notes)}):"] + [f"  {n}" for n in solids.notes]
     print("\n".join(lines))
     if args.png:
         from splinesynth.io.atomic import atomic_path
+
         with atomic_path(args.png) as tmp:
-            draw_solids(solids.obstacles, None, f"{Path(solids.source).name}: {len(solids.obstacles)} solids, "
-                        f"{sum(len(o.pieces) for o in solids.obstacles)} convex pieces", tmp)
+            draw_solids(
+                solids.obstacles,
+                None,
+                f"{Path(solids.source).name}: {len(solids.obstacles)} solids, "
+                f"{sum(len(o.pieces) for o in solids.obstacles)} convex pieces",
+                tmp,
+            )
         print(f"wrote {args.png}")
     return 0
 
@@ -116,10 +89,12 @@ def _inspect_mesh(args: argparse.Namespace) -> int:
 def draw_solids(obstacles, path: np.ndarray | None, title: str, out: Path | str) -> None:
     """PNG of solid obstacles (shaded meshes) and the path, from the previews' diagonal camera."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from splinesynth.io.preview import AZIMUTH, ELEVATION, draw_solids_3d, equal_axes_3d
+
     fig = plt.figure(figsize=(8, 6), dpi=120)
     ax = fig.add_subplot(projection="3d")
     points = draw_solids_3d(ax, obstacles)
@@ -141,12 +116,20 @@ def report(drawing: Drawing) -> str:
     """The inspect report as text."""
     u = drawing.units
     unit = "" if u == "unitless" else f" {u}"
-    lines = [f"{drawing.source}: DXF {drawing.dxfversion}, units {u}"
-             + (f" (converted from {drawing.drawing_units}, x{_fmt(drawing.scale)})" if drawing.scale != 1.0 else
-                f" ($INSUNITS {drawing.drawing_units})" if drawing.drawing_units != u else ""),
-             f"tolerances: gap {drawing.gap_tolerance:.3g}{unit}, chord {drawing.chord_tolerance:.3g}{unit}; "
-             f"obstacle layers {', '.join(drawing.obstacle_layers)}; path layer {drawing.path_layer}",
-             "", "entities by layer and type:"]
+    lines = [
+        f"{drawing.source}: DXF {drawing.dxfversion}, units {u}"
+        + (
+            f" (converted from {drawing.drawing_units}, x{_fmt(drawing.scale)})"
+            if drawing.scale != 1.0
+            else f" ($INSUNITS {drawing.drawing_units})"
+            if drawing.drawing_units != u
+            else ""
+        ),
+        f"tolerances: gap {drawing.gap_tolerance:.3g}{unit}, chord {drawing.chord_tolerance:.3g}{unit}; "
+        f"obstacle layers {', '.join(drawing.obstacle_layers)}; path layer {drawing.path_layer}",
+        "",
+        "entities by layer and type:",
+    ]
     by_type: dict[tuple[str, str], list[tuple[str, int]]] = defaultdict(list)
     for layer, kind, outcome, n in drawing.entities:
         by_type[(layer, kind)].append((outcome, n))
@@ -165,10 +148,13 @@ def report(drawing: Drawing) -> str:
         row[1] += len(o.holes)
         row[2] += len(o.pieces)
         row[3] += o.area if o.dim == 2 else 0.0
-    lines += ["", f"contours: {len(drawing.contours)} "
-              f"({sum(c.hole for c in drawing.contours)} holes) on "
-              + (", ".join(f"{layer} ({n} outlines, {h} holes)" for layer, (n, h) in sorted(contours.items())) or "no layer"),
-              f"obstacles (after the union): {len(drawing.obstacles)}"]
+    lines += [
+        "",
+        f"contours: {len(drawing.contours)} "
+        f"({sum(c.hole for c in drawing.contours)} holes) on "
+        + (", ".join(f"{layer} ({n} outlines, {h} holes)" for layer, (n, h) in sorted(contours.items())) or "no layer"),
+        f"obstacles (after the union): {len(drawing.obstacles)}",
+    ]
     if obstacles:
         width = max([len(k) for k in obstacles] + [5])
         lines.append(f"  {'layer':<{width}} obstacles  holes  convex pieces  area" + (f" ({u}^2)" if unit else ""))
@@ -178,8 +164,10 @@ def report(drawing: Drawing) -> str:
         lines.append(f"path: none (no open polyline or LINE on layer {drawing.path_layer})")
     else:
         p = drawing.path
-        lines.append(f"path: {drawing.path_source}: {len(p)} vertices, ({', '.join(map(_fmt, p[0]))}) -> "
-                     f"({', '.join(map(_fmt, p[-1]))})")
+        lines.append(
+            f"path: {drawing.path_source}: {len(p)} vertices, ({', '.join(map(_fmt, p[0]))}) -> "
+            f"({', '.join(map(_fmt, p[-1]))})"
+        )
     if drawing.skipped:
         lines += ["", f"skipped ({len(drawing.skipped)}):"]
         groups: dict[str, list[str]] = defaultdict(list)
@@ -200,17 +188,24 @@ def draw(drawing: Drawing, out: Path | str) -> None:
     """PNG of the obstacles (filled, holes open), their convex pieces (outlined) and the path;
     solid obstacles (a DXF of MESH / polyface entities) in a 3D view."""
     if any(o.dim == 3 for o in drawing.obstacles):
-        draw_solids(drawing.obstacles, drawing.path, f"{Path(drawing.source).name}: {len(drawing.obstacles)} solids, "
-                    f"{sum(len(o.pieces) for o in drawing.obstacles)} convex pieces ({drawing.units})", out)
+        draw_solids(
+            drawing.obstacles,
+            drawing.path,
+            f"{Path(drawing.source).name}: {len(drawing.obstacles)} solids, "
+            f"{sum(len(o.pieces) for o in drawing.obstacles)} convex pieces ({drawing.units})",
+            out,
+        )
         return
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import PathPatch
     from matplotlib.path import Path as MplPath
 
-    extent = [o.bounds for o in drawing.obstacles] + ([] if drawing.path is None else
-                                                      [np.array([drawing.path.min(axis=0), drawing.path.max(axis=0)])])
+    extent = [o.bounds for o in drawing.obstacles] + (
+        [] if drawing.path is None else [np.array([drawing.path.min(axis=0), drawing.path.max(axis=0)])]
+    )
     width, height = (np.ptp(np.concatenate(extent), axis=0) if extent else np.ones(2)) + 1e-300
     fig, ax = plt.subplots(figsize=(8, float(np.clip(8 * height / width, 3, 10))), dpi=120)
     for o in drawing.obstacles:
@@ -225,9 +220,11 @@ def draw(drawing: Drawing, out: Path | str) -> None:
         ax.plot(drawing.path[:, 0], drawing.path[:, 1], color="#d62728", linewidth=1.2, marker="o", markersize=3)
     ax.set_aspect("equal")
     ax.autoscale_view()
-    ax.set_title(f"{Path(drawing.source).name}: {len(drawing.obstacles)} obstacles, "
-                 f"{sum(len(o.pieces) for o in drawing.obstacles)} convex pieces ({drawing.units})", fontsize=9)
+    ax.set_title(
+        f"{Path(drawing.source).name}: {len(drawing.obstacles)} obstacles, "
+        f"{sum(len(o.pieces) for o in drawing.obstacles)} convex pieces ({drawing.units})",
+        fontsize=9,
+    )
     fig.tight_layout()
     fig.savefig(out, format="png")
     plt.close(fig)
-

@@ -24,8 +24,14 @@ def rerun_command() -> list[str]:
     return [found] if found else [sys.executable, "-m", "rerun"]
 
 
-def viewer_args(path: str | Path, bind: str = DEFAULT_BIND, *, port: int | None = None,
-                screenshot: str | Path | None = None, window_size: str = "1280x720") -> list[str]:
+def viewer_args(
+    path: str | Path,
+    bind: str = DEFAULT_BIND,
+    *,
+    port: int | None = None,
+    screenshot: str | Path | None = None,
+    window_size: str = "1280x720",
+) -> list[str]:
     """The command line that opens ``path``; with ``screenshot`` the viewer renders headless,
     writes the PNG and quits."""
     args = [*rerun_command(), "--bind", bind]
@@ -36,8 +42,9 @@ def viewer_args(path: str | Path, bind: str = DEFAULT_BIND, *, port: int | None 
     return [*args, str(path)]
 
 
-def view(path: str | Path, bind: str = DEFAULT_BIND, *, port: int | None = None,
-         screenshot: str | Path | None = None) -> int:
+def view(
+    path: str | Path, bind: str = DEFAULT_BIND, *, port: int | None = None, screenshot: str | Path | None = None
+) -> int:
     """Open ``path`` (an .rrd file) in the viewer and wait until it is closed; returns its exit status."""
     path = Path(path)
     if not path.is_file():
@@ -45,15 +52,23 @@ def view(path: str | Path, bind: str = DEFAULT_BIND, *, port: int | None = None,
     return subprocess.run(viewer_args(path, bind, port=port, screenshot=screenshot), check=False).returncode
 
 
-def add_view_parser(subparsers: "argparse._SubParsersAction") -> argparse.ArgumentParser:
+def add_view_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add the ``view`` subcommand: ``splinesynth view RUN.rrd [--bind ADDR] [--port N] [--screenshot PNG]``."""
-    parser = subparsers.add_parser("view", help="open a run log (.rrd) in the rerun viewer",
-                                   description="Open a run log in the rerun viewer, bound to 127.0.0.1.")
+    parser = subparsers.add_parser(
+        "view",
+        help="open a run log (.rrd) in the rerun viewer",
+        description="Open a run log in the rerun viewer, bound to 127.0.0.1.",
+    )
     parser.add_argument("run", type=Path, metavar="RUN.rrd", help="the run log a synth run wrote")
     parser.add_argument("--bind", default=DEFAULT_BIND, help="address the viewer listens on (default: %(default)s)")
     parser.add_argument("--port", type=int, default=None, help="viewer port (rerun's default: 9876)")
-    parser.add_argument("--screenshot", type=Path, default=None, metavar="PNG",
-                        help="render headless, save a screenshot and quit (needs a Vulkan driver, e.g. mesa)")
+    parser.add_argument(
+        "--screenshot",
+        type=Path,
+        default=None,
+        metavar="PNG",
+        help="render headless, save a screenshot and quit (needs a Vulkan driver, e.g. mesa)",
+    )
     parser.set_defaults(func=run_view)
     return parser
 
@@ -61,4 +76,3 @@ def add_view_parser(subparsers: "argparse._SubParsersAction") -> argparse.Argume
 def run_view(args: argparse.Namespace) -> int:
     """Handler of the ``view`` subcommand."""
     return view(args.run, args.bind, port=args.port, screenshot=args.screenshot)
-

@@ -4,8 +4,8 @@ annealer uses once per problem."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from math import factorial
-from typing import Sequence
 
 import numpy as np
 
@@ -35,8 +35,8 @@ def make_knots(spec: str | Sequence[float] | np.ndarray, n_control: int, order: 
         if spec == "bezier":
             if n_control != order:
                 raise InputError(
-                    f"knots = 'bezier' needs control_points == order, got {n_control} control "
-                    f"points for order {order}")
+                    f"knots = 'bezier' needs control_points == order, got {n_control} control points for order {order}"
+                )
             return bezier_knots(order)
         raise InputError(f"unknown knot spec {spec!r}: use 'clamped', 'bezier' or a list of values")
     knots = np.asarray(spec, dtype=float)
@@ -58,8 +58,7 @@ def validate_knots(knots: np.ndarray, n_control: int, order: int) -> None:
     knots = np.asarray(knots, dtype=float)
     want = n_control + order
     if knots.ndim != 1 or knots.size != want:
-        raise InputError(
-            f"knot vector must have n+k+1 = {n_control} + {order} = {want} values, got {knots.size}")
+        raise InputError(f"knot vector must have n+k+1 = {n_control} + {order} = {want} values, got {knots.size}")
     if not np.all(np.isfinite(knots)):
         raise InputError("knot vector holds NaN or infinite values")
     if np.any(np.diff(knots) < 0):
@@ -74,8 +73,7 @@ def validate_knots(knots: np.ndarray, n_control: int, order: int) -> None:
         raise InputError(f"an end knot is repeated more than order = {order} times")
     if counts.size and counts.max() > order - 1:
         bad = values[int(np.argmax(counts))]
-        raise InputError(
-            f"interior knot {bad} has multiplicity {counts.max()}, at most order-1 = {order - 1} allowed")
+        raise InputError(f"interior knot {bad} has multiplicity {counts.max()}, at most order-1 = {order - 1} allowed")
 
 
 def find_spans(knots: np.ndarray, degree: int, n_control: int, u: np.ndarray) -> np.ndarray:
@@ -84,8 +82,7 @@ def find_spans(knots: np.ndarray, degree: int, n_control: int, u: np.ndarray) ->
     return np.clip(spans, degree, n_control - 1)
 
 
-def basis_derivatives(knots: np.ndarray, degree: int, spans: np.ndarray, u: np.ndarray,
-                      n_deriv: int) -> np.ndarray:
+def basis_derivatives(knots: np.ndarray, degree: int, spans: np.ndarray, u: np.ndarray, n_deriv: int) -> np.ndarray:
     """Nonzero basis functions and their derivatives at each u.
 
     Returns ``ders : (M, n_deriv+1, degree+1)``: ``ders[i, m, r]`` is the m-th derivative of
@@ -145,8 +142,9 @@ class BSplineCurve:
 
     __slots__ = ("control_points", "knots", "order")
 
-    def __init__(self, control_points: np.ndarray | Sequence, order: int,
-                 knots: str | Sequence[float] | np.ndarray = "clamped") -> None:
+    def __init__(
+        self, control_points: np.ndarray | Sequence, order: int, knots: str | Sequence[float] | np.ndarray = "clamped"
+    ) -> None:
         points = np.array(control_points, dtype=float)
         if points.ndim != 2 or points.shape[1] not in (2, 3):
             raise InputError(f"control points must be an (n+1, 2) or (n+1, 3) array, got shape {points.shape}")
@@ -160,7 +158,7 @@ class BSplineCurve:
         self.knots.setflags(write=False)
 
     @classmethod
-    def bezier(cls, control_points: np.ndarray | Sequence) -> "BSplineCurve":
+    def bezier(cls, control_points: np.ndarray | Sequence) -> BSplineCurve:
         """The Bezier curve of these control points (order = number of points)."""
         points = np.asarray(control_points, dtype=float)
         return cls(points, len(points), "bezier")
@@ -181,11 +179,11 @@ class BSplineCurve:
     def domain(self) -> tuple[float, float]:
         return float(self.knots[0]), float(self.knots[-1])
 
-    def with_control_points(self, control_points: np.ndarray) -> "BSplineCurve":
+    def with_control_points(self, control_points: np.ndarray) -> BSplineCurve:
         """Same knots and order, other control points (validated)."""
         return BSplineCurve(control_points, self.order, self.knots)
 
-    def with_knots(self, knots: np.ndarray | Sequence[float]) -> "BSplineCurve":
+    def with_knots(self, knots: np.ndarray | Sequence[float]) -> BSplineCurve:
         """Same control points and order, other knots (validated)."""
         return BSplineCurve(self.control_points, self.order, np.asarray(knots, dtype=float))
 
@@ -229,12 +227,16 @@ class BSplineCurve:
         return values, counts
 
     def __repr__(self) -> str:
-        return (f"BSplineCurve(order={self.order}, n_control={self.n_control}, dim={self.dim}, "
-                f"knots={self.knots.tolist()})")
+        return (
+            f"BSplineCurve(order={self.order}, n_control={self.n_control}, dim={self.dim}, knots={self.knots.tolist()})"
+        )
 
     def __eq__(self, other: object) -> bool:
-        return (isinstance(other, BSplineCurve) and self.order == other.order
-                and np.array_equal(self.knots, other.knots)
-                and np.array_equal(self.control_points, other.control_points))
+        return (
+            isinstance(other, BSplineCurve)
+            and self.order == other.order
+            and np.array_equal(self.knots, other.knots)
+            and np.array_equal(self.control_points, other.control_points)
+        )
 
     __hash__ = None  # mutable-looking arrays inside: not hashable

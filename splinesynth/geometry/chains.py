@@ -4,8 +4,8 @@ than the tolerance are joined by a straight bridge (the drawn geometry itself is
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -71,8 +71,10 @@ def join_runs(runs: Sequence[Sequence[Segment]], gap: float) -> Chains:
         a, b = int(node[i, 0]), int(node[i, 1])
         key = (min(a, b), max(a, b))
         sig = _signature(run)
-        if any(len(sig) == len(s2) and np.allclose(sig, s2, atol=gap, rtol=0)
-               for s2 in (_signature(runs[j]) for j in seen.get(key, []))):
+        if any(
+            len(sig) == len(s2) and np.allclose(sig, s2, atol=gap, rtol=0)
+            for s2 in (_signature(runs[j]) for j in seen.get(key, []))
+        ):
             out.duplicates.append(i)
             continue
         seen.setdefault(key, []).append(i)
@@ -118,8 +120,12 @@ def join_runs(runs: Sequence[Sequence[Segment]], gap: float) -> Chains:
             out.open.append(dangling)
         if not closing:
             continue
-        fork = [(i, k) for i in closing for k in (0, 1)
-                if sum(1 for j in incident[int(node[i, k])] if j not in removed) != 2]
+        fork = [
+            (i, k)
+            for i in closing
+            for k in (0, 1)
+            if sum(1 for j in incident[int(node[i, k])] if j not in removed) != 2
+        ]
         if fork:
             out.branched.append((closing, ends[2 * fork[0][0] + fork[0][1]]))
             continue
@@ -144,7 +150,7 @@ def _cycles(runs, node, members: list[int], incident, removed) -> list[tuple[lis
             segs.extend(run)
             at = int(node[i, 1] if forward else node[i, 0])
             if at == int(node[first, 0]):
-                break                                    # back where the cycle started
+                break  # back where the cycle started
             nxt = [j for j in incident[at] if j not in removed and j != i]
             if not nxt or nxt[0] not in todo:
                 break

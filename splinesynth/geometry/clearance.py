@@ -26,9 +26,9 @@ from splinesynth.geometry.distance import convex_signed_distance, signed_distanc
 from splinesynth.geometry.obstacles import PackedObstacles
 
 DENSE_SAMPLES = 4001
-RELATIVE_ACCURACY = 1e-9   # default accuracy of certified_clearance, times the scene diagonal
-MAX_DEPTH = 60             # bisections of one Bezier segment: 2**-60 of a span is below rounding
-SEED_SAMPLES = 9           # points per segment that seed the upper bound before the search
+RELATIVE_ACCURACY = 1e-9  # default accuracy of certified_clearance, times the scene diagonal
+MAX_DEPTH = 60  # bisections of one Bezier segment: 2**-60 of a span is below rounding
+SEED_SAMPLES = 9  # points per segment that seed the upper bound before the search
 
 
 @dataclass(frozen=True)
@@ -47,8 +47,7 @@ class Clearance:
     upper_bound: float = float("nan")
 
 
-def sampled_clearance(curve: BSplineCurve, packed: PackedObstacles,
-                      samples: int = DENSE_SAMPLES) -> Clearance:
+def sampled_clearance(curve: BSplineCurve, packed: PackedObstacles, samples: int = DENSE_SAMPLES) -> Clearance:
     """Minimum signed distance over ``samples`` parameters spread evenly over the curve's domain."""
     if packed.n_obstacles == 0:
         return Clearance(float("inf"), float("nan"), -1)
@@ -63,9 +62,9 @@ def sampled_clearance(curve: BSplineCurve, packed: PackedObstacles,
 
 # --------------------------------------------------------------------------- Bezier extraction
 
+
 @njit(cache=True)
-def insert_knot(knots: np.ndarray, control: np.ndarray, degree: int,
-                u: float) -> tuple[np.ndarray, np.ndarray]:
+def insert_knot(knots: np.ndarray, control: np.ndarray, degree: int, u: float) -> tuple[np.ndarray, np.ndarray]:
     """Boehm's algorithm: the same curve with ``u`` inserted once into the knot vector.
 
     knots : (m,) clamped; control : (n+1, dim); knots[degree] <= u < knots[-1].
@@ -77,9 +76,9 @@ def insert_knot(knots: np.ndarray, control: np.ndarray, degree: int,
     dim = control.shape[1]
     s = np.searchsorted(knots, u, side="right") - 1
     new_knots = np.empty(knots.size + 1)
-    new_knots[:s + 1] = knots[:s + 1]
+    new_knots[: s + 1] = knots[: s + 1]
     new_knots[s + 1] = u
-    new_knots[s + 2:] = knots[s + 1:]
+    new_knots[s + 2 :] = knots[s + 1 :]
     new_control = np.empty((n + 1, dim))
     for i in range(s - degree + 1):
         new_control[i] = control[i]
@@ -93,8 +92,7 @@ def insert_knot(knots: np.ndarray, control: np.ndarray, degree: int,
 
 
 @njit(cache=True)
-def _bezier_extract(knots: np.ndarray, control: np.ndarray,
-                    degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _bezier_extract(knots: np.ndarray, control: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Raise every interior knot to multiplicity ``degree`` by repeated Boehm insertion; then the
     control points hold one Bezier segment per nonempty knot interval, sharing end points."""
     order = degree + 1
@@ -116,7 +114,7 @@ def _bezier_extract(knots: np.ndarray, control: np.ndarray,
     lo = np.empty(n_segments)
     hi = np.empty(n_segments)
     for j in range(n_segments):
-        segments[j] = p[j * degree:j * degree + order]
+        segments[j] = p[j * degree : j * degree + order]
         lo[j] = t[j * degree + degree]
         hi[j] = t[j * degree + order]
     return segments, lo, hi
@@ -128,15 +126,16 @@ def bezier_segments(curve: BSplineCurve) -> tuple[np.ndarray, np.ndarray, np.nda
     Returns ``segments : (S, order, dim)`` control points and ``lo, hi : (S,)``: segment j is the
     curve on ``[lo[j], hi[j]]``, with local parameter ``t = (u - lo[j]) / (hi[j] - lo[j])``.
     """
-    return _bezier_extract(np.array(curve.knots, dtype=float),
-                           np.array(curve.control_points, dtype=float), curve.degree)
+    return _bezier_extract(
+        np.array(curve.knots, dtype=float), np.array(curve.control_points, dtype=float), curve.degree
+    )
 
 
 # --------------------------------------------------------------------------- bounds per piece
 
+
 @njit(cache=True)
-def _piece_tables(vertices: np.ndarray, normals: np.ndarray,
-                  piece_start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _piece_tables(vertices: np.ndarray, normals: np.ndarray, piece_start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per edge i the support value ``max_v n_i.v`` over its piece's vertices (equal to n_i.v_i for
     a convex piece; the max keeps the bound sound should rounding make a piece slightly
     nonconvex), and per piece its exact bounding box (xmin, ymin, xmax, ymax)."""
@@ -160,8 +159,9 @@ def _piece_tables(vertices: np.ndarray, normals: np.ndarray,
 
 
 @njit(cache=True)
-def _away_direction(px: float, py: float, vertices: np.ndarray, normals: np.ndarray,
-                    s0: int, s1: int) -> tuple[bool, float, float]:
+def _away_direction(
+    px: float, py: float, vertices: np.ndarray, normals: np.ndarray, s0: int, s1: int
+) -> tuple[bool, float, float]:
     """Unit vector from the nearest point of the convex piece to (px, py); False when inside."""
     max_offset = -math.inf
     best = math.inf
@@ -195,8 +195,9 @@ def _support_gap(control: np.ndarray, nx: float, ny: float, h: float) -> float:
 
 
 @njit(cache=True)
-def _piece_lower_bound(control: np.ndarray, vertices: np.ndarray, normals: np.ndarray,
-                       support: np.ndarray, s0: int, s1: int) -> float:
+def _piece_lower_bound(
+    control: np.ndarray, vertices: np.ndarray, normals: np.ndarray, support: np.ndarray, s0: int, s1: int
+) -> float:
     """Lower bound of the signed distance to the piece over the hull of ``control``: the best
     separating-axis gap over the piece's edge normals and the direction from the piece's nearest
     point to the control points' centroid (the bound is valid for any direction; these are the
@@ -234,10 +235,19 @@ def _box_gap(control: np.ndarray, box: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _filter_pieces(control: np.ndarray, parent: np.ndarray, n_parent: int, out: np.ndarray,
-                   vertices: np.ndarray, normals: np.ndarray, support: np.ndarray,
-                   piece_start: np.ndarray, boxes: np.ndarray, threshold: float,
-                   lower: float) -> tuple[int, float, float]:
+def _filter_pieces(
+    control: np.ndarray,
+    parent: np.ndarray,
+    n_parent: int,
+    out: np.ndarray,
+    vertices: np.ndarray,
+    normals: np.ndarray,
+    support: np.ndarray,
+    piece_start: np.ndarray,
+    boxes: np.ndarray,
+    threshold: float,
+    lower: float,
+) -> tuple[int, float, float]:
     """Bound the sub-curve ``control`` against the pieces ``parent[:n_parent]``; write the pieces
     whose lower bound is below ``threshold`` (best upper bound minus accuracy) into ``out``.
     Returns (kept count, min lower bound of the kept, min of ``lower`` and the dropped bounds)."""
@@ -248,8 +258,7 @@ def _filter_pieces(control: np.ndarray, parent: np.ndarray, n_parent: int, out: 
         gap = _box_gap(control, boxes[j])  # > 0: the sub-curve is outside, sd >= gap
         lb = gap
         if gap == 0.0 or gap < threshold:
-            lb = _piece_lower_bound(control, vertices, normals, support,
-                                    piece_start[j], piece_start[j + 1])
+            lb = _piece_lower_bound(control, vertices, normals, support, piece_start[j], piece_start[j + 1])
             if gap > 0.0:
                 lb = max(lb, gap)
         if lb < threshold:
@@ -262,6 +271,7 @@ def _filter_pieces(control: np.ndarray, parent: np.ndarray, n_parent: int, out: 
 
 
 # --------------------------------------------------------------------------- curve points
+
 
 @njit(cache=True)
 def _split_half(control: np.ndarray, left: np.ndarray, right: np.ndarray) -> None:
@@ -287,8 +297,9 @@ def _bezier_point(control: np.ndarray, t: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def _nearest_piece(px: float, py: float, vertices: np.ndarray, normals: np.ndarray,
-                   piece_start: np.ndarray, pieces: np.ndarray, n: int) -> tuple[float, int]:
+def _nearest_piece(
+    px: float, py: float, vertices: np.ndarray, normals: np.ndarray, piece_start: np.ndarray, pieces: np.ndarray, n: int
+) -> tuple[float, int]:
     """Min signed distance of a point over ``pieces[:n]`` and the piece attaining it."""
     best, arg = math.inf, -1
     for q in range(n):
@@ -301,10 +312,17 @@ def _nearest_piece(px: float, py: float, vertices: np.ndarray, normals: np.ndarr
 
 # --------------------------------------------------------------------------- branch and bound
 
+
 @njit(cache=True)
-def _seed_upper_bound(segments: np.ndarray, lo: np.ndarray, hi: np.ndarray, vertices: np.ndarray,
-                      normals: np.ndarray, piece_start: np.ndarray,
-                      pieces: np.ndarray) -> tuple[float, float, float, float]:
+def _seed_upper_bound(
+    segments: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    vertices: np.ndarray,
+    normals: np.ndarray,
+    piece_start: np.ndarray,
+    pieces: np.ndarray,
+) -> tuple[float, float, float, float]:
     """A first upper bound from SEED_SAMPLES points of every segment (against every piece), so
     the depth-first search prunes from its first step: (distance, parameter, x, y)."""
     ub, ub_u, ub_x, ub_y = math.inf, math.nan, 0.0, 0.0
@@ -319,34 +337,52 @@ def _seed_upper_bound(segments: np.ndarray, lo: np.ndarray, hi: np.ndarray, vert
 
 
 @njit(cache=True)
-def _push(st_ctrl: np.ndarray, st_real: np.ndarray, st_int: np.ndarray, buffer: np.ndarray,
-          top: int, buf_top: int, control: np.ndarray, a: float, b: float, lb: float, depth: int,
-          pieces: np.ndarray, n: int) -> tuple[int, int]:
+def _push(
+    st_ctrl: np.ndarray,
+    st_real: np.ndarray,
+    st_int: np.ndarray,
+    buffer: np.ndarray,
+    top: int,
+    buf_top: int,
+    control: np.ndarray,
+    a: float,
+    b: float,
+    lb: float,
+    depth: int,
+    pieces: np.ndarray,
+    n: int,
+) -> tuple[int, int]:
     """Push a sub-curve on the search stack: control points, parameter range [a, b], lower bound
     and depth, and its live pieces appended to ``buffer`` (the lists are stacked in the same
     order as the nodes, so popping a node frees the tail of the buffer)."""
     st_ctrl[top] = control
     st_real[top, 0], st_real[top, 1], st_real[top, 2] = a, b, lb
     st_int[top, 0], st_int[top, 1], st_int[top, 2] = depth, buf_top, n
-    buffer[buf_top:buf_top + n] = pieces[:n]
+    buffer[buf_top : buf_top + n] = pieces[:n]
     return top + 1, buf_top + n
 
 
 @njit(cache=True)
-def _certify(segments: np.ndarray, lo: np.ndarray, hi: np.ndarray, vertices: np.ndarray,
-             normals: np.ndarray, piece_start: np.ndarray, accuracy: float,
-             max_depth: int) -> tuple[float, float, int, float, int]:
+def _certify(
+    segments: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    vertices: np.ndarray,
+    normals: np.ndarray,
+    piece_start: np.ndarray,
+    accuracy: float,
+    max_depth: int,
+) -> tuple[float, float, int, float, int]:
     """Depth-first branch and bound over the Bezier segments; returns (lower bound, parameter,
     piece, signed distance at that parameter, number of sub-curves split)."""
     n_seg, k = segments.shape[0], segments.shape[1]
     n_pieces = piece_start.size - 1
     support, boxes = _piece_tables(vertices, normals, piece_start)
     everything = np.arange(n_pieces)
-    ub, ub_u, ub_x, ub_y = _seed_upper_bound(segments, lo, hi, vertices, normals, piece_start,
-                                             everything)
+    ub, ub_u, ub_x, ub_y = _seed_upper_bound(segments, lo, hi, vertices, normals, piece_start, everything)
     cap = n_seg + 2 * (max_depth + 2)  # each split leaves at most one sibling per depth behind
     st_ctrl = np.empty((cap, k, 2))
-    st_real = np.empty((cap, 3))                 # a, b, lower bound
+    st_real = np.empty((cap, 3))  # a, b, lower bound
     st_int = np.empty((cap, 3), dtype=np.int64)  # depth, list start, list length
     buffer = np.empty(cap * max(n_pieces, 1), dtype=np.int64)
     parent = np.empty(max(n_pieces, 1), dtype=np.int64)
@@ -355,12 +391,23 @@ def _certify(segments: np.ndarray, lo: np.ndarray, hi: np.ndarray, vertices: np.
     lower = math.inf  # min over every dropped (sub-curve, piece) bound
     top = buf_top = 0
     for s in range(n_seg - 1, -1, -1):
-        n_kept, lb, lower = _filter_pieces(segments[s], everything, n_pieces, kept_l, vertices,
-                                           normals, support, piece_start, boxes, ub - accuracy,
-                                           lower)
+        n_kept, lb, lower = _filter_pieces(
+            segments[s],
+            everything,
+            n_pieces,
+            kept_l,
+            vertices,
+            normals,
+            support,
+            piece_start,
+            boxes,
+            ub - accuracy,
+            lower,
+        )
         if n_kept:
-            top, buf_top = _push(st_ctrl, st_real, st_int, buffer, top, buf_top, segments[s],
-                                 lo[s], hi[s], lb, 0, kept_l, n_kept)
+            top, buf_top = _push(
+                st_ctrl, st_real, st_int, buffer, top, buf_top, segments[s], lo[s], hi[s], lb, 0, kept_l, n_kept
+            )
     splits = 0
     while top > 0:
         top -= 1
@@ -369,33 +416,38 @@ def _certify(segments: np.ndarray, lo: np.ndarray, hi: np.ndarray, vertices: np.
         if lb >= ub - accuracy or depth >= max_depth:
             lower = min(lower, lb)
             continue
-        parent[:n_active] = buffer[buf_top:buf_top + n_active]
+        parent[:n_active] = buffer[buf_top : buf_top + n_active]
         splits += 1
         _split_half(st_ctrl[top], left, right)
         mid = 0.5 * (a + b)
-        d, _ = _nearest_piece(left[k - 1, 0], left[k - 1, 1], vertices, normals, piece_start,
-                              parent, n_active)
+        d, _ = _nearest_piece(left[k - 1, 0], left[k - 1, 1], vertices, normals, piece_start, parent, n_active)
         if d < ub:
             ub, ub_u, ub_x, ub_y = d, mid, left[k - 1, 0], left[k - 1, 1]
-        n_l, lb_l, lower = _filter_pieces(left, parent, n_active, kept_l, vertices, normals,
-                                          support, piece_start, boxes, ub - accuracy, lower)
-        n_r, lb_r, lower = _filter_pieces(right, parent, n_active, kept_r, vertices, normals,
-                                          support, piece_start, boxes, ub - accuracy, lower)
+        n_l, lb_l, lower = _filter_pieces(
+            left, parent, n_active, kept_l, vertices, normals, support, piece_start, boxes, ub - accuracy, lower
+        )
+        n_r, lb_r, lower = _filter_pieces(
+            right, parent, n_active, kept_r, vertices, normals, support, piece_start, boxes, ub - accuracy, lower
+        )
         # the child with the smaller bound goes on top: it is searched next
         if lb_l > lb_r:
             if n_l:
-                top, buf_top = _push(st_ctrl, st_real, st_int, buffer, top, buf_top, left, a, mid,
-                                     lb_l, depth + 1, kept_l, n_l)
+                top, buf_top = _push(
+                    st_ctrl, st_real, st_int, buffer, top, buf_top, left, a, mid, lb_l, depth + 1, kept_l, n_l
+                )
             if n_r:
-                top, buf_top = _push(st_ctrl, st_real, st_int, buffer, top, buf_top, right, mid,
-                                     b, lb_r, depth + 1, kept_r, n_r)
+                top, buf_top = _push(
+                    st_ctrl, st_real, st_int, buffer, top, buf_top, right, mid, b, lb_r, depth + 1, kept_r, n_r
+                )
         else:
             if n_r:
-                top, buf_top = _push(st_ctrl, st_real, st_int, buffer, top, buf_top, right, mid,
-                                     b, lb_r, depth + 1, kept_r, n_r)
+                top, buf_top = _push(
+                    st_ctrl, st_real, st_int, buffer, top, buf_top, right, mid, b, lb_r, depth + 1, kept_r, n_r
+                )
             if n_l:
-                top, buf_top = _push(st_ctrl, st_real, st_int, buffer, top, buf_top, left, a, mid,
-                                     lb_l, depth + 1, kept_l, n_l)
+                top, buf_top = _push(
+                    st_ctrl, st_real, st_int, buffer, top, buf_top, left, a, mid, lb_l, depth + 1, kept_l, n_l
+                )
     # the point found is measured against every piece (the search only kept the relevant ones)
     d, piece = _nearest_piece(ub_x, ub_y, vertices, normals, piece_start, everything, n_pieces)
     return min(lower, d), ub_u, piece, d, splits
@@ -407,8 +459,7 @@ def scene_size(curve: BSplineCurve, packed: PackedObstacles) -> float:
     return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
 
 
-def certified_clearance(curve: BSplineCurve, packed: PackedObstacles,
-                        accuracy: float | None = None) -> Clearance:
+def certified_clearance(curve: BSplineCurve, packed: PackedObstacles, accuracy: float | None = None) -> Clearance:
     """Exact minimum signed distance of the continuous planar curve to the obstacles.
 
     The signed distance of a point to an obstacle is the minimum over its convex pieces of the
@@ -470,8 +521,14 @@ def certified_clearance(curve: BSplineCurve, packed: PackedObstacles,
         raise InputError(f"accuracy must be a positive finite number, got {accuracy}")
     segments, lo, hi = bezier_segments(curve)
     lower, parameter, piece, upper, _ = _certify(
-        segments, lo, hi, np.ascontiguousarray(packed.vertices, dtype=float),
+        segments,
+        lo,
+        hi,
+        np.ascontiguousarray(packed.vertices, dtype=float),
         np.ascontiguousarray(packed.normals, dtype=float),
-        np.ascontiguousarray(packed.piece_start, dtype=np.int64), float(accuracy), MAX_DEPTH)
+        np.ascontiguousarray(packed.piece_start, dtype=np.int64),
+        float(accuracy),
+        MAX_DEPTH,
+    )
     obstacle = int(np.searchsorted(packed.obstacle_start, piece, side="right") - 1)
     return Clearance(float(lower), float(parameter), obstacle, float(upper))

@@ -22,8 +22,16 @@ from numba import njit
 
 from splinesynth.errors import InputError
 from splinesynth.geometry.bspline import BSplineCurve
-from splinesynth.geometry.clearance import (DENSE_SAMPLES, MAX_DEPTH, RELATIVE_ACCURACY, SEED_SAMPLES, Clearance,
-                        _bezier_extract, _split_half, bezier_segments)
+from splinesynth.geometry.clearance import (
+    DENSE_SAMPLES,
+    MAX_DEPTH,
+    RELATIVE_ACCURACY,
+    SEED_SAMPLES,
+    Clearance,
+    _bezier_extract,
+    _split_half,
+    bezier_segments,
+)
 from splinesynth.geometry.distance import polytope_nearest_offset, polytope_signed_distance, signed_distances_3d
 from splinesynth.geometry.obstacles import PackedObstacles
 from splinesynth.geometry.surface import BSplineSurface
@@ -42,8 +50,7 @@ class SurfaceClearance:
     upper_bound: float = float("nan")
 
 
-def sampled_clearance_3d(curve: BSplineCurve, packed: PackedObstacles,
-                         samples: int = DENSE_SAMPLES) -> Clearance:
+def sampled_clearance_3d(curve: BSplineCurve, packed: PackedObstacles, samples: int = DENSE_SAMPLES) -> Clearance:
     """Minimum signed distance over ``samples`` parameters spread evenly over a spatial curve."""
     _check_solid(packed)
     if packed.n_obstacles == 0 or packed.piece_start[-1] == 0:
@@ -58,9 +65,9 @@ def sampled_clearance_3d(curve: BSplineCurve, packed: PackedObstacles,
 
 # --------------------------------------------------------------------------- bounds per piece
 
+
 @njit(cache=True)
-def _piece_tables(corners: np.ndarray, planes: np.ndarray,
-                  piece_start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _piece_tables(corners: np.ndarray, planes: np.ndarray, piece_start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per triangle the support value ``max_v n_t.v`` over its piece's corners (its plane offset
     for an exactly convex piece; the max keeps the bound sound under rounding), and per piece its
     exact bounding box (xmin, ymin, zmin, xmax, ymax, zmax)."""
@@ -78,8 +85,7 @@ def _piece_tables(corners: np.ndarray, planes: np.ndarray,
         for t in range(piece_start[j], piece_start[j + 1]):
             h = -math.inf
             for r in range(r0, r1):
-                h = max(h, planes[t, 0] * corners[r, 0] + planes[t, 1] * corners[r, 1]
-                        + planes[t, 2] * corners[r, 2])
+                h = max(h, planes[t, 0] * corners[r, 0] + planes[t, 1] * corners[r, 1] + planes[t, 2] * corners[r, 2])
             support[t] = h
     return support, boxes
 
@@ -95,8 +101,9 @@ def _support_gap(net: np.ndarray, nx: float, ny: float, nz: float, h: float) -> 
 
 
 @njit(cache=True)
-def _piece_lower_bound(net: np.ndarray, corners: np.ndarray, planes: np.ndarray,
-                       support: np.ndarray, t0: int, t1: int) -> float:
+def _piece_lower_bound(
+    net: np.ndarray, corners: np.ndarray, planes: np.ndarray, support: np.ndarray, t0: int, t1: int
+) -> float:
     """Lower bound of the signed distance to the piece (triangles t0..t1-1) over the hull of the
     net: the best support gap over the face normals (tight inside and near a face) and the unit
     direction from the piece's nearest point to the net's centroid (the separating axis outside,
@@ -110,8 +117,7 @@ def _piece_lower_bound(net: np.ndarray, corners: np.ndarray, planes: np.ndarray,
         for c in range(0, net.shape[1], 3):
             cx, cy, cz = cx + net[i, c], cy + net[i, c + 1], cz + net[i, c + 2]
             count += 1
-    d, ox, oy, oz = polytope_nearest_offset(cx / count, cy / count, cz / count, corners, planes,
-                                            t0, t1)
+    d, ox, oy, oz = polytope_nearest_offset(cx / count, cy / count, cz / count, corners, planes, t0, t1)
     norm = math.sqrt(ox * ox + oy * oy + oz * oz)
     if d > 0.0 and norm > 0.0:
         ox, oy, oz = ox / norm, oy / norm, oz / norm
@@ -138,10 +144,19 @@ def _box_gap(net: np.ndarray, box: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _filter_pieces(net: np.ndarray, parent: np.ndarray, n_parent: int, out: np.ndarray,
-                   corners: np.ndarray, planes: np.ndarray, support: np.ndarray,
-                   piece_start: np.ndarray, boxes: np.ndarray, threshold: float,
-                   lower: float) -> tuple[int, float, float]:
+def _filter_pieces(
+    net: np.ndarray,
+    parent: np.ndarray,
+    n_parent: int,
+    out: np.ndarray,
+    corners: np.ndarray,
+    planes: np.ndarray,
+    support: np.ndarray,
+    piece_start: np.ndarray,
+    boxes: np.ndarray,
+    threshold: float,
+    lower: float,
+) -> tuple[int, float, float]:
     """Bound the patch against the pieces ``parent[:n_parent]``; write those whose bound is below
     ``threshold`` into ``out``. Returns (kept count, min bound of the kept, min of ``lower`` and
     the dropped bounds)."""
@@ -165,6 +180,7 @@ def _filter_pieces(net: np.ndarray, parent: np.ndarray, n_parent: int, out: np.n
 
 
 # --------------------------------------------------------------------------- patch points
+
 
 @njit(cache=True)
 def _net_point(net: np.ndarray, s: float, t: float) -> tuple[float, float, float]:
@@ -212,8 +228,16 @@ def _polygon_length(net: np.ndarray, along_u: bool) -> float:
 
 
 @njit(cache=True)
-def _nearest_piece(x: float, y: float, z: float, corners: np.ndarray, planes: np.ndarray,
-                   piece_start: np.ndarray, pieces: np.ndarray, n: int) -> tuple[float, int]:
+def _nearest_piece(
+    x: float,
+    y: float,
+    z: float,
+    corners: np.ndarray,
+    planes: np.ndarray,
+    piece_start: np.ndarray,
+    pieces: np.ndarray,
+    n: int,
+) -> tuple[float, int]:
     """Min signed distance of a point over ``pieces[:n]`` and the piece attaining it."""
     best, arg = math.inf, -1
     for q in range(n):
@@ -226,23 +250,43 @@ def _nearest_piece(x: float, y: float, z: float, corners: np.ndarray, planes: np
 
 # --------------------------------------------------------------------------- branch and bound
 
+
 @njit(cache=True)
-def _push(st_net: np.ndarray, st_real: np.ndarray, st_int: np.ndarray, buffer: np.ndarray,
-          top: int, buf_top: int, net: np.ndarray, box: np.ndarray, lb: float, du: int, dv: int,
-          pieces: np.ndarray, n: int) -> tuple[int, int]:
+def _push(
+    st_net: np.ndarray,
+    st_real: np.ndarray,
+    st_int: np.ndarray,
+    buffer: np.ndarray,
+    top: int,
+    buf_top: int,
+    net: np.ndarray,
+    box: np.ndarray,
+    lb: float,
+    du: int,
+    dv: int,
+    pieces: np.ndarray,
+    n: int,
+) -> tuple[int, int]:
     """Push a patch: its net, parameter box (u0, u1, v0, v1), lower bound, split depths and live
     pieces (appended to ``buffer`` in stack order, so popping frees the buffer's tail)."""
     st_net[top] = net
     st_real[top, :4] = box
     st_real[top, 4] = lb
     st_int[top, 0], st_int[top, 1], st_int[top, 2], st_int[top, 3] = du, dv, buf_top, n
-    buffer[buf_top:buf_top + n] = pieces[:n]
+    buffer[buf_top : buf_top + n] = pieces[:n]
     return top + 1, buf_top + n
 
 
 @njit(cache=True)
-def _certify(nets: np.ndarray, params: np.ndarray, corners: np.ndarray, planes: np.ndarray,
-             piece_start: np.ndarray, accuracy: float, max_depth: int):
+def _certify(
+    nets: np.ndarray,
+    params: np.ndarray,
+    corners: np.ndarray,
+    planes: np.ndarray,
+    piece_start: np.ndarray,
+    accuracy: float,
+    max_depth: int,
+):
     """Depth-first branch and bound over the patches ``nets (S, ku, kv*3)`` with parameter boxes
     ``params (S, 4)``; returns (lower bound, u, v, piece, signed distance at (u, v), splits)."""
     n_net, ku, width = nets.shape[0], nets.shape[1], nets.shape[2]
@@ -274,11 +318,13 @@ def _certify(nets: np.ndarray, params: np.ndarray, corners: np.ndarray, planes: 
     lower = math.inf
     top = buf_top = 0
     for s in range(n_net - 1, -1, -1):
-        n_kept, lb, lower = _filter_pieces(nets[s], everything, n_pieces, kept_a, corners, planes,
-                                           support, piece_start, boxes, ub - accuracy, lower)
+        n_kept, lb, lower = _filter_pieces(
+            nets[s], everything, n_pieces, kept_a, corners, planes, support, piece_start, boxes, ub - accuracy, lower
+        )
         if n_kept:
-            top, buf_top = _push(st_net, st_real, st_int, buffer, top, buf_top, nets[s],
-                                 params[s], lb, 0, 0, kept_a, n_kept)
+            top, buf_top = _push(
+                st_net, st_real, st_int, buffer, top, buf_top, nets[s], params[s], lb, 0, 0, kept_a, n_kept
+            )
     splits = 0
     while top > 0:
         top -= 1
@@ -297,46 +343,54 @@ def _certify(nets: np.ndarray, params: np.ndarray, corners: np.ndarray, planes: 
             box_a[1] = box_b[0] = mid_u
         else:
             box_a[3] = box_b[2] = mid_v
-        parent[:n_active] = buffer[buf_top:buf_top + n_active]
+        parent[:n_active] = buffer[buf_top : buf_top + n_active]
         splits += 1
         x, y, z = _net_point(net, 0.5, 0.5)
         d, _ = _nearest_piece(x, y, z, corners, planes, piece_start, parent, n_active)
         if d < ub:
             ub, ub_u, ub_v, ub_x, ub_y, ub_z = d, mid_u, mid_v, x, y, z
         _split(net, along_u, first, second)
-        n_a, lb_a, lower = _filter_pieces(first, parent, n_active, kept_a, corners, planes,
-                                          support, piece_start, boxes, ub - accuracy, lower)
-        n_b, lb_b, lower = _filter_pieces(second, parent, n_active, kept_b, corners, planes,
-                                          support, piece_start, boxes, ub - accuracy, lower)
+        n_a, lb_a, lower = _filter_pieces(
+            first, parent, n_active, kept_a, corners, planes, support, piece_start, boxes, ub - accuracy, lower
+        )
+        n_b, lb_b, lower = _filter_pieces(
+            second, parent, n_active, kept_b, corners, planes, support, piece_start, boxes, ub - accuracy, lower
+        )
         da, db = (du + 1, dv) if along_u else (du, dv + 1)
         # the child with the smaller bound goes on top: it is searched next
         if lb_a > lb_b:
             if n_a:
-                top, buf_top = _push(st_net, st_real, st_int, buffer, top, buf_top, first, box_a,
-                                     lb_a, da, db, kept_a, n_a)
+                top, buf_top = _push(
+                    st_net, st_real, st_int, buffer, top, buf_top, first, box_a, lb_a, da, db, kept_a, n_a
+                )
             if n_b:
-                top, buf_top = _push(st_net, st_real, st_int, buffer, top, buf_top, second, box_b,
-                                     lb_b, da, db, kept_b, n_b)
+                top, buf_top = _push(
+                    st_net, st_real, st_int, buffer, top, buf_top, second, box_b, lb_b, da, db, kept_b, n_b
+                )
         else:
             if n_b:
-                top, buf_top = _push(st_net, st_real, st_int, buffer, top, buf_top, second, box_b,
-                                     lb_b, da, db, kept_b, n_b)
+                top, buf_top = _push(
+                    st_net, st_real, st_int, buffer, top, buf_top, second, box_b, lb_b, da, db, kept_b, n_b
+                )
             if n_a:
-                top, buf_top = _push(st_net, st_real, st_int, buffer, top, buf_top, first, box_a,
-                                     lb_a, da, db, kept_a, n_a)
+                top, buf_top = _push(
+                    st_net, st_real, st_int, buffer, top, buf_top, first, box_a, lb_a, da, db, kept_a, n_a
+                )
     d, piece = _nearest_piece(ub_x, ub_y, ub_z, corners, planes, piece_start, everything, n_pieces)
     return min(lower, d), ub_u, ub_v, piece, d, splits
 
 
 # --------------------------------------------------------------------------- entry points
 
+
 def _check_solid(packed: PackedObstacles) -> None:
     if packed.piece_start[-1] > 0 and packed.vertices.shape[1] != 3:
         raise InputError("3D clearance needs solid obstacles (convex polytope pieces)")
 
 
-def _run(nets: np.ndarray, params: np.ndarray, packed: PackedObstacles, accuracy: float | None,
-         control: np.ndarray) -> tuple[float, float, float, int, float]:
+def _run(
+    nets: np.ndarray, params: np.ndarray, packed: PackedObstacles, accuracy: float | None, control: np.ndarray
+) -> tuple[float, float, float, int, float]:
     """Validate the accuracy (default: RELATIVE_ACCURACY times the diagonal of the control points
     and all obstacle corners) and run the search; returns (lower, u, v, obstacle, upper)."""
     if accuracy is None:
@@ -345,15 +399,18 @@ def _run(nets: np.ndarray, params: np.ndarray, packed: PackedObstacles, accuracy
     if not (math.isfinite(accuracy) and accuracy > 0.0):
         raise InputError(f"accuracy must be a positive finite number, got {accuracy}")
     lower, u, v, piece, upper, _ = _certify(
-        np.ascontiguousarray(nets, dtype=float), np.ascontiguousarray(params, dtype=float),
+        np.ascontiguousarray(nets, dtype=float),
+        np.ascontiguousarray(params, dtype=float),
         np.ascontiguousarray(packed.vertices, dtype=float),
         np.ascontiguousarray(packed.normals, dtype=float),
-        np.ascontiguousarray(packed.piece_start, dtype=np.int64), float(accuracy), MAX_DEPTH)
+        np.ascontiguousarray(packed.piece_start, dtype=np.int64),
+        float(accuracy),
+        MAX_DEPTH,
+    )
     return float(lower), float(u), float(v), int(packed.piece_obstacle[piece]), float(upper)
 
 
-def certified_clearance_3d(curve: BSplineCurve, packed: PackedObstacles,
-                           accuracy: float | None = None) -> Clearance:
+def certified_clearance_3d(curve: BSplineCurve, packed: PackedObstacles, accuracy: float | None = None) -> Clearance:
     """Exact minimum signed distance of the continuous spatial curve to the solid obstacles.
 
     Same contract as :func:`clearance.certified_clearance`: ``distance <= true minimum <=
@@ -369,34 +426,38 @@ def certified_clearance_3d(curve: BSplineCurve, packed: PackedObstacles,
         return Clearance(float("inf"), float("nan"), -1, float("inf"))
     segments, lo, hi = bezier_segments(curve)
     params = np.column_stack([lo, hi, np.zeros_like(lo), np.zeros_like(lo)])
-    lower, u, _, obstacle, upper = _run(segments, params, packed, accuracy,
-                                        np.asarray(curve.control_points, dtype=float))
+    lower, u, _, obstacle, upper = _run(
+        segments, params, packed, accuracy, np.asarray(curve.control_points, dtype=float)
+    )
     return Clearance(lower, u, obstacle, upper)
 
 
-def bezier_patches(control_points: np.ndarray, knots_u: np.ndarray, knots_v: np.ndarray,
-                   order_u: int, order_v: int) -> tuple[np.ndarray, np.ndarray]:
+def bezier_patches(
+    control_points: np.ndarray, knots_u: np.ndarray, knots_v: np.ndarray, order_u: int, order_v: int
+) -> tuple[np.ndarray, np.ndarray]:
     """The tensor-product surface as Bezier patches, one per nonempty knot cell: knot insertion
     along u on every column (all columns at once, as one curve of dimension nv * 3), then along v
     on every row of each u-strip. Returns ``nets (S, order_u, order_v * 3)`` (row i of a net holds
     its points P[i, 0..order_v-1]) and ``params (S, 4)`` = (u0, u1, v0, v1) of each patch."""
     nu, nv, _ = control_points.shape
-    strips, lo_u, hi_u = _bezier_extract(np.asarray(knots_u, dtype=float),
-                                         np.ascontiguousarray(control_points.reshape(nu, nv * 3)),
-                                         order_u - 1)
+    strips, lo_u, hi_u = _bezier_extract(
+        np.asarray(knots_u, dtype=float), np.ascontiguousarray(control_points.reshape(nu, nv * 3)), order_u - 1
+    )
     nets, params = [], []
     for strip, u0, u1 in zip(strips, lo_u, hi_u):
         columns = strip.reshape(order_u, nv, 3).transpose(1, 0, 2).reshape(nv, order_u * 3)
-        cells, lo_v, hi_v = _bezier_extract(np.asarray(knots_v, dtype=float),
-                                            np.ascontiguousarray(columns), order_v - 1)
+        cells, lo_v, hi_v = _bezier_extract(
+            np.asarray(knots_v, dtype=float), np.ascontiguousarray(columns), order_v - 1
+        )
         for cell, v0, v1 in zip(cells, lo_v, hi_v):
             nets.append(cell.reshape(order_v, order_u, 3).transpose(1, 0, 2).reshape(order_u, order_v * 3))
             params.append((u0, u1, v0, v1))
     return np.ascontiguousarray(nets), np.asarray(params, dtype=float)
 
 
-def certified_surface_clearance(surface: BSplineSurface, packed: PackedObstacles,
-                                accuracy: float | None = None) -> SurfaceClearance:
+def certified_surface_clearance(
+    surface: BSplineSurface, packed: PackedObstacles, accuracy: float | None = None
+) -> SurfaceClearance:
     """Exact minimum signed distance of the tensor-product B-spline surface
     ``S(u, v) = sum_ij P_ij N_i(u) M_j(v)`` to the solid obstacles.
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from splinesynth.geometry.obstacles import signed_area
+from splinesynth.geometry.polygon import signed_area
 
-_GRID = 1000.0   # coordinates scaled to about +-1000 for Clipper's integer grid (as in regions.py)
-_RTOL = 1e-7     # relative area difference that counts as a crossing (far above the grid's rounding)
+_GRID = 1000.0  # coordinates scaled to about +-1000 for Clipper's integer grid (as in regions.py)
+_RTOL = 1e-7  # relative area difference that counts as a crossing (far above the grid's rounding)
 
 
 def crosses_itself(points: np.ndarray) -> bool:
@@ -23,4 +23,4 @@ def crosses_itself(points: np.ndarray) -> bool:
     q = (pts - center) * (_GRID / scale)
     shoelace = abs(signed_area(q))
     filled = manifold3d.CrossSection([q], manifold3d.FillRule.NonZero).area()
-    return abs(filled - shoelace) > _RTOL * max(filled, shoelace, _GRID ** 2 * 1e-6)
+    return abs(filled - shoelace) > _RTOL * max(filled, shoelace, _GRID**2 * 1e-6)

@@ -27,7 +27,7 @@ the curvature is unbounded and ``inf`` is returned with that parameter.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 from numpy.polynomial import chebyshev
@@ -35,10 +35,10 @@ from numpy.polynomial import chebyshev
 from splinesynth.geometry.bspline import BSplineCurve
 from splinesynth.geometry.clearance import bezier_segments
 
-SPEED_FLOOR = 1e-12   # |P'| below this fraction of the span's largest counts as a stop (cusp)
-ROOT_IMAG = 1e-3      # roots with a larger imaginary part (in [-1, 1] units) are not candidates
-POLISH_WIDTH = 1e-4   # half-width (in the span's local parameter) of the final zoom search
-POLISH_POINTS = 65    # kappa values per zoom step; the window then shrinks 16 times
+SPEED_FLOOR = 1e-12  # |P'| below this fraction of the span's largest counts as a stop (cusp)
+ROOT_IMAG = 1e-3  # roots with a larger imaginary part (in [-1, 1] units) are not candidates
+POLISH_WIDTH = 1e-4  # half-width (in the span's local parameter) of the final zoom search
+POLISH_POINTS = 65  # kappa values per zoom step; the window then shrinks 16 times
 
 
 def _hodographs(segment: np.ndarray) -> list[np.ndarray]:
@@ -51,7 +51,7 @@ def _hodographs(segment: np.ndarray) -> list[np.ndarray]:
     return out
 
 
-@lru_cache(maxsize=None)
+@cache
 def _binomials(d: int) -> tuple[np.ndarray, np.ndarray]:
     """Exponents 0..d and binomial coefficients C(d, r)."""
     r = np.arange(d + 1)
@@ -91,7 +91,7 @@ class _Segment:
         x = _cross(p1, p2)
         s = np.einsum("ij,ij->i", p1, p1)
         with np.errstate(divide="ignore", invalid="ignore"):
-            k = np.linalg.norm(x, axis=1) / s ** 1.5
+            k = np.linalg.norm(x, axis=1) / s**1.5
         return np.where(s > 0.0, k, math.inf)
 
     def critical_polynomial(self, x: np.ndarray) -> np.ndarray:
@@ -109,7 +109,7 @@ def _real_roots(coef: np.ndarray, scale: float) -> np.ndarray:
     keep = np.flatnonzero(np.abs(coef) > 1e-15 * max(scale, np.abs(coef).max()))
     if keep.size == 0 or np.abs(coef).max() <= 1e-14 * scale:
         return np.empty(0)  # identically zero to rounding: kappa is constant on the span
-    coef = coef[:keep[-1] + 1]
+    coef = coef[: keep[-1] + 1]
     if coef.size < 2:
         return np.empty(0)
     roots = chebyshev.chebroots(coef)
@@ -117,7 +117,7 @@ def _real_roots(coef: np.ndarray, scale: float) -> np.ndarray:
     return np.clip(real[(real >= -1.0 - 1e-9) & (real <= 1.0 + 1e-9)], -1.0, 1.0)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _chebyshev_interpolation(n: int) -> tuple[np.ndarray, np.ndarray]:
     """The n + 1 Chebyshev points of the first kind and the matrix taking values there to the
     coefficients of the interpolating Chebyshev series of degree n (the inverse of a
@@ -146,11 +146,10 @@ def _speed_stop(seg: _Segment) -> float | None:
         v = np.einsum("ij,ij->i", p1, p2)
         return np.stack([v, np.linalg.norm(p1, axis=1) * np.linalg.norm(p2, axis=1)])
 
-    t = np.r_[0.0, 1.0, _chebyshev_roots(derivative_of_s, 2 * seg.degree - 3),
-              np.linspace(0.0, 1.0, 17)]
+    t = np.r_[0.0, 1.0, _chebyshev_roots(derivative_of_s, 2 * seg.degree - 3), np.linspace(0.0, 1.0, 17)]
     p1 = _bernstein(seg.d1, t)
     s = np.einsum("ij,ij->i", p1, p1)
-    if s.min() <= SPEED_FLOOR ** 2 * s.max():
+    if s.min() <= SPEED_FLOOR**2 * s.max():
         return float(t[int(np.argmin(s))])
     return None
 

@@ -10,12 +10,12 @@ boundary, adding a vertex there) and the smaller decomposition wins.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from splinesynth.errors import InputError
-from splinesynth.geometry.obstacles import is_convex, signed_area
+from splinesynth.geometry.polygon import is_convex, signed_area
 
 
 def _triangles(vertices: np.ndarray, ring_ends: np.ndarray) -> np.ndarray:
@@ -35,8 +35,9 @@ def _turns_left(vertices: np.ndarray, prev: int, at: int, nxt: int) -> bool:
     return (q[0] - p[0]) * (r[1] - q[1]) - (q[1] - p[1]) * (r[0] - q[0]) >= 0.0
 
 
-def _resolvers(vertices: np.ndarray, diagonals: list[tuple[int, int]], prev: np.ndarray,
-               nxt: np.ndarray) -> set[tuple[int, int]]:
+def _resolvers(
+    vertices: np.ndarray, diagonals: list[tuple[int, int]], prev: np.ndarray, nxt: np.ndarray
+) -> set[tuple[int, int]]:
     """For each reflex vertex, the incident diagonal nearest its angle bisector among those that
     split the angle into two convex ones. Keeping these to the last lets Hertel–Mehlhorn resolve
     most reflex vertices with one diagonal instead of two."""
@@ -76,9 +77,9 @@ def _merge_convex(vertices: np.ndarray, tris: np.ndarray, prev: np.ndarray, nxt:
             continue
         p, q = pieces[p_id], pieces[q_id]
         i = p.index(b)
-        p_rot = p[i:] + p[:i]            # b ... a
+        p_rot = p[i:] + p[:i]  # b ... a
         i = q.index(a)
-        q_rot = q[i:] + q[:i]            # a ... b
+        q_rot = q[i:] + q[:i]  # a ... b
         if not (_turns_left(vertices, p_rot[-2], a, q_rot[1]) and _turns_left(vertices, q_rot[-2], b, p_rot[1])):
             continue
         merged = p_rot + q_rot[1:-1]
@@ -110,8 +111,10 @@ def convex_pieces(outer: np.ndarray, holes: Sequence[np.ndarray] = ()) -> list[n
         outer = outer[::-1]
     if not len(holes) and is_convex(outer):
         return [outer]
-    rings = [outer] + [np.asarray(h, dtype=float)[::-1] if signed_area(np.asarray(h, dtype=float)) > 0
-                       else np.asarray(h, dtype=float) for h in holes]
+    rings = [outer] + [
+        np.asarray(h, dtype=float)[::-1] if signed_area(np.asarray(h, dtype=float)) > 0 else np.asarray(h, dtype=float)
+        for h in holes
+    ]
     vertices = np.ascontiguousarray(np.concatenate(rings))
     ring_ends = np.cumsum([len(r) for r in rings])
     tris = _triangles(vertices, ring_ends)
@@ -125,8 +128,9 @@ def convex_pieces(outer: np.ndarray, holes: Sequence[np.ndarray] = ()) -> list[n
     pieces = [vertices[piece] for piece in _merge_convex(vertices, tris, prev, nxt)]
     reflex = int(np.count_nonzero(_cross(vertices[prev], vertices, vertices[nxt]) < 0))
     for turn in CUT_TURNS if len(pieces) > reflex + 1 else ():
-        cut = _bisector_cuts(vertices, [list(range(a, b)) for a, b in zip(ring_ends - [len(r) for r in rings], ring_ends)],
-                             turn)
+        cut = _bisector_cuts(
+            vertices, [list(range(a, b)) for a, b in zip(ring_ends - [len(r) for r in rings], ring_ends)], turn
+        )
         if cut is not None and len(cut) < len(pieces):
             pieces = cut
         if len(pieces) <= reflex + 1:
@@ -157,8 +161,15 @@ def _first_reflex(vertices: list, ring: list[int]) -> int | None:
     return int(hits[0]) if len(hits) else None
 
 
-def _ray_hit(vertices: list, poly: list[list[int]], ring_no: int, pos: int, origin: np.ndarray,
-             direction: np.ndarray, scale: float) -> tuple[int, int, float, float] | None:
+def _ray_hit(
+    vertices: list,
+    poly: list[list[int]],
+    ring_no: int,
+    pos: int,
+    origin: np.ndarray,
+    direction: np.ndarray,
+    scale: float,
+) -> tuple[int, int, float, float] | None:
     """Nearest edge the ray leaves the polygon through: (ring, edge position, ray t, edge s)."""
     best = None
     for r, ring in enumerate(poly):
@@ -239,12 +250,12 @@ def _bisector_cuts(vertices: np.ndarray, rings: list[list[int]], turn: float = 0
                 i += 1
         rest = [g for n, g in enumerate(poly) if n not in (r, h_ring_no)]
         if h_ring_no != r:
-            a = ring[i:] + ring[:i]          # starts at the reflex vertex
-            b = h_ring[j:] + h_ring[:j]      # starts at the hit point
+            a = ring[i:] + ring[:i]  # starts at the reflex vertex
+            b = h_ring[j:] + h_ring[:j]  # starts at the hit point
             queue.append([a[1:] + [a[0]] + b + [b[0], a[0]]] + rest)
             continue
         lo, hi = min(i, j), max(i, j)
-        parts = [ring[lo:hi + 1], ring[hi:] + ring[:lo + 1]]
+        parts = [ring[lo : hi + 1], ring[hi:] + ring[: lo + 1]]
         areas = [signed_area(np.asarray([pts[k] for k in part])) for part in parts]
         outers = [part for part, area in zip(parts, areas) if area > 0]
         holes = [part for part, area in zip(parts, areas) if area <= 0] + rest
@@ -258,4 +269,3 @@ def _bisector_cuts(vertices: np.ndarray, rings: list[list[int]], turn: float = 0
             groups[0 if _inside(first, outer_pts[0]) else 1].append(hole)
         queue.extend(groups)
     return None
-

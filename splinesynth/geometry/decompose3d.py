@@ -29,9 +29,9 @@ import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Sequence
 from importlib import metadata
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -89,7 +89,7 @@ def _value(points: np.ndarray, planes: np.ndarray) -> np.ndarray:
     """(n,): each point's most violated plane value (its excess; <= 0 inside), in row chunks."""
     out = np.empty(len(points))
     for s in range(0, len(points), CHUNK):
-        out[s:s + CHUNK] = (points[s:s + CHUNK] @ planes[:, :3].T + planes[:, 3]).max(axis=1)
+        out[s : s + CHUNK] = (points[s : s + CHUNK] @ planes[:, :3].T + planes[:, 3]).max(axis=1)
     return out
 
 
@@ -160,7 +160,7 @@ def snap(pieces: Sequence[np.ndarray], vertices: np.ndarray, faces: np.ndarray, 
     for piece in pieces:
         planes = _planes(piece, margin)
         near = _near(lo, hi, piece, margin)
-        corner = _value(vertices, planes)[faces]                                 # (f, 3)
+        corner = _value(vertices, planes)[faces]  # (f, 3)
         inside = (corner <= 0).all(axis=1)
         extra = [vertices[np.unique(faces[inside])]]
         extra += [_clip_to(t, planes) for t in tri[near & ~inside]]
@@ -169,8 +169,9 @@ def snap(pieces: Sequence[np.ndarray], vertices: np.ndarray, faces: np.ndarray, 
     return out
 
 
-def _uncovered_fragments(vertices: np.ndarray, faces: np.ndarray, pieces: Sequence[np.ndarray],
-                         tol: float) -> list[np.ndarray]:
+def _uncovered_fragments(
+    vertices: np.ndarray, faces: np.ndarray, pieces: Sequence[np.ndarray], tol: float
+) -> list[np.ndarray]:
     """Convex polygons of the mesh surface farther than ``tol`` outside every piece: each
     triangle no single piece holds is cut by the pieces it meets; what none covers is kept."""
     planes = [_planes(p, tol) for p in pieces]
@@ -189,8 +190,9 @@ def _uncovered_fragments(vertices: np.ndarray, faces: np.ndarray, pieces: Sequen
     return fragments
 
 
-def cover(pieces: Sequence[np.ndarray], vertices: np.ndarray, faces: np.ndarray, tol: float,
-          where: str = "mesh") -> list[np.ndarray]:
+def cover(
+    pieces: Sequence[np.ndarray], vertices: np.ndarray, faces: np.ndarray, tol: float, where: str = "mesh"
+) -> list[np.ndarray]:
     """Grow the pieces until their union contains the mesh surface (to ``tol``): each uncovered
     fragment's corners join the piece they exceed least, whose hull then holds the fragment.
     Pieces only grow, so what was covered stays covered. Returns the pieces (hull vertices)."""
@@ -209,8 +211,9 @@ def cover(pieces: Sequence[np.ndarray], vertices: np.ndarray, faces: np.ndarray,
     raise InputError(f"{where}: the convex pieces could not be grown to cover the mesh")
 
 
-def conservative(pieces: Sequence[np.ndarray], vertices: np.ndarray, faces: np.ndarray,
-                 where: str = "mesh") -> list[np.ndarray]:
+def conservative(
+    pieces: Sequence[np.ndarray], vertices: np.ndarray, faces: np.ndarray, where: str = "mesh"
+) -> list[np.ndarray]:
     """The pieces grown until their union holds the mesh surface: unchanged if it does already;
     else snapped with growing margins (``SNAP_MARGINS`` x the diagonal: each piece stays within
     the margin of what it was), and what is left over covered by ``cover``."""
@@ -251,8 +254,14 @@ def _load_cached(path: Path) -> list[np.ndarray] | None:
         with np.load(path, allow_pickle=False) as data:
             points, starts = np.array(data["points"], dtype=float), np.array(data["starts"], dtype=np.int64)
             stored = str(data["digest"])
-        if stored != _digest(points, starts) or points.ndim != 2 or points.shape[1] != 3 \
-                or starts[0] != 0 or starts[-1] != len(points) or np.any(np.diff(starts) < 4):
+        if (
+            stored != _digest(points, starts)
+            or points.ndim != 2
+            or points.shape[1] != 3
+            or starts[0] != 0
+            or starts[-1] != len(points)
+            or np.any(np.diff(starts) < 4)
+        ):
             return None
         return [points[s:e] for s, e in zip(starts[:-1], starts[1:])]
     except Exception:
@@ -267,8 +276,9 @@ def _store(path: Path, pieces: Sequence[np.ndarray]) -> None:
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp",
-                                         delete=False) as handle:
+        with tempfile.NamedTemporaryFile(
+            dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp", delete=False
+        ) as handle:
             tmp = handle.name
             np.savez(handle, points=points, starts=starts, digest=np.array(_digest(points, starts)))
         os.replace(tmp, path)
@@ -283,16 +293,26 @@ def run_coacd(vertices: np.ndarray, faces: np.ndarray, threshold: float, where: 
 
     coacd.set_log_level("error")
     try:
-        parts = coacd.run_coacd(coacd.Mesh(np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64)),
-                                threshold=float(threshold), **COACD_OPTIONS)
+        parts = coacd.run_coacd(
+            coacd.Mesh(np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64)),
+            threshold=float(threshold),
+            **COACD_OPTIONS,
+        )
     except Exception as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(f"{where}: the convex decomposition (CoACD) failed: {reason}") from None
     return [np.asarray(part[0], dtype=float).reshape(-1, 3) for part in parts]
 
 
-def convex_pieces_3d(vertices: np.ndarray, faces: np.ndarray, *, threshold: float = 0.05,
-                     cache_dir: Path | None = None, cache: bool = True, where: str = "mesh") -> list[np.ndarray]:
+def convex_pieces_3d(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    *,
+    threshold: float = 0.05,
+    cache_dir: Path | None = None,
+    cache: bool = True,
+    where: str = "mesh",
+) -> list[np.ndarray]:
     """Convex pieces (each the (p, 3) vertex set of a convex polytope with volume) whose union
     contains the closed, oriented mesh ``vertices`` (m, 3), ``faces`` (f, 3). ``threshold`` is
     CoACD's concavity limit (smaller: more, tighter pieces); ``cache_dir`` the cache root
@@ -308,8 +328,11 @@ def convex_pieces_3d(vertices: np.ndarray, faces: np.ndarray, *, threshold: floa
         raise InputError(f"{where}: the mesh is flat (no volume)")
     if abs(mesh_volume(vertices, faces)) >= ConvexHull(hull).volume * (1 - RELATIVE_TOLERANCE):
         return [hull]
-    path = (Path(cache_dir) if cache_dir is not None else default_cache_dir()) / "coacd" / \
-        f"{cache_key(vertices, faces, threshold)}.npz"
+    path = (
+        (Path(cache_dir) if cache_dir is not None else default_cache_dir())
+        / "coacd"
+        / f"{cache_key(vertices, faces, threshold)}.npz"
+    )
     cached = _load_cached(path) if cache else None
     if cached is not None:
         return cached

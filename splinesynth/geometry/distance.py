@@ -19,8 +19,9 @@ from numba import njit
 
 
 @njit(cache=True)
-def convex_signed_distance(px: float, py: float, vertices: np.ndarray, edges: np.ndarray,
-                           start: int, stop: int) -> float:
+def convex_signed_distance(
+    px: float, py: float, vertices: np.ndarray, edges: np.ndarray, start: int, stop: int
+) -> float:
     """Signed distance from (px, py) to the convex piece vertices[start:stop]; edges[i] holds
     the outward unit normal (nx, ny) of the edge leaving vertex i and its length."""
     max_offset = -1e300
@@ -51,23 +52,27 @@ def convex_signed_distance(px: float, py: float, vertices: np.ndarray, edges: np
 
 
 @njit(cache=True)
-def signed_distances(points: np.ndarray, vertices: np.ndarray, edges: np.ndarray,
-                     piece_start: np.ndarray) -> np.ndarray:
+def signed_distances(
+    points: np.ndarray, vertices: np.ndarray, edges: np.ndarray, piece_start: np.ndarray
+) -> np.ndarray:
     """(M, P) signed distance of every point to every piece (no cull): for tests and reports."""
     n_pieces = piece_start.size - 1
     out = np.empty((points.shape[0], n_pieces))
     for k in range(points.shape[0]):
         for j in range(n_pieces):
-            out[k, j] = convex_signed_distance(points[k, 0], points[k, 1], vertices, edges,
-                                               piece_start[j], piece_start[j + 1])
+            out[k, j] = convex_signed_distance(
+                points[k, 0], points[k, 1], vertices, edges, piece_start[j], piece_start[j + 1]
+            )
     return out
 
 
 # --------------------------------------------------------------------------- solids (3D)
 
+
 @njit(cache=True)
-def triangle_offset(px: float, py: float, pz: float, corners: np.ndarray, planes: np.ndarray,
-                    t: int, gap: float) -> tuple[float, float, float]:
+def triangle_offset(
+    px: float, py: float, pz: float, corners: np.ndarray, planes: np.ndarray, t: int, gap: float
+) -> tuple[float, float, float]:
     """p minus its nearest point on triangle t (corners rows 3t..3t+2), p lying ``gap`` above
     the triangle's plane, by the Voronoi regions of its vertices, edges and face (Ericson,
     Real-Time Collision Detection 5.1.5). The regions are told apart by signs of dot products
@@ -80,39 +85,40 @@ def triangle_offset(px: float, py: float, pz: float, corners: np.ndarray, planes
     apx, apy, apz = px - ax, py - ay, pz - az
     d1 = abx * apx + aby * apy + abz * apz
     d2 = acx * apx + acy * apy + acz * apz
-    if d1 <= 0.0 and d2 <= 0.0:                                   # vertex a
+    if d1 <= 0.0 and d2 <= 0.0:  # vertex a
         return apx, apy, apz
     bpx, bpy, bpz = apx - abx, apy - aby, apz - abz
     d3 = abx * bpx + aby * bpy + abz * bpz
     d4 = acx * bpx + acy * bpy + acz * bpz
-    if d3 >= 0.0 and d4 <= d3:                                    # vertex b
+    if d3 >= 0.0 and d4 <= d3:  # vertex b
         return bpx, bpy, bpz
     cpx, cpy, cpz = apx - acx, apy - acy, apz - acz
     d5 = abx * cpx + aby * cpy + abz * cpz
     d6 = acx * cpx + acy * cpy + acz * cpz
-    if d6 >= 0.0 and d5 <= d6:                                    # vertex c
+    if d6 >= 0.0 and d5 <= d6:  # vertex c
         return cpx, cpy, cpz
     vc = d1 * d4 - d3 * d2
-    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:                     # edge ab
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:  # edge ab
         den = d1 - d3
         v = d1 / den if den > 0.0 else 0.0
         return apx - v * abx, apy - v * aby, apz - v * abz
     vb = d5 * d2 - d1 * d6
-    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:                     # edge ac
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:  # edge ac
         den = d2 - d6
         w = d2 / den if den > 0.0 else 0.0
         return apx - w * acx, apy - w * acy, apz - w * acz
     va = d3 * d6 - d5 * d4
-    if va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:           # edge bc
+    if va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:  # edge bc
         den = (d4 - d3) + (d5 - d6)
         w = (d4 - d3) / den if den > 0.0 else 0.0
         return bpx - w * (acx - abx), bpy - w * (acy - aby), bpz - w * (acz - abz)
-    return gap * planes[t, 0], gap * planes[t, 1], gap * planes[t, 2]   # face
+    return gap * planes[t, 0], gap * planes[t, 1], gap * planes[t, 2]  # face
 
 
 @njit(cache=True)
-def polytope_signed_distance(px: float, py: float, pz: float, corners: np.ndarray,
-                             planes: np.ndarray, start: int, stop: int) -> float:
+def polytope_signed_distance(
+    px: float, py: float, pz: float, corners: np.ndarray, planes: np.ndarray, start: int, stop: int
+) -> float:
     """Signed distance from (px, py, pz) to the convex polytope made of triangles start..stop-1
     (PackedObstacles' solid layout: corners (3T, 3), planes (T, 4) = outward unit normal, offset).
 
@@ -138,9 +144,9 @@ def polytope_signed_distance(px: float, py: float, pz: float, corners: np.ndarra
 
 
 @njit(cache=True)
-def polytope_nearest_offset(px: float, py: float, pz: float, corners: np.ndarray,
-                            planes: np.ndarray, start: int,
-                            stop: int) -> tuple[float, float, float, float]:
+def polytope_nearest_offset(
+    px: float, py: float, pz: float, corners: np.ndarray, planes: np.ndarray, start: int, stop: int
+) -> tuple[float, float, float, float]:
     """(signed distance, p minus the nearest boundary point) for the polytope of triangles
     start..stop-1; the offset is zero inside. For bounds that need the direction to the point
     (the certified clearance), not for the cost kernel."""
@@ -162,15 +168,16 @@ def polytope_nearest_offset(px: float, py: float, pz: float, corners: np.ndarray
 
 
 @njit(cache=True)
-def signed_distances_3d(points: np.ndarray, vertices: np.ndarray, normals: np.ndarray,
-                        piece_start: np.ndarray) -> np.ndarray:
+def signed_distances_3d(
+    points: np.ndarray, vertices: np.ndarray, normals: np.ndarray, piece_start: np.ndarray
+) -> np.ndarray:
     """(M, P) signed distance of every point (M, 3) to every solid piece (no cull): for tests and
     reports."""
     n_pieces = piece_start.size - 1
     out = np.empty((points.shape[0], n_pieces))
     for k in range(points.shape[0]):
         for j in range(n_pieces):
-            out[k, j] = polytope_signed_distance(points[k, 0], points[k, 1], points[k, 2],
-                                                 vertices, normals, piece_start[j],
-                                                 piece_start[j + 1])
+            out[k, j] = polytope_signed_distance(
+                points[k, 0], points[k, 1], points[k, 2], vertices, normals, piece_start[j], piece_start[j + 1]
+            )
     return out

@@ -11,12 +11,12 @@ outside the ring.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
-from splinesynth.geometry.obstacles import signed_area
+from splinesynth.geometry.polygon import signed_area
 from splinesynth.geometry.segments import Segment
 
 
@@ -35,7 +35,7 @@ class FlatRing:
         """Signed area of the chord polygon (> 0 counter-clockwise)."""
         return signed_area(self.points)
 
-    def reversed(self) -> "FlatRing":
+    def reversed(self) -> FlatRing:
         """The same ring run the other way (chord i becomes chord k-2-i; sides swap)."""
         pts = self.points[::-1]
         order = np.roll(np.arange(len(self.points))[::-1], -1)
@@ -52,7 +52,7 @@ def flatten_ring(segments: Sequence[Segment], tol: float) -> FlatRing:
         left.append(lft)
         right.append(rgt)
     points, left_a, right_a = np.concatenate(pts), np.concatenate(left), np.concatenate(right)
-    keep = np.linalg.norm(np.roll(points, -1, axis=0) - points, axis=1) > 0   # drop repeated vertices
+    keep = np.linalg.norm(np.roll(points, -1, axis=0) - points, axis=1) > 0  # drop repeated vertices
     return FlatRing(points[keep], left_a[keep], right_a[keep])
 
 
@@ -67,16 +67,16 @@ def conservative_ring(ring: FlatRing, material_left: bool) -> np.ndarray:
         return pts.copy()
     edge = np.roll(pts, -1, axis=0) - pts
     unit = edge / np.linalg.norm(edge, axis=1)[:, None]
-    normal = np.column_stack([unit[:, 1], -unit[:, 0]])   # right side: away from the material
+    normal = np.column_stack([unit[:, 1], -unit[:, 0]])  # right side: away from the material
     out: list[np.ndarray] = []
     for j in range(len(pts)):
-        i = j - 1                                        # chord i ends at vertex j, chord j starts
+        i = j - 1  # chord i ends at vertex j, chord j starts
         d_in, d_out = push[i], push[j]
         v = pts[j]
         if d_in == 0.0 and d_out == 0.0:
             out.append(v)
             continue
-        sin = unit[i, 0] * unit[j, 1] - unit[i, 1] * unit[j, 0]      # > 0: material side convex
+        sin = unit[i, 0] * unit[j, 1] - unit[i, 1] * unit[j, 0]  # > 0: material side convex
         cos = float(unit[i] @ unit[j])
         reach = max(d_in, d_out)
         if abs(sin) > 1e-9:
@@ -86,10 +86,10 @@ def conservative_ring(ring: FlatRing, material_left: bool) -> np.ndarray:
                 if sin > 0 or abs(sin) > 0.1:
                     out.append(miter)
                     continue
-        if sin >= 0:                                   # convex: bevel between the two moved chords
+        if sin >= 0:  # convex: bevel between the two moved chords
             out.append(v + normal[i] * d_in)
             out.append(v + normal[j] * d_out)
-        else:                                          # reflex and nearly straight: along the bisector
+        else:  # reflex and nearly straight: along the bisector
             bis = normal[i] + normal[j]
             half_cos = max(np.linalg.norm(bis) / 2.0, 1e-3)
             out.append(v + bis / np.linalg.norm(bis) * reach / half_cos)

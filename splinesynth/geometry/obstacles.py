@@ -2,56 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
 from splinesynth.errors import InputError
-
-
-def signed_area(ring: np.ndarray) -> float:
-    """Shoelace area of a closed ring (last vertex joins the first): > 0 when counter-clockwise."""
-    x, y = ring[:, 0], ring[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
-
-
-def clean_ring(ring: np.ndarray | Sequence, *, ccw: bool = True, what: str = "contour") -> np.ndarray:
-    """A ring as an (m, 2) array: closing duplicate, repeated and collinear vertices removed,
-    oriented counter-clockwise (``ccw``) or clockwise. Raises InputError for degenerate rings."""
-    pts = np.asarray(ring, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] < 2:
-        raise InputError(f"{what}: expected an (m, 2) array of vertices, got shape {pts.shape}")
-    pts = pts[:, :2]
-    if not np.all(np.isfinite(pts)):
-        raise InputError(f"{what}: coordinates hold NaN or infinite values")
-    scale = max(float(np.abs(pts).max(initial=0.0)), 1e-300)
-    keep = np.linalg.norm(pts - np.roll(pts, 1, axis=0), axis=1) > 1e-12 * scale
-    pts = pts[keep]
-    changed = True
-    while changed and len(pts) >= 3:
-        prev, nxt = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
-        cross = (pts[:, 0] - prev[:, 0]) * (nxt[:, 1] - prev[:, 1]) - (pts[:, 1] - prev[:, 1]) * (nxt[:, 0] - prev[:, 0])
-        span = np.linalg.norm(nxt - prev, axis=1)
-        collinear = np.abs(cross) <= 1e-12 * scale * np.maximum(span, 1e-300)
-        changed = bool(collinear.any())
-        if changed:
-            pts = pts[~collinear]
-    if len(pts) < 3:
-        raise InputError(f"{what}: fewer than 3 distinct, non-collinear vertices (zero area)")
-    area = signed_area(pts)
-    if area == 0.0:
-        raise InputError(f"{what}: zero area")
-    if (area > 0) != ccw:
-        pts = pts[::-1].copy()
-    return pts
-
-
-def is_convex(ring: np.ndarray) -> bool:
-    """True when a counter-clockwise ring turns left (or goes straight) at every vertex."""
-    prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
-    cross = (ring[:, 0] - prev[:, 0]) * (nxt[:, 1] - ring[:, 1]) - (ring[:, 1] - prev[:, 1]) * (nxt[:, 0] - ring[:, 0])
-    return bool(np.all(cross >= 0))
+from splinesynth.geometry.polygon import clean_ring, is_convex, signed_area  # noqa: F401  (re-exported)
 
 
 @dataclass(frozen=True)
@@ -70,19 +27,27 @@ class Obstacle:
     faces: np.ndarray | None = None
 
     @classmethod
-    def from_mesh(cls, vertices: np.ndarray, faces: np.ndarray, pieces: Sequence[np.ndarray], *,
-                  source: str = "", layer: str = "") -> "Obstacle":
+    def from_mesh(
+        cls, vertices: np.ndarray, faces: np.ndarray, pieces: Sequence[np.ndarray], *, source: str = "", layer: str = ""
+    ) -> Obstacle:
         """A solid obstacle from its triangle mesh and its convex pieces (vertex sets)."""
-        return cls(np.asarray(vertices, dtype=float), (), tuple(np.asarray(p, dtype=float) for p in pieces),
-                   source, layer, np.asarray(faces, dtype=np.int64))
+        return cls(
+            np.asarray(vertices, dtype=float),
+            (),
+            tuple(np.asarray(p, dtype=float) for p in pieces),
+            source,
+            layer,
+            np.asarray(faces, dtype=np.int64),
+        )
 
     @property
     def dim(self) -> int:
         return int(self.outline.shape[1])
 
     @classmethod
-    def from_polygon(cls, outline: np.ndarray | Sequence, holes: Sequence = (), *,
-                     source: str = "", layer: str = "") -> "Obstacle":
+    def from_polygon(
+        cls, outline: np.ndarray | Sequence, holes: Sequence = (), *, source: str = "", layer: str = ""
+    ) -> Obstacle:
         """Normalize the rings' orientation and split the polygon into convex pieces."""
         where = source or "obstacle"
         outer = clean_ring(outline, ccw=True, what=where)
@@ -91,6 +56,7 @@ class Obstacle:
             pieces: tuple[np.ndarray, ...] = (outer,)
         else:
             from splinesynth.geometry.decompose import convex_pieces
+
             pieces = tuple(convex_pieces(outer, inner))
         return cls(outer, inner, pieces, source, layer)
 
@@ -149,8 +115,16 @@ class PackedObstacles:
     @property
     def scene(self) -> tuple:
         """The arrays the cost kernel reads, as one tuple argument."""
-        return (self.vertices, self.normals, self.piece_start, self.piece_obstacle, self.boxes,
-                self.grid, self.cell_start, self.cell_pieces)
+        return (
+            self.vertices,
+            self.normals,
+            self.piece_start,
+            self.piece_obstacle,
+            self.boxes,
+            self.grid,
+            self.cell_start,
+            self.cell_pieces,
+        )
 
     @property
     def n_obstacles(self) -> int:
@@ -204,9 +178,11 @@ def hull_triangles(points: np.ndarray, where: str = "piece") -> tuple[np.ndarray
     try:
         hull = ConvexHull(np.asarray(points, dtype=float))
     except (QhullError, ValueError) as exc:
-        raise InputError(f"{where}: a convex piece has no volume (flat or too few points): "
-                         f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
-    tri = hull.points[hull.simplices]                      # (T, 3, 3)
+        raise InputError(
+            f"{where}: a convex piece has no volume (flat or too few points): "
+            f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+        ) from None
+    tri = hull.points[hull.simplices]  # (T, 3, 3)
     normal = hull.equations[:, :3]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     flip = np.einsum("ij,ij->i", cross, normal) < 0
@@ -247,8 +223,11 @@ def pack_obstacles(obstacles: Sequence[Obstacle], tolerance: float, dim: int | N
         piece_start=np.asarray(piece_start, dtype=np.int64),
         obstacle_start=np.asarray(obstacle_start, dtype=np.int64),
         boxes=boxes_array,
-        piece_obstacle=np.repeat(np.arange(len(obstacles), dtype=np.int64),
-                                 np.diff(np.asarray(obstacle_start, dtype=np.int64))),
-        grid=grid, cell_start=cell_start, cell_pieces=cell_pieces,
+        piece_obstacle=np.repeat(
+            np.arange(len(obstacles), dtype=np.int64), np.diff(np.asarray(obstacle_start, dtype=np.int64))
+        ),
+        grid=grid,
+        cell_start=cell_start,
+        cell_pieces=cell_pieces,
         tolerance=float(tolerance),
     )

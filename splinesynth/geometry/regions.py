@@ -5,17 +5,17 @@ from its material (conservative flattening) and overlapping or touching obstacle
 
 from __future__ import annotations
 
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
-from typing import Hashable, Sequence
 
 import numpy as np
 
 from splinesynth.geometry.flatten import FlatRing, conservative_ring
-from splinesynth.geometry.obstacles import signed_area
+from splinesynth.geometry.polygon import signed_area
 
-_SAMPLE = 64          # vertices of a ring tested against a possible parent
-_GRID = 1000.0        # coordinates are scaled to about +-1000 for the union (Clipper's 1e-8 grid) ...
-_MARGIN = 5e-8        # ... and the union is grown by a few grid steps so rounding never shrinks it
+_SAMPLE = 64  # vertices of a ring tested against a possible parent
+_GRID = 1000.0  # coordinates are scaled to about +-1000 for the union (Clipper's 1e-8 grid) ...
+_MARGIN = 5e-8  # ... and the union is grown by a few grid steps so rounding never shrinks it
 
 
 @dataclass(frozen=True)
@@ -51,13 +51,13 @@ def nesting(rings: Sequence[np.ndarray]) -> np.ndarray:
     parent = np.full(n, -1)
     order = np.argsort(area)
     for i in range(n):
-        holds = ((area > area[i]) & np.all(lo <= lo[i] + slack, axis=1) & np.all(hi >= hi[i] - slack, axis=1))
+        holds = (area > area[i]) & np.all(lo <= lo[i] + slack, axis=1) & np.all(hi >= hi[i] - slack, axis=1)
         candidates = order[holds[order]]
         if not len(candidates):
             continue
         ring = rings[i]
         sample = ring[np.linspace(0, len(ring) - 1, min(len(ring), _SAMPLE)).astype(int)]
-        for j in candidates:                         # smallest first
+        for j in candidates:  # smallest first
             if np.count_nonzero(inside(sample, rings[j])) * 2 >= len(sample):
                 parent[i] = j
                 break
@@ -95,6 +95,7 @@ class _Nearest:
         self.tree = None
         if len(points) > self.BRUTE_FORCE:
             from scipy.spatial import cKDTree
+
             self.tree = cKDTree(points)
 
     def query(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -103,10 +104,10 @@ class _Nearest:
         dist, index = np.empty(len(queries)), np.empty(len(queries), dtype=np.int64)
         step = max(1, (1 << 20) // max(len(self.points), 1))  # at most ~1M distances at a time
         for lo in range(0, len(queries), step):
-            block = queries[lo:lo + step]
+            block = queries[lo : lo + step]
             d2 = ((block[:, None, :] - self.points[None, :, :]) ** 2).sum(axis=2)
-            index[lo:lo + step] = np.argmin(d2, axis=1)
-            dist[lo:lo + step] = np.sqrt(d2[np.arange(len(block)), index[lo:lo + step]])
+            index[lo : lo + step] = np.argmin(d2, axis=1)
+            dist[lo : lo + step] = np.sqrt(d2[np.arange(len(block)), index[lo : lo + step]])
         return dist, index
 
 
@@ -153,14 +154,17 @@ def build_regions(rings: Sequence[FlatRing], groups: Sequence[Hashable]) -> tupl
             if is_hole[i]:
                 continue
             holes = [moved[h] for h in idx if is_hole[h] and parent[h] == i]
-            parts.append(manifold3d.CrossSection([(r - center) / scale for r in [moved[i]] + holes],
-                                                 manifold3d.FillRule.Positive))
+            parts.append(
+                manifold3d.CrossSection(
+                    [(r - center) / scale for r in [moved[i]] + holes], manifold3d.FillRule.Positive
+                )
+            )
         union = manifold3d.CrossSection.batch_boolean(parts, manifold3d.OpType.Add)
         tree = _Nearest((allpts - center) / scale)
         found: list[tuple[np.ndarray, tuple[np.ndarray, ...]]] = []
         for comp in union.decompose():
             polys = _exact(comp, tree, allpts)
-            if polys is None:   # new vertices where rings cross: grow by a few grid steps
+            if polys is None:  # new vertices where rings cross: grow by a few grid steps
                 grown = comp.offset(_MARGIN, manifold3d.JoinType.Miter, miter_limit=4.0)
                 polys = [np.asarray(p, dtype=float) * scale + center for p in grown.to_polygons()]
             outer = [p for p in polys if signed_area(p) > 0]

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Union
 
 import numpy as np
 
@@ -47,7 +46,7 @@ class Line:
     def end(self) -> np.ndarray:
         return self.b
 
-    def reversed(self) -> "Line":
+    def reversed(self) -> Line:
         return Line(self.b, self.a)
 
     def hull(self) -> np.ndarray:
@@ -91,7 +90,7 @@ class EllipticArc:
     def end(self) -> np.ndarray:
         return self.point(self.t1)
 
-    def reversed(self) -> "EllipticArc":
+    def reversed(self) -> EllipticArc:
         return EllipticArc(self.center, self.u, self.v, self.t1, self.t0)
 
     def hull(self) -> np.ndarray:
@@ -142,7 +141,7 @@ class Bezier:
     def end(self) -> np.ndarray:
         return self.points[-1]
 
-    def reversed(self) -> "Bezier":
+    def reversed(self) -> Bezier:
         return Bezier(self.points[::-1].copy(), None if self.weights is None else self.weights[::-1].copy())
 
     def hull(self) -> np.ndarray:
@@ -164,7 +163,7 @@ class Bezier:
             h = (1 - t)[:, None, None] * h[:, :-1] + t[:, None, None] * h[:, 1:]
         return h[:, 0, :2] / h[:, 0, 2:]
 
-    def split(self) -> tuple["Bezier", "Bezier"]:
+    def split(self) -> tuple[Bezier, Bezier]:
         """The two halves at t = 1/2."""
         h = self.homogeneous()
         left, right = [h[0]], [h[-1]]
@@ -194,7 +193,7 @@ class Bezier:
         while todo:
             piece, depth = todo.pop()
             if not np.any(np.ptp(piece.points, axis=0)):
-                continue                                   # a point: nothing to bound
+                continue  # a point: nothing to bound
             if piece._flat_enough(tol) or depth >= 40:
                 done.append(piece)
             else:
@@ -207,11 +206,12 @@ class Bezier:
         return pts, sides[:, 0], sides[:, 1]
 
 
-Segment = Union[Line, EllipticArc, Bezier]
+Segment = Line | EllipticArc | Bezier
 
 
-def bspline_beziers(control: np.ndarray, knots: np.ndarray, degree: int,
-                    weights: np.ndarray | None = None) -> list[Segment]:
+def bspline_beziers(
+    control: np.ndarray, knots: np.ndarray, degree: int, weights: np.ndarray | None = None
+) -> list[Segment]:
     """Split a (rational) B-spline over its domain [knots[p], knots[n+1]] into Bézier pieces by
     knot insertion (Boehm) in homogeneous coordinates: every knot gets multiplicity ``degree``.
 
@@ -246,16 +246,16 @@ def bspline_beziers(control: np.ndarray, knots: np.ndarray, degree: int,
             new = np.empty((len(h) + 1, 3))
             new[: k - p + 1] = h[: k - p + 1]
             new[idx] = (1 - alpha[idx])[:, None] * h[idx - 1] + alpha[idx][:, None] * h[idx]
-            new[k + 1:] = h[k:]
+            new[k + 1 :] = h[k:]
             h = new
             knots = np.insert(knots, k + 1, value)
     pieces: list[Segment] = []
     for k in range(p, len(h)):
         if knots[k] < knots[k + 1] and knots[k] >= lo and knots[k + 1] <= hi:
-            part = h[k - p: k + 1]
+            part = h[k - p : k + 1]
             pts = part[:, :2] / part[:, 2:]
             if not np.any(np.ptp(pts, axis=0)):
-                continue                                   # a span of zero size
+                continue  # a span of zero size
             if p == 1:
                 pieces.append(Line(pts[0], pts[1]))
             else:

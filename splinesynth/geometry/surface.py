@@ -4,7 +4,7 @@ then one contraction of the control net with the two basis matrices."""
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -41,9 +41,14 @@ class BSplineSurface:
 
     __slots__ = ("control_points", "knots_u", "knots_v", "order_u", "order_v")
 
-    def __init__(self, control_points: np.ndarray | Sequence, order_u: int, order_v: int,
-                 knots_u: str | Sequence[float] | np.ndarray = "clamped",
-                 knots_v: str | Sequence[float] | np.ndarray = "clamped") -> None:
+    def __init__(
+        self,
+        control_points: np.ndarray | Sequence,
+        order_u: int,
+        order_v: int,
+        knots_u: str | Sequence[float] | np.ndarray = "clamped",
+        knots_v: str | Sequence[float] | np.ndarray = "clamped",
+    ) -> None:
         points = np.array(control_points, dtype=float)
         if points.ndim != 3 or points.shape[2] != 3:
             raise InputError(f"surface control points must be an (nu, nv, 3) array, got shape {points.shape}")
@@ -64,7 +69,7 @@ class BSplineSurface:
             array.setflags(write=False)
 
     @classmethod
-    def bezier(cls, control_points: np.ndarray | Sequence) -> "BSplineSurface":
+    def bezier(cls, control_points: np.ndarray | Sequence) -> BSplineSurface:
         """The Bezier patch of this (nu, nv, 3) net (orders nu and nv)."""
         points = np.asarray(control_points, dtype=float)
         if points.ndim != 3:
@@ -95,7 +100,7 @@ class BSplineSurface:
     def domain_v(self) -> tuple[float, float]:
         return float(self.knots_v[0]), float(self.knots_v[-1])
 
-    def with_control_points(self, control_points: np.ndarray) -> "BSplineSurface":
+    def with_control_points(self, control_points: np.ndarray) -> BSplineSurface:
         """Same knots and orders, other control points (validated): (nu, nv, 3), or the net
         flattened u-major as (nu*nv, 3) (row a*nv + b is point (a, b))."""
         points = np.asarray(control_points, dtype=float)
@@ -103,22 +108,21 @@ class BSplineSurface:
         if points.shape == (shape[0] * shape[1], 3):
             points = points.reshape(shape)
         elif points.shape != shape:
-            raise InputError(f"control points must have shape {shape} or ({shape[0] * shape[1]}, 3), "
-                             f"got {points.shape}")
+            raise InputError(
+                f"control points must have shape {shape} or ({shape[0] * shape[1]}, 3), got {points.shape}"
+            )
         return BSplineSurface(points, self.order_u, self.order_v, self.knots_u, self.knots_v)
 
     def sample_parameters(self, n_u: int, n_v: int) -> tuple[np.ndarray, np.ndarray]:
         """``(u (n_u,), v (n_v,))`` equally spaced over the two domains, ends included."""
         return np.linspace(*self.domain_u, int(n_u)), np.linspace(*self.domain_v, int(n_v))
 
-    def basis_matrices(self, u: Params, v: Params, du: int = 0,
-                       dv: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    def basis_matrices(self, u: Params, v: Params, du: int = 0, dv: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """``(Bu (len(u), nu), Bv (len(v), nv))``: the du-th / dv-th derivatives of every basis
         function along each direction, so that ``S_{du,dv}[i, j] = Bu[i] @ P @ Bv[j]``."""
         u = _params(u, self.domain_u, "u")
         v = _params(v, self.domain_v, "v")
-        return (basis_matrix(self.knots_u, self.order_u, u, du),
-                basis_matrix(self.knots_v, self.order_v, v, dv))
+        return (basis_matrix(self.knots_u, self.order_u, u, du), basis_matrix(self.knots_v, self.order_v, v, dv))
 
     def evaluate(self, u: Params, v: Params) -> np.ndarray:
         """Points on the grid u x v: ``(len(u), len(v), 3)``; a scalar u or v drops its axis
@@ -160,20 +164,24 @@ class BSplineSurface:
 
     def knot_multiplicities(self) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
         """``((u values, u counts), (v values, v counts))``: the STEP form of both knot vectors."""
-        return (tuple(np.unique(self.knots_u, return_counts=True)),
-                tuple(np.unique(self.knots_v, return_counts=True)))
+        return (tuple(np.unique(self.knots_u, return_counts=True)), tuple(np.unique(self.knots_v, return_counts=True)))
 
     def __repr__(self) -> str:
-        return (f"BSplineSurface(order_u={self.order_u}, order_v={self.order_v}, "
-                f"n_control=({self.n_control_u}, {self.n_control_v}), "
-                f"knots_u={self.knots_u.tolist()}, knots_v={self.knots_v.tolist()})")
+        return (
+            f"BSplineSurface(order_u={self.order_u}, order_v={self.order_v}, "
+            f"n_control=({self.n_control_u}, {self.n_control_v}), "
+            f"knots_u={self.knots_u.tolist()}, knots_v={self.knots_v.tolist()})"
+        )
 
     def __eq__(self, other: object) -> bool:
-        return (isinstance(other, BSplineSurface) and self.order_u == other.order_u
-                and self.order_v == other.order_v
-                and np.array_equal(self.knots_u, other.knots_u)
-                and np.array_equal(self.knots_v, other.knots_v)
-                and np.array_equal(self.control_points, other.control_points))
+        return (
+            isinstance(other, BSplineSurface)
+            and self.order_u == other.order_u
+            and self.order_v == other.order_v
+            and np.array_equal(self.knots_u, other.knots_u)
+            and np.array_equal(self.knots_v, other.knots_v)
+            and np.array_equal(self.control_points, other.control_points)
+        )
 
     __hash__ = None  # mutable-looking arrays inside: not hashable
 

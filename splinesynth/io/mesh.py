@@ -30,9 +30,10 @@ import numpy as np
 from splinesynth.errors import InputError
 from splinesynth.geometry.decompose3d import convex_pieces_3d, hull_vertices
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.model.limits import LimitsSettings, check
+from splinesynth.io.readers import MESH_SUFFIXES, Scene
+from splinesynth.model.settings import LimitsSettings, check
 
-SUFFIXES = (".stl", ".obj", ".ply", ".off")
+SUFFIXES = MESH_SUFFIXES  # the extensions registered for this reader in io/readers.py
 
 
 @dataclass(frozen=True)
@@ -67,8 +68,10 @@ def _check_stl_size(path: Path, size: int, where: str) -> None:
         return
     count = int.from_bytes(head[80:84], "little")
     if size != 84 + 50 * count and not head.lstrip().lower().startswith(b"solid"):
-        raise InputError(f"{where}: truncated or damaged binary STL: its header says {count} triangles "
-                         f"({84 + 50 * count} bytes), the file has {size} bytes")
+        raise InputError(
+            f"{where}: truncated or damaged binary STL: its header says {count} triangles "
+            f"({84 + 50 * count} bytes), the file has {size} bytes"
+        )
 
 
 def _load(path: Path, where: str):
@@ -119,7 +122,7 @@ def _consistent_faces(faces: np.ndarray, pairs: np.ndarray, edges: np.ndarray) -
     def forward(rows: np.ndarray) -> np.ndarray:
         return np.any([(rows[:, i] == edges[:, 0]) & (rows[:, (i + 1) % 3] == edges[:, 1]) for i in range(3)], axis=0)
 
-    same = forward(faces[pairs[:, 0]]) == forward(faces[pairs[:, 1]])   # a pair that disagrees
+    same = forward(faces[pairs[:, 0]]) == forward(faces[pairs[:, 1]])  # a pair that disagrees
     n = len(faces)
     graph = coo_matrix((same.astype(float) + 1.0, (pairs[:, 0], pairs[:, 1])), shape=(n, n)).tocsr()
     graph = graph.maximum(graph.T)
@@ -165,8 +168,9 @@ def _flat_obstacle(bodies: list, flat: list[int], where: str) -> tuple[Obstacle,
     return Obstacle.from_mesh(vertices, faces, [hull], source=f"{where}: flat bodies {listed}"), note
 
 
-def read_solids(path, *, threshold: float = 0.05, cache: bool = True,
-                limits: LimitsSettings = LimitsSettings()) -> Solids:
+def read_solids(
+    path, *, threshold: float = 0.05, cache: bool = True, limits: LimitsSettings = LimitsSettings()
+) -> Solids:
     """The solid obstacles of a mesh file (see the module docstring for the policy on open and
     flat bodies). ``threshold`` is CoACD's concavity limit for nonconvex bodies; ``cache`` keeps
     their decompositions on disk (``geometry.decompose3d``)."""
@@ -213,5 +217,17 @@ def read_solids(path, *, threshold: float = 0.05, cache: bool = True,
         obstacle, note = _flat_obstacle(bodies, flat, where)
         obstacles.append(obstacle)
         notes.append(note)
-    return Solids(obstacles=tuple(obstacles), source=where, notes=tuple(notes),
-                  seconds=time.perf_counter() - start, bounds=np.array(mesh.bounds, dtype=float))
+    return Solids(
+        obstacles=tuple(obstacles),
+        source=where,
+        notes=tuple(notes),
+        seconds=time.perf_counter() - start,
+        bounds=np.array(mesh.bounds, dtype=float),
+    )
+
+
+def read_scene(path: Path, options: dict, limits: LimitsSettings) -> Scene:
+    """The reader registry's entry (io/readers.py): the solids of a mesh file, its notes to be
+    shown, and the units ``--units`` names (a mesh has none of its own)."""
+    solids = read_solids(path, limits=limits, **{k: options[k] for k in ("threshold",) if k in options})
+    return Scene(solids.obstacles, None, options.get("units") or solids.units, None, solids.notes)

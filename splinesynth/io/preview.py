@@ -19,8 +19,9 @@ nonzero fill paints their union once, with even transparency where they overlap.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,8 +31,15 @@ if TYPE_CHECKING:
     from splinesynth.geometry.obstacles import Obstacle
     from splinesynth.model.result import Result, SurfaceResult
 
-COLORS = {"obstacle": "#8c8c8c", "piece": "#f2f2f2", "band": "#f4a259", "initial": "#9a9a9a",
-          "control": "#2a9d8f", "curve": "#1d3f8f", "clearance": "#d62828"}
+COLORS = {
+    "obstacle": "#8c8c8c",
+    "piece": "#f2f2f2",
+    "band": "#f4a259",
+    "initial": "#9a9a9a",
+    "control": "#2a9d8f",
+    "curve": "#1d3f8f",
+    "clearance": "#d62828",
+}
 OUTLINE_COLOR = "#404040"
 BAND_ALPHA = 0.35
 ARC_STEP = math.radians(2.0)  # chord of a band corner arc: at most 1.5e-4 t inside the true band
@@ -54,7 +62,7 @@ def offset_ring(piece: np.ndarray, distance: float) -> np.ndarray:
     return np.concatenate(out)
 
 
-def band_rings(obstacles: Sequence["Obstacle"], distance: float) -> list[np.ndarray]:
+def band_rings(obstacles: Sequence[Obstacle], distance: float) -> list[np.ndarray]:
     """The tolerance band as rings whose union (nonzero fill) is every point within
     ``distance`` of an obstacle."""
     return [offset_ring(piece, distance) for o in obstacles for piece in o.pieces] if distance > 0 else []
@@ -81,14 +89,21 @@ def _compound_path(rings: Sequence[np.ndarray]):
     return MplPath(np.asarray(vertices), codes)
 
 
-def _draw_obstacles(ax, result: "Result") -> None:
+def _draw_obstacles(ax, result: Result) -> None:
     from matplotlib.patches import PathPatch
 
     problem = result.problem
     rings = band_rings(problem.obstacles, problem.cost.tolerance)
     if rings:
-        ax.add_patch(PathPatch(_compound_path(rings), facecolor=COLORS["band"], alpha=BAND_ALPHA,
-                               edgecolor="none", label=f"tolerance band t = {problem.cost.tolerance:.4g}"))
+        ax.add_patch(
+            PathPatch(
+                _compound_path(rings),
+                facecolor=COLORS["band"],
+                alpha=BAND_ALPHA,
+                edgecolor="none",
+                label=f"tolerance band t = {problem.cost.tolerance:.4g}",
+            )
+        )
     pieces_labelled = False
     for index, obstacle in enumerate(problem.obstacles):
         outline = _compound_path([obstacle.outline, *obstacle.holes])
@@ -96,26 +111,61 @@ def _draw_obstacles(ax, result: "Result") -> None:
         if len(obstacle.pieces) > 1:  # a convex obstacle is its own piece
             for piece in obstacle.pieces:
                 closed = np.vstack([piece, piece[:1]])
-                ax.plot(closed[:, 0], closed[:, 1], color=COLORS["piece"], linewidth=0.6, linestyle=":",
-                        zorder=1.1, label=None if pieces_labelled else "convex pieces")
+                ax.plot(
+                    closed[:, 0],
+                    closed[:, 1],
+                    color=COLORS["piece"],
+                    linewidth=0.6,
+                    linestyle=":",
+                    zorder=1.1,
+                    label=None if pieces_labelled else "convex pieces",
+                )
                 pieces_labelled = True
-        ax.add_patch(PathPatch(outline, facecolor="none", edgecolor=OUTLINE_COLOR, linewidth=0.8, zorder=1.2,
-                               label="obstacles" if index == 0 else None))
+        ax.add_patch(
+            PathPatch(
+                outline,
+                facecolor="none",
+                edgecolor=OUTLINE_COLOR,
+                linewidth=0.8,
+                zorder=1.2,
+                label="obstacles" if index == 0 else None,
+            )
+        )
 
 
-def _draw_curves(ax, result: "Result") -> None:
+def _draw_curves(ax, result: Result) -> None:
     initial = result.problem.initial_curve.control_points
     final = result.curve.control_points
-    ax.plot(initial[:, 0], initial[:, 1], "--o", color=COLORS["initial"], markerfacecolor="none",
-            markersize=4, linewidth=0.9, label="initial control polygon")
-    ax.plot(final[:, 0], final[:, 1], "-s", color=COLORS["control"], markersize=4, linewidth=0.9,
-            label="final control polygon")
+    ax.plot(
+        initial[:, 0],
+        initial[:, 1],
+        "--o",
+        color=COLORS["initial"],
+        markerfacecolor="none",
+        markersize=4,
+        linewidth=0.9,
+        label="initial control polygon",
+    )
+    ax.plot(
+        final[:, 0],
+        final[:, 1],
+        "-s",
+        color=COLORS["control"],
+        markersize=4,
+        linewidth=0.9,
+        label="final control polygon",
+    )
     points = result.curve.evaluate(result.curve.sample_parameters(CURVE_SAMPLES))
-    ax.plot(points[:, 0], points[:, 1], color=COLORS["curve"], linewidth=2.2,
-            label=f"B-spline (order {result.curve.order}, {result.curve.n_control} control points)")
+    ax.plot(
+        points[:, 0],
+        points[:, 1],
+        color=COLORS["curve"],
+        linewidth=2.2,
+        label=f"B-spline (order {result.curve.order}, {result.curve.n_control} control points)",
+    )
 
 
-def _draw_clearance(ax, result: "Result") -> None:
+def _draw_clearance(ax, result: Result) -> None:
     if result.clearance_obstacle < 0 or not math.isfinite(result.clearance_parameter):
         return
     point = result.curve.evaluate(result.clearance_parameter)
@@ -125,23 +175,36 @@ def _draw_clearance(ax, result: "Result") -> None:
     ax.plot([point[0], foot[0]], [point[1], foot[1]], color=color, linewidth=1.2)
     ax.plot(*point, "o", color=color, markersize=6, label="minimum clearance")
     units = "" if result.problem.units == "unitless" else f" {result.problem.units}"
-    ax.annotate(f"clearance {result.clearance:.4g}{units}\nat u = {result.clearance_parameter:.4g}",
-                xy=point, xytext=(18, 18), textcoords="offset points", color=color, fontsize=9,
-                arrowprops={"arrowstyle": "-", "color": color, "linewidth": 0.8})
+    ax.annotate(
+        f"clearance {result.clearance:.4g}{units}\nat u = {result.clearance_parameter:.4g}",
+        xy=point,
+        xytext=(18, 18),
+        textcoords="offset points",
+        color=color,
+        fontsize=9,
+        arrowprops={"arrowstyle": "-", "color": color, "linewidth": 0.8},
+    )
 
 
 def _legend(ax) -> None:
     """The axes' legend, with patch swatches for obstacles and pieces (their lines draw on grey)."""
     from matplotlib.patches import Patch
 
-    swatches = {"obstacles": Patch(facecolor=COLORS["obstacle"], edgecolor=OUTLINE_COLOR),
-                "convex pieces": Patch(facecolor=COLORS["obstacle"], edgecolor=COLORS["piece"], linestyle=":")}
+    swatches = {
+        "obstacles": Patch(facecolor=COLORS["obstacle"], edgecolor=OUTLINE_COLOR),
+        "convex pieces": Patch(facecolor=COLORS["obstacle"], edgecolor=COLORS["piece"], linestyle=":"),
+    }
     handles, labels = ax.get_legend_handles_labels()
-    ax.legend([swatches.get(label, handle) for handle, label in zip(handles, labels)], labels,
-              loc="best", fontsize=8, framealpha=0.85)
+    ax.legend(
+        [swatches.get(label, handle) for handle, label in zip(handles, labels)],
+        labels,
+        loc="best",
+        fontsize=8,
+        framealpha=0.85,
+    )
 
 
-def render(result: "Result | SurfaceResult"):
+def render(result: Result | SurfaceResult):
     """The preview as a matplotlib Figure on an Agg canvas (no pyplot, no global state): planar
     results in a 2D plot, 3D curves and surfaces in a 3D view (see the module notes)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -149,8 +212,10 @@ def render(result: "Result | SurfaceResult"):
 
     spatial = hasattr(result, "surface") or result.curve.dim == 3
     if not hasattr(result, "surface") and result.curve.dim != result.problem.dim:
-        raise ExportError(f"the curve has {result.curve.dim} coordinates but the problem is "
-                          f"{'planar' if result.problem.dim == 2 else 'spatial'}: nothing consistent to draw")
+        raise ExportError(
+            f"the curve has {result.curve.dim} coordinates but the problem is "
+            f"{'planar' if result.problem.dim == 2 else 'spatial'}: nothing consistent to draw"
+        )
     figure = Figure(figsize=SIZE, layout="constrained")
     FigureCanvasAgg(figure)
     if spatial:
@@ -173,16 +238,22 @@ def render(result: "Result | SurfaceResult"):
 
 
 ELEVATION, AZIMUTH = 28.0, -52.0  # degrees: the fixed 3D camera
-COLORS_3D = {"obstacle": "#8c8c8c", "surface": "#4f7cc4", "initial": COLORS["initial"],
-             "control": COLORS["control"], "curve": COLORS["curve"], "clearance": COLORS["clearance"],
-             "iso": "#1d3f8f"}
+COLORS_3D = {
+    "obstacle": "#8c8c8c",
+    "surface": "#4f7cc4",
+    "initial": COLORS["initial"],
+    "control": COLORS["control"],
+    "curve": COLORS["curve"],
+    "clearance": COLORS["clearance"],
+    "iso": "#1d3f8f",
+}
 OBSTACLE_ALPHA = 0.35
 SURFACE_ALPHA = 0.6
 SURFACE_GRID = 41  # samples per direction of the drawn surface (the files use io/tessellation's grid)
 ISO_STEP = 5  # every 5th grid row and column drawn as an isoparametric line (9 per direction)
 
 
-def draw_solids_3d(ax, obstacles: Sequence["Obstacle"]) -> list[np.ndarray]:
+def draw_solids_3d(ax, obstacles: Sequence[Obstacle]) -> list[np.ndarray]:
     """Solid obstacles as shaded translucent meshes (planar ones as polygons on z = 0); returns
     their points for the axis limits."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -198,12 +269,20 @@ def draw_solids_3d(ax, obstacles: Sequence["Obstacle"]) -> list[np.ndarray]:
                 polygons.append(lifted)
                 points.append(lifted)
     if polygons:
-        ax.add_collection3d(Poly3DCollection(polygons, facecolors=COLORS_3D["obstacle"], alpha=OBSTACLE_ALPHA,
-                                             edgecolors=OUTLINE_COLOR, linewidths=0.15, shade=True))
+        ax.add_collection3d(
+            Poly3DCollection(
+                polygons,
+                facecolors=COLORS_3D["obstacle"],
+                alpha=OBSTACLE_ALPHA,
+                edgecolors=OUTLINE_COLOR,
+                linewidths=0.15,
+                shade=True,
+            )
+        )
     return points
 
 
-def _nearest_on_mesh(point: np.ndarray, obstacle: "Obstacle") -> np.ndarray:
+def _nearest_on_mesh(point: np.ndarray, obstacle: Obstacle) -> np.ndarray:
     """The point of a solid obstacle's surface (or a planar one's outline on z = 0) nearest to ``point``."""
     if obstacle.dim == 2:
         return np.r_[nearest_on_rings(point[:2], [obstacle.outline, *obstacle.holes]), 0.0]
@@ -214,21 +293,32 @@ def _nearest_on_mesh(point: np.ndarray, obstacle: "Obstacle") -> np.ndarray:
     return feet[int(np.argmin(np.linalg.norm(feet - point, axis=1)))]
 
 
-def _draw_route(ax, result: "Result") -> tuple[list[np.ndarray], np.ndarray | None]:
+def _draw_route(ax, result: Result) -> tuple[list[np.ndarray], np.ndarray | None]:
     """Initial and final control polygon and the curve; returns the points drawn and the point
     of minimum clearance."""
     initial, final = result.problem.initial_curve.control_points, result.curve.control_points
-    ax.plot(*initial.T, "--o", color=COLORS_3D["initial"], markerfacecolor="none", markersize=4, linewidth=0.9,
-            label="initial control polygon")
+    ax.plot(
+        *initial.T,
+        "--o",
+        color=COLORS_3D["initial"],
+        markerfacecolor="none",
+        markersize=4,
+        linewidth=0.9,
+        label="initial control polygon",
+    )
     ax.plot(*final.T, "-s", color=COLORS_3D["control"], markersize=4, linewidth=0.9, label="final control polygon")
     points = result.curve.evaluate(result.curve.sample_parameters(CURVE_SAMPLES))
-    ax.plot(*points.T, color=COLORS_3D["curve"], linewidth=2.2,
-            label=f"B-spline (order {result.curve.order}, {result.curve.n_control} control points)")
+    ax.plot(
+        *points.T,
+        color=COLORS_3D["curve"],
+        linewidth=2.2,
+        label=f"B-spline (order {result.curve.order}, {result.curve.n_control} control points)",
+    )
     u = result.clearance_parameter
     return [initial, final, points], (result.curve.evaluate(u) if math.isfinite(u) else None)
 
 
-def _draw_surface(ax, result: "SurfaceResult") -> tuple[list[np.ndarray], np.ndarray | None]:
+def _draw_surface(ax, result: SurfaceResult) -> tuple[list[np.ndarray], np.ndarray | None]:
     """The surface as a shaded mesh, the initial and final control nets; returns the points drawn
     and the point of minimum clearance."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -237,21 +327,40 @@ def _draw_surface(ax, result: "SurfaceResult") -> tuple[list[np.ndarray], np.nda
 
     surface = result.surface
     vertices, triangles = surface_mesh(surface, (SURFACE_GRID, SURFACE_GRID))
-    ax.add_collection3d(Poly3DCollection(vertices[triangles], facecolors=COLORS_3D["surface"], alpha=SURFACE_ALPHA,
-                                         edgecolors=COLORS_3D["surface"], linewidths=0.0, shade=True))
+    ax.add_collection3d(
+        Poly3DCollection(
+            vertices[triangles],
+            facecolors=COLORS_3D["surface"],
+            alpha=SURFACE_ALPHA,
+            edgecolors=COLORS_3D["surface"],
+            linewidths=0.0,
+            shade=True,
+        )
+    )
     grid = vertices.reshape(SURFACE_GRID, SURFACE_GRID, 3)
     for line in (*grid[::ISO_STEP], *grid[:, ::ISO_STEP].transpose(1, 0, 2)):  # isoparametric lines show the shape
         ax.plot(*line.T, color=COLORS_3D["iso"], linewidth=0.5, alpha=0.8)
-    for lines, style, key, label in ((control_net_lines(result.initial_surface.control_points), "--",
-                                      "initial", "initial control net"),
-                                     (control_net_lines(surface.control_points), "-", "control",
-                                      "final control net")):
+    for lines, style, key, label in (
+        (control_net_lines(result.initial_surface.control_points), "--", "initial", "initial control net"),
+        (control_net_lines(surface.control_points), "-", "control", "final control net"),
+    ):
         for i, line in enumerate(lines):
-            ax.plot(*line.T, style, color=COLORS_3D[key], linewidth=0.8, marker="o", markersize=2.5,
-                    label=label if i == 0 else None)
+            ax.plot(
+                *line.T,
+                style,
+                color=COLORS_3D[key],
+                linewidth=0.8,
+                marker="o",
+                markersize=2.5,
+                label=label if i == 0 else None,
+            )
     u, v = result.clearance_point
     where = surface.evaluate(u, v) if math.isfinite(u) and math.isfinite(v) else None
-    return [vertices, surface.control_points.reshape(-1, 3), result.initial_surface.control_points.reshape(-1, 3)], where
+    return [
+        vertices,
+        surface.control_points.reshape(-1, 3),
+        result.initial_surface.control_points.reshape(-1, 3),
+    ], where
 
 
 def equal_axes_3d(ax, points: list[np.ndarray]) -> None:
@@ -264,7 +373,7 @@ def equal_axes_3d(ax, points: list[np.ndarray]) -> None:
     ax.set_box_aspect(hi - lo)
 
 
-def _render_3d(figure, result: "Result | SurfaceResult") -> None:
+def _render_3d(figure, result: Result | SurfaceResult) -> None:
     """Draw a spatial result (3D curve or surface) into ``figure``: one 3D axes."""
     from matplotlib.patches import Patch
 
@@ -278,8 +387,13 @@ def _render_3d(figure, result: "Result | SurfaceResult") -> None:
         foot = _nearest_on_mesh(np.asarray(where, dtype=float), problem.obstacles[result.clearance_obstacle])
         ax.plot(*np.stack([where, foot]).T, color=COLORS_3D["clearance"], linewidth=1.2)
         units = "" if problem.units == "unitless" else f" {problem.units}"
-        ax.plot(*np.asarray(where)[:, None], "o", color=COLORS_3D["clearance"], markersize=6,
-                label=f"minimum clearance {result.clearance:.4g}{units}")
+        ax.plot(
+            *np.asarray(where)[:, None],
+            "o",
+            color=COLORS_3D["clearance"],
+            markersize=6,
+            label=f"minimum clearance {result.clearance:.4g}{units}",
+        )
     equal_axes_3d(ax, points)
     ax.view_init(elev=ELEVATION, azim=AZIMUTH)
     units = problem.units
@@ -297,18 +411,21 @@ def _render_3d(figure, result: "Result | SurfaceResult") -> None:
     ax.set_title(title(result), fontsize=10)
 
 
-def title(result: "Result") -> str:
+def title(result: Result) -> str:
     """One line: case, cost, feasibility, seed."""
     source = Path(result.problem.source).name if result.problem.source else "splinesynth result"
     status = "feasible" if result.feasible else "INFEASIBLE"
-    return (f"{source}: cost {result.cost['total']:.4g}, clearance {result.clearance:.4g} "
-            f"({status}, t = {result.problem.cost.tolerance:.4g}), seed {result.seed}")
+    return (
+        f"{source}: cost {result.cost['total']:.4g}, clearance {result.clearance:.4g} "
+        f"({status}, t = {result.problem.cost.tolerance:.4g}), seed {result.seed}"
+    )
 
 
-def write_preview(result: "Result", path: Path) -> None:
+def write_preview(result: Result, path: Path) -> None:
     """Render and save as PNG (format given explicitly: ``path`` may be a temporary name)."""
-    from splinesynth import __version__
+    from splinesynth._version import __version__
 
     figure = render(result)
-    figure.savefig(path, format="png", dpi=DPI,
-                   metadata={"Title": title(result), "Software": f"splinesynth {__version__}"})
+    figure.savefig(
+        path, format="png", dpi=DPI, metadata={"Title": title(result), "Software": f"splinesynth {__version__}"}
+    )

@@ -16,10 +16,11 @@ SHAPE_REPRESENTATION + GEOMETRIC_SET; everything else is shared).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -33,13 +34,17 @@ if TYPE_CHECKING:
 
 SCHEMA = "AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }"
 # SI prefixes of length units (None: the metre itself) and conversion-based units in millimetres
-SI_LENGTH = {"mm": "MILLI", "cm": "CENTI", "dm": "DECI", "m": None, "km": "KILO", "um": "MICRO",
-             "nm": "NANO"}
-CONVERTED_LENGTH = {"in": ("INCH", 25.4), "ft": ("FOOT", 304.8), "yd": ("YARD", 914.4),
-                    "mi": ("MILE", 1609344.0), "mil": ("MIL", 0.0254), "uin": ("MICROINCH", 2.54e-5),
-                    "A": ("ANGSTROM", 1e-7)}
-SI_FACTOR_MM = {None: 1e3, "MILLI": 1.0, "CENTI": 10.0, "DECI": 100.0, "KILO": 1e6, "MICRO": 1e-3,
-                "NANO": 1e-6}
+SI_LENGTH = {"mm": "MILLI", "cm": "CENTI", "dm": "DECI", "m": None, "km": "KILO", "um": "MICRO", "nm": "NANO"}
+CONVERTED_LENGTH = {
+    "in": ("INCH", 25.4),
+    "ft": ("FOOT", 304.8),
+    "yd": ("YARD", 914.4),
+    "mi": ("MILE", 1609344.0),
+    "mil": ("MIL", 0.0254),
+    "uin": ("MICROINCH", 2.54e-5),
+    "A": ("ANGSTROM", 1e-7),
+}
+SI_FACTOR_MM = {None: 1e3, "MILLI": 1.0, "CENTI": 10.0, "DECI": 100.0, "KILO": 1e6, "MICRO": 1e-3, "NANO": 1e-6}
 UNCERTAINTY_MM = 1e-7  # OpenCASCADE's Precision::Confusion
 
 
@@ -155,8 +160,9 @@ class Part21:
             f"{string('splinesynth')},{string('splinesynth')},'');",
             f"FILE_SCHEMA(({string(SCHEMA)}));",
         ]
-        return "\n".join(["ISO-10303-21;", "HEADER;", *header, "ENDSEC;", "DATA;", *self._lines,
-                          "ENDSEC;", "END-ISO-10303-21;", ""])
+        return "\n".join(
+            ["ISO-10303-21;", "HEADER;", *header, "ENDSEC;", "DATA;", *self._lines, "ENDSEC;", "END-ISO-10303-21;", ""]
+        )
 
 
 @dataclass(frozen=True)
@@ -185,25 +191,33 @@ def add_context(p21: Part21, units: str) -> Ref:
     """GEOMETRIC_REPRESENTATION_CONTEXT(3) with the length, plane-angle and solid-angle units and
     a distance uncertainty (UNCERTAINTY_MM expressed in the length unit)."""
     prefix, mm_per_unit, converted = length_unit(units)
-    si = p21.add_complex(("LENGTH_UNIT", ()), ("NAMED_UNIT", (DERIVED,)),
-                         ("SI_UNIT", (Enum(prefix) if prefix else UNSET, Enum("METRE"))))
+    si = p21.add_complex(
+        ("LENGTH_UNIT", ()), ("NAMED_UNIT", (DERIVED,)), ("SI_UNIT", (Enum(prefix) if prefix else UNSET, Enum("METRE")))
+    )
     length = si
     if converted is not None:
         measure = p21.add("LENGTH_MEASURE_WITH_UNIT", Typed("LENGTH_MEASURE", mm_per_unit), si)
         exponents = p21.add("DIMENSIONAL_EXPONENTS", 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        length = p21.add_complex(("CONVERSION_BASED_UNIT", (converted, measure)), ("LENGTH_UNIT", ()),
-                                 ("NAMED_UNIT", (exponents,)))
-    angle = p21.add_complex(("NAMED_UNIT", (DERIVED,)), ("PLANE_ANGLE_UNIT", ()),
-                            ("SI_UNIT", (UNSET, Enum("RADIAN"))))
-    solid = p21.add_complex(("NAMED_UNIT", (DERIVED,)), ("SI_UNIT", (UNSET, Enum("STERADIAN"))),
-                            ("SOLID_ANGLE_UNIT", ()))
-    uncertainty = p21.add("UNCERTAINTY_MEASURE_WITH_UNIT",
-                          Typed("LENGTH_MEASURE", UNCERTAINTY_MM / mm_per_unit), length,
-                          "distance_accuracy_value", "confusion accuracy")
-    return p21.add_complex(("GEOMETRIC_REPRESENTATION_CONTEXT", (3,)),
-                           ("GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT", ((uncertainty,),)),
-                           ("GLOBAL_UNIT_ASSIGNED_CONTEXT", ((length, angle, solid),)),
-                           ("REPRESENTATION_CONTEXT", ("3D", "splinesynth model space")))
+        length = p21.add_complex(
+            ("CONVERSION_BASED_UNIT", (converted, measure)), ("LENGTH_UNIT", ()), ("NAMED_UNIT", (exponents,))
+        )
+    angle = p21.add_complex(("NAMED_UNIT", (DERIVED,)), ("PLANE_ANGLE_UNIT", ()), ("SI_UNIT", (UNSET, Enum("RADIAN"))))
+    solid = p21.add_complex(
+        ("NAMED_UNIT", (DERIVED,)), ("SI_UNIT", (UNSET, Enum("STERADIAN"))), ("SOLID_ANGLE_UNIT", ())
+    )
+    uncertainty = p21.add(
+        "UNCERTAINTY_MEASURE_WITH_UNIT",
+        Typed("LENGTH_MEASURE", UNCERTAINTY_MM / mm_per_unit),
+        length,
+        "distance_accuracy_value",
+        "confusion accuracy",
+    )
+    return p21.add_complex(
+        ("GEOMETRIC_REPRESENTATION_CONTEXT", (3,)),
+        ("GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT", ((uncertainty,),)),
+        ("GLOBAL_UNIT_ASSIGNED_CONTEXT", ((length, angle, solid),)),
+        ("REPRESENTATION_CONTEXT", ("3D", "splinesynth model space")),
+    )
 
 
 def _xyz(point: Sequence[float]) -> tuple[float, ...]:
@@ -213,18 +227,31 @@ def _xyz(point: Sequence[float]) -> tuple[float, ...]:
 
 def add_placement(p21: Part21) -> Ref:
     """The identity AXIS2_PLACEMENT_3D: the representation's origin, which assemblies map."""
-    return p21.add("AXIS2_PLACEMENT_3D", "", p21.add("CARTESIAN_POINT", "", (0.0, 0.0, 0.0)),
-                   p21.add("DIRECTION", "", (0.0, 0.0, 1.0)), p21.add("DIRECTION", "", (1.0, 0.0, 0.0)))
+    return p21.add(
+        "AXIS2_PLACEMENT_3D",
+        "",
+        p21.add("CARTESIAN_POINT", "", (0.0, 0.0, 0.0)),
+        p21.add("DIRECTION", "", (0.0, 0.0, 1.0)),
+        p21.add("DIRECTION", "", (1.0, 0.0, 0.0)),
+    )
 
 
 def add_curve(p21: Part21, curve: BSplineCurve, name: str = CURVE_NAME) -> Ref:
     """CARTESIAN_POINTs + B_SPLINE_CURVE_WITH_KNOTS, attributes checked by :func:`curve_entity`."""
     item = curve_entity(curve, name)
     points = [p21.add("CARTESIAN_POINT", "", _xyz(p)) for p in item["control_points_list"]]
-    return p21.add("B_SPLINE_CURVE_WITH_KNOTS", item["name"], item["degree"], points,
-                   Enum(item["curve_form"]), logical(item["closed_curve"]),
-                   logical(item["self_intersect"]), item["knot_multiplicities"], item["knots"],
-                   Enum(item["knot_spec"]))
+    return p21.add(
+        "B_SPLINE_CURVE_WITH_KNOTS",
+        item["name"],
+        item["degree"],
+        points,
+        Enum(item["curve_form"]),
+        logical(item["closed_curve"]),
+        logical(item["self_intersect"]),
+        item["knot_multiplicities"],
+        item["knots"],
+        Enum(item["knot_spec"]),
+    )
 
 
 def add_surface(p21: Part21, surface: BSplineSurface, name: str = SURFACE_NAME) -> Ref:
@@ -232,10 +259,22 @@ def add_surface(p21: Part21, surface: BSplineSurface, name: str = SURFACE_NAME) 
     :func:`surface_entity`."""
     item = surface_entity(surface, name)
     rows = [[p21.add("CARTESIAN_POINT", "", _xyz(p)) for p in row] for row in item["control_points_list"]]
-    return p21.add("B_SPLINE_SURFACE_WITH_KNOTS", item["name"], item["u_degree"], item["v_degree"], rows,
-                   Enum(item["surface_form"]), logical(item["u_closed"]), logical(item["v_closed"]),
-                   logical(item["self_intersect"]), item["u_multiplicities"], item["v_multiplicities"],
-                   item["u_knots"], item["v_knots"], Enum(item["knot_spec"]))
+    return p21.add(
+        "B_SPLINE_SURFACE_WITH_KNOTS",
+        item["name"],
+        item["u_degree"],
+        item["v_degree"],
+        rows,
+        Enum(item["surface_form"]),
+        logical(item["u_closed"]),
+        logical(item["v_closed"]),
+        logical(item["self_intersect"]),
+        item["u_multiplicities"],
+        item["v_multiplicities"],
+        item["u_knots"],
+        item["v_knots"],
+        Enum(item["knot_spec"]),
+    )
 
 
 def add_shape(p21: Part21, kind: ShapeKind, items: Sequence[Ref], context: Ref, name: str) -> Ref:
@@ -252,53 +291,91 @@ def add_product(p21: Part21, name: str, description: str, representation: Ref) -
     product = p21.add("PRODUCT", name, name, description, [p21.add("PRODUCT_CONTEXT", "", app, "mechanical")])
     p21.add("PRODUCT_RELATED_PRODUCT_CATEGORY", "part", UNSET, [product])
     formation = p21.add("PRODUCT_DEFINITION_FORMATION", "", "", product)
-    definition = p21.add("PRODUCT_DEFINITION", "design", "", formation,
-                         p21.add("PRODUCT_DEFINITION_CONTEXT", "part definition", app, "design"))
+    definition = p21.add(
+        "PRODUCT_DEFINITION",
+        "design",
+        "",
+        formation,
+        p21.add("PRODUCT_DEFINITION_CONTEXT", "part definition", app, "design"),
+    )
     shape = p21.add("PRODUCT_DEFINITION_SHAPE", "", "", definition)
     return p21.add("SHAPE_DEFINITION_REPRESENTATION", shape, representation)
 
 
-def item_step(kind: ShapeKind, add_item: Callable[[Part21], Ref], *, name: str, units: str,
-              description: str, timestamp: str | None) -> str:
+def item_step(
+    kind: ShapeKind,
+    add_item: Callable[[Part21], Ref],
+    *,
+    name: str,
+    units: str,
+    description: str,
+    timestamp: str | None,
+) -> str:
     """A complete Part 21 file holding the one item ``add_item`` writes, as one product."""
     p21 = Part21()
     context = add_context(p21, units)
     shape = add_shape(p21, kind, [add_item(p21)], context, name)
     add_product(p21, name, description, shape)
-    stamp = timestamp or datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%S")
+    stamp = timestamp or datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S")
     return p21.text(description, name, stamp)
 
 
-def curve_step(curve: BSplineCurve, *, name: str = CURVE_NAME, units: str = "mm",
-               description: str = "B-spline curve", timestamp: str | None = None) -> str:
+def curve_step(
+    curve: BSplineCurve,
+    *,
+    name: str = CURVE_NAME,
+    units: str = "mm",
+    description: str = "B-spline curve",
+    timestamp: str | None = None,
+) -> str:
     """A complete Part 21 file holding one curve as one product."""
-    return item_step(CURVES, lambda p21: add_curve(p21, curve, name), name=name, units=units,
-                     description=description, timestamp=timestamp)
+    return item_step(
+        CURVES,
+        lambda p21: add_curve(p21, curve, name),
+        name=name,
+        units=units,
+        description=description,
+        timestamp=timestamp,
+    )
 
 
-def surface_step(surface: BSplineSurface, *, name: str = SURFACE_NAME, units: str = "mm",
-                 description: str = "B-spline surface", timestamp: str | None = None) -> str:
+def surface_step(
+    surface: BSplineSurface,
+    *,
+    name: str = SURFACE_NAME,
+    units: str = "mm",
+    description: str = "B-spline surface",
+    timestamp: str | None = None,
+) -> str:
     """A complete Part 21 file holding one surface (in a GEOMETRIC_SET) as one product."""
-    return item_step(SURFACES, lambda p21: add_surface(p21, surface, name), name=name, units=units,
-                     description=description, timestamp=timestamp)
+    return item_step(
+        SURFACES,
+        lambda p21: add_surface(p21, surface, name),
+        name=name,
+        units=units,
+        description=description,
+        timestamp=timestamp,
+    )
 
 
-def write_step(result: "Result | SurfaceResult", path: Path) -> tuple[str, ...]:
+def write_step(result: Result | SurfaceResult, path: Path) -> tuple[str, ...]:
     """Write the result's curve or surface as an AP214 STEP file; a note when the drawing had no
     units."""
-    from splinesynth import __version__
+    from splinesynth._version import __version__
 
     problem = result.problem
     source = Path(problem.source).stem if problem.source else "splinesynth"
     what = "surface" if is_surface_result(result) else "curve"
-    description = (f"B-spline {what} synthesized by splinesynth {__version__} (seed {result.seed}, "
-                   f"clearance {result.clearance:.6g} {problem.units})")
+    description = (
+        f"B-spline {what} synthesized by splinesynth {__version__} (seed {result.seed}, "
+        f"clearance {result.clearance:.6g} {problem.units})"
+    )
     if what == "surface":
-        text = surface_step(result.surface, name=f"{source}_{SURFACE_NAME}", units=problem.units,
-                            description=description)
+        text = surface_step(
+            result.surface, name=f"{source}_{SURFACE_NAME}", units=problem.units, description=description
+        )
     else:
-        text = curve_step(result.curve, name=f"{source}_{CURVE_NAME}", units=problem.units,
-                          description=description)
+        text = curve_step(result.curve, name=f"{source}_{CURVE_NAME}", units=problem.units, description=description)
     Path(path).write_text(text, encoding="ascii")
     known = problem.units in SI_LENGTH or problem.units in CONVERTED_LENGTH
     return () if known else (f"drawing units '{problem.units}': STEP written in millimetres",)

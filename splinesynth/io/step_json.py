@@ -46,11 +46,15 @@ def knot_problem(degree: int, n_control: int, multiplicities: Any, knots: Any) -
     if not np.issubdtype(mult.dtype, np.integer) or np.any(mult < 1):
         return f"knot multiplicities must be positive integers, got {mult.tolist()}"
     if mult[0] > degree + 1 or mult[-1] > degree + 1 or np.any(mult[1:-1] > degree):
-        return (f"knot multiplicities must be at most degree+1 = {degree + 1} at the ends and degree"
-                f" = {degree} inside, got {mult.tolist()}")
+        return (
+            f"knot multiplicities must be at most degree+1 = {degree + 1} at the ends and degree"
+            f" = {degree} inside, got {mult.tolist()}"
+        )
     if int(mult.sum()) != degree + n_control + 1:
-        return (f"knot multiplicities sum to {int(mult.sum())}, expected degree + control points + 1"
-                f" = {degree} + {n_control} + 1 = {degree + n_control + 1}")
+        return (
+            f"knot multiplicities sum to {int(mult.sum())}, expected degree + control points + 1"
+            f" = {degree} + {n_control} + 1 = {degree + n_control + 1}"
+        )
     if not np.all(np.isfinite(values)) or np.any(np.diff(values) <= 0):
         return f"knots must be finite and strictly increasing, got {values.tolist()}"
     return None
@@ -108,10 +112,10 @@ def _number(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def run_block(result: "Result") -> dict[str, Any]:
+def run_block(result: Result) -> dict[str, Any]:
     """How the curve was made: problem (source file and hash, weights, tolerance, samples,
     schedule), seed, cost terms, clearance, effort, version and feasibility."""
-    from splinesynth import __version__
+    from splinesynth._version import __version__
 
     problem = result.problem
     settings = problem.settings()
@@ -160,8 +164,9 @@ def surface_entity(surface: BSplineSurface, name: str = SURFACE_NAME) -> dict[st
     """
     points = np.asarray(surface.control_points, dtype=float)
     (u_values, u_counts), (v_values, v_counts) = surface.knot_multiplicities()
-    problem = (knot_problem(surface.degree_u, points.shape[0], u_counts, u_values)
-               or knot_problem(surface.degree_v, points.shape[1], v_counts, v_values))
+    problem = knot_problem(surface.degree_u, points.shape[0], u_counts, u_values) or knot_problem(
+        surface.degree_v, points.shape[1], v_counts, v_values
+    )
     if problem is None and not np.all(np.isfinite(points)):
         problem = "control points hold NaN or infinite values"
     if problem is not None:
@@ -206,14 +211,17 @@ def _settings(problem: Any) -> dict[str, Any]:
     if callable(getattr(problem, "settings", None)):
         return _plain(problem.settings())
     sections = {name: getattr(problem, name, None) for name in ("surface", "cost", "anneal")}
-    return {name: _plain(dataclasses.asdict(value)) for name, value in sections.items()
-            if dataclasses.is_dataclass(value) and not isinstance(value, type)}
+    return {
+        name: _plain(dataclasses.asdict(value))
+        for name, value in sections.items()
+        if dataclasses.is_dataclass(value) and not isinstance(value, type)
+    }
 
 
-def surface_run_block(result: "SurfaceResult") -> dict[str, Any]:
+def surface_run_block(result: SurfaceResult) -> dict[str, Any]:
     """How the surface was made: problem (source file and hash, settings, tolerance), seed, cost
     terms, certified clearance and where it occurs, effort, version and feasibility."""
-    from splinesynth import __version__
+    from splinesynth._version import __version__
 
     problem = result.problem
     u, v = result.clearance_point
@@ -249,17 +257,22 @@ def is_surface_result(result: Any) -> bool:
     return getattr(result, "surface", None) is not None
 
 
-def document(result: "Result | SurfaceResult") -> dict[str, Any]:
+def document(result: Result | SurfaceResult) -> dict[str, Any]:
     """The whole STEP-like JSON document of a result (curve or surface)."""
     if is_surface_result(result):
         items, run = [surface_entity(result.surface)], surface_run_block(result)
     else:
         items, run = [curve_entity(result.curve)], run_block(result)
-    return {"format": FORMAT, "format_version": FORMAT_VERSION, "schema": "ISO 10303-42",
-            "items": items, "splinesynth": run}
+    return {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "schema": "ISO 10303-42",
+        "items": items,
+        "splinesynth": run,
+    }
 
 
-def write_step_json(result: "Result | SurfaceResult", path: Path) -> None:
+def write_step_json(result: Result | SurfaceResult, path: Path) -> None:
     """Write the result's curve or surface and its run record as STEP-like JSON (UTF-8, exact
     floats)."""
     doc = document(result)
@@ -307,8 +320,9 @@ def curve_from_entity(item: dict[str, Any], where: str = "curve") -> BSplineCurv
         raise InputError(f"{where}: {exc}") from None
 
 
-def _expanded_knots(degree: int, n_control: int, multiplicities: list[int], values: list[float],
-                    where: str) -> np.ndarray:
+def _expanded_knots(
+    degree: int, n_control: int, multiplicities: list[int], values: list[float], where: str
+) -> np.ndarray:
     """The full knot vector of STEP's (knots, multiplicities), checked first (InputError)."""
     problem = knot_problem(degree, n_control, multiplicities, values)
     if problem is not None:
@@ -337,8 +351,16 @@ def surface_from_entity(item: dict[str, Any], where: str = "surface") -> BSpline
     if len({len(row) for row in rows}) != 1:
         raise InputError(f"{where}: control_points_list rows differ in length (the net must be rectangular)")
     points = np.asarray(rows, dtype=float)
-    knots_u, knots_v = (_expanded_knots(item[f"{d}_degree"], points.shape[axis], item[f"{d}_multiplicities"],
-                                        item[f"{d}_knots"], f"{where}: {d} direction") for axis, d in enumerate("uv"))
+    knots_u, knots_v = (
+        _expanded_knots(
+            item[f"{d}_degree"],
+            points.shape[axis],
+            item[f"{d}_multiplicities"],
+            item[f"{d}_knots"],
+            f"{where}: {d} direction",
+        )
+        for axis, d in enumerate("uv")
+    )
     try:
         return BSplineSurface(points, item["u_degree"] + 1, item["v_degree"] + 1, knots_u, knots_v)
     except InputError as exc:  # valid STEP, but not a surface we model (e.g. unclamped knots)

@@ -39,14 +39,16 @@ def _spans(knots: np.ndarray) -> int:
     return int(np.count_nonzero(np.diff(np.unique(knots)) > 0))
 
 
-def grid_size(surface: "BSplineSurface") -> tuple[int, int]:
+def grid_size(surface: BSplineSurface) -> tuple[int, int]:
     """Samples along u and v: max(64, 16 * spans + 1), at most 256, per direction."""
+
     def count(knots: np.ndarray) -> int:
         return int(min(MAX_SAMPLES, max(MIN_SAMPLES, SAMPLES_PER_SPAN * _spans(knots) + 1)))
+
     return count(surface.knots_u), count(surface.knots_v)
 
 
-def surface_mesh(surface: "BSplineSurface", size: tuple[int, int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def surface_mesh(surface: BSplineSurface, size: tuple[int, int] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The tessellation: vertices (n_u*n_v, 3) float, u-major, and triangles (T, 3) int64, on the
     ``grid_size`` grid unless ``size`` gives (n_u, n_v)."""
     n_u, n_v = size or grid_size(surface)
@@ -78,16 +80,16 @@ def vertex_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
 
 
-def _surface_of(result: "SurfaceResult", what: str) -> "BSplineSurface":
+def _surface_of(result: SurfaceResult, what: str) -> BSplineSurface:
     surface = getattr(result, "surface", None)
     if surface is None:
         raise ExportError(f"{what} tessellates a surface; this result is a curve (write .dxf, .json, .step or .png)")
     return surface
 
 
-def write_stl(result: "SurfaceResult", path: Path) -> None:
+def write_stl(result: SurfaceResult, path: Path) -> None:
     """Binary STL of the surface's tessellation (see the module notes for the grid)."""
-    from splinesynth import __version__
+    from splinesynth._version import __version__
 
     vertices, triangles = surface_mesh(_surface_of(result, "STL"))
     records = np.zeros(len(triangles), dtype=STL_RECORD)
@@ -100,25 +102,28 @@ def write_stl(result: "SurfaceResult", path: Path) -> None:
         out.write(records.tobytes())
 
 
-def write_obj(result: "SurfaceResult", path: Path) -> None:
+def write_obj(result: SurfaceResult, path: Path) -> None:
     """Wavefront OBJ of the surface's tessellation: exact vertices, (u, v) texture coordinates."""
-    from splinesynth import __version__
+    from splinesynth._version import __version__
 
     surface = _surface_of(result, "OBJ")
     n_u, n_v = grid_size(surface)
     vertices, triangles = surface_mesh(surface, (n_u, n_v))
     s, t = np.meshgrid(np.linspace(0.0, 1.0, n_u), np.linspace(0.0, 1.0, n_v), indexing="ij")
     faces = triangles + 1
-    lines = [f"# splinesynth {__version__} surface tessellation: {n_u} x {n_v} grid, {len(triangles)} triangles",
-             f"o {Path(result.problem.source).stem if result.problem.source else 'surface'}"]
+    lines = [
+        f"# splinesynth {__version__} surface tessellation: {n_u} x {n_v} grid, {len(triangles)} triangles",
+        f"o {Path(result.problem.source).stem if result.problem.source else 'surface'}",
+    ]
     lines.extend(f"v {x!r} {y!r} {z!r}" for x, y, z in vertices.tolist())
     lines.extend(f"vt {a!r} {b!r}" for a, b in zip(s.ravel().tolist(), t.ravel().tolist()))
     lines.extend(f"f {a}/{a} {b}/{b} {c}/{c}" for a, b, c in faces.tolist())
     Path(path).write_text("\n".join(lines) + "\n", encoding="ascii")
 
 
-def meshes_along(surface: "BSplineSurface", nets: np.ndarray, size: tuple[int, int]
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def meshes_along(
+    surface: BSplineSurface, nets: np.ndarray, size: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The tessellation of many control nets of one surface's knots and orders (e.g. a trace's
     outer loops), with the basis matrices computed once.
 
@@ -131,11 +136,12 @@ def meshes_along(surface: "BSplineSurface", nets: np.ndarray, size: tuple[int, i
     du, _ = surface.basis_matrices(u, v, 1, 0)
     _, dv = surface.basis_matrices(u, v, 0, 1)
     points = np.einsum("ia,labk,jb->lijk", bu, nets, bv, optimize=True)
-    normal = np.cross(np.einsum("ia,labk,jb->lijk", du, nets, bv, optimize=True),
-                      np.einsum("ia,labk,jb->lijk", bu, nets, dv, optimize=True))
+    normal = np.cross(
+        np.einsum("ia,labk,jb->lijk", du, nets, bv, optimize=True),
+        np.einsum("ia,labk,jb->lijk", bu, nets, dv, optimize=True),
+    )
     length = np.linalg.norm(normal, axis=-1, keepdims=True)
     normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
     _, triangles = surface.tessellate(*size)
     count = len(nets)
-    return (points.reshape(count, -1, 3).astype(np.float32), normal.reshape(count, -1, 3).astype(np.float32),
-            triangles)
+    return (points.reshape(count, -1, 3).astype(np.float32), normal.reshape(count, -1, 3).astype(np.float32), triangles)

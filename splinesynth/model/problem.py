@@ -1,29 +1,31 @@
 """A synthesis problem: obstacles + the initial spline + cost weights + schedule, built from
-validated settings (``settings.py``: the defaults and the sidecar's validation); ``load_problem``
-reads a drawing or a mesh and its settings."""
+validated settings (``settings.py``: the defaults and the sidecar's validation). Reading files
+into one is ``io.readers.load_problem``'s work."""
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from splinesynth.errors import InputError
 from splinesynth.geometry.bspline import BSplineCurve, make_knots
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.model.limits import LimitsSettings
-from splinesynth.model.settings import (AnnealSettings, CostSettings, CurveSettings, merge_settings,  # noqa: F401
-                       parse_assignments, read_settings, resolve_length, validate_settings)
+from splinesynth.model.settings import (
+    AnnealSettings,
+    CostSettings,
+    CurveSettings,
+    LimitsSettings,
+    resolve_length,
+    validate_settings,
+)
 
 if TYPE_CHECKING:
-    from splinesynth.model.surface_problem import SurfaceProblem
-
-MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off")  # read as solids (io/stl.py); anything else as DXF
+    pass
 
 
 @dataclass(frozen=True)
@@ -56,10 +58,12 @@ class Problem:
 
     def settings(self) -> dict[str, dict[str, Any]]:
         """The resolved settings as plain dicts, for reports and the STEP-like JSON."""
-        curve = {"order": self.initial_curve.order, "control_points": self.initial_curve.n_control,
-                 "knots": self.initial_curve.knots.tolist()}
-        return {"curve": curve, "cost": dataclasses.asdict(self.cost),
-                "anneal": dataclasses.asdict(self.anneal)}
+        curve = {
+            "order": self.initial_curve.order,
+            "control_points": self.initial_curve.n_control,
+            "knots": self.initial_curve.knots.tolist(),
+        }
+        return {"curve": curve, "cost": dataclasses.asdict(self.cost), "anneal": dataclasses.asdict(self.anneal)}
 
 
 def _resample_polyline(points: np.ndarray, count: int) -> np.ndarray:
@@ -70,10 +74,17 @@ def _resample_polyline(points: np.ndarray, count: int) -> np.ndarray:
     return np.column_stack([np.interp(targets, s, points[:, d]) for d in range(points.shape[1])])
 
 
-def make_problem(obstacles: Sequence[Obstacle], path: np.ndarray | Sequence,
-                 settings: Mapping[str, Mapping[str, Any]] | None = None, *,
-                 source: str | None = None, source_hash: str | None = None,
-                 config: str | None = None, units: str = "unitless", where: str = "problem") -> Problem:
+def make_problem(
+    obstacles: Sequence[Obstacle],
+    path: np.ndarray | Sequence,
+    settings: Mapping[str, Mapping[str, Any]] | None = None,
+    *,
+    source: str | None = None,
+    source_hash: str | None = None,
+    config: str | None = None,
+    units: str = "unitless",
+    where: str = "problem",
+) -> Problem:
     """Build a Problem from obstacles and a path polyline (its ends are fixed; with more than two
     vertices and no control-point count it is the initial control polygon)."""
     settings = validate_settings(settings or {}, where)
@@ -95,33 +106,54 @@ def make_problem(obstacles: Sequence[Obstacle], path: np.ndarray | Sequence,
         raise InputError(f"{where}: [curve] order {curve_s.order} is larger than the control-point count {count}")
     control = path if len(path) == count else _resample_polyline(path, count)
     try:
-        knots = make_knots(list(curve_s.knots) if isinstance(curve_s.knots, tuple) else curve_s.knots,
-                           count, curve_s.order)
+        knots = make_knots(
+            list(curve_s.knots) if isinstance(curve_s.knots, tuple) else curve_s.knots, count, curve_s.order
+        )
         BSplineCurve(np.asarray(control, dtype=float), curve_s.order, knots)  # validates the knots
     except InputError as exc:
         raise InputError(f"{where}: [curve] knots: {exc}") from None
-    tangents = [_unit(getattr(curve_s, key), path.shape[1], f"{where}: [curve] {key}")
-                for key in ("start_tangent", "end_tangent")]
+    tangents = [
+        _unit(getattr(curve_s, key), path.shape[1], f"{where}: [curve] {key}")
+        for key in ("start_tangent", "end_tangent")
+    ]
     if tangents[0] is not None and tangents[1] is not None and count < 4:
         raise InputError(f"{where}: both end tangents need at least 4 control points, got {count}")
     if any(t is not None for t in tangents) and count < 3:
         raise InputError(f"{where}: an end tangent needs at least 3 control points, got {count}")
     dims = {o.dim for o in obstacles}
     if dims and dims != {path.shape[1]}:
-        raise InputError(f"{where}: a {path.shape[1]}D path with {'solid' if 3 in dims else 'planar'} obstacles: "
-                         f"{'solids need a 3D path [x, y, z]' if 3 in dims else 'a 3D path needs solid obstacles (a mesh)'}")
+        raise InputError(
+            f"{where}: a {path.shape[1]}D path with {'solid' if 3 in dims else 'planar'} obstacles: "
+            f"{'solids need a 3D path [x, y, z]' if 3 in dims else 'a 3D path needs solid obstacles (a mesh)'}"
+        )
     _check_ends(obstacles, path, where)
     control = _onto_tangents(np.array(control, dtype=float), *tangents)
     curve = BSplineCurve(control, curve_s.order, knots)
     if cost_s.curvature == "bound" and cost_s.curvature_max is None:
         raise InputError(f"{where}: [cost] curvature = 'bound' needs curvature_max")
-    if cost_s.curvature_max is not None and cost_s.curvature == "minimize" and "curvature" not in settings.get("cost", {}):
+    if (
+        cost_s.curvature_max is not None
+        and cost_s.curvature == "minimize"
+        and "curvature" not in settings.get("cost", {})
+    ):
         cost_s = dataclasses.replace(cost_s, curvature="bound")
     cost_s = dataclasses.replace(cost_s, tolerance=resolve_length(cost_s.tolerance, chord))
     anneal_s = dataclasses.replace(anneal_s, eps_max=resolve_length(anneal_s.eps_max, chord))
-    return Problem(tuple(obstacles), curve, cost_s, anneal_s, source, source_hash, config, units,
-                   tangents[0], tangents[1], curve_s.variable_knots, curve_s.knot_spacing,
-                   LimitsSettings(**settings.get("limits", {})))
+    return Problem(
+        tuple(obstacles),
+        curve,
+        cost_s,
+        anneal_s,
+        source,
+        source_hash,
+        config,
+        units,
+        tangents[0],
+        tangents[1],
+        curve_s.variable_knots,
+        curve_s.knot_spacing,
+        LimitsSettings(**settings.get("limits", {})),
+    )
 
 
 def _check_ends(obstacles: Sequence[Obstacle], path: np.ndarray, where: str) -> None:
@@ -134,9 +166,13 @@ def _check_ends(obstacles: Sequence[Obstacle], path: np.ndarray, where: str) -> 
                 if _strictly_inside(end, piece):
                     label = obstacle.source.removeprefix(f"{where}: ") or obstacle.layer or "an obstacle"
                     point = ", ".join(f"{x:.6g}" for x in end)
-                    warnings.warn(f"{where}: the path's {name} ({point}) lies inside {label}: "
-                                  f"no curve can keep the tolerance (the result will be infeasible); move the "
-                                  f"path's {name} out of it", UserWarning, stacklevel=3)
+                    warnings.warn(
+                        f"{where}: the path's {name} ({point}) lies inside {label}: "
+                        f"no curve can keep the tolerance (the result will be infeasible); move the "
+                        f"path's {name} out of it",
+                        UserWarning,
+                        stacklevel=3,
+                    )
                     return
 
 
@@ -147,6 +183,7 @@ def _strictly_inside(point: np.ndarray, piece: np.ndarray) -> bool:
         rel = point[:2] - piece
         return bool(np.all(edge[:, 0] * rel[:, 1] - edge[:, 1] * rel[:, 0] > 0))
     from splinesynth.geometry.obstacles import hull_triangles
+
     _, planes = hull_triangles(piece)
     return bool(np.all(planes[:, :3] @ point - planes[:, 3] < 0))
 
@@ -171,65 +208,3 @@ def _onto_tangents(control: np.ndarray, start: np.ndarray | None, end: np.ndarra
         along = max(float(np.dot(control[-1] - control[-2], end)), chord / 6)
         control[-2] = control[-1] - along * end
     return control
-
-
-def file_hash(path: str | Path) -> str:
-    """SHA-256 of a file's bytes (hex)."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def load_problem(path: str | Path, config: str | Path | None = None,
-                 assignments: Sequence[str] = (), import_options: Mapping[str, Any] | None = None,
-                 **overrides: Mapping[str, Any]) -> "Problem | SurfaceProblem":
-    """Read a drawing (DXF) or a mesh (STL, OBJ, PLY, OFF: solid obstacles) and its settings: the
-    sidecar (``config``, else ``path`` with ``.toml`` beside it, if present), then ``overrides``
-    by section (``cost={"K1": 100}``), then ``assignments`` (``"cost.K1=100"``). With a
-    ``[surface]`` section the problem is a surface patch (a SurfaceProblem); else a curve whose
-    path comes from ``[curve] path`` / ``start`` + ``end``, or the drawing's PATH."""
-    path = Path(path)
-    sidecar = Path(config) if config is not None else path.with_suffix(".toml")
-    layers = []
-    if config is not None or sidecar.is_file():
-        layers.append(read_settings(sidecar))
-    layers.append(validate_settings(overrides, "overrides"))
-    layers.append(parse_assignments(assignments))
-    settings = merge_settings(*layers)
-    limits = LimitsSettings(**settings.get("limits", {}))  # known before the drawing is read
-    options = dict(import_options or {})
-    if path.suffix.lower() in MESH_SUFFIXES:
-        from splinesynth.io.mesh import read_solids
-        solids = read_solids(path, limits=limits, **{k: options[k] for k in ("threshold",) if k in options})
-        for note in solids.notes:
-            warnings.warn(note, UserWarning, stacklevel=2)
-        obstacles, drawn_path, path_layer = solids.obstacles, None, None
-        units = options.get("units") or solids.units  # a mesh has no units of its own: --units names them
-    else:
-        from splinesynth.io.dxf.read import read_drawing
-        drawing = read_drawing(path, **options, limits=limits)
-        obstacles, drawn_path, units, path_layer = drawing.obstacles, drawing.path, drawing.units, drawing.path_layer
-    common = dict(source=str(path), source_hash=file_hash(path),
-                  config=str(sidecar) if layers[0:1] and sidecar.is_file() else None, units=units, where=str(path))
-    curve = settings.get("curve", {})
-    if "path" in curve:
-        drawn_path = np.array(curve["path"], dtype=float)
-    elif "start" in curve or "end" in curve:
-        if "start" not in curve or "end" not in curve:
-            raise InputError(f"{path}: [curve] needs both start and end (or a path)")
-        if len(curve["start"]) != len(curve["end"]):
-            raise InputError(f"{path}: [curve] start and end must both be 2D or both 3D points")
-        drawn_path = np.array([curve["start"], curve["end"]], dtype=float)
-    if drawn_path is None and "surface" not in settings:
-        raise InputError(f"{path}: no path found ("
-                         + ("give [curve] start and end, or path, in the sidecar TOML)" if path_layer is None else
-                            f"an open polyline or LINE on layer {path_layer}, or [curve] start/end in the sidecar)"))
-    if not obstacles:
-        what = "solid bodies" if path_layer is None else f"closed contours on layers other than {path_layer}"
-        raise InputError(f"{path}: no obstacles found ({what})")
-    if "surface" in settings:
-        from splinesynth.model.surface_problem import make_surface_problem
-        ignored = [f"[curve] {k}" for k in settings.get("curve", {})] + \
-            (["[cost] samples (the patch uses [surface] samples_u, samples_v)"] if "samples" in settings.get("cost", {}) else [])
-        if ignored:
-            warnings.warn(f"{path}: a surface problem ignores {', '.join(ignored)}", UserWarning, stacklevel=2)
-        return make_surface_problem(obstacles, settings, **common)
-    return make_problem(obstacles, drawn_path, settings, **common)

@@ -82,7 +82,7 @@ class Result:
     seconds: float
     seed: int
     trace: Trace
-    problem: "Problem" = field(repr=False)
+    problem: Problem = field(repr=False)
     anneal_cost: float = float("nan")
     restarts: tuple[tuple[int, float], ...] = ()
     guard_samples: tuple[float, ...] = ()
@@ -102,15 +102,20 @@ class Result:
         """A few lines for the terminal: each cost term, clearance, evaluations, seconds."""
         terms = "  ".join(f"{k}={self.cost[k]:.6g}" for k in COST_TERMS)
         status = "feasible" if self.feasible else "INFEASIBLE"
-        knots = (f"knots     {' '.join(f'{k:.6g}' for k in self.curve.knots)} (variable)\n"
-                 if self.problem.variable_knots else "")
-        return (f"cost      {terms}\n{knots}"
-                f"clearance {self.clearance:.6g} (certified, continuous curve; tolerance "
-                f"{self.problem.cost.tolerance:.6g}: {status})\n"
-                f"curvature max {self.max_curvature:.6g} at u = {self.max_curvature_parameter:.6g}\n"
-                f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
-                f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}"
-                + (f"\nstopped   {self.stopped} (the best curve so far)" if self.stopped else ""))
+        knots = (
+            f"knots     {' '.join(f'{k:.6g}' for k in self.curve.knots)} (variable)\n"
+            if self.problem.variable_knots
+            else ""
+        )
+        return (
+            f"cost      {terms}\n{knots}"
+            f"clearance {self.clearance:.6g} (certified, continuous curve; tolerance "
+            f"{self.problem.cost.tolerance:.6g}: {status})\n"
+            f"curvature max {self.max_curvature:.6g} at u = {self.max_curvature_parameter:.6g}\n"
+            f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
+            f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}"
+            + (f"\nstopped   {self.stopped} (the best curve so far)" if self.stopped else "")
+        )
 
 
 SURFACE_COST_TERMS = ("total", "obstacle", "area", "parametric", "curvature")
@@ -131,7 +136,7 @@ class SurfaceResult:
     problem : the SurfaceProblem (source, config, units, obstacles, cost.tolerance, initial_surface).
     """
 
-    surface: "BSplineSurface"
+    surface: BSplineSurface
     cost: dict[str, float]
     clearance: float
     clearance_point: tuple[float, float]
@@ -150,7 +155,7 @@ class SurfaceResult:
         return bool(self.clearance >= self.problem.cost.tolerance)
 
     @property
-    def initial_surface(self) -> "BSplineSurface":
+    def initial_surface(self) -> BSplineSurface:
         return self.problem.initial_surface
 
     def summary(self) -> str:
@@ -158,10 +163,12 @@ class SurfaceResult:
         terms = "  ".join(f"{k}={self.cost[k]:.6g}" for k in SURFACE_COST_TERMS)
         status = "feasible" if self.feasible else "INFEASIBLE"
         s = self.surface
-        return (f"surface   order {s.order_u}x{s.order_v}, {s.n_control_u}x{s.n_control_v} control points\n"
-                f"cost      {terms}\n"
-                f"clearance {self.clearance:.6g} (certified, continuous surface; tolerance "
-                f"{self.problem.cost.tolerance:.6g}: {status})\n"
-                f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
-                f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}"
-                + (f"\nstopped   {self.stopped} (the best surface so far)" if self.stopped else ""))
+        return (
+            f"surface   order {s.order_u}x{s.order_v}, {s.n_control_u}x{s.n_control_v} control points\n"
+            f"cost      {terms}\n"
+            f"clearance {self.clearance:.6g} (certified, continuous surface; tolerance "
+            f"{self.problem.cost.tolerance:.6g}: {status})\n"
+            f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
+            f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}"
+            + (f"\nstopped   {self.stopped} (the best surface so far)" if self.stopped else "")
+        )

@@ -16,7 +16,8 @@ def knot_spec(value: Any, name: str) -> str | tuple[float, ...]:
     if isinstance(value, str):
         return value
     if not isinstance(value, (list, tuple)) or not all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
+        isinstance(x, (int, float)) and not isinstance(x, bool) for x in value
+    ):
         raise InputError(f"{name} must be 'clamped', 'bezier' or a list of numbers, got {value!r}")
     return tuple(float(x) for x in value)
 

@@ -6,16 +6,50 @@ from __future__ import annotations
 
 import dataclasses
 import tomllib
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from splinesynth.errors import InputError
-from splinesynth.model.limits import LimitsSettings
 from splinesynth.model.setting_values import knot_spec, point_list
 from splinesynth.model.surface_settings import SurfaceSettings, check_surface_value
+
+
+@dataclass(frozen=True)
+class LimitsSettings:
+    """``[limits]``: file_size (bytes of a drawing), entities (DXF entities read, block references
+    expanded), vertices (of all flattened obstacle contours), pieces (convex pieces of all
+    obstacles), time (seconds per run; checked between restarts and guard rounds)."""
+
+    file_size: int = 64 * 2**20
+    entities: int = 100_000
+    vertices: int = 20_000
+    pieces: int = 10_000
+    time: float = 600.0
+
+
+# the command-line option of each limit, named in its error
+LIMIT_OPTIONS = {
+    "file_size": "--max-file-size",
+    "entities": "--max-entities",
+    "vertices": "--max-vertices",
+    "pieces": "--max-pieces",
+    "time": "--time-limit",
+}
+
+
+def check(limits: LimitsSettings, name: str, count: float, where: str, what: str) -> None:
+    """InputError when ``count`` exceeds the limit ``name``; the message says how to raise it."""
+    limit = getattr(limits, name)
+    if count > limit:
+        raise InputError(
+            f"{where}: {what} ({count:g}) exceed the limit [limits] {name} = {limit:g}; "
+            f"raise it with {LIMIT_OPTIONS[name]} N or --set limits.{name}=N"
+        )
+
 
 INSIDE_MODES = ("constant", "depth")
 CURVATURE_MODES = ("minimize", "bound")
@@ -85,8 +119,14 @@ class AnnealSettings:
     guarantee: bool = True
 
 
-SECTIONS: dict[str, type] = {"curve": CurveSettings, "cost": CostSettings, "anneal": AnnealSettings,
-                             "limits": LimitsSettings, "surface": SurfaceSettings}
+SECTIONS: dict[str, type] = {
+    "curve": CurveSettings,
+    "cost": CostSettings,
+    "anneal": AnnealSettings,
+    "limits": LimitsSettings,
+    "surface": SurfaceSettings,
+}
+
 
 def _field_types(cls: type) -> dict[str, str]:
     return {f.name: str(f.type) for f in dataclasses.fields(cls)}
@@ -158,8 +198,11 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
                 raise InputError(f"{name} must be in (0, 0.5), got {v}")
             return v
         if key in ("start_tangent", "end_tangent"):
-            if (not isinstance(value, (list, tuple)) or len(value) not in (2, 3) or not all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)):
+            if (
+                not isinstance(value, (list, tuple))
+                or len(value) not in (2, 3)
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)
+            ):
                 raise InputError(f"{name} must be a direction [dx, dy] or [dx, dy, dz], got {value!r}")
             vector = np.array(value, dtype=float)
             if not np.all(np.isfinite(vector)) or not np.any(vector):

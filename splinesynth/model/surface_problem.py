@@ -4,8 +4,9 @@ the cost weights and schedule shared with curves (``[cost]``, ``[anneal]``, ``[l
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -13,8 +14,7 @@ from splinesynth.errors import InputError
 from splinesynth.geometry.bspline import make_knots
 from splinesynth.geometry.obstacles import Obstacle
 from splinesynth.geometry.surface import BSplineSurface
-from splinesynth.model.limits import LimitsSettings
-from splinesynth.model.settings import AnnealSettings, CostSettings, resolve_length, validate_settings
+from splinesynth.model.settings import AnnealSettings, CostSettings, LimitsSettings, resolve_length, validate_settings
 from splinesynth.model.surface_settings import SurfaceSettings
 
 
@@ -53,9 +53,17 @@ class SurfaceProblem:
     def settings(self) -> dict[str, dict[str, Any]]:
         """The resolved settings as plain dicts, for reports and the STEP-like JSON."""
         s = self.initial_surface
-        surface = {"order_u": s.order_u, "order_v": s.order_v, "control_points_u": s.n_control_u,
-                   "control_points_v": s.n_control_v, "knots_u": s.knots_u.tolist(), "knots_v": s.knots_v.tolist(),
-                   "edges": self.edges, "samples_u": self.samples_u, "samples_v": self.samples_v}
+        surface = {
+            "order_u": s.order_u,
+            "order_v": s.order_v,
+            "control_points_u": s.n_control_u,
+            "control_points_v": s.n_control_v,
+            "knots_u": s.knots_u.tolist(),
+            "knots_v": s.knots_v.tolist(),
+            "edges": self.edges,
+            "samples_u": self.samples_u,
+            "samples_v": self.samples_v,
+        }
         return {"surface": surface, "cost": dataclasses.asdict(self.cost), "anneal": dataclasses.asdict(self.anneal)}
 
 
@@ -79,7 +87,7 @@ def greville(knots: np.ndarray, order: int) -> np.ndarray:
     B-spline reproduce a linear function with its own parametrization (linear precision)."""
     knots = np.asarray(knots, dtype=float)
     n = knots.size - order
-    xi = np.array([knots[a + 1:a + order].mean() for a in range(n)]) if order > 1 else knots[:n]
+    xi = np.array([knots[a + 1 : a + order].mean() for a in range(n)]) if order > 1 else knots[:n]
     return (xi - knots[order - 1]) / (knots[n] - knots[order - 1])
 
 
@@ -115,13 +123,22 @@ def _check_sliding_net(net: np.ndarray, where: str) -> None:
         along = (edge[1:-1] - a) @ axis
         off = np.linalg.norm(edge[1:-1] - a - np.outer(along, axis), axis=1)
         if np.any(off > 1e-9 * scale) or np.any(along <= 0) or np.any(along >= length):
-            raise InputError(f"{where}: [surface] control_net: the edge {name} is not on the segment joining its "
-                             f"corners, where sliding points live; set edges = \"fixed\" to keep it as a boundary curve")
+            raise InputError(
+                f"{where}: [surface] control_net: the edge {name} is not on the segment joining its "
+                f'corners, where sliding points live; set edges = "fixed" to keep it as a boundary curve'
+            )
 
 
-def make_surface_problem(obstacles: Sequence[Obstacle], settings: Mapping[str, Mapping[str, Any]], *,
-                         source: str | None = None, source_hash: str | None = None, config: str | None = None,
-                         units: str = "unitless", where: str = "problem") -> SurfaceProblem:
+def make_surface_problem(
+    obstacles: Sequence[Obstacle],
+    settings: Mapping[str, Mapping[str, Any]],
+    *,
+    source: str | None = None,
+    source_hash: str | None = None,
+    config: str | None = None,
+    units: str = "unitless",
+    where: str = "problem",
+) -> SurfaceProblem:
     """Build a SurfaceProblem from solid obstacles and the settings (``[surface]`` required)."""
     settings = validate_settings(settings, where)
     s = SurfaceSettings(**settings.get("surface", {}))
@@ -139,8 +156,13 @@ def make_surface_problem(obstacles: Sequence[Obstacle], settings: Mapping[str, M
         counts = (s.control_points_u or s.order_u, s.control_points_v or s.order_v)
     else:
         raise InputError(f"{where}: [surface] needs corners (4 points) or a control_net")
-    knots_u, knots_v = (_knots(spec, n, order, f"{where}: [surface] {name}") for spec, n, order, name in
-                        ((s.knots_u, counts[0], s.order_u, "knots_u"), (s.knots_v, counts[1], s.order_v, "knots_v")))
+    knots_u, knots_v = (
+        _knots(spec, n, order, f"{where}: [surface] {name}")
+        for spec, n, order, name in (
+            (s.knots_u, counts[0], s.order_u, "knots_u"),
+            (s.knots_v, counts[1], s.order_v, "knots_v"),
+        )
+    )
     if s.control_net is None:  # at the Greville abscissae the start is the bilinear patch, parametrized as it
         net = bilinear_net(np.array(s.corners), greville(knots_u, s.order_u), greville(knots_v, s.order_v))
     corners = corners_of(net)
@@ -155,9 +177,20 @@ def make_surface_problem(obstacles: Sequence[Obstacle], settings: Mapping[str, M
         surface = BSplineSurface(net, s.order_u, s.order_v, knots_u, knots_v)
     except InputError as exc:
         raise InputError(f"{where}: [surface] {exc}") from None
-    problem = SurfaceProblem(tuple(obstacles), surface, CostSettings(**settings.get("cost", {})),
-                             AnnealSettings(**settings.get("anneal", {})), s.edges, s.samples_u, s.samples_v,
-                             source, source_hash, config, units, LimitsSettings(**settings.get("limits", {})))
+    problem = SurfaceProblem(
+        tuple(obstacles),
+        surface,
+        CostSettings(**settings.get("cost", {})),
+        AnnealSettings(**settings.get("anneal", {})),
+        s.edges,
+        s.samples_u,
+        s.samples_v,
+        source,
+        source_hash,
+        config,
+        units,
+        LimitsSettings(**settings.get("limits", {})),
+    )
     if problem.chord == 0.0:
         raise InputError(f"{where}: [surface] both diagonals of the corners have zero length")
     cost = dataclasses.replace(problem.cost, tolerance=resolve_length(problem.cost.tolerance, problem.chord))

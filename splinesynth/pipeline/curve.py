@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import Callable, Sequence
 
 import numpy as np
 
@@ -17,12 +17,11 @@ from splinesynth.model.problem import Problem
 from splinesynth.model.result import COST_TERMS, Result, Trace
 from splinesynth.pipeline.kernels.anneal import anneal
 from splinesynth.pipeline.kernels.curve_cost import compact_basis, curve_cost, scratch
+from splinesynth.pipeline.kernels.knots import knot_groups
 from splinesynth.pipeline.kernels.params import PARAM_TOL
 from splinesynth.pipeline.kernels.polish import polish
-from splinesynth.pipeline.kernels.knots import knot_groups
 from splinesynth.pipeline.kernels.rng import MODULUS, MULTIPLIER, make_state
 from splinesynth.pipeline.kernels.schedule import SCHEDULE_GEOMETRIC, SCHEDULE_HYBRID, STOP_REASONS
-
 
 POLISH_MIN_STEP = 1e-9  # smallest polish step, as a share of the chord
 POLISH_MAX_EVALUATIONS = 20_000
@@ -33,9 +32,20 @@ GUARD_MARGIN = 1e-3  # the guarantee's polish aims at t (1 + margin) so the clea
 def cost_params(problem: Problem) -> np.ndarray:
     """The kernel's params vector: K1..K5, tolerance, depth flag, chord, curvature bound."""
     c = problem.cost
-    return np.array([c.K1, c.K2, c.K3, c.K4, c.K5, c.tolerance,
-                     1.0 if c.inside == "depth" else 0.0, problem.chord,
-                     c.curvature_max if c.curvature == "bound" else 0.0, float(c.samples)])
+    return np.array(
+        [
+            c.K1,
+            c.K2,
+            c.K3,
+            c.K4,
+            c.K5,
+            c.tolerance,
+            1.0 if c.inside == "depth" else 0.0,
+            problem.chord,
+            c.curvature_max if c.curvature == "bound" else 0.0,
+            float(c.samples),
+        ]
+    )
 
 
 def kernel_inputs(problem: Problem, guards: Sequence[float] = (), curve: BSplineCurve | None = None) -> dict:
@@ -58,6 +68,7 @@ def cost_function(problem: Problem) -> Callable[[np.ndarray], float]:
     def cost(control_points: np.ndarray) -> float:
         P = np.ascontiguousarray(control_points, dtype=float)
         return curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], S, D1, D2, terms)
+
     return cost
 
 
@@ -116,26 +127,78 @@ def _anneal(problem: Problem, k: dict, seed: int) -> dict:
     a = problem.anneal
     P0, K0 = k["P0"], k["K0"]
     rows = a.outer_max
-    arrays = (np.zeros(rows), np.zeros(rows), np.zeros(rows), np.zeros(rows, dtype=np.int64),
-              np.zeros((rows, 5)), np.zeros(rows), np.zeros((rows,) + P0.shape), np.zeros((rows,) + P0.shape),
-              np.zeros((rows, len(K0))), np.zeros((rows, len(K0))))
+    arrays = (
+        np.zeros(rows),
+        np.zeros(rows),
+        np.zeros(rows),
+        np.zeros(rows, dtype=np.int64),
+        np.zeros((rows, 5)),
+        np.zeros(rows),
+        np.zeros((rows,) + P0.shape),
+        np.zeros((rows,) + P0.shape),
+        np.zeros((rows, len(K0))),
+        np.zeros((rows, len(K0))),
+    )
     schedule = SCHEDULE_HYBRID if a.schedule == "hybrid" else SCHEDULE_GEOMETRIC
     best_P, best_K, best_terms, evaluations, loops, stop, T0, melt_acc, melt_rounds = anneal(
-        P0, k["free"], k["axes"], k["anchor"],
-        k["reach"], K0, k["knot_moves"], k["first"], k["basis"],
-        k["scene"], k["params"], make_state(seed), a.alpha, float(a.eps_max), a.eps_floor,
-        a.outer_max, schedule, a.acceptance, a.stop_loops, a.stop_rtol, *arrays)
+        P0,
+        k["free"],
+        k["axes"],
+        k["anchor"],
+        k["reach"],
+        K0,
+        k["knot_moves"],
+        k["first"],
+        k["basis"],
+        k["scene"],
+        k["params"],
+        make_state(seed),
+        a.alpha,
+        float(a.eps_max),
+        a.eps_floor,
+        a.outer_max,
+        schedule,
+        a.acceptance,
+        a.stop_loops,
+        a.stop_rtol,
+        *arrays,
+    )
     rows_used = [arr[:loops] for arr in arrays]
-    trace = Trace(*rows_used[:8], float(T0), float(melt_acc), int(melt_rounds), STOP_REASONS[stop],
-                  knots=rows_used[8], best_knots=rows_used[9])
+    trace = Trace(
+        *rows_used[:8],
+        float(T0),
+        float(melt_acc),
+        int(melt_rounds),
+        STOP_REASONS[stop],
+        knots=rows_used[8],
+        best_knots=rows_used[9],
+    )
     return dict(P=best_P, K=best_K, terms=best_terms, evaluations=int(evaluations), trace=trace, seed=seed)
 
 
-def _polish(problem: Problem, k: dict, P: np.ndarray, step: float, min_step: float = POLISH_MIN_STEP,
-            max_evaluations: int = POLISH_MAX_EVALUATIONS) -> tuple[np.ndarray, np.ndarray, int]:
+def _polish(
+    problem: Problem,
+    k: dict,
+    P: np.ndarray,
+    step: float,
+    min_step: float = POLISH_MIN_STEP,
+    max_evaluations: int = POLISH_MAX_EVALUATIONS,
+) -> tuple[np.ndarray, np.ndarray, int]:
     """The compass search from P down to steps of min_step x the chord (or max_evaluations)."""
-    P, terms, n = polish(P, k["free"], k["axes"], k["anchor"], k["reach"], k["first"], k["basis"],
-                         k["scene"], k["params"], step, min_step * problem.chord, max_evaluations)
+    P, terms, n = polish(
+        P,
+        k["free"],
+        k["axes"],
+        k["anchor"],
+        k["reach"],
+        k["first"],
+        k["basis"],
+        k["scene"],
+        k["params"],
+        step,
+        min_step * problem.chord,
+        max_evaluations,
+    )
     return P, terms, int(n)
 
 
@@ -144,13 +207,22 @@ def curve_clearance(curve: BSplineCurve, packed) -> Clearance:
     solid ones (geometry/clearance3d.py)."""
     if packed.dim == 3:
         from splinesynth.geometry.clearance3d import certified_clearance_3d
+
         return certified_clearance_3d(curve, packed)
     return certified_clearance(curve, packed)
 
 
-def guarantee(problem, k: dict, P: np.ndarray, clearance_of: Callable, guard_inputs: Callable,
-              new_guards: Callable, deadline: float = float("inf"), min_step: float = POLISH_MIN_STEP,
-              max_evaluations: int = POLISH_MAX_EVALUATIONS) -> tuple[np.ndarray, Clearance, list, int]:
+def guarantee(
+    problem,
+    k: dict,
+    P: np.ndarray,
+    clearance_of: Callable,
+    guard_inputs: Callable,
+    new_guards: Callable,
+    deadline: float = float("inf"),
+    min_step: float = POLISH_MIN_STEP,
+    max_evaluations: int = POLISH_MAX_EVALUATIONS,
+) -> tuple[np.ndarray, Clearance, list, int]:
     """Keep the tolerance along the whole curve or surface, not only at the samples: while the
     certified clearance (``clearance_of(P)``) is below the tolerance, add guard samples (counted in
     C_o only; ``new_guards(clearance)`` places them where it is smallest and beside it,
@@ -171,15 +243,17 @@ def guarantee(problem, k: dict, P: np.ndarray, clearance_of: Callable, guard_inp
         guarded = dict(k, scene=scene, **guard_inputs(guards))
         guarded["params"] = k["params"].copy()
         guarded["params"][PARAM_TOL] = tol * (1.0 + GUARD_MARGIN)  # aim past t, or it is only approached
-        P, _, n = _polish(problem, guarded, P, 2.0 * max(tol - clearance.distance, 1e-3 * tol), min_step,
-                          max_evaluations)
+        P, _, n = _polish(
+            problem, guarded, P, 2.0 * max(tol - clearance.distance, 1e-3 * tol), min_step, max_evaluations
+        )
         evaluations += n
         clearance = clearance_of(P)
     return P, clearance, guards, evaluations
 
 
-def _guarantee(problem: Problem, k: dict, P: np.ndarray,
-               deadline: float = float("inf")) -> tuple[np.ndarray, Clearance, list[float], int]:
+def _guarantee(
+    problem: Problem, k: dict, P: np.ndarray, deadline: float = float("inf")
+) -> tuple[np.ndarray, Clearance, list[float], int]:
     """The guarantee for a curve: guard parameters at the clearance's u and a quarter sample
     spacing to either side."""
     curve, packed = k["curve"], k["packed"]
@@ -190,9 +264,15 @@ def _guarantee(problem: Problem, k: dict, P: np.ndarray,
         k_guarded = kernel_inputs(problem, guards, curve)
         return dict(first=k_guarded["first"], basis=k_guarded["basis"])
 
-    return guarantee(problem, k, P, lambda Q: curve_clearance(curve.with_control_points(Q), packed), inputs,
-                     lambda c: [float(np.clip(c.parameter + d * spacing, a, b)) for d in (0.0, -0.25, 0.25)],
-                     deadline)
+    return guarantee(
+        problem,
+        k,
+        P,
+        lambda Q: curve_clearance(curve.with_control_points(Q), packed),
+        inputs,
+        lambda c: [float(np.clip(c.parameter + d * spacing, a, b)) for d in (0.0, -0.25, 0.25)],
+        deadline,
+    )
 
 
 THREADS_ENV = "SPLINESYNTH_THREADS"  # restart threads per run (default: one per core); batch workers set 1
@@ -208,8 +288,10 @@ def restart_threads() -> int:
 def _anneals(problem: Problem, k: dict, seeds: list[int], deadline: float) -> list[dict]:
     """The restarts in threads (the kernel releases the GIL); the first always runs, a later one
     only before the deadline; on Ctrl-C / SIGTERM the ones not started never start."""
+
     def one(index: int) -> dict | None:
         return None if index and time.perf_counter() > deadline else _anneal(problem, k, seeds[index])
+
     threads = min(len(seeds), restart_threads())
     if threads == 1:
         return [r for r in map(one, range(len(seeds))) if r is not None]
@@ -236,8 +318,9 @@ def stop_note(problem, done: int, asked: int, clearance: float, deadline: float)
     guard_cut = problem.anneal.guarantee and clearance < problem.cost.tolerance and time.perf_counter() > deadline
     if done == asked and not guard_cut:
         return ""
-    return (f"time limit {problem.limits.time:g} s reached: {done} of {asked} anneals run"
-            + (", guarantee cut short" if guard_cut else ""))
+    return f"time limit {problem.limits.time:g} s reached: {done} of {asked} anneals run" + (
+        ", guarantee cut short" if guard_cut else ""
+    )
 
 
 def final_terms(k: dict, P: np.ndarray) -> np.ndarray:
@@ -254,9 +337,12 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     a = problem.anneal
     seed = a.seed if seed is None else int(seed)
     k = kernel_inputs(problem)
-    k.update(moves(problem), knot_moves=knot_moves(problem),
-             P0=np.ascontiguousarray(problem.initial_curve.control_points, dtype=float),
-             K0=np.array(problem.initial_curve.knots, dtype=float))
+    k.update(
+        moves(problem),
+        knot_moves=knot_moves(problem),
+        P0=np.ascontiguousarray(problem.initial_curve.control_points, dtype=float),
+        K0=np.array(problem.initial_curve.knots, dtype=float),
+    )
     start = time.perf_counter()
     deadline = start + problem.limits.time  # [limits] time: checked between anneals and guard rounds
     runs, best, asked = best_of_restarts(problem, k, seed, deadline)
@@ -264,8 +350,9 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     evaluations = sum(r["evaluations"] for r in runs)
     k["curve"] = problem.initial_curve.with_knots(best["K"])
     if k["knot_moves"][0].size:  # the polish and the guarantee work on the knots found
-        k.update({key: value for key, value in kernel_inputs(problem, curve=k["curve"]).items()
-                  if key in ("first", "basis")})
+        k.update(
+            {key: value for key, value in kernel_inputs(problem, curve=k["curve"]).items() if key in ("first", "basis")}
+        )
     if a.polish:
         P, _, n = _polish(problem, k, P, float(trace.step[-1]) if len(trace) else float(a.eps_max))
         evaluations += n
@@ -276,11 +363,21 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     seconds = time.perf_counter() - start
     curve = k["curve"].with_control_points(P)
     kappa, kappa_at = max_curvature(curve)
-    return Result(curve=curve, cost=dict(zip(COST_TERMS, map(float, terms))),
-                  clearance=clearance.distance, clearance_parameter=clearance.parameter,
-                  clearance_obstacle=clearance.obstacle, evaluations=evaluations,
-                  seconds=seconds, seed=seed, trace=trace, problem=problem,
-                  anneal_cost=float(best["terms"][0]),
-                  restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs),
-                  guard_samples=tuple(guards), max_curvature=float(kappa),
-                  max_curvature_parameter=float(kappa_at), stopped=stopped)
+    return Result(
+        curve=curve,
+        cost=dict(zip(COST_TERMS, map(float, terms))),
+        clearance=clearance.distance,
+        clearance_parameter=clearance.parameter,
+        clearance_obstacle=clearance.obstacle,
+        evaluations=evaluations,
+        seconds=seconds,
+        seed=seed,
+        trace=trace,
+        problem=problem,
+        anneal_cost=float(best["terms"][0]),
+        restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs),
+        guard_samples=tuple(guards),
+        max_curvature=float(kappa),
+        max_curvature_parameter=float(kappa_at),
+        stopped=stopped,
+    )

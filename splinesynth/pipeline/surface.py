@@ -13,10 +13,9 @@ from splinesynth.geometry.clearance3d import certified_surface_clearance
 from splinesynth.geometry.obstacles import pack_obstacles
 from splinesynth.model.result import SURFACE_COST_TERMS, SurfaceResult
 from splinesynth.model.surface_problem import SurfaceProblem, bilinear_net
+from splinesynth.pipeline.curve import MIN_TANGENT_OFFSET, _polish, best_of_restarts, final_terms, guarantee, stop_note
 from splinesynth.pipeline.kernels.params import PARAM_NET_V, PARAM_ORDER_V, PARAM_SAMPLES_V
 from splinesynth.pipeline.kernels.surface_cost import grid_area_and_spread, guard_basis, tensor_basis
-from splinesynth.pipeline.curve import MIN_TANGENT_OFFSET, _polish, best_of_restarts, final_terms, guarantee, stop_note
-
 
 SURFACE_GUARD_MIN_STEP = 1e-6  # the guard rounds' polish stops at steps of 1e-6 x the chord: it only
 # has to lift the patch past t (1 + GUARD_MARGIN); finer steps cost time and change ~nothing
@@ -28,17 +27,27 @@ def reference_area(problem: SurfaceProblem) -> float:
     """Area of the bilinear patch of the corners, measured like the cost measures the surface
     (the triangles of the samples_u x samples_v grid): the zero of the area term."""
     grid = bilinear_net(problem.corners, problem.samples_u, problem.samples_v)
-    return float(grid_area_and_spread(np.ascontiguousarray(grid.reshape(-1, 3)),
-                                      problem.samples_u, problem.samples_v)[0])
+    return float(
+        grid_area_and_spread(np.ascontiguousarray(grid.reshape(-1, 3)), problem.samples_u, problem.samples_v)[0]
+    )
 
 
 def surface_params(problem: SurfaceProblem) -> np.ndarray:
     """The kernel's params vector for a surface (layout: pipeline/params.py)."""
     c, s = problem.cost, problem.initial_surface
     params = np.zeros(PARAM_ORDER_V + 1)
-    params[:PARAM_NET_V] = [c.K1, c.K2, c.K3, c.K4, c.K5, c.tolerance, 1.0 if c.inside == "depth" else 0.0,
-                            reference_area(problem), c.curvature_max if c.curvature == "bound" else 0.0,
-                            float(problem.samples_u * problem.samples_v)]
+    params[:PARAM_NET_V] = [
+        c.K1,
+        c.K2,
+        c.K3,
+        c.K4,
+        c.K5,
+        c.tolerance,
+        1.0 if c.inside == "depth" else 0.0,
+        reference_area(problem),
+        c.curvature_max if c.curvature == "bound" else 0.0,
+        float(problem.samples_u * problem.samples_v),
+    ]
     params[PARAM_NET_V] = s.n_control_v
     params[PARAM_SAMPLES_V] = problem.samples_v
     params[PARAM_ORDER_V] = s.order_v
@@ -52,9 +61,16 @@ def surface_kernel_inputs(problem: SurfaceProblem) -> dict:
     first, basis = tensor_basis(s.knots_u, s.knots_v, s.order_u, s.order_v, s.n_control_u, s.n_control_v, u, v)
     packed = pack_obstacles(problem.obstacles, problem.cost.tolerance, 3)
     no_knot_moves = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.asarray(u, dtype=float), 0.0, 0.0)
-    return dict(first=first, basis=basis, scene=packed.scene, params=surface_params(problem), packed=packed,
-                knot_moves=no_knot_moves, P0=np.ascontiguousarray(s.control_points.reshape(-1, 3)),
-                K0=np.zeros(1))
+    return dict(
+        first=first,
+        basis=basis,
+        scene=packed.scene,
+        params=surface_params(problem),
+        packed=packed,
+        knot_moves=no_knot_moves,
+        P0=np.ascontiguousarray(s.control_points.reshape(-1, 3)),
+        K0=np.zeros(1),
+    )
 
 
 def surface_moves(problem: SurfaceProblem) -> dict:
@@ -91,16 +107,28 @@ def _surface_guarantee(problem: SurfaceProblem, k: dict, P: np.ndarray, deadline
     du, dv = (u1 - u0) / (problem.samples_u - 1), (v1 - v0) / (problem.samples_v - 1)
 
     def inputs(guards: list) -> dict:
-        first, basis = guard_basis(s.knots_u, s.knots_v, s.order_u, s.order_v, s.n_control_u, s.n_control_v,
-                                   np.array(guards).reshape(-1, 2))
+        first, basis = guard_basis(
+            s.knots_u, s.knots_v, s.order_u, s.order_v, s.n_control_u, s.n_control_v, np.array(guards).reshape(-1, 2)
+        )
         return dict(first=np.concatenate([k["first"], first]), basis=np.concatenate([k["basis"], basis], axis=1))
 
     def new_guards(c) -> list:
-        return [(float(np.clip(c.u + a * du, u0, u1)), float(np.clip(c.v + b * dv, v0, v1)))
-                for a, b in ((0, 0), (-0.25, 0), (0.25, 0), (0, -0.25), (0, 0.25))]
+        return [
+            (float(np.clip(c.u + a * du, u0, u1)), float(np.clip(c.v + b * dv, v0, v1)))
+            for a, b in ((0, 0), (-0.25, 0), (0.25, 0), (0, -0.25), (0, 0.25))
+        ]
 
-    return guarantee(problem, k, P, lambda Q: certified_surface_clearance(s.with_control_points(Q), packed), inputs,
-                     new_guards, deadline, SURFACE_GUARD_MIN_STEP, SURFACE_POLISH_EVALUATIONS)
+    return guarantee(
+        problem,
+        k,
+        P,
+        lambda Q: certified_surface_clearance(s.with_control_points(Q), packed),
+        inputs,
+        new_guards,
+        deadline,
+        SURFACE_GUARD_MIN_STEP,
+        SURFACE_POLISH_EVALUATIONS,
+    )
 
 
 def run_surface(problem: SurfaceProblem, seed: int | None = None) -> SurfaceResult:
@@ -118,16 +146,29 @@ def run_surface(problem: SurfaceProblem, seed: int | None = None) -> SurfaceResu
     P = best["P"]
     evaluations = sum(r["evaluations"] for r in runs)
     if a.polish:
-        P, _, n = _polish(problem, k, P, float(trace.step[-1]) if len(trace) else float(a.eps_max),
-                          max_evaluations=SURFACE_POLISH_EVALUATIONS)
+        P, _, n = _polish(
+            problem,
+            k,
+            P,
+            float(trace.step[-1]) if len(trace) else float(a.eps_max),
+            max_evaluations=SURFACE_POLISH_EVALUATIONS,
+        )
         evaluations += n
     P, clearance, guards, n = _surface_guarantee(problem, k, P, deadline)
     evaluations += n
     surface = problem.initial_surface.with_control_points(P)
-    return SurfaceResult(surface=surface, cost=dict(zip(SURFACE_COST_TERMS, map(float, final_terms(k, P)))),
-                         clearance=float(clearance.distance), clearance_point=(float(clearance.u), float(clearance.v)),
-                         clearance_obstacle=int(clearance.obstacle), evaluations=evaluations,
-                         seconds=time.perf_counter() - start, seed=seed, trace=trace, problem=problem,
-                         anneal_cost=float(best["terms"][0]),
-                         restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs),
-                         stopped=stop_note(problem, len(runs), asked, clearance.distance, deadline))
+    return SurfaceResult(
+        surface=surface,
+        cost=dict(zip(SURFACE_COST_TERMS, map(float, final_terms(k, P)))),
+        clearance=float(clearance.distance),
+        clearance_point=(float(clearance.u), float(clearance.v)),
+        clearance_obstacle=int(clearance.obstacle),
+        evaluations=evaluations,
+        seconds=time.perf_counter() - start,
+        seed=seed,
+        trace=trace,
+        problem=problem,
+        anneal_cost=float(best["terms"][0]),
+        restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs),
+        stopped=stop_note(problem, len(runs), asked, clearance.distance, deadline),
+    )

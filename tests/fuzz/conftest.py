@@ -14,4 +14,5 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
     if TALLY["tried"]:
         terminalreporter.write_line(
             f"fuzz: {TALLY['tried']} inputs tried, {TALLY['escaped']} escaped as a non-InputError "
-            f"(FUZZ_EXAMPLES={EXAMPLES} per test)")
+            f"(FUZZ_EXAMPLES={EXAMPLES} per test)"
+        )

@@ -47,11 +47,15 @@ def refused(capsys, tmp_path, source: Path, *problem: str, extra=(), named: str 
 
 # --- files that are not drawings --------------------------------------------------------------------
 
-@pytest.mark.parametrize("name,data", [
-    ("random.dxf", bytes(np.random.default_rng(1).integers(0, 256, 4096, dtype=np.uint8))),
-    ("empty.dxf", b""),
-    ("picture.dxf", b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + bytes(200)),
-])
+
+@pytest.mark.parametrize(
+    "name,data",
+    [
+        ("random.dxf", bytes(np.random.default_rng(1).integers(0, 256, 4096, dtype=np.uint8))),
+        ("empty.dxf", b""),
+        ("picture.dxf", b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + bytes(200)),
+    ],
+)
 def test_not_a_dxf_file(tmp_path, capsys, name, data):
     (tmp_path / name).write_bytes(data)
     refused(capsys, tmp_path, tmp_path / name, "not a readable DXF file")
@@ -68,6 +72,7 @@ def test_missing_file(tmp_path, capsys):
 
 
 # --- drawings without what a problem needs ------------------------------------------------------------
+
 
 def test_no_obstacles(tmp_path, capsys):
     refused(capsys, tmp_path, drawing(tmp_path / "bare.dxf", obstacles=()), "no obstacles found")
@@ -94,19 +99,28 @@ def test_contour_that_does_not_close(tmp_path, capsys):
     # (the warning line before it says which entity was skipped and why: tested in test_dxf_import)
 
 
-@pytest.mark.parametrize("outline", [
-    [(4, -1), (8, 1.5), (8, -1), (4, 1.5)],                        # a symmetric bow tie (shoelace area 0)
-    [(4, -1), (9, 2), (9, -1), (4, 1.5)],                          # a lopsided one
-    [(4, -1), (8, -1), (8, 1.5), (3, 1.5), (3, 3), (5, 3), (5, -2)],  # a loop through itself
-])
+@pytest.mark.parametrize(
+    "outline",
+    [
+        [(4, -1), (8, 1.5), (8, -1), (4, 1.5)],  # a symmetric bow tie (shoelace area 0)
+        [(4, -1), (9, 2), (9, -1), (4, 1.5)],  # a lopsided one
+        [(4, -1), (8, -1), (8, 1.5), (3, 1.5), (3, 3), (5, 3), (5, -2)],  # a loop through itself
+    ],
+)
 def test_self_crossing_contour_is_refused(tmp_path, capsys, outline):
-    refused(capsys, tmp_path, drawing(tmp_path / "cross.dxf", obstacles=[outline]),
-            "LWPOLYLINE", "the contour crosses itself")
+    refused(
+        capsys,
+        tmp_path,
+        drawing(tmp_path / "cross.dxf", obstacles=[outline]),
+        "LWPOLYLINE",
+        "the contour crosses itself",
+    )
 
 
 def test_zero_area_contour(tmp_path, capsys):
-    refused(capsys, tmp_path, drawing(tmp_path / "flat.dxf", obstacles=[[(4, 0), (6, 0), (8, 0)]]),
-            "no obstacles found")
+    refused(
+        capsys, tmp_path, drawing(tmp_path / "flat.dxf", obstacles=[[(4, 0), (6, 0), (8, 0)]]), "no obstacles found"
+    )
 
 
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), 1e300])
@@ -117,8 +131,7 @@ def test_absurd_obstacle_coordinates(tmp_path, capsys, value):
 
 @pytest.mark.parametrize("value", [float("nan"), 1e300])
 def test_absurd_path_coordinates(tmp_path, capsys, value):
-    refused(capsys, tmp_path, drawing(tmp_path / "absurd.dxf", route=[(0, 0), (value, 1), (12, 0)]),
-            "no path found")
+    refused(capsys, tmp_path, drawing(tmp_path / "absurd.dxf", route=[(0, 0), (value, 1), (12, 0)]), "no path found")
 
 
 def million_vertex_drawing(path: Path, n: int = 10**6) -> Path:
@@ -136,18 +149,27 @@ def million_vertex_drawing(path: Path, n: int = 10**6) -> Path:
 
 
 def test_obstacle_of_a_million_vertices_is_refused_by_the_vertex_limit(tmp_path, capsys):
-    line = refused(capsys, tmp_path, million_vertex_drawing(tmp_path / "million.dxf"),
-                   "vertices (1e+06) exceed the limit [limits] vertices = 20000", "--max-vertices")
+    refused(
+        capsys,
+        tmp_path,
+        million_vertex_drawing(tmp_path / "million.dxf"),
+        "vertices (1e+06) exceed the limit [limits] vertices = 20000",
+        "--max-vertices",
+    )
 
 
 # --- the limits ----------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("option,value,words", [
-    ("--max-file-size", "1000", ("file's bytes", "[limits] file_size = 1000", "--max-file-size")),
-    ("--max-entities", "1", ("entities", "[limits] entities = 1", "--max-entities")),
-    ("--max-vertices", "5", ("vertices", "[limits] vertices = 5", "--max-vertices")),
-    ("--max-pieces", "1", ("convex pieces", "[limits] pieces = 1", "--max-pieces")),
-])
+
+@pytest.mark.parametrize(
+    "option,value,words",
+    [
+        ("--max-file-size", "1000", ("file's bytes", "[limits] file_size = 1000", "--max-file-size")),
+        ("--max-entities", "1", ("entities", "[limits] entities = 1", "--max-entities")),
+        ("--max-vertices", "5", ("vertices", "[limits] vertices = 5", "--max-vertices")),
+        ("--max-pieces", "1", ("convex pieces", "[limits] pieces = 1", "--max-pieces")),
+    ],
+)
 def test_limits_name_themselves_and_how_to_raise_them(tmp_path, capsys, option, value, words):
     source = drawing(tmp_path / "two.dxf", obstacles=[BOX, [(9, 3), (10, 3), (10, 4)]])
     refused(capsys, tmp_path, source, *words, extra=[option, value])
@@ -161,8 +183,9 @@ def test_limits_from_the_sidecar(tmp_path, capsys):
 
 def test_time_limit_stops_with_the_best_curve_so_far(tmp_path, capsys):
     out = tmp_path / "c.dxf"
-    status = main(["synth", str(FIG05), "-o", str(out), "--no-rrd", "--time-limit", "1e-6",
-                   "--set", "anneal.restarts=4"])
+    status = main(
+        ["synth", str(FIG05), "-o", str(out), "--no-rrd", "--time-limit", "1e-6", "--set", "anneal.restarts=4"]
+    )
     captured = capsys.readouterr()
     assert status in (0, 3) and out.is_file()
     assert "time limit 1e-06 s reached: 1 of 4 anneals run" in captured.out
@@ -171,26 +194,33 @@ def test_time_limit_stops_with_the_best_curve_so_far(tmp_path, capsys):
 
 # --- settings ------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("toml,words", [
-    ("[cost]\nK9 = 1\n", ("unknown key 'K9' in [cost]", "valid keys: K1, K2, K3, K4, K5, tolerance")),
-    ("[costs]\nK1 = 1\n", ("unknown section [costs]", "valid sections: curve, cost, anneal, limits")),
-    ("[cost]\nK1 = \"high\"\n", ("[cost] K1 must be a number, got 'high'",)),
-    ("[anneal]\nrestarts = 2.5\n", ("[anneal] restarts must be an integer",)),
-    ("[cost]\nK2 = -3\n", ("[cost] K2 must be >= 0, got -3",)),
-    ("[limits]\ntime = -1\n", ("[limits] time must be > 0",)),
-    ("[cost\nK1 = 1\n", ("not valid TOML",)),
-])
+
+@pytest.mark.parametrize(
+    "toml,words",
+    [
+        ("[cost]\nK9 = 1\n", ("unknown key 'K9' in [cost]", "valid keys: K1, K2, K3, K4, K5, tolerance")),
+        ("[costs]\nK1 = 1\n", ("unknown section [costs]", "valid sections: curve, cost, anneal, limits")),
+        ('[cost]\nK1 = "high"\n', ("[cost] K1 must be a number, got 'high'",)),
+        ("[anneal]\nrestarts = 2.5\n", ("[anneal] restarts must be an integer",)),
+        ("[cost]\nK2 = -3\n", ("[cost] K2 must be >= 0, got -3",)),
+        ("[limits]\ntime = -1\n", ("[limits] time must be > 0",)),
+        ("[cost\nK1 = 1\n", ("not valid TOML",)),
+    ],
+)
 def test_bad_settings(tmp_path, capsys, toml, words):
     source = drawing(tmp_path / "part.dxf")
     source.with_suffix(".toml").write_text(toml)
     refused(capsys, tmp_path, source, *words, named="part.toml")
 
 
-@pytest.mark.parametrize("knots,words", [
-    ("[0, 1, 0.5, 2]", ("[curve] knots", "n+k+1 = 4 + 4 = 8 values, got 4")),
-    ("[0, 0, 0, 0, 1, 0.5, 1, 1]", ("[curve] knots",)),
-    ('"zigzag"', ("[curve] knots", "unknown knot spec 'zigzag'")),
-])
+@pytest.mark.parametrize(
+    "knots,words",
+    [
+        ("[0, 1, 0.5, 2]", ("[curve] knots", "n+k+1 = 4 + 4 = 8 values, got 4")),
+        ("[0, 0, 0, 0, 1, 0.5, 1, 1]", ("[curve] knots",)),
+        ('"zigzag"', ("[curve] knots", "unknown knot spec 'zigzag'")),
+    ],
+)
 def test_invalid_knots(tmp_path, capsys, knots, words):
     source = drawing(tmp_path / "part.dxf")
     source.with_suffix(".toml").write_text(f"[curve]\nknots = {knots}\n")
@@ -204,21 +234,33 @@ def test_order_larger_than_the_control_point_count(tmp_path, capsys):
 
 
 def test_bad_set_option(tmp_path, capsys):
-    refused(capsys, tmp_path, drawing(tmp_path / "part.dxf"), "[cost] K1 must be >= 0",
-            extra=["--set", "cost.K1=-1"], named="--set")
+    refused(
+        capsys,
+        tmp_path,
+        drawing(tmp_path / "part.dxf"),
+        "[cost] K1 must be >= 0",
+        extra=["--set", "cost.K1=-1"],
+        named="--set",
+    )
 
 
 # --- as a user runs it ---------------------------------------------------------------------------------
+
 
 def test_subprocess_status_message_and_debug_traceback(tmp_path):
     bad = tmp_path / "noise.dxf"
     bad.write_bytes(os.urandom(2000))
     cmd = [sys.executable, "-m", "splinesynth"]
-    plain = subprocess.run([*cmd, "synth", str(bad), "-o", str(tmp_path / "c.dxf"), "--no-rrd"],
-                           capture_output=True, text=True, cwd=ROOT)
+    plain = subprocess.run(
+        [*cmd, "synth", str(bad), "-o", str(tmp_path / "c.dxf"), "--no-rrd"], capture_output=True, text=True, cwd=ROOT
+    )
     assert plain.returncode == 2 and plain.stdout == ""
     assert plain.stderr.count("\n") == 1 and "noise.dxf: not a readable DXF file" in plain.stderr
-    debug = subprocess.run([*cmd, "--debug", "synth", str(bad), "-o", str(tmp_path / "c.dxf"), "--no-rrd"],
-                           capture_output=True, text=True, cwd=ROOT)
+    debug = subprocess.run(
+        [*cmd, "--debug", "synth", str(bad), "-o", str(tmp_path / "c.dxf"), "--no-rrd"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert debug.returncode != 0 and "Traceback" in debug.stderr and "InputError" in debug.stderr
     assert not list(tmp_path.glob("c.*")) and not list(tmp_path.glob("*.part"))

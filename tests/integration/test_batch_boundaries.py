@@ -22,17 +22,17 @@ def test_symlinks_out_of_dir_are_not_followed_and_nothing_is_written_outside_out
     (designs / "splinesynth.toml").write_text("[anneal]\nrestarts = 1\nouter_max = 5\n")
     shutil.copy(FIG05, designs / "sub" / "a.dxf")
     shutil.copy(FIG05, designs / "b.dxf")
-    (designs / "linked.dxf").symlink_to(outside / "secret.dxf")          # a file symlink leading out
+    (designs / "linked.dxf").symlink_to(outside / "secret.dxf")  # a file symlink leading out
     (designs / "linkdir").symlink_to(outside, target_is_directory=True)  # a folder symlink leading out
     out = tmp_path / "out"
     out.mkdir()
     escape = tmp_path / "escape"
     escape.mkdir()
-    (out / "sub").symlink_to(escape, target_is_directory=True)           # OUTDIR/sub leads out
+    (out / "sub").symlink_to(escape, target_is_directory=True)  # OUTDIR/sub leads out
     before = sorted(p.name for p in outside.iterdir())
     assert main(["batch", str(designs), "-o", str(out), "--jobs", "1", "--formats", "json"]) == 0
     rows = {r["path"]: r for r in json.loads((out / "summary.json").read_text())["designs"]}
-    assert set(rows) == {"b.dxf", "sub/a.dxf"}                          # neither symlink was read
+    assert set(rows) == {"b.dxf", "sub/a.dxf"}  # neither symlink was read
     assert rows["b.dxf"]["status"] == "ok" and (out / "b.json").is_file()
     assert rows["sub/a.dxf"]["status"] == "failed"
     assert "refusing to write outside OUTDIR" in rows["sub/a.dxf"]["error"]
@@ -54,12 +54,23 @@ def test_settings_are_data_never_executed(tmp_path, capsys):
     marker = tmp_path / "pwned"
     source = tmp_path / "part.dxf"
     shutil.copy(FIG05, source)
-    source.with_suffix(".toml").write_text(
-        f"[anneal]\nseed = \"__import__('os').system('touch {marker}')\"\n")
+    source.with_suffix(".toml").write_text(f"[anneal]\nseed = \"__import__('os').system('touch {marker}')\"\n")
     assert main(["synth", str(source), "-o", str(tmp_path / "c.dxf"), "--no-rrd"]) == 2
     assert "[anneal] seed must be an integer" in capsys.readouterr().err
-    assert main(["synth", str(FIG05), "-o", str(tmp_path / "c.dxf"), "--no-rrd",
-                 "--set", f"cost.inside=__import__('os').system('touch {marker}')"]) == 2
+    assert (
+        main(
+            [
+                "synth",
+                str(FIG05),
+                "-o",
+                str(tmp_path / "c.dxf"),
+                "--no-rrd",
+                "--set",
+                f"cost.inside=__import__('os').system('touch {marker}')",
+            ]
+        )
+        == 2
+    )
     assert not marker.exists() and not (tmp_path / "c.dxf").exists()
 
 
@@ -72,11 +83,11 @@ def test_viewer_binds_to_loopback_unless_told_otherwise():
 
 def test_pool_workers_share_the_cores_between_their_restart_threads(monkeypatch):
     """Each local worker runs a design's restarts on cores // jobs threads (no oversubscription)."""
-    import os
     import queue
     import signal
 
     from splinesynth.batch import pool as batch_pool
+
     monkeypatch.setattr(batch_pool, "warm_up", lambda formats: None)
     monkeypatch.setenv("SPLINESYNTH_THREADS", "")
     previous = signal.getsignal(signal.SIGINT)

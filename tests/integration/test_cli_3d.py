@@ -36,6 +36,7 @@ def test_route_a_tube_into_the_groove_of_a_real_part(tmp_path, capsys):
     np.testing.assert_array_equal(points[[0, -1]], [[-26.0, 9.5, 8.0], [4.5, 9.5, 8.0]])
     # the curve keeps the tolerance from the real mesh (not only from its convex pieces)
     from splinesynth import read_curve
+
     curve = read_curve(outs[1])
     mesh = trimesh.load(PART)
     dense = -trimesh.proximity.signed_distance(mesh, curve.evaluate(np.linspace(*curve.domain, 2001)))
@@ -46,13 +47,19 @@ def test_route_a_tube_into_the_groove_of_a_real_part(tmp_path, capsys):
 
 
 def test_fig15_surface_from_the_command_line(tmp_path, capsys):
-    outs = [tmp_path / "patch.json", tmp_path / "patch.step", tmp_path / "patch.stl", tmp_path / "patch.dxf",
-            tmp_path / "patch.png"]
+    outs = [
+        tmp_path / "patch.json",
+        tmp_path / "patch.step",
+        tmp_path / "patch.stl",
+        tmp_path / "patch.dxf",
+        tmp_path / "patch.png",
+    ]
     status = main(["synth", str(FIG15), "--rrd", str(tmp_path / "patch.rrd")] + [f"-o{o}" for o in outs])
     text = capsys.readouterr().out
     assert status == 0, text
     assert "surface patch of 4x4 control points, order 4x4, edges sliding" in text
     from splinesynth import read_surface
+
     surface = read_surface(outs[0])
     assert surface.control_points.shape == (4, 4, 3)
     mesh = trimesh.load(outs[2])

@@ -20,8 +20,18 @@ def test_synth_writes_the_spline_exactly_as_computed(tmp_path, capsys):
     out = tmp_path / "sub" / "curve.dxf"
     assert main(["synth", str(FIG05), "-o", str(out), "--seed", "29", "--no-rrd"]) == 0
     printed = capsys.readouterr().out
-    for word in ("total=", "obstacle=", "length=", "parametric=", "curvature=", "clearance", "certified",
-                 "curvature max", "evaluations", "ms"):
+    for word in (
+        "total=",
+        "obstacle=",
+        "length=",
+        "parametric=",
+        "curvature=",
+        "clearance",
+        "certified",
+        "curvature max",
+        "evaluations",
+        "ms",
+    ):
         assert word in printed
     expected = ss.synthesize(ss.load_problem(FIG05), seed=29)
     doc = ezdxf.readfile(out)
@@ -49,11 +59,14 @@ def test_set_and_config_options_reach_the_run(tmp_path, capsys):
     assert spline.dxf.degree == 2 and len(spline.control_points) == 6
 
 
-@pytest.mark.parametrize("args,message", [
-    (["missing.dxf"], "missing.dxf: file not found"),
-    ([str(FIG05), "--set", "cost.K1=-1"], "--set: [cost] K1 must be >= 0"),
-    ([str(FIG05), "--set", "curve.order=9"], "order 9 is larger than the control-point count 4"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["missing.dxf"], "missing.dxf: file not found"),
+        ([str(FIG05), "--set", "cost.K1=-1"], "--set: [cost] K1 must be >= 0"),
+        ([str(FIG05), "--set", "curve.order=9"], "order 9 is larger than the control-point count 4"),
+    ],
+)
 def test_bad_input_is_one_line_and_status_2(tmp_path, capsys, args, message):
     out = tmp_path / "x.dxf"
     assert main(["synth", *args, "-o", str(out), "--no-rrd"]) == 2
@@ -89,8 +102,9 @@ def test_second_process_loads_the_compiled_kernels_from_disk(tmp_path):
 def test_infeasible_run_is_written_marked_and_exits_3(tmp_path, capsys):
     """A tolerance no curve can keep (the path starts 6 from the box, inside a band of 7)."""
     out = tmp_path / "c.dxf"
-    status = main(["synth", str(FIG05), "-o", str(out), "-o", str(tmp_path / "c.json"), "--no-rrd",
-                   "--set", "cost.tolerance=7.0"])
+    status = main(
+        ["synth", str(FIG05), "-o", str(out), "-o", str(tmp_path / "c.json"), "--no-rrd", "--set", "cost.tolerance=7.0"]
+    )
     assert status == 3
     assert "infeasible" in capsys.readouterr().err
     doc = ezdxf.readfile(out)
@@ -102,8 +116,24 @@ def test_units_option_computes_in_inches_and_writes_in_the_drawing_units(tmp_pat
     """fig05 is in mm; --units in converts obstacles, path and tolerances, and the DXF output
     goes back into the drawing's mm (the other outputs stay in inches, the problem's units)."""
     out, js = tmp_path / "c.dxf", tmp_path / "c.json"
-    assert main(["synth", str(FIG05), "-o", str(out), "-o", str(js), "--no-rrd", "--units", "in",
-                 "--set", "cost.tolerance=0.04"]) == 0
+    assert (
+        main(
+            [
+                "synth",
+                str(FIG05),
+                "-o",
+                str(out),
+                "-o",
+                str(js),
+                "--no-rrd",
+                "--units",
+                "in",
+                "--set",
+                "cost.tolerance=0.04",
+            ]
+        )
+        == 0
+    )
     record = __import__("json").loads(js.read_text())
     assert record["splinesynth"]["units"] == "in"
     inches = np.array(record["items"][0]["control_points_list"])

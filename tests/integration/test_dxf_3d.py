@@ -14,13 +14,13 @@ import splinesynth as ss
 from splinesynth.cli.main import main
 from splinesynth.errors import InputError
 from splinesynth.io.dxf.read import read_drawing
-from splinesynth.model.limits import LimitsSettings
+from splinesynth.model.settings import LimitsSettings
 
 
 def cube(lower, upper):
     """A quad-faced box (ezdxf's cube: vertices and faces) spanning lower .. upper."""
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
-    box = forms.cube(center=False)      # unit cube at the origin, 6 quads
+    box = forms.cube(center=False)  # unit cube at the origin, 6 quads
     V = np.asarray(box.vertices) * (upper - lower) + lower
     return [tuple(v) for v in V], [tuple(f) for f in box.faces]
 
@@ -72,7 +72,7 @@ def test_mesh_boxes_and_3d_path_make_a_3d_problem(tmp_path):
     moved = drawing.obstacles[1]
     np.testing.assert_allclose(moved.bounds, [[2.5, -2, -0.5], [3.5, 0.6, 2.0]], atol=1e-12)
     assert moved.layer == "PARTS" and "MESH in INSERT" in moved.source
-    assert moved.faces.shape == (12, 3) and len(moved.pieces) == 1          # quads fanned, convex: 1 piece
+    assert moved.faces.shape == (12, 3) and len(moved.pieces) == 1  # quads fanned, convex: 1 piece
     assert ("OBSTACLES", "MESH", "solid", 1) in drawing.entities
 
     problem = ss.load_problem(dxf, cost={"tolerance": 0.3}, curve={"control_points": 7})
@@ -93,7 +93,7 @@ def test_cli_synth_writes_a_3d_spline_that_reads_back(tmp_path, capsys):
     control = np.asarray(splines[0].control_points)
     assert control.shape == (7, 3) and np.ptp(control[:, 2]) > 0
     np.testing.assert_array_equal(control[[0, -1]], [PATH3D[0], PATH3D[-1]])
-    again, _ = read(out)        # the copy of the input: same solids and path (the result is skipped)
+    again, _ = read(out)  # the copy of the input: same solids and path (the result is skipped)
     assert len(again.obstacles) == 2 and np.array_equal(again.path, np.asarray(PATH3D))
 
 
@@ -104,7 +104,7 @@ def test_writer_meshes_of_a_solid_problem_read_back(tmp_path):
     obstacles = list(read(tmp_path / "one.dxf")[0].obstacles)
     problem = ss.make_problem(obstacles, [(-3, 0.2, 0.1), (3, -0.2, 0.3)], {"cost": {"tolerance": 0.2}})
     result = ss.synthesize(problem, seed=3)
-    ss.write(result, tmp_path / "mesh_out.dxf")       # no input DXF: MESH on OBSTACLES, SPLINE on SYNTH_CURVE
+    ss.write(result, tmp_path / "mesh_out.dxf")  # no input DXF: MESH on OBSTACLES, SPLINE on SYNTH_CURVE
     back, _ = read(tmp_path / "mesh_out.dxf")
     assert len(back.obstacles) == 1 and back.path is None
     np.testing.assert_allclose(back.obstacles[0].bounds, obstacles[0].bounds, atol=1e-12)
@@ -114,7 +114,7 @@ def test_polyface_obstacles_split_into_bodies_and_flat_path_gets_its_z(tmp_path)
     doc = ezdxf.new("R2010")
     msp = doc.modelspace()
     (va, fa), (vb, fb) = cube((-1, -1, -1), (1, 1, 1)), cube((2.5, -2, -0.5), (3.5, 0.6, 2))
-    add_polyface(msp, va + vb, fa + [tuple(i + len(va) for i in f) for f in fb])   # two bodies, one entity
+    add_polyface(msp, va + vb, fa + [tuple(i + len(va) for i in f) for f in fb])  # two bodies, one entity
     msp.add_lwpolyline([(-3, 0.1), (6, -0.3)], dxfattribs={"layer": "PATH", "elevation": 0.4})
     doc.saveas(tmp_path / "pf.dxf")
     drawing, said = read(tmp_path / "pf.dxf")
@@ -129,19 +129,24 @@ def test_bad_meshes_are_skipped_with_reasons(tmp_path):
     doc = ezdxf.new("R2010")
     msp = doc.modelspace()
     add_mesh(msp, *cube((-1, -1, -1), (1, 1, 1)))
-    add_mesh(msp, [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [(0, 1)])                        # no faces
-    add_mesh(msp, [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0)], [(0, 1, 3, 2)])       # flat
-    add_mesh(msp, [(0, 0, float("nan")), (1, 0, 0), (0, 1, 0)], [(0, 1, 2)])          # NaN
-    add_mesh(msp, [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [(0, 1, 7)])                     # bad index
+    add_mesh(msp, [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [(0, 1)])  # no faces
+    add_mesh(msp, [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0)], [(0, 1, 3, 2)])  # flat
+    add_mesh(msp, [(0, 0, float("nan")), (1, 0, 0), (0, 1, 0)], [(0, 1, 2)])  # NaN
+    add_mesh(msp, [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [(0, 1, 7)])  # bad index
     open_v, open_f = cube((4, 0, 0), (5, 1, 1))
-    add_mesh(msp, open_v, open_f[:-1])                                                # open box
-    msp.add_line((-3, 0, 0), (6, 0, 1), dxfattribs={"layer": "PATH"})                  # ends differ in z
+    add_mesh(msp, open_v, open_f[:-1])  # open box
+    msp.add_line((-3, 0, 0), (6, 0, 1), dxfattribs={"layer": "PATH"})  # ends differ in z
     doc.saveas(tmp_path / "bad.dxf")
     drawing, said = read(tmp_path / "bad.dxf")
     assert len(drawing.obstacles) == 2 and drawing.path.shape == (2, 3)
     text = "\n".join(said)
-    for reason in ("a mesh without faces", "a mesh without volume", "not finite", "refers to vertex 7",
-                   "not a closed surface: read as its convex hull"):
+    for reason in (
+        "a mesh without faces",
+        "a mesh without volume",
+        "not finite",
+        "refers to vertex 7",
+        "not a closed surface: read as its convex hull",
+    ):
         assert reason in text, reason
     hull = drawing.obstacles[1]
     np.testing.assert_allclose(hull.bounds, [[4, 0, 0], [5, 1, 1]])

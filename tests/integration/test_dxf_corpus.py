@@ -18,14 +18,36 @@ from splinesynth.io.dxf.read import read_drawing
 
 CORPUS = Path(__file__).resolve().parents[2] / ".." / "shared" / "corpus" / "dxf"
 FILES = sorted(CORPUS.glob("*.dxf")) if CORPUS.is_dir() else []
-UNREADABLE = {"trimesh_cycloidal_nonstd.dxf"}      # SPLINE without AcDbSpline: readfile and recover fail
+UNREADABLE = {"trimesh_cycloidal_nonstd.dxf"}  # SPLINE without AcDbSpline: readfile and recover fail
 RECOVERED = {"ezdxf_AC1003_ancient.dxf", "ezdxf_recover01_damaged.dxf"}
 
 # what the reference leaves out: drawing annotation, infinite lines, 3D bodies and meshes
-IGNORED = {"TEXT", "MTEXT", "ATTRIB", "ATTDEF", "DIMENSION", "ARC_DIMENSION", "LARGE_RADIAL_DIMENSION",
-           "LEADER", "MLEADER", "MULTILEADER", "POINT", "RAY", "XLINE", "MESH", "3DSOLID", "REGION", "BODY",
-           "EXTRUDEDSURFACE", "LOFTEDSURFACE", "REVOLVEDSURFACE", "SWEPTSURFACE", "PLANESURFACE", "VIEWPORT"}
-REF_FLATTEN = 1e-3   # of the chord tolerance: the reference polygons' own flattening distance
+IGNORED = {
+    "TEXT",
+    "MTEXT",
+    "ATTRIB",
+    "ATTDEF",
+    "DIMENSION",
+    "ARC_DIMENSION",
+    "LARGE_RADIAL_DIMENSION",
+    "LEADER",
+    "MLEADER",
+    "MULTILEADER",
+    "POINT",
+    "RAY",
+    "XLINE",
+    "MESH",
+    "3DSOLID",
+    "REGION",
+    "BODY",
+    "EXTRUDEDSURFACE",
+    "LOFTEDSURFACE",
+    "REVOLVEDSURFACE",
+    "SWEPTSURFACE",
+    "PLANESURFACE",
+    "VIEWPORT",
+}
+REF_FLATTEN = 1e-3  # of the chord tolerance: the reference polygons' own flattening distance
 
 
 def load(path: Path):
@@ -45,7 +67,7 @@ def reference_curves(path: Path, flatten: float):
 
     msp = load(path).modelspace()
     closed, open_ = [], []
-    drawn = [e for e in msp if e.dxftype() not in IGNORED]      # before DIMENSIONs explode into lines
+    drawn = [e for e in msp if e.dxftype() not in IGNORED]  # before DIMENSIONs explode into lines
     for entity in disassemble.recursive_decompose(drawn):
         kind = entity.dxftype()
         if kind in IGNORED or (kind == "POLYLINE" and (entity.is_poly_face_mesh or entity.is_polygon_mesh)):
@@ -57,12 +79,16 @@ def reference_curves(path: Path, flatten: float):
         for p in paths:
             pts = np.array([(v.x, v.y, v.z) for v in p.flattening(flatten)])
             if len(pts) < 2 or np.ptp(pts[:, 2]) > 1e-9 * (1 + np.abs(pts).max()):
-                continue            # off the XY plane
+                continue  # off the XY plane
             xy = pts[:, :2]
             ends_meet = np.all(xy[0] == xy[-1])
-            is_closed = kind in ("CIRCLE", "SOLID", "TRACE", "3DFACE", "HATCH") or (
-                kind == "LWPOLYLINE" and entity.closed) or (kind == "POLYLINE" and entity.is_closed) or (
-                kind == "SPLINE" and entity.closed) or (kind == "ELLIPSE" and abs(entity.dxf.end_param - entity.dxf.start_param) % (2 * np.pi) < 1e-9)
+            is_closed = (
+                kind in ("CIRCLE", "SOLID", "TRACE", "3DFACE", "HATCH")
+                or (kind == "LWPOLYLINE" and entity.closed)
+                or (kind == "POLYLINE" and entity.is_closed)
+                or (kind == "SPLINE" and entity.closed)
+                or (kind == "ELLIPSE" and abs(entity.dxf.end_param - entity.dxf.start_param) % (2 * np.pi) < 1e-9)
+            )
             (closed if is_closed or (ends_meet and len(xy) > 3) else open_).append(xy)
     return closed, open_
 
@@ -76,7 +102,7 @@ def rings_from_linework(lines: list[np.ndarray], gap: float) -> list[np.ndarray]
     ends = np.array([[ln[0], ln[-1]] for ln in lines]).reshape(-1, 2)
     label = np.arange(len(ends))
     close = np.linalg.norm(ends[:, None] - ends[None], axis=2) <= gap
-    for i, j in zip(*np.nonzero(np.triu(close, 1))):   # union-find by relabelling
+    for i, j in zip(*np.nonzero(np.triu(close, 1))):  # union-find by relabelling
         a, b = label[i], label[j]
         if a != b:
             label[label == b] = a
@@ -84,9 +110,10 @@ def rings_from_linework(lines: list[np.ndarray], gap: float) -> list[np.ndarray]
     keep, seen = [], {}
     for k, ln in enumerate(lines):
         key = tuple(sorted(node[k]))
-        if key[0] != key[1] and any(np.allclose(np.sort(ln, axis=0), m, atol=gap) for m in seen.get(key, [])
-                                    if m.shape == ln.shape):
-            continue                                        # the same run drawn twice
+        if key[0] != key[1] and any(
+            np.allclose(np.sort(ln, axis=0), m, atol=gap) for m in seen.get(key, []) if m.shape == ln.shape
+        ):
+            continue  # the same run drawn twice
         seen.setdefault(key, []).append(np.sort(ln, axis=0))
         keep.append(k)
     alive = set(keep)
@@ -196,13 +223,16 @@ def test_obstacles_match_the_independent_reading(corpus_file):
         pytest.skip("unreadable by design")
     drawing, _ = read(corpus_file)
     ref = reference_region(corpus_file, drawing.gap_tolerance, drawing.chord_tolerance)
-    ours = shapely.union_all([shapely.Polygon(o.outline, o.holes) for o in drawing.obstacles]) \
-        if drawing.obstacles else shapely.Polygon()
+    ours = (
+        shapely.union_all([shapely.Polygon(o.outline, o.holes) for o in drawing.obstacles])
+        if drawing.obstacles
+        else shapely.Polygon()
+    )
     ref_parts = [g for g in shapely.get_parts(ref) if g.area > 0]
     # shapes that touch at a point are separate in the reference; ours may join them by a sliver
     merged = [g for g in shapely.get_parts(ref.buffer(2 * drawing.chord_tolerance)) if g.area > 0]
     assert len(merged) <= len(drawing.obstacles) <= len(ref_parts)
-    band = ref.length * drawing.chord_tolerance       # what pushing curves out by <= chord can add
+    band = ref.length * drawing.chord_tolerance  # what pushing curves out by <= chord can add
     slack = 1e-9 * max(ref.area, 1.0)
     assert ours.area >= ref.area - ref.length * REF_FLATTEN * drawing.chord_tolerance - slack
     assert ours.area <= ref.area + band + slack
@@ -212,7 +242,7 @@ def test_obstacles_match_the_independent_reading(corpus_file):
     ref_holes = sum(1 for g in ref_parts for h in g.interiors if shapely.Polygon(h).area > 1e-9 * ref.area)
     if len(merged) == len(ref_parts):
         assert holes == ref_holes
-    else:   # holes that touch an outline split the reference; ours keeps a sliver and the hole
+    else:  # holes that touch an outline split the reference; ours keeps a sliver and the hole
         assert holes >= ref_holes
 
 
@@ -226,10 +256,12 @@ def test_piece_counts_and_import_time(corpus_file, capsys):
     drawing, _ = read(corpus_file)
     seconds = time.perf_counter() - start
     with capsys.disabled():
-        print(f"\n{corpus_file.name}: {len(drawing.obstacles)} obstacles, "
-              f"{sum(len(o.holes) for o in drawing.obstacles)} holes, "
-              f"{sum(len(o.pieces) for o in drawing.obstacles)} pieces, {len(drawing.skipped)} skipped, "
-              f"{1e3 * seconds:.0f} ms")
+        print(
+            f"\n{corpus_file.name}: {len(drawing.obstacles)} obstacles, "
+            f"{sum(len(o.holes) for o in drawing.obstacles)} holes, "
+            f"{sum(len(o.pieces) for o in drawing.obstacles)} pieces, {len(drawing.skipped)} skipped, "
+            f"{1e3 * seconds:.0f} ms"
+        )
 
 
 def test_damaged_copies_import_or_fail_with_input_error(corpus_file, tmp_path):
@@ -243,8 +275,12 @@ def test_damaged_copies_import_or_fail_with_input_error(corpus_file, tmp_path):
     for _ in range(20):
         flipped[rng.randrange(len(flipped))] = rng.randrange(32, 127)
     cut = rng.randrange(len(lines))
-    copies = [data[: len(data) // 3], data[: 2 * len(data) // 3], bytes(flipped),
-              b"\n".join(lines[:cut] + lines[cut + 3:])]
+    copies = [
+        data[: len(data) // 3],
+        data[: 2 * len(data) // 3],
+        bytes(flipped),
+        b"\n".join(lines[:cut] + lines[cut + 3 :]),
+    ]
     for k, content in enumerate(copies):
         damaged = tmp_path / f"damaged{k}.dxf"
         damaged.write_bytes(content)

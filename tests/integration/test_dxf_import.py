@@ -45,6 +45,7 @@ def test_path_layer_and_obstacle_layers(tmp_path):
         msp.add_circle((30, 5), 2, dxfattribs={"layer": "holes_A"})
         msp.add_circle((40, 5), 2, dxfattribs={"layer": "BORDER"})
         msp.add_lwpolyline([(-5, -5), (20, 20), (50, -5)], dxfattribs={"layer": "path"})
+
     path = save(tmp_path, build)
     drawing, _ = read(path)
     assert len(drawing.obstacles) == 3
@@ -54,7 +55,7 @@ def test_path_layer_and_obstacle_layers(tmp_path):
     assert sorted(o.layer for o in picked.obstacles) == ["Parts", "holes_A"]
     assert ("BORDER", "CIRCLE", "other layer", 1) in picked.entities
     other, _ = read(path, path_layer="border")
-    assert other.path is None and len(other.obstacles) == 2     # the open polyline is no obstacle either
+    assert other.path is None and len(other.obstacles) == 2  # the open polyline is no obstacle either
     assert any(s.startswith("CIRCLE #") and "not an open polyline" in s for s in other.skipped)
     assert any(s.startswith("LWPOLYLINE #") and "open runs" in s for s in other.skipped)
 
@@ -66,6 +67,7 @@ def test_line_path_and_two_paths(tmp_path):
     def two(msp):
         msp.add_line((0, 0), (9, 1), dxfattribs={"layer": "PATH"})
         msp.add_line((0, 5), (9, 6), dxfattribs={"layer": "PATH"})
+
     with pytest.raises(InputError, match=r"two\.dxf: 2 paths on layer PATH"):
         read_drawing(save(tmp_path, two, name="two.dxf"))
 
@@ -73,8 +75,9 @@ def test_line_path_and_two_paths(tmp_path):
 def test_path_in_a_rotated_block(tmp_path):
     def build(msp):
         block = msp.doc.blocks.new("P")
-        block.add_lwpolyline([(0, 0), (1, 0), (2, 0)])          # layer 0: takes the INSERT's layer
+        block.add_lwpolyline([(0, 0), (1, 0), (2, 0)])  # layer 0: takes the INSERT's layer
         msp.add_blockref("P", (5, 5), dxfattribs={"layer": "PATH", "rotation": 90})
+
     drawing, _ = read(save(tmp_path, build))
     np.testing.assert_allclose(drawing.path, [[5, 5], [5, 6], [5, 7]], atol=1e-12)
 
@@ -83,12 +86,13 @@ def test_units(tmp_path):
     def build(msp):
         msp.add_lwpolyline(SQUARE, close=True)
         msp.add_line((-1, -1), (11, 12), dxfattribs={"layer": "PATH"})
+
     inch = save(tmp_path, build, units=1, name="in.dxf")
     drawing, _ = read(inch)
     assert drawing.units == "in" and drawing.scale == 1.0
     mm, _ = read(inch, units="mm")
     assert mm.units == "mm" and mm.drawing_units == "in" and mm.scale == pytest.approx(25.4)
-    assert mm.obstacles[0].area == pytest.approx(100 * 25.4 ** 2)
+    assert mm.obstacles[0].area == pytest.approx(100 * 25.4**2)
     np.testing.assert_allclose(mm.path, [[-25.4, -25.4], [11 * 25.4, 12 * 25.4]])
     assert mm.chord_tolerance == pytest.approx(25.4 * drawing.chord_tolerance)
     bare = save(tmp_path, build, units=0, name="bare.dxf")
@@ -113,19 +117,20 @@ def test_gap_tolerance(tmp_path):
     assert any("4 LINE skipped: open runs" in w for w in said)
     joined, _ = read(path, gap_tolerance=0.1)
     (obstacle,) = joined.obstacles
-    assert obstacle.area == pytest.approx(100.0)                 # the gap is bridged, nothing moved
+    assert obstacle.area == pytest.approx(100.0)  # the gap is bridged, nothing moved
     assert obstacle.source.startswith(f"{path}: LINE #") and obstacle.source.endswith(" + 3 more")
     with pytest.raises(InputError, match="chord tolerance must be > 0"):
         read_drawing(path, chord_tolerance=0)
 
 
 def test_lines_and_arcs_in_any_order_and_direction(tmp_path):
-    def build(msp):   # a slot: two lines and two half circles, one line and one arc drawn backwards
+    def build(msp):  # a slot: two lines and two half circles, one line and one arc drawn backwards
         msp.add_line((0, 0), (10, 0))
         msp.add_line((10, 4), (0, 4))
         msp.add_arc((10, 2), 2, -90, 90)
         msp.add_arc((0, 2), 2, 90, 270)
-        msp.add_line((0, 0), (10, 0))                            # drawn twice
+        msp.add_line((0, 0), (10, 0))  # drawn twice
+
     drawing, said = read(save(tmp_path, build), chord_tolerance=1e-4)
     (obstacle,) = drawing.obstacles
     assert obstacle.area == pytest.approx(40 + math.pi * 4, rel=1e-4)
@@ -135,40 +140,52 @@ def test_lines_and_arcs_in_any_order_and_direction(tmp_path):
 def test_holes_islands_and_unions(tmp_path):
     def build(msp):
         msp.add_lwpolyline([(0, 0), (20, 0), (20, 20), (0, 20)], close=True)
-        msp.add_lwpolyline([(5, 5), (15, 5), (15, 15), (5, 15)], close=True)        # hole
-        msp.add_circle((10, 10), 2)                                                 # island in the hole
+        msp.add_lwpolyline([(5, 5), (15, 5), (15, 15), (5, 15)], close=True)  # hole
+        msp.add_circle((10, 10), 2)  # island in the hole
         msp.add_lwpolyline([(30, 0), (40, 0), (40, 10), (30, 10)], close=True)
-        msp.add_lwpolyline([(35, 5), (45, 5), (45, 15), (35, 15)], close=True)      # overlaps the last
+        msp.add_lwpolyline([(35, 5), (45, 5), (45, 15), (35, 15)], close=True)  # overlaps the last
         msp.add_lwpolyline([(45, 5), (50, 5), (50, 15), (45, 15)], close=True, dxfattribs={"layer": "B"})  # touches
+
     path = save(tmp_path, build)
     drawing, _ = read(path, chord_tolerance=1e-3)
     assert len(drawing.obstacles) == 3
     holes = sorted(len(o.holes) for o in drawing.obstacles)
     assert holes == [0, 0, 1]
-    expected = shapely.union_all([shapely.Polygon([(0, 0), (20, 0), (20, 20), (0, 20)], [[(5, 5), (15, 5), (15, 15), (5, 15)]]),
-                                  shapely.Point(10, 10).buffer(2, quad_segs=256), shapely.box(30, 0, 40, 10),
-                                  shapely.box(35, 5, 45, 15), shapely.box(45, 5, 50, 15)])
+    expected = shapely.union_all(
+        [
+            shapely.Polygon([(0, 0), (20, 0), (20, 20), (0, 20)], [[(5, 5), (15, 5), (15, 15), (5, 15)]]),
+            shapely.Point(10, 10).buffer(2, quad_segs=256),
+            shapely.box(30, 0, 40, 10),
+            shapely.box(35, 5, 45, 15),
+            shapely.box(45, 5, 50, 15),
+        ]
+    )
     assert shape(drawing).area == pytest.approx(expected.area, rel=1e-5)
     assert sum(c.hole for c in drawing.contours) == 1
     apart, _ = read(path, chord_tolerance=1e-3, separate_layers=True)
-    assert len(apart.obstacles) == 4                              # layer B on its own
+    assert len(apart.obstacles) == 4  # layer B on its own
 
 
 def test_blocks_nested_mirrored_and_minsert(tmp_path):
     def build(msp):
         inner = msp.doc.blocks.new("INNER")
-        inner.add_lwpolyline([(0, 0), (2, 0), (2, 1), (0, 1)], close=True)        # layer 0: inherits
+        inner.add_lwpolyline([(0, 0), (2, 0), (2, 1), (0, 1)], close=True)  # layer 0: inherits
         outer = msp.doc.blocks.new("OUTER")
-        outer.add_blockref("INNER", (0, 0), dxfattribs={"xscale": -1})             # mirrored
+        outer.add_blockref("INNER", (0, 0), dxfattribs={"xscale": -1})  # mirrored
         outer.add_circle((5, 0), 1, dxfattribs={"layer": "KEEP"})
         msp.add_blockref("OUTER", (10, 10), dxfattribs={"layer": "L1", "rotation": 30})
         msp.add_blockref("INNER", (0, 20), dxfattribs={"layer": "L2"}).grid(size=(2, 3), spacing=(5, 5))
+
     drawing, _ = read(save(tmp_path, build), chord_tolerance=1e-4)
     layers = sorted(o.layer for o in drawing.obstacles)
     assert layers == ["KEEP", "L1"] + ["L2"] * 6
     rect = next(o for o in drawing.obstacles if o.layer == "L1")
     a = math.radians(30)
-    corners = np.array([[0, 0], [-2, 0], [-2, 1], [0, 1]]) @ np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]]) + 10
+    corners = (
+        np.array([[0, 0], [-2, 0], [-2, 1], [0, 1]])
+        @ np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]])
+        + 10
+    )
     assert shapely.Polygon(rect.outline).symmetric_difference(shapely.Polygon(corners)).area < 1e-9
     assert sum(o.area for o in drawing.obstacles if o.layer == "L2") == pytest.approx(12.0)
 
@@ -178,11 +195,12 @@ def test_hatch_with_clockwise_and_shuffled_edges(tmp_path):
         hatch = msp.add_hatch()
         path = hatch.paths.add_edge_path()
         path.add_line((10, 0), (10, 10))
-        path.add_arc((5, 10), 5, 0, 180, ccw=True)        # top half circle
+        path.add_arc((5, 10), 5, 0, 180, ccw=True)  # top half circle
         path.add_line((0, 0), (10, 0))
         path.add_line((0, 10), (0, 0))
         hole = hatch.paths.add_edge_path()
-        hole.add_arc((5, 4), 2, 0, 360, ccw=False)        # clockwise full circle
+        hole.add_arc((5, 4), 2, 0, 360, ccw=False)  # clockwise full circle
+
     drawing, _ = read(save(tmp_path, build), chord_tolerance=1e-4)
     (obstacle,) = drawing.obstacles
     assert len(obstacle.holes) == 1
@@ -191,9 +209,10 @@ def test_hatch_with_clockwise_and_shuffled_edges(tmp_path):
 
 def test_solid_vertex_order_and_flat_3dface(tmp_path):
     def build(msp):
-        msp.add_solid([(0, 0), (4, 0), (0, 3), (4, 3)])     # DXF order: a rectangle, not a bow tie
+        msp.add_solid([(0, 0), (4, 0), (0, 3), (4, 3)])  # DXF order: a rectangle, not a bow tie
         msp.add_3dface([(10, 0, 2), (14, 0, 2), (14, 3, 2), (10, 3, 2)])
-        msp.add_3dface([(20, 0, 0), (24, 0, 0), (24, 0, 3), (20, 0, 3)])   # vertical: skipped
+        msp.add_3dface([(20, 0, 0), (24, 0, 0), (24, 0, 3), (20, 0, 3)])  # vertical: skipped
+
     drawing, said = read(save(tmp_path, build))
     assert sorted(round(o.area, 9) for o in drawing.obstacles) == [12.0, 12.0]
     assert any("3DFACE skipped: not in the XY plane" in w for w in said)
@@ -207,12 +226,13 @@ def test_skipped_with_warnings(tmp_path):
         msp.add_circle((5, 0), 1, dxfattribs={"extrusion": (0, 1, 1)})
         msp.add_text("hello")
         msp.add_point((3, 3))
+
     drawing, said = read(save(tmp_path, build))
     assert len(drawing.obstacles) == 1
     text = "\n".join(said)
     assert "XLINE skipped: an infinite line" in text and "RAY skipped" in text
     assert "CIRCLE skipped: not in the XY plane" in text
-    assert "TEXT" not in text and "POINT" not in text          # annotation is ignored quietly
+    assert "TEXT" not in text and "POINT" not in text  # annotation is ignored quietly
     assert ("0", "TEXT", "annotation", 1) in drawing.entities
 
 
@@ -242,24 +262,29 @@ def test_damaged_and_garbage_files(tmp_path):
 
 def test_r12_polyline_with_bulges(tmp_path):
     def build(msp):
-        msp.add_polyline2d([(0, 0, 0, 0, 1.0), (4, 0, 0, 0, 0), (4, 4, 0, 0, 0), (0, 4, 0, 0, 0)],
-                           format="xyseb", close=True)
+        msp.add_polyline2d(
+            [(0, 0, 0, 0, 1.0), (4, 0, 0, 0, 0), (4, 4, 0, 0, 0), (0, 4, 0, 0, 0)], format="xyseb", close=True
+        )
+
     drawing, _ = read(save(tmp_path, build, version="R12"), chord_tolerance=1e-5)
     (obstacle,) = drawing.obstacles
-    assert obstacle.area == pytest.approx(16 + math.pi * 4 / 2, rel=1e-5)   # a half disc below the edge
+    assert obstacle.area == pytest.approx(16 + math.pi * 4 / 2, rel=1e-5)  # a half disc below the edge
 
 
 def test_hatch_ellipse_and_spline_edges(tmp_path):
     def build(msp):
         hatch = msp.add_hatch()
         path = hatch.paths.add_edge_path()
-        path.add_ellipse((0, 0), major_axis=(4, 0), ratio=0.5, start_angle=0, end_angle=180)   # top half
-        path.add_spline(control_points=[(-4, 0), (-2, -3), (2, -3), (4, 0)], knot_values=[0, 0, 0, 0, 1, 1, 1, 1],
-                        degree=3)                                                               # bottom
+        path.add_ellipse((0, 0), major_axis=(4, 0), ratio=0.5, start_angle=0, end_angle=180)  # top half
+        path.add_spline(
+            control_points=[(-4, 0), (-2, -3), (2, -3), (4, 0)], knot_values=[0, 0, 0, 0, 1, 1, 1, 1], degree=3
+        )  # bottom
+
     path = save(tmp_path, build)
     drawing, _ = read(path, chord_tolerance=1e-4)
     (obstacle,) = drawing.obstacles
     from ezdxf.math import BSpline, ConstructionEllipse
+
     top = ConstructionEllipse(center=(0, 0), major_axis=(4, 0), ratio=0.5).vertices(np.linspace(0, np.pi, 2001))
     bottom = BSpline([(-4, 0), (-2, -3), (2, -3), (4, 0)], order=4).points(np.linspace(0, 1, 2001))
     true = np.array([(v.x, v.y) for v in list(top) + list(bottom)])

@@ -36,15 +36,20 @@ def drawn_region(source: Path) -> shapely.Geometry:
     lines, faces = [], []
     for e in doc.modelspace():
         pts = [(v.x, v.y) for v in ezpath.make_path(e, segments=64).flattening(1e-5)]
-        closed = e.dxftype() in ("CIRCLE",) or (e.dxftype() in ("LWPOLYLINE",) and e.closed) or (
-            e.dxftype() == "ELLIPSE" and np.allclose(pts[0], pts[-1]))
+        closed = (
+            e.dxftype() in ("CIRCLE",)
+            or (e.dxftype() in ("LWPOLYLINE",) and e.closed)
+            or (e.dxftype() == "ELLIPSE" and np.allclose(pts[0], pts[-1]))
+        )
         (faces if closed else lines).append(pts)
     polys = [shapely.Polygon(p) for p in faces]
     if lines:
         snapped = shapely.set_precision(shapely.union_all([shapely.LineString(ln) for ln in lines]), 1e-7)
-        polys += [shapely.Polygon(face.exterior) for face in shapely.get_parts(shapely.polygonize(shapely.get_parts(snapped)))]
+        polys += [
+            shapely.Polygon(face.exterior) for face in shapely.get_parts(shapely.polygonize(shapely.get_parts(snapped)))
+        ]
     region = shapely.Polygon()
-    for p in sorted(polys, key=lambda p: -p.area):      # even-odd: each contour toggles its area
+    for p in sorted(polys, key=lambda p: -p.area):  # even-odd: each contour toggles its area
         region = region.symmetric_difference(p)
     return region
 
@@ -70,17 +75,35 @@ def route(tmp_path: Path, capsys, dxf: Path, tolerance: float) -> np.ndarray:
 
 def test_route_around_a_plate_with_holes(tmp_path, capsys):
     start, end = (12.0, 11.0), (31.5, 24.0)
-    dxf = with_path(tmp_path, "trimesh_1002_tray_bottom.dxf", [start, (13, 26), (30, 26), end],
-                    "[curve]\norder = 4\ncontrol_points = 7\n[cost]\ntolerance = 0.25\n[anneal]\nseed = 12345678\n")
+    dxf = with_path(
+        tmp_path,
+        "trimesh_1002_tray_bottom.dxf",
+        [start, (13, 26), (30, 26), end],
+        "[curve]\norder = 4\ncontrol_points = 7\n[cost]\ntolerance = 0.25\n[anneal]\nseed = 12345678\n",
+    )
     curve = route(tmp_path, capsys, dxf, 0.25)
     np.testing.assert_allclose(curve[[0, -1]], [start, end], atol=1e-9)
 
 
 def test_route_through_a_sheet_of_many_shapes(tmp_path, capsys):
-    corridor = [(-260, -647), (-150, -647), (-95, -647), (-65, -620), (-40, -585), (50, -585), (150, -575),
-                (250, -572), (350, -572), (450, -572), (550, -572), (650, -572), (800, -572)]
-    dxf = with_path(tmp_path, "ezdxf_forms.dxf", corridor,
-                    '[cost]\ntolerance = 2.0\n[anneal]\nseed = 12345678\neps_max = "0.5%"\n')
+    corridor = [
+        (-260, -647),
+        (-150, -647),
+        (-95, -647),
+        (-65, -620),
+        (-40, -585),
+        (50, -585),
+        (150, -575),
+        (250, -572),
+        (350, -572),
+        (450, -572),
+        (550, -572),
+        (650, -572),
+        (800, -572),
+    ]
+    dxf = with_path(
+        tmp_path, "ezdxf_forms.dxf", corridor, '[cost]\ntolerance = 2.0\n[anneal]\nseed = 12345678\neps_max = "0.5%"\n'
+    )
     curve = route(tmp_path, capsys, dxf, 2.0)
     np.testing.assert_allclose(curve[[0, -1]], [corridor[0], corridor[-1]], atol=1e-9)
     assert np.ptp(curve[:, 1]) < 150, "the curve threads the corridor between the rows of shapes"

@@ -58,12 +58,12 @@ def check_spline(doc, curve: ss.BSplineCurve) -> float:
     assert spline.dxf.degree == curve.degree
     assert list(spline.knots) == curve.knots.tolist()
     stored = np.array([tuple(p) for p in spline.control_points])
-    assert stored[:, :curve.dim].tobytes() == curve.control_points.tobytes()
+    assert stored[:, : curve.dim].tobytes() == curve.control_points.tobytes()
     assert len(spline.fit_points) == 0 and not spline.weights
     points, u = ezdxf_points(spline, curve)
     extents = bbox.extents(doc.modelspace())
     size = float(np.max(np.asarray(extents.size)))
-    deviation = float(np.abs(points[:, :curve.dim] - curve.evaluate(u)).max() / size)
+    deviation = float(np.abs(points[:, : curve.dim] - curve.evaluate(u)).max() / size)
     assert deviation <= 1e-9
     return deviation
 
@@ -80,10 +80,10 @@ def test_r2000_drawing_gets_spline_and_control_polygon(exporter_result, tmp_path
     doc = read_back(Path(written))
     assert doc.dxfversion == "AC1015" and doc.header["$INSUNITS"] == 4
     after = snapshot(doc)
-    assert after[:len(before)] == before and len(after) == len(before) + 2
+    assert after[: len(before)] == before and len(after) == len(before) + 2
     assert doc.layers.get("SYNTH_CURVE").color == 1 and doc.layers.has_entry("SYNTH_CONTROL")
     check_spline(doc, exporter_result.curve)
-    polygon, = doc.modelspace().query("LWPOLYLINE[layer=='SYNTH_CONTROL']")
+    (polygon,) = doc.modelspace().query("LWPOLYLINE[layer=='SYNTH_CONTROL']")
     assert np.array(polygon.get_points("xy")).tobytes() == exporter_result.curve.control_points.tobytes()
     assert not polygon.closed
 
@@ -97,7 +97,7 @@ def test_r12_drawing_is_saved_as_r2000_and_says_so(make_exporter_result, tmp_pat
     doc = read_back(Path(written))
     assert doc.dxfversion == "AC1015"
     after = snapshot(doc)
-    assert [row[0::2] for row in after[:len(before)]] == [row[0::2] for row in before]
+    assert [row[0::2] for row in after[: len(before)]] == [row[0::2] for row in before]
     assert len(after) == len(before) + 2
     check_spline(doc, result.curve)
 
@@ -130,7 +130,7 @@ def test_space_curve_gets_a_3d_control_polyline(exporter_result, tmp_path):
     curve = ss.BSplineCurve(rng.uniform(-5, 5, (8, 3)), 5)
     doc = read_back(Path(ss.write(dataclasses.replace(exporter_result, curve=curve), tmp_path / "c.dxf")))
     check_spline(doc, curve)
-    polygon, = doc.modelspace().query("POLYLINE[layer=='SYNTH_CONTROL']")
+    (polygon,) = doc.modelspace().query("POLYLINE[layer=='SYNTH_CONTROL']")
     assert polygon.is_3d_polyline
     assert np.array([tuple(v.dxf.location) for v in polygon.vertices]).tobytes() == curve.control_points.tobytes()
 

@@ -51,16 +51,17 @@ def test_png(capsys, tmp_path):
     code, out, _ = run(capsys, corpus("trimesh_1002_tray_bottom.dxf"), "--png", png)
     assert code == 0 and f"wrote {png}" in out
     import matplotlib.image
+
     image = matplotlib.image.imread(png)
     assert image.ndim == 3 and min(image.shape[:2]) >= 300
-    assert np.ptp(image[..., :3]) > 0.5            # something was drawn
+    assert np.ptp(image[..., :3]) > 0.5  # something was drawn
 
 
 def test_damaged_file_reports_the_repair_once(capsys):
     code, out, err = run(capsys, corpus("ezdxf_recover01_damaged.dxf"))
     assert code == 0
     assert "ezdxf.recover: 68 fixes" in out
-    assert "warning" not in err                    # warnings go into the report, not twice
+    assert "warning" not in err  # warnings go into the report, not twice
     assert "branch" in out and "skipped (" in out
 
 
@@ -108,7 +109,10 @@ def test_path_is_reported(capsys, tmp_path):
 
 def test_console_script():
     exe = Path(sys.executable).with_name("splinesynth")
-    result = subprocess.run([str(exe), "inspect", str(corpus("cadquery_gear.dxf"))], capture_output=True,
-                            text=True, timeout=120)
+    result = subprocess.run(
+        [str(exe), "inspect", str(corpus("cadquery_gear.dxf"))], capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 0, result.stderr
-    assert "0 / ARC" in result.stdout and "0 / LINE" in result.stdout and "obstacles (after the union): 1" in result.stdout
+    assert (
+        "0 / ARC" in result.stdout and "0 / LINE" in result.stdout and "obstacles (after the union): 1" in result.stdout
+    )

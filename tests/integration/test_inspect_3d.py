@@ -6,7 +6,6 @@ from pathlib import Path
 from PIL import Image
 
 from splinesynth.cli.main import main
-
 from tests.integration.test_dxf_3d import two_boxes
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -27,16 +27,16 @@ def signalled(cmd, signum, wait: float) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
-@pytest.mark.parametrize("signum,status,word", [(signal.SIGINT, 130, "interrupted"),
-                                                (signal.SIGTERM, 143, "terminated")])
+@pytest.mark.parametrize(
+    "signum,status,word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")]
+)
 def test_synth_interrupted_leaves_nothing(tmp_path, signum, status, word):
     outs = [tmp_path / "c.dxf", tmp_path / "c.json"]
-    cmd = [sys.executable, "-m", "splinesynth", "synth", str(FIG12), *[a for o in outs for a in ("-o", str(o))],
-           *LONG]
+    cmd = [sys.executable, "-m", "splinesynth", "synth", str(FIG12), *[a for o in outs for a in ("-o", str(o))], *LONG]
     done = signalled(cmd, signum, 3.0)
     assert done.returncode == status, done.stderr
     assert f"splinesynth: {word}" in done.stderr and "Traceback" not in done.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == []     # no outputs, no .rrd, no .part files
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no outputs, no .rrd, no .part files
 
 
 def test_batch_terminated_keeps_whole_files_only(tmp_path):
@@ -44,17 +44,29 @@ def test_batch_terminated_keeps_whole_files_only(tmp_path):
     designs.mkdir()
     for i in range(3):
         shutil.copy(FIG12, designs / f"d{i}.dxf")
-        (designs / f"d{i}.toml").write_text("[anneal]\n" + "".join(
-            f"{key} = {value!r}\n".replace("'", '"') for key, value in SLOW.items()))
+        (designs / f"d{i}.toml").write_text(
+            "[anneal]\n" + "".join(f"{key} = {value!r}\n".replace("'", '"') for key, value in SLOW.items())
+        )
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "splinesynth", "batch", str(designs), "-o", str(out), "--jobs", "1",
-           "--formats", "dxf,json,rrd"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "splinesynth",
+        "batch",
+        str(designs),
+        "-o",
+        str(out),
+        "--jobs",
+        "1",
+        "--formats",
+        "dxf,json,rrd",
+    ]
     done = signalled(cmd, signal.SIGTERM, 5.0)
     assert done.returncode == 143, done.stderr
     assert not list(out.rglob("*.part"))
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is False
-    for path in out.rglob("*.json"):   # every file left is whole
+    for path in out.rglob("*.json"):  # every file left is whole
         json.loads(path.read_text())
     for path in out.rglob("*.rrd"):
         assert path.stat().st_size > 0

@@ -37,6 +37,7 @@ def free_point_cost(problem):
         P = P0.copy()
         P[1:-1] = x.reshape(-1, 2)
         return cost(P)
+
     return of_free_points
 
 
@@ -44,7 +45,9 @@ def test_fig05_has_two_minima_over_is_global():
     """Local searches (Nelder-Mead, independent of our annealer) from over and under the box."""
     problem = ss.load_problem(PAPER / "fig05.dxf")
     cost = free_point_cost(problem)
-    over = minimize(cost, [7, 19, 15, 19], method="Nelder-Mead", options={"xatol": 1e-6, "fatol": 1e-9, "maxiter": 4000})
+    over = minimize(
+        cost, [7, 19, 15, 19], method="Nelder-Mead", options={"xatol": 1e-6, "fatol": 1e-9, "maxiter": 4000}
+    )
     under = minimize(cost, [6, 3, 15, 3], method="Nelder-Mead", options={"xatol": 1e-6, "fatol": 1e-9, "maxiter": 4000})
     assert over.x[1] > BOX_TOP and under.x[1] < 8.0
     assert over.fun < 1.0 < 5.0 < under.fun
@@ -52,7 +55,9 @@ def test_fig05_has_two_minima_over_is_global():
 
 @pytest.mark.parametrize("case,seeds", [("fig05", CASE_A_SEEDS), ("fig06", CASE_B_SEEDS)])
 def test_table1_every_run_ends_over_the_obstacle(case, seeds):
-    problem = ss.load_problem(PAPER / f"{case}.dxf", anneal={"restarts": 1, "polish": False, "guarantee": False})  # as the paper
+    problem = ss.load_problem(
+        PAPER / f"{case}.dxf", anneal={"restarts": 1, "polish": False, "guarantee": False}
+    )  # as the paper
     costs = []
     for seed in seeds:
         result = ss.synthesize(problem, seed=seed)

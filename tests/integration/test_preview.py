@@ -14,21 +14,23 @@ import shapely
 from PIL import Image
 
 import splinesynth as ss
-from splinesynth.io.preview import COLORS, BAND_ALPHA, band_rings, nearest_on_rings
+from splinesynth.io.preview import BAND_ALPHA, COLORS, band_rings, nearest_on_rings
 
 # an L-shaped obstacle with a square hole, split by hand into convex pieces (no decomposer needed)
 L_OUTLINE = np.array([(0, 0), (6, 0), (6, 2), (2, 2), (2, 5), (0, 5)], dtype=float)
 L_HOLE = np.array([(0.5, 0.5), (0.5, 1.5), (1.5, 1.5), (1.5, 0.5)], dtype=float)  # clockwise
-L_PIECES = (np.array([(1.5, 0), (6, 0), (6, 2), (1.5, 2)], dtype=float),
-            np.array([(0, 2), (2, 2), (2, 5), (0, 5)], dtype=float),
-            np.array([(0, 1.5), (1.5, 1.5), (1.5, 2), (0, 2)], dtype=float),
-            np.array([(0, 0), (1.5, 0), (1.5, 0.5), (0, 0.5)], dtype=float),
-            np.array([(0, 0.5), (0.5, 0.5), (0.5, 1.5), (0, 1.5)], dtype=float))
+L_PIECES = (
+    np.array([(1.5, 0), (6, 0), (6, 2), (1.5, 2)], dtype=float),
+    np.array([(0, 2), (2, 2), (2, 5), (0, 5)], dtype=float),
+    np.array([(0, 1.5), (1.5, 1.5), (1.5, 2), (0, 2)], dtype=float),
+    np.array([(0, 0), (1.5, 0), (1.5, 0.5), (0, 0.5)], dtype=float),
+    np.array([(0, 0.5), (0.5, 0.5), (0.5, 1.5), (0, 1.5)], dtype=float),
+)
 L_OBSTACLE = ss.Obstacle(L_OUTLINE, (L_HOLE,), L_PIECES, source="L with hole")
 
 
 def rgb(color: str) -> np.ndarray:
-    return np.array([int(color[i:i + 2], 16) for i in (1, 3, 5)], dtype=float)
+    return np.array([int(color[i : i + 2], 16) for i in (1, 3, 5)], dtype=float)
 
 
 def pixels_near(image: np.ndarray, color: np.ndarray, tol: float = 12.0) -> int:
@@ -72,8 +74,9 @@ def test_nearest_point_on_the_obstacle_matches_shapely():
 
 def test_nonconvex_obstacle_and_infeasible_result(plain_result, tmp_path):
     problem = dataclasses.replace(plain_result.problem, obstacles=(L_OBSTACLE,))
-    result = dataclasses.replace(plain_result, problem=problem, clearance=-0.5, clearance_parameter=1.0,
-                                 clearance_obstacle=0)
+    result = dataclasses.replace(
+        plain_result, problem=problem, clearance=-0.5, clearance_parameter=1.0, clearance_obstacle=0
+    )
     out = Path(ss.write(result, tmp_path / "c.png"))
     with Image.open(out) as img:
         assert "INFEASIBLE" in img.text["Title"]
@@ -81,8 +84,9 @@ def test_nonconvex_obstacle_and_infeasible_result(plain_result, tmp_path):
 
 def test_no_obstacles_no_clearance_mark(plain_result, tmp_path):
     problem = dataclasses.replace(plain_result.problem, obstacles=())
-    result = dataclasses.replace(plain_result, problem=problem, clearance=float("inf"),
-                                 clearance_parameter=float("nan"), clearance_obstacle=-1)
+    result = dataclasses.replace(
+        plain_result, problem=problem, clearance=float("inf"), clearance_parameter=float("nan"), clearance_obstacle=-1
+    )
     out = Path(ss.write(result, tmp_path / "c.png"))
     with Image.open(out) as img:
         image = np.asarray(img.convert("RGB"))
@@ -98,7 +102,6 @@ def test_space_curve_is_refused_without_leaving_a_file(plain_result, tmp_path):
 
 
 def test_matplotlib_is_imported_only_to_draw():
-    code = ("import sys, splinesynth, splinesynth.io.writers, splinesynth.io.preview; "
-            "print('matplotlib' in sys.modules)")
+    code = "import sys, splinesynth, splinesynth.io.writers, splinesynth.io.preview; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

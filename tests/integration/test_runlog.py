@@ -9,15 +9,15 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 
+from splinesynth.cli.view import view, viewer_args
 from splinesynth.errors import InputError
 from splinesynth.geometry.obstacles import Obstacle
 from splinesynth.io.runlog.curve import CURVE_SAMPLES, band_strips, phase_messages, recording_id_for, write_rrd
-from splinesynth.cli.view import view, viewer_args
 from splinesynth.model.problem import make_problem
 from splinesynth.model.result import COST_TERMS, Result, Trace
 
-
 # --- read-back helper (the one place that knows the reader's API) ---------------------------------
+
 
 def entity_paths(path: Path) -> set[str]:
     """Every entity path that holds data in the recording."""
@@ -49,13 +49,18 @@ def read_strips(path: Path, entity: str, archetype: str = "LineStrips2D") -> tup
 
 # --- a realistic hand-built run ------------------------------------------------------------------
 
+
 def _obstacles() -> tuple[Obstacle, ...]:
     square = np.array([[3.0, 1.0], [5.0, 1.0], [5.0, 3.0], [3.0, 3.0]])
     ell = np.array([[6.0, -2.0], [9.0, -2.0], [9.0, -1.0], [7.0, -1.0], [7.0, 1.5], [6.0, 1.5]])
-    ell_pieces = (np.array([[6.0, -2.0], [9.0, -2.0], [9.0, -1.0], [6.0, -1.0]]),
-                  np.array([[6.0, -1.0], [7.0, -1.0], [7.0, 1.5], [6.0, 1.5]]))
-    return (Obstacle(square, (), (square,), "LWPOLYLINE #A1", "OBST"),
-            Obstacle(ell, (), ell_pieces, "LWPOLYLINE #B2", "OBST"))
+    ell_pieces = (
+        np.array([[6.0, -2.0], [9.0, -2.0], [9.0, -1.0], [6.0, -1.0]]),
+        np.array([[6.0, -1.0], [7.0, -1.0], [7.0, 1.5], [6.0, 1.5]]),
+    )
+    return (
+        Obstacle(square, (), (square,), "LWPOLYLINE #A1", "OBST"),
+        Obstacle(ell, (), ell_pieces, "LWPOLYLINE #B2", "OBST"),
+    )
 
 
 def make_result(steps: int = 40, dim: int = 2, seed: int = 12345678, source: str | None = None) -> Result:
@@ -63,23 +68,36 @@ def make_result(steps: int = 40, dim: int = 2, seed: int = 12345678, source: str
     fall, control points that wander and settle."""
     rng = np.random.default_rng(seed)
     path = np.column_stack([np.linspace(0.0, 12.0, 7), np.zeros(7)] + ([np.zeros(7)] if dim == 3 else []))
-    problem = make_problem(_obstacles() if dim == 2 else (), path,
-                           {"cost": {"K1": 200.0, "K2": 30.0, "K3": 5.0}, "anneal": {"seed": seed}},
-                           source=source, source_hash=None if source is None else f"hash-of-{source}")
+    problem = make_problem(
+        _obstacles() if dim == 2 else (),
+        path,
+        {"cost": {"K1": 200.0, "K2": 30.0, "K3": 5.0}, "anneal": {"seed": seed}},
+        source=source,
+        source_hash=None if source is None else f"hash-of-{source}",
+    )
     start = problem.initial_curve.control_points
     walk = np.cumsum(rng.normal(0.0, 0.3, (steps, *start.shape)) * np.geomspace(1, 0.01, steps)[:, None, None], axis=0)
     walk[:, [0, -1]] = 0.0
     control = start[None] + walk
     cost = np.abs(rng.normal(1.0, 0.2, (steps, 5))) * np.geomspace(50, 1, steps)[:, None]
     cost[:, 4] = 0.0
-    cost[steps // 2:, 1] = 0.0
+    cost[steps // 2 :, 1] = 0.0
     cost[:, 0] = cost[:, 1:].sum(axis=1)
     best_index = np.array([int(np.argmin(cost[: i + 1, 0])) for i in range(steps)])
-    trace = Trace(temperature=10.0 * 0.9 ** np.arange(steps), step=np.geomspace(0.6, 0.006, steps),
-                  acceptance=np.linspace(0.8, 0.05, steps), evaluations=np.cumsum(rng.integers(50, 150, steps)),
-                  cost=cost, best_cost=cost[best_index, 0], control_points=control,
-                  best_control_points=control[best_index], melt_temperature=11.1, melt_acceptance=0.81,
-                  melt_rounds=3, stop_reason="unchanged")
+    trace = Trace(
+        temperature=10.0 * 0.9 ** np.arange(steps),
+        step=np.geomspace(0.6, 0.006, steps),
+        acceptance=np.linspace(0.8, 0.05, steps),
+        evaluations=np.cumsum(rng.integers(50, 150, steps)),
+        cost=cost,
+        best_cost=cost[best_index, 0],
+        control_points=control,
+        best_control_points=control[best_index],
+        melt_temperature=11.1,
+        melt_acceptance=0.81,
+        melt_rounds=3,
+        stop_reason="unchanged",
+    )
     curve = problem.initial_curve.with_control_points(control[best_index[-1]])
     final = {name: float(cost[best_index[-1], j]) for j, name in enumerate(COST_TERMS)}
     return Result(curve, final, 0.4, 1.5, 0, int(trace.evaluations[-1]), 0.25, seed, trace, problem)
@@ -106,14 +124,25 @@ def rrd(result: Result, tmp_path: Path) -> Path:
 # --- the tests -----------------------------------------------------------------------------------
 
 
-
 def test_entity_paths_exist(rrd: Path, result: Result) -> None:
     paths = entity_paths(rrd)
     expected = {f"/cost/{name}" for name in COST_TERMS} | {
-        "/cost/best_total", "/schedule/temperature", "/schedule/step_size", "/schedule/acceptance", "/log",
-        "/world/current/curve", "/world/current/control_polygon", "/world/current/control_points",
-        "/world/best/curve", "/world/result/curve", "/world/result/control_polygon",
-        "/world/initial/curve", "/world/initial/control_polygon", "/__properties/run", "/__properties/weights"}
+        "/cost/best_total",
+        "/schedule/temperature",
+        "/schedule/step_size",
+        "/schedule/acceptance",
+        "/log",
+        "/world/current/curve",
+        "/world/current/control_polygon",
+        "/world/current/control_points",
+        "/world/best/curve",
+        "/world/result/curve",
+        "/world/result/control_polygon",
+        "/world/initial/curve",
+        "/world/initial/control_polygon",
+        "/__properties/run",
+        "/__properties/weights",
+    }
     expected |= {"/world/obstacles/outlines", "/world/obstacles/pieces", "/world/obstacles/band"}
     assert expected <= paths
 
@@ -139,8 +168,11 @@ def test_file_has_footer_and_blueprint(rrd: Path, result: Result) -> None:
 
 
 def test_one_logged_step_per_outer_loop(rrd: Path, result: Result) -> None:
-    for entity, component in (("/cost/total", "Scalars:scalars"), ("/world/current/curve", "LineStrips2D:strips"),
-                              ("/world/best/curve", "LineStrips2D:strips")):
+    for entity, component in (
+        ("/cost/total", "Scalars:scalars"),
+        ("/world/current/curve", "LineStrips2D:strips"),
+        ("/world/best/curve", "LineStrips2D:strips"),
+    ):
         steps, _ = read_column(rrd, entity, component)
         assert np.array_equal(steps, np.arange(len(result.trace)))
     evaluations, _ = read_scalars(rrd, "/cost/total", timeline="evaluations")
@@ -150,8 +182,14 @@ def test_one_logged_step_per_outer_loop(rrd: Path, result: Result) -> None:
 def test_each_scalar_series_equals_the_trace(rrd: Path, result: Result) -> None:
     trace = result.trace
     expected = {f"/cost/{name}": trace.term(name) for name in COST_TERMS}
-    expected.update({"/cost/best_total": trace.best_cost, "/schedule/temperature": trace.temperature,
-                     "/schedule/step_size": trace.step, "/schedule/acceptance": trace.acceptance})
+    expected.update(
+        {
+            "/cost/best_total": trace.best_cost,
+            "/schedule/temperature": trace.temperature,
+            "/schedule/step_size": trace.step,
+            "/schedule/acceptance": trace.acceptance,
+        }
+    )
     for entity, values in expected.items():
         _, logged = read_scalars(rrd, entity)
         np.testing.assert_array_equal(logged, values, err_msg=entity)
@@ -175,8 +213,9 @@ def test_current_curve_follows_the_trace(rrd: Path, result: Result) -> None:
     _, polygons = read_strips(rrd, "/world/current/control_polygon")
     for i in (0, len(result.trace) // 2, len(result.trace) - 1):
         points = result.trace.control_points[i]
-        np.testing.assert_allclose(curves[i], result.curve.with_control_points(points).evaluate(u),
-                                   rtol=1e-6, atol=1e-5)
+        np.testing.assert_allclose(
+            curves[i], result.curve.with_control_points(points).evaluate(u), rtol=1e-6, atol=1e-5
+        )
         np.testing.assert_array_equal(polygons[i], points.astype(np.float32))
 
 
@@ -203,8 +242,7 @@ def test_recording_properties(rrd: Path, result: Result) -> None:
 def test_batch_of_designs_gets_distinct_recording_ids(tmp_path: Path) -> None:
     designs = [make_result(steps=5, source=f"batch/part{i}.dxf") for i in range(3)]
     designs.append(make_result(steps=5, seed=29, source="batch/part0.dxf"))
-    ids = [RrdReader(write_rrd(r, tmp_path / f"{i}.rrd")).recordings()[0].recording_id
-           for i, r in enumerate(designs)]
+    ids = [RrdReader(write_rrd(r, tmp_path / f"{i}.rrd")).recordings()[0].recording_id for i, r in enumerate(designs)]
     assert len(set(ids)) == len(ids)
     again = write_rrd(make_result(steps=5, source="batch/part0.dxf"), tmp_path / "again.rrd")
     assert RrdReader(again).recordings()[0].recording_id == ids[0]  # deterministic per design
@@ -222,9 +260,24 @@ def test_three_dimensional_problem(tmp_path: Path) -> None:
 def test_empty_trace_still_writes_a_log(tmp_path: Path) -> None:
     full = make_result(steps=3)
     trace = full.trace
-    empty = type(trace)(**{**trace.__dict__, **{k: getattr(trace, k)[:0] for k in (
-        "temperature", "step", "acceptance", "evaluations", "cost", "best_cost", "control_points",
-        "best_control_points")}})
+    empty = type(trace)(
+        **{
+            **trace.__dict__,
+            **{
+                k: getattr(trace, k)[:0]
+                for k in (
+                    "temperature",
+                    "step",
+                    "acceptance",
+                    "evaluations",
+                    "cost",
+                    "best_cost",
+                    "control_points",
+                    "best_control_points",
+                )
+            },
+        }
+    )
     path = write_rrd(type(full)(**{**full.__dict__, "trace": empty}), tmp_path / "empty.rrd")
     _, texts = read_column(path, "/log", "TextLog:text")
     assert texts[0][0].startswith("melting")
@@ -264,8 +317,11 @@ def test_a_real_synthesis_logs_its_whole_trace(tmp_path: Path) -> None:
     import splinesynth as ss
 
     path = np.column_stack([np.linspace(0.0, 12.0, 7), np.zeros(7)])
-    problem = make_problem(_obstacles(), path, {"cost": {"K1": 200.0, "K2": 30.0, "K3": 5.0, "tolerance": 0.25},
-                                                "anneal": {"eps_max": 1.0, "outer_max": 60}})
+    problem = make_problem(
+        _obstacles(),
+        path,
+        {"cost": {"K1": 200.0, "K2": 30.0, "K3": 5.0, "tolerance": 0.25}, "anneal": {"eps_max": 1.0, "outer_max": 60}},
+    )
     result = ss.synthesize(problem, seed=9725)
     rrd = write_rrd(result, tmp_path / "real.rrd")
     steps, total = read_scalars(rrd, "/cost/total")
@@ -308,8 +364,9 @@ def test_synth_writes_a_run_log_beside_the_output(tmp_path: Path, spawned: list)
     assert main(["synth", str(FIG09), "-o", str(tmp_path / "fig09.dxf")]) == 0
     _, total = read_scalars(tmp_path / "fig09.rrd", "/cost/total")
     assert total.size > 0
-    assert main(["synth", str(FIG09), "-o", str(tmp_path / "b.dxf"), "--rrd", str(tmp_path / "logs/b.rrd"),
-                 "--view"]) == 0
+    assert (
+        main(["synth", str(FIG09), "-o", str(tmp_path / "b.dxf"), "--rrd", str(tmp_path / "logs/b.rrd"), "--view"]) == 0
+    )
     assert (tmp_path / "logs/b.rrd").is_file() and not (tmp_path / "b.rrd").exists()
     assert spawned and spawned[-1][-1] == str(tmp_path / "logs/b.rrd") and "127.0.0.1" in spawned[-1]
     assert main(["synth", str(FIG09), "-o", str(tmp_path / "c.dxf"), "--no-rrd"]) == 0

@@ -48,7 +48,7 @@ def assert_same_curve(curve: ss.BSplineCurve, read, scale: float = 1.0) -> float
     lo, hi, xyz = read
     assert (lo, hi) == curve.domain
     ours = np.zeros((1000, 3))
-    ours[:, :curve.dim] = curve.evaluate(np.linspace(lo, hi, 1000)) * scale
+    ours[:, : curve.dim] = curve.evaluate(np.linspace(lo, hi, 1000)) * scale
     size = np.ptp(curve.control_points, axis=0).max() * scale
     deviation = float(np.abs(xyz - ours).max() / size)
     assert deviation <= 1e-9
@@ -70,7 +70,7 @@ def test_floats_are_written_with_all_their_digits(exporter_result, tmp_path):
     out = Path(ss.write(dataclasses.replace(exporter_result, curve=curve), tmp_path / "c.step"))
     text = out.read_text(encoding="ascii")
     found = re.findall(r"CARTESIAN_POINT\('',\(([^)]*)\)\)", text)
-    written = np.array([[float(v) for v in f.split(",")] for f in found[:curve.n_control]])
+    written = np.array([[float(v) for v in f.split(",")] for f in found[: curve.n_control]])
     assert written[:, :2].tobytes() == curve.control_points.tobytes()
     _, curves = import_step(out)
     assert_same_curve(curve, curves[0])
@@ -137,11 +137,21 @@ def test_product_chain_is_complete(exporter_result, tmp_path):
     text = Path(ss.write(exporter_result, tmp_path / "c.step")).read_text(encoding="ascii")
     assert "FILE_SCHEMA(('AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }'));" in text
     names = re.findall(r"^#\d+ = (\w+)\(", text, flags=re.M)
-    for entity in ("APPLICATION_CONTEXT", "APPLICATION_PROTOCOL_DEFINITION", "PRODUCT_CONTEXT", "PRODUCT",
-                   "PRODUCT_DEFINITION_FORMATION", "PRODUCT_DEFINITION_CONTEXT", "PRODUCT_DEFINITION",
-                   "PRODUCT_DEFINITION_SHAPE", "SHAPE_DEFINITION_REPRESENTATION",
-                   "GEOMETRICALLY_BOUNDED_WIREFRAME_SHAPE_REPRESENTATION", "GEOMETRIC_CURVE_SET",
-                   "B_SPLINE_CURVE_WITH_KNOTS", "UNCERTAINTY_MEASURE_WITH_UNIT"):
+    for entity in (
+        "APPLICATION_CONTEXT",
+        "APPLICATION_PROTOCOL_DEFINITION",
+        "PRODUCT_CONTEXT",
+        "PRODUCT",
+        "PRODUCT_DEFINITION_FORMATION",
+        "PRODUCT_DEFINITION_CONTEXT",
+        "PRODUCT_DEFINITION",
+        "PRODUCT_DEFINITION_SHAPE",
+        "SHAPE_DEFINITION_REPRESENTATION",
+        "GEOMETRICALLY_BOUNDED_WIREFRAME_SHAPE_REPRESENTATION",
+        "GEOMETRIC_CURVE_SET",
+        "B_SPLINE_CURVE_WITH_KNOTS",
+        "UNCERTAINTY_MEASURE_WITH_UNIT",
+    ):
         assert names.count(entity) == 1, entity
     assert names.count("CARTESIAN_POINT") == exporter_result.curve.n_control + 1
     assert len(re.findall(r"^#\d+ = ", text, flags=re.M)) == 22 + exporter_result.curve.n_control

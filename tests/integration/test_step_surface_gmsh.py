@@ -56,13 +56,32 @@ def surface_result(tmp_path: Path, surface: ss.BSplineSurface, units: str = "mm"
     source = tmp_path / "block.stl"
     source.write_bytes(b"solid block\nendsolid block\n")
     problem = types.SimpleNamespace(
-        source=str(source), source_hash=hashlib.sha256(source.read_bytes()).hexdigest(), config=None,
-        units=units, cost=types.SimpleNamespace(tolerance=0.5), obstacles=(), initial_surface=surface)
+        source=str(source),
+        source_hash=hashlib.sha256(source.read_bytes()).hexdigest(),
+        config=None,
+        units=units,
+        cost=types.SimpleNamespace(tolerance=0.5),
+        obstacles=(),
+        initial_surface=surface,
+    )
     flat = surface.control_points.reshape(1, -1, 3)
-    trace = Trace(np.ones(1), np.ones(1), np.ones(1), np.ones(1, dtype=int), np.ones((1, 5)), np.ones(1),
-                  flat, flat, 1.0, 0.8, 1, "unchanged")
-    return SurfaceResult(surface, dict.fromkeys(SURFACE_COST_TERMS, 0.0), 1.5, (0.5, 0.5), -1, 1, 0.1, 7,
-                         trace, problem)
+    trace = Trace(
+        np.ones(1),
+        np.ones(1),
+        np.ones(1),
+        np.ones(1, dtype=int),
+        np.ones((1, 5)),
+        np.ones(1),
+        flat,
+        flat,
+        1.0,
+        0.8,
+        1,
+        "unchanged",
+    )
+    return SurfaceResult(
+        surface, dict.fromkeys(SURFACE_COST_TERMS, 0.0), 1.5, (0.5, 0.5), -1, 1, 0.1, 7, trace, problem
+    )
 
 
 def wavy_net(nu: int, nv: int, seed: int) -> np.ndarray:
@@ -80,12 +99,22 @@ def cases():
         for kv in (2, 3, 4):
             yield f"bezier-{ku}x{kv}", ss.BSplineSurface.bezier(wavy_net(ku, kv, 10 * ku + kv))
     yield "clamped-3x4", ss.BSplineSurface(wavy_net(6, 7, 1), 3, 4)
-    yield "repeated-2x3", ss.BSplineSurface(wavy_net(5, 6, 2), 2, 3, [0, 0, 0.5, 1.5, 2, 3, 3],
-                                            [0, 0, 0, 1, 1, 2, 3, 3, 3])
-    yield "repeated-4x4", ss.BSplineSurface(wavy_net(8, 6, 3), 4, 4, [0, 0, 0, 0, 1, 1, 1, 2, 3, 3, 3, 3],
-                                            [-1, -1, -1, -1, 0.25, 0.25, 2, 2, 2, 2])
-    yield "nonuniform-4x2", ss.BSplineSurface(wavy_net(7, 5, 4), 4, 2, [0, 0, 0, 0, 0.1, 0.3, 0.35, 1, 1, 1, 1],
-                                              [10, 10, 11, 12.5, 14, 15, 15])
+    yield (
+        "repeated-2x3",
+        ss.BSplineSurface(wavy_net(5, 6, 2), 2, 3, [0, 0, 0.5, 1.5, 2, 3, 3], [0, 0, 0, 1, 1, 2, 3, 3, 3]),
+    )
+    yield (
+        "repeated-4x4",
+        ss.BSplineSurface(
+            wavy_net(8, 6, 3), 4, 4, [0, 0, 0, 0, 1, 1, 1, 2, 3, 3, 3, 3], [-1, -1, -1, -1, 0.25, 0.25, 2, 2, 2, 2]
+        ),
+    )
+    yield (
+        "nonuniform-4x2",
+        ss.BSplineSurface(
+            wavy_net(7, 5, 4), 4, 2, [0, 0, 0, 0, 0.1, 0.3, 0.35, 1, 1, 1, 1], [10, 10, 11, 12.5, 14, 15, 15]
+        ),
+    )
 
 
 CASES = dict(cases())
@@ -116,7 +145,7 @@ def test_floats_are_written_with_all_their_digits(tmp_path):
     net[1, 2] = (6.1 + 1e-15, -2.5e-300, 1e17 / 3e15)
     surface = ss.BSplineSurface(net, 3, 2)
     text = Path(ss.write(surface_result(tmp_path, surface), tmp_path / "s.step")).read_text(encoding="ascii")
-    found = re.findall(r"CARTESIAN_POINT\('',\(([^)]*)\)\)", text)[:net.shape[0] * net.shape[1]]
+    found = re.findall(r"CARTESIAN_POINT\('',\(([^)]*)\)\)", text)[: net.shape[0] * net.shape[1]]
     written = np.array([[float(c) for c in f.split(",")] for f in found])
     assert written.tobytes() == surface.control_points.reshape(-1, 3).tobytes()  # u-major rows
 
@@ -125,15 +154,24 @@ def test_product_chain_and_the_surface_entity(tmp_path):
     surface = CASES["repeated-4x4"]
     text = Path(ss.write(surface_result(tmp_path, surface), tmp_path / "s.step")).read_text(encoding="ascii")
     names = re.findall(r"^#\d+ = (\w+)\(", text, flags=re.M)
-    for entity in ("APPLICATION_CONTEXT", "PRODUCT", "PRODUCT_DEFINITION_FORMATION", "PRODUCT_DEFINITION",
-                   "PRODUCT_DEFINITION_SHAPE", "SHAPE_DEFINITION_REPRESENTATION", "SHAPE_REPRESENTATION",
-                   "GEOMETRIC_SET", "B_SPLINE_SURFACE_WITH_KNOTS", "UNCERTAINTY_MEASURE_WITH_UNIT"):
+    for entity in (
+        "APPLICATION_CONTEXT",
+        "PRODUCT",
+        "PRODUCT_DEFINITION_FORMATION",
+        "PRODUCT_DEFINITION",
+        "PRODUCT_DEFINITION_SHAPE",
+        "SHAPE_DEFINITION_REPRESENTATION",
+        "SHAPE_REPRESENTATION",
+        "GEOMETRIC_SET",
+        "B_SPLINE_SURFACE_WITH_KNOTS",
+        "UNCERTAINTY_MEASURE_WITH_UNIT",
+    ):
         assert names.count(entity) == 1, entity
     assert "GEOMETRIC_CURVE_SET" not in names
     n_points = surface.n_control_u * surface.n_control_v
     assert names.count("CARTESIAN_POINT") == n_points + 1
     assert len(re.findall(r"^#\d+ = ", text, flags=re.M)) == 22 + n_points
-    line, = re.findall(r"B_SPLINE_SURFACE_WITH_KNOTS\(.*\);", text)
+    (line,) = re.findall(r"B_SPLINE_SURFACE_WITH_KNOTS\(.*\);", text)
     assert line.startswith("B_SPLINE_SURFACE_WITH_KNOTS('block_synth_surface',3,3,((")
     assert ".UNSPECIFIED.,.F.,.F.,.U.,(4,3,1,4),(4,2,4),(0.0,1.0,2.0,3.0),(-1.0,0.25,2.0),.UNSPECIFIED.);" in line
     assert "PRODUCT('block_synth_surface'" in text and "B-spline surface synthesized by splinesynth" in text

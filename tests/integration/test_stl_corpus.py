@@ -17,7 +17,7 @@ from splinesynth.errors import InputError
 from splinesynth.geometry.decompose3d import uncovered_points
 from splinesynth.geometry.obstacles import pack_obstacles
 from splinesynth.io.mesh import Solids, read_solids
-from splinesynth.model.limits import LimitsSettings
+from splinesynth.model.settings import LimitsSettings
 
 CORPUS = Path(__file__).resolve().parents[3] / "shared" / "corpus" / "stl"
 FILES = sorted(CORPUS.glob("*.stl")) if CORPUS.is_dir() else []
@@ -80,7 +80,7 @@ def test_corpus_file_decomposes_or_is_refused(path):
         return
     try:
         solids = read_solids(path)
-    except InputError as exc:                      # a file added to the corpus since
+    except InputError as exc:  # a file added to the corpus since
         assert expected is None and str(exc).startswith(str(path))
         return
     assert expected is None or len(solids.obstacles) == expected
@@ -121,8 +121,8 @@ def test_several_bodies_open_and_inside_out(tmp_path):
     assert len(solids.obstacles) == 3
     assert [o.source for o in solids.obstacles] == [f"{path}: body {i}" for i in range(3)]
     by_x = sorted(solids.obstacles, key=lambda o: o.bounds[0, 0] + o.bounds[0, 1])
-    assert len(by_x[0].pieces) >= 2                                          # the L
-    assert trimesh.Trimesh(by_x[2].outline, by_x[2].faces).volume > 0        # turned outward
+    assert len(by_x[0].pieces) >= 2  # the L
+    assert trimesh.Trimesh(by_x[2].outline, by_x[2].faces).volume > 0  # turned outward
     assert len(solids.notes) == 1 and "not watertight" in solids.notes[0]
     assert_contained(solids)
 
@@ -164,8 +164,10 @@ def test_bad_files_are_one_line_input_errors(tmp_path):
     assert_one_line_error(tmp_path / "cut.stl", "truncated or damaged binary STL")
     (tmp_path / "cut_solid.stl").write_bytes(b"solid" + data[5:3000])
     assert_one_line_error(tmp_path / "cut_solid.stl", "not a readable STL file")
-    (tmp_path / "nan.stl").write_text("solid x\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 nan\n"
-                                      "   vertex 1 0 0\n   vertex 0 1 0\n  endloop\n endfacet\nendsolid x\n")
+    (tmp_path / "nan.stl").write_text(
+        "solid x\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 nan\n"
+        "   vertex 1 0 0\n   vertex 0 1 0\n  endloop\n endfacet\nendsolid x\n"
+    )
     assert_one_line_error(tmp_path / "nan.stl", "NaN")
     trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]]).export(tmp_path / "flat.stl")
     assert_one_line_error(tmp_path / "flat.stl", "flat")

@@ -14,15 +14,14 @@ import numpy as np
 import pytest
 import rerun as rr
 import trimesh
-from rerun.chunk import RrdReader
 from PIL import Image
+from rerun.chunk import RrdReader
 
 import splinesynth as ss
 from splinesynth.geometry.surface import BSplineSurface
 from splinesynth.io.tessellation import grid_size, surface_mesh
-from splinesynth.model.problem import CostSettings
+from splinesynth.model.settings import CostSettings
 from splinesynth.model.result import SURFACE_COST_TERMS, SurfaceResult, Trace
-
 from tests.integration.test_dxf_writer import read_back
 from tests.integration.test_outputs_3d import box_distance, box_obstacle
 from tests.integration.test_runlog import entity_paths, read_column, read_scalars
@@ -54,25 +53,56 @@ def make_surface_result(steps: int = 30, source: str | None = "fig15.stl", lift:
     start = bilinear_net()
     final = start.copy()
     final[1:3, 1:3, 2] = lift
-    problem = SurfaceProblemStub((box_obstacle(*BLOCK, "fig15.stl: body 0"),), BSplineSurface.bezier(start),
-                                 CostSettings(tolerance=0.5), source, None if source is None else "hash")
+    problem = SurfaceProblemStub(
+        (box_obstacle(*BLOCK, "fig15.stl: body 0"),),
+        BSplineSurface.bezier(start),
+        CostSettings(tolerance=0.5),
+        source,
+        None if source is None else "hash",
+    )
     share = np.linspace(0.0, 1.0, steps)[:, None, None]
-    control = ((1 - share) * start.reshape(1, -1, 3) + share * final.reshape(1, -1, 3))
-    cost = np.column_stack([np.zeros(steps), np.geomspace(50, 1e-3, steps), np.linspace(8, 12, steps),
-                            np.linspace(2, 1, steps), np.zeros(steps)])
+    control = (1 - share) * start.reshape(1, -1, 3) + share * final.reshape(1, -1, 3)
+    cost = np.column_stack(
+        [
+            np.zeros(steps),
+            np.geomspace(50, 1e-3, steps),
+            np.linspace(8, 12, steps),
+            np.linspace(2, 1, steps),
+            np.zeros(steps),
+        ]
+    )
     cost[:, 0] = cost[:, 1:].sum(axis=1)
-    trace = Trace(temperature=10.0 * 0.9 ** np.arange(steps), step=np.geomspace(0.6, 0.01, steps),
-                  acceptance=np.linspace(0.8, 0.05, steps), evaluations=200 * np.arange(1, steps + 1),
-                  cost=cost, best_cost=np.minimum.accumulate(cost[:, 0]), control_points=control,
-                  best_control_points=control, melt_temperature=10.0, melt_acceptance=0.8, melt_rounds=2,
-                  stop_reason="unchanged")
+    trace = Trace(
+        temperature=10.0 * 0.9 ** np.arange(steps),
+        step=np.geomspace(0.6, 0.01, steps),
+        acceptance=np.linspace(0.8, 0.05, steps),
+        evaluations=200 * np.arange(1, steps + 1),
+        cost=cost,
+        best_cost=np.minimum.accumulate(cost[:, 0]),
+        control_points=control,
+        best_control_points=control,
+        melt_temperature=10.0,
+        melt_acceptance=0.8,
+        melt_rounds=2,
+        stop_reason="unchanged",
+    )
     surface = problem.initial_surface.with_control_points(final)
     u, v = surface.sample_parameters(201, 201)
     d = box_distance(surface.evaluate(u, v).reshape(-1, 3), *BLOCK)
     k = int(np.argmin(d))
     cost_final = {name: float(cost[-1, j]) for j, name in enumerate(SURFACE_COST_TERMS)}
-    return SurfaceResult(surface, cost_final, float(d[k]), (float(u[k // 201]), float(v[k % 201])), 0,
-                         int(trace.evaluations[-1]), 0.2, 11, trace, problem)
+    return SurfaceResult(
+        surface,
+        cost_final,
+        float(d[k]),
+        (float(u[k // 201]), float(v[k % 201])),
+        0,
+        int(trace.evaluations[-1]),
+        0.2,
+        11,
+        trace,
+        problem,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -85,6 +115,7 @@ def grid_points(surface: BSplineSurface) -> np.ndarray:
 
 
 # --- tessellations -------------------------------------------------------------------------------
+
 
 def test_grid_is_64_for_a_bezier_patch_and_16_per_span_beyond():
     assert grid_size(BSplineSurface.bezier(bilinear_net())) == (64, 64)
@@ -101,8 +132,10 @@ def test_binary_stl_reads_back_with_trimesh(result, tmp_path):
     vertices, triangles = surface_mesh(result.surface)
     corners = np.asarray(mesh.vertices)[mesh.faces]  # trimesh keeps STL corners per face unmerged
     assert np.array_equal(corners, vertices[triangles].astype(np.float32).astype(float))
-    assert np.array_equal(np.unique(corners.reshape(-1, 3), axis=0),
-                          np.unique(grid_points(result.surface).astype(np.float32).astype(float), axis=0))
+    assert np.array_equal(
+        np.unique(corners.reshape(-1, 3), axis=0),
+        np.unique(grid_points(result.surface).astype(np.float32).astype(float), axis=0),
+    )
     normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
     assert (normals[:, 2] > 0).mean() > 0.99  # wound along S_u x S_v: up for this patch
 
@@ -127,11 +160,12 @@ def test_curve_result_refuses_tessellation(tmp_path):
 
 # --- DXF -----------------------------------------------------------------------------------------
 
+
 def test_dxf_has_surface_mesh_control_net_and_obstacle(result, tmp_path):
     doc = read_back(Path(ss.write(result, tmp_path / "skin.dxf")))
     assert doc.dxfversion == "AC1024" and doc.header["$INSUNITS"] == 4
     msp = doc.modelspace()
-    mesh, = msp.query("MESH[layer=='SYNTH_SURFACE']")
+    (mesh,) = msp.query("MESH[layer=='SYNTH_SURFACE']")
     vertices, triangles = surface_mesh(result.surface)
     got = np.array([tuple(p) for p in mesh.vertices])
     assert got.shape == vertices.shape and np.abs(got - vertices).max() <= 1e-12
@@ -141,7 +175,7 @@ def test_dxf_has_surface_mesh_control_net_and_obstacle(result, tmp_path):
     assert len(lines) == net.shape[0] + net.shape[1] and all(p.is_3d_polyline for p in lines)
     points = [np.array([tuple(v.dxf.location) for v in p.vertices]) for p in lines]
     assert all(np.array_equal(a, b) for a, b in zip(points, [*net, *net.transpose(1, 0, 2)]))
-    obstacle, = msp.query("MESH[layer=='OBSTACLES']")
+    (obstacle,) = msp.query("MESH[layer=='OBSTACLES']")
     assert len(obstacle.vertices) == 8 and len(obstacle.faces) == 12
     xdata = [v for _, v in mesh.get_xdata("SPLINESYNTH")]
     fields = dict(zip(xdata[0:6:2], xdata[1:6:2]))
@@ -152,7 +186,7 @@ def test_infeasible_surface_is_marked_in_the_dxf(tmp_path):
     result = make_surface_result(lift=1.5)
     assert not result.feasible
     doc = read_back(Path(ss.write(result, tmp_path / "skin.dxf")))
-    point, = doc.modelspace().query("POINT[layer=='SYNTH_INFEASIBLE']")
+    (point,) = doc.modelspace().query("POINT[layer=='SYNTH_INFEASIBLE']")
     expected = result.surface.evaluate(*result.clearance_point)
     assert np.abs(np.array(tuple(point.dxf.location)) - expected).max() <= 1e-12
     xdata = [v for _, v in doc.modelspace().query("MESH[layer=='SYNTH_SURFACE']")[0].get_xdata("SPLINESYNTH")]
@@ -161,9 +195,9 @@ def test_infeasible_surface_is_marked_in_the_dxf(tmp_path):
 
 # --- preview -------------------------------------------------------------------------------------
 
+
 def test_png_preview_of_the_surface(result, tmp_path):
     from splinesynth.io.preview import COLORS_3D
-
     from tests.integration.test_preview import pixels_near, rgb
 
     path = Path(ss.write(result, tmp_path / "skin.png"))
@@ -176,6 +210,7 @@ def test_png_preview_of_the_surface(result, tmp_path):
 
 
 # --- run log -------------------------------------------------------------------------------------
+
 
 @pytest.fixture()
 def strict_mode():
@@ -192,24 +227,36 @@ def test_run_log_has_the_surface_per_outer_loop(result, tmp_path, strict_mode):
     seconds = time.perf_counter() - start
     paths = entity_paths(path)
     expected = {f"/cost/{name}" for name in SURFACE_COST_TERMS} | {
-        "/cost/best_total", "/schedule/temperature", "/log", "/world/obstacles/solids",
-        "/world/initial/surface", "/world/initial/control_net", "/world/current/surface",
-        "/world/current/control_net", "/world/best/control_net", "/world/current/control_points",
-        "/world/result/surface", "/world/result/control_net", "/__properties/run"}
+        "/cost/best_total",
+        "/schedule/temperature",
+        "/log",
+        "/world/obstacles/solids",
+        "/world/initial/surface",
+        "/world/initial/control_net",
+        "/world/current/surface",
+        "/world/current/control_net",
+        "/world/best/control_net",
+        "/world/current/control_points",
+        "/world/result/surface",
+        "/world/result/control_net",
+        "/__properties/run",
+    }
     assert expected <= paths
     steps, positions = read_column(path, "/world/current/surface", "Mesh3D:vertex_positions")
     assert steps.tolist() == list(range(len(result.trace)))
-    assert all(len(p) == SURFACE_GRID ** 2 for p in positions)
+    assert all(len(p) == SURFACE_GRID**2 for p in positions)
     last = np.asarray(positions[-1], dtype=np.float32)
     reference = result.surface.with_control_points(result.trace.control_points[-1])
     vertices, _ = reference.tessellate(SURFACE_GRID, SURFACE_GRID)
     assert np.abs(last - vertices.astype(np.float32)).max() <= 1e-5 * 10
-    static, = RrdReader(path).stream().filter(content="/world/current/surface", is_static=True).to_chunks()
+    (static,) = RrdReader(path).stream().filter(content="/world/current/surface", is_static=True).to_chunks()
     stored = np.asarray(static.to_record_batch().column("Mesh3D:triangle_indices").to_pylist()[0])
     assert np.array_equal(stored, reference.tessellate(SURFACE_GRID, SURFACE_GRID)[1])
     times, nets = read_column(path, "/world/current/control_net", "LineStrips3D:strips")
     assert len(times) == len(result.trace) and all(len(n) == 8 for n in nets)
     times, totals = read_scalars(path, "/cost/area")
     assert np.allclose(totals, result.trace.cost[:, 2])
-    print(f"run log of {len(result.trace)} outer loops: {seconds:.3f} s ({seconds / len(result.trace) * 1e3:.2f} ms per step)")
+    print(
+        f"run log of {len(result.trace)} outer loops: {seconds:.3f} s ({seconds / len(result.trace) * 1e3:.2f} ms per step)"
+    )
     assert seconds < 5.0

@@ -11,8 +11,8 @@ import trimesh
 
 import splinesynth as ss
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.pipeline.surface import surface_moves
 from splinesynth.model.surface_problem import make_surface_problem
+from splinesynth.pipeline.surface import surface_moves
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -24,16 +24,20 @@ def box_obstacle(lower, upper, name="box"):
 
 def dense_clearance(points, obstacles):
     """min over obstacles of our signed distance (trimesh's is positive inside)."""
-    return min(float(np.min(-trimesh.proximity.signed_distance(trimesh.Trimesh(o.outline, o.faces), points)))
-               for o in obstacles)
+    return min(
+        float(np.min(-trimesh.proximity.signed_distance(trimesh.Trimesh(o.outline, o.faces), points)))
+        for o in obstacles
+    )
 
 
 def test_degrees_of_freedom_count_six_per_free_point_in_space():
     """The inner-loop length counts two signs per axis per free point (PAPER section 5)."""
-    from splinesynth.pipeline.kernels.anneal import degrees_of_freedom
     from splinesynth.pipeline.curve import moves
-    problem = ss.make_problem([box_obstacle([-1, -1, -1], [1, 1, 1])], [[-3, 0, 0], [3, 0, 0]],
-                              {"curve": {"control_points": 7}})
+    from splinesynth.pipeline.kernels.anneal import degrees_of_freedom
+
+    problem = ss.make_problem(
+        [box_obstacle([-1, -1, -1], [1, 1, 1])], [[-3, 0, 0], [3, 0, 0]], {"curve": {"control_points": 7}}
+    )
     m = moves(problem)
     assert degrees_of_freedom(m["free"], m["anchor"], 3) == 6 * 5
     s = surface_moves(fig15_problem())
@@ -46,9 +50,14 @@ def test_boundary_curves_from_a_fixed_control_net():
     net = np.zeros((4, 5, 3))
     net[..., 0], net[..., 1] = np.meshgrid(np.linspace(0, 10, 4), np.linspace(0, 10, 5), indexing="ij")
     net[0, :, 2] = [0.0, 0.8, 1.2, 0.8, 0.0]  # a curved boundary
-    problem = make_surface_problem([box_obstacle([3, 3, -3], [7, 7, 1])], {
-        "surface": {"control_net": net.tolist(), "order_u": 4, "order_v": 3, "edges": "fixed"},
-        "cost": {"tolerance": 0.5}, "anneal": {"restarts": 1}})
+    problem = make_surface_problem(
+        [box_obstacle([3, 3, -3], [7, 7, 1])],
+        {
+            "surface": {"control_net": net.tolist(), "order_u": 4, "order_v": 3, "edges": "fixed"},
+            "cost": {"tolerance": 0.5},
+            "anneal": {"restarts": 1},
+        },
+    )
     result = ss.synthesize(problem)
     out = result.surface.control_points
     for edge in (np.s_[0, :], np.s_[-1, :], np.s_[:, 0], np.s_[:, -1]):
@@ -68,16 +77,17 @@ def test_spatial_curve_clears_two_blocks():
     assert result.feasible and result.clearance >= 0.3
     points = result.curve.evaluate(np.linspace(*result.curve.domain, 4001))
     dense = dense_clearance(points, obstacles)
-    assert result.clearance <= dense + 1e-9           # certified: a lower bound of every sample
-    assert dense - result.clearance < 1e-3            # and close to the true minimum
+    assert result.clearance <= dense + 1e-9  # certified: a lower bound of every sample
+    assert dense - result.clearance < 1e-3  # and close to the true minimum
     assert ss.synthesize(problem).curve == result.curve  # same seed, same curve
 
 
 def fig15_problem():
     block = trimesh.load(ROOT / "data" / "paper" / "fig15.stl")
     settings = tomllib.loads((ROOT / "data" / "paper" / "fig15.toml").read_text())
-    return make_surface_problem([Obstacle.from_mesh(block.vertices, block.faces, [block.vertices], source="block")],
-                                settings)
+    return make_surface_problem(
+        [Obstacle.from_mesh(block.vertices, block.faces, [block.vertices], source="block")], settings
+    )
 
 
 def test_fig15_patch_clears_the_block_with_sliding_edges():
@@ -107,6 +117,7 @@ def test_sliding_points_stay_between_their_corners():
     """Pushed far along their line either way, sliding points stop short of both corners."""
     from splinesynth.pipeline.kernels.anneal import propose
     from splinesynth.pipeline.kernels.rng import make_state
+
     problem = fig15_problem()
     m = surface_moves(problem)
     P = np.ascontiguousarray(problem.initial_surface.control_points.reshape(-1, 3))
@@ -119,12 +130,15 @@ def test_sliding_points_stay_between_their_corners():
         assert np.all(m["reach"][sliding, 1] < 10.0)  # each edge is 10 long
 
 
-@pytest.mark.parametrize("key,value,message", [
-    ("corners", [[0, 0, 0], [1, 0, 0], [1, 1, 0]], "4 corners"),
-    ("edges", "loose", "sliding, fixed"),
-    ("order_u", 1, ">= 2"),
-    ("control_net", [[[0, 0, 0], [1, 0, 0]], [[0, 1, 0]]], "same number"),
-])
+@pytest.mark.parametrize(
+    "key,value,message",
+    [
+        ("corners", [[0, 0, 0], [1, 0, 0], [1, 1, 0]], "4 corners"),
+        ("edges", "loose", "sliding, fixed"),
+        ("order_u", 1, ">= 2"),
+        ("control_net", [[[0, 0, 0], [1, 0, 0]], [[0, 1, 0]]], "same number"),
+    ],
+)
 def test_bad_surface_settings_are_one_line_errors(key, value, message):
     settings = {"surface": {"corners": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], key: value}}
     with pytest.raises(ss.InputError, match=message):

@@ -9,7 +9,6 @@ import pytest
 
 from splinesynth import make_problem, synthesize
 from splinesynth.geometry.obstacles import Obstacle
-
 from tests.unit.test_cost import reference_cost
 
 
@@ -64,7 +63,7 @@ def reference_anneal(problem, seed):
         else:
             break
     T0 = T
-    Tf = T0 * a.alpha ** a.outer_max
+    Tf = T0 * a.alpha**a.outer_max
     P, C, rows = P0.copy(), C0, []
     for _ in range(a.outer_max):
         rho = min(1.0, max(0.0, math.log(T / Tf) / math.log(T0 / Tf)))
@@ -86,11 +85,22 @@ def reference_anneal(problem, seed):
 @pytest.fixture(scope="module")
 def box_problem():
     box = Obstacle.from_polygon([[8, 8], [16, 8], [16, 16], [8, 16]])
-    return make_problem([box], [[2, 13], [22, 19]], {
-        "curve": {"order": 4, "knots": "bezier", "control_points": 4},
-        "cost": {"tolerance": 1.0, "inside": "constant"},
-        "anneal": {"eps_max": 1.0, "outer_max": 4, "stop_rtol": 0.0, "polish": False, "restarts": 1,
-                   "guarantee": False}})
+    return make_problem(
+        [box],
+        [[2, 13], [22, 19]],
+        {
+            "curve": {"order": 4, "knots": "bezier", "control_points": 4},
+            "cost": {"tolerance": 1.0, "inside": "constant"},
+            "anneal": {
+                "eps_max": 1.0,
+                "outer_max": 4,
+                "stop_rtol": 0.0,
+                "polish": False,
+                "restarts": 1,
+                "guarantee": False,
+            },
+        },
+    )
 
 
 @pytest.mark.parametrize("schedule", ["hybrid", "geometric"])

@@ -75,23 +75,28 @@ def test_basis_matrix_rows_sum_to_one():
     assert np.allclose(curve.basis_matrix(u, 1).sum(axis=1), 0.0, atol=1e-12)
 
 
-@pytest.mark.parametrize("knots,order,n_control,message", [
-    ([0, 0, 0, 1, 1, 1], 3, 4, "n+k+1"),
-    ([0, 0, 0, 0, 2, 1, 3, 3, 3, 3], 4, 6, "non-decreasing"),
-    ([0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2], 4, 8, "multiplicity"),
-    ([0, 0, 0, 0.5, 1, 2, 3, 3, 3, 3], 4, 6, "clamped"),
-    ([0, 0, 0, 0, 1, 2, 3, 3, 3, 4], 4, 6, "clamped"),
-    ([0, 0, 0, 0, 0, 1, 1, 1, 1, 1], 4, 6, "more than order"),
-    ([1, 1, 1, 1, 1, 1, 1, 1], 4, 4, "empty domain"),
-    ([0, 0, 0, np.nan, 1, 1, 1], 3, 4, "NaN"),
-])
+@pytest.mark.parametrize(
+    "knots,order,n_control,message",
+    [
+        ([0, 0, 0, 1, 1, 1], 3, 4, "n+k+1"),
+        ([0, 0, 0, 0, 2, 1, 3, 3, 3, 3], 4, 6, "non-decreasing"),
+        ([0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2], 4, 8, "multiplicity"),
+        ([0, 0, 0, 0.5, 1, 2, 3, 3, 3, 3], 4, 6, "clamped"),
+        ([0, 0, 0, 0, 1, 2, 3, 3, 3, 4], 4, 6, "clamped"),
+        ([0, 0, 0, 0, 0, 1, 1, 1, 1, 1], 4, 6, "more than order"),
+        ([1, 1, 1, 1, 1, 1, 1, 1], 4, 4, "empty domain"),
+        ([0, 0, 0, np.nan, 1, 1, 1], 3, 4, "NaN"),
+    ],
+)
 def test_knot_validation_says_what_is_wrong(knots, order, n_control, message):
     with pytest.raises(InputError, match=re.escape(message)):
         BSplineCurve(np.zeros((n_control, 2)), order, knots)
 
 
-@pytest.mark.parametrize("order,n_control,message", [
-    (1, 4, "order must be in 2..10"), (11, 12, "order must be in 2..10"), (5, 4, "at least 5 control points")])
+@pytest.mark.parametrize(
+    "order,n_control,message",
+    [(1, 4, "order must be in 2..10"), (11, 12, "order must be in 2..10"), (5, 4, "at least 5 control points")],
+)
 def test_order_validation(order, n_control, message):
     with pytest.raises(InputError, match=message):
         BSplineCurve(np.zeros((n_control, 2)), order)

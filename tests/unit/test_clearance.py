@@ -18,8 +18,14 @@ from scipy.special import comb
 
 from splinesynth import InputError
 from splinesynth.geometry.bspline import BSplineCurve
-from splinesynth.geometry.clearance import (Clearance, bezier_segments, certified_clearance,
-                                            insert_knot, sampled_clearance, scene_size)
+from splinesynth.geometry.clearance import (
+    Clearance,
+    bezier_segments,
+    certified_clearance,
+    insert_knot,
+    sampled_clearance,
+    scene_size,
+)
 from splinesynth.geometry.obstacles import Obstacle, pack_obstacles
 
 DENSE = 100_001
@@ -27,6 +33,7 @@ ROUNDING = 1e-12  # times the scene size: the two implementations' rounding diff
 
 
 # --------------------------------------------------------------------------- the reference
+
 
 class Reference:
     """Independent signed distance of a curve to obstacles: scipy evaluation, shapely distances."""
@@ -77,9 +84,12 @@ class Reference:
         centre = 0.5 * (a + b)
         best = math.inf
         for _ in range(2):
-            res = minimize_scalar(lambda s: self.at(min(max(centre + s, lo), hi)),
-                                  bounds=(-width, width), method="bounded",
-                                  options={"xatol": 1e-15 * (hi - lo)})
+            res = minimize_scalar(
+                lambda s: self.at(min(max(centre + s, lo), hi)),
+                bounds=(-width, width),
+                method="bounded",
+                options={"xatol": 1e-15 * (hi - lo)},
+            )
             best = min(best, float(res.fun))
             centre, width = centre + float(res.x), max(1e-3 * width, 1e-12 * (hi - lo))
         return best
@@ -92,8 +102,9 @@ class Reference:
         return 1.01 * speed * 0.5 * (self.domain[1] - self.domain[0]) / (samples - 1)
 
 
-def check_certified(curve: BSplineCurve, obstacles: list[Obstacle], accuracy: float | None = None,
-                    tolerance: float = 0.1) -> tuple[Clearance, float]:
+def check_certified(
+    curve: BSplineCurve, obstacles: list[Obstacle], accuracy: float | None = None, tolerance: float = 0.1
+) -> tuple[Clearance, float]:
     """Run certified_clearance and check it against the reference; returns (clearance, reference)."""
     packed = pack_obstacles(obstacles, tolerance)
     got = certified_clearance(curve, packed, accuracy)
@@ -122,6 +133,7 @@ def check_certified(curve: BSplineCurve, obstacles: list[Obstacle], accuracy: fl
 
 
 # --------------------------------------------------------------------------- random scenes
+
 
 def random_convex(rng: np.random.Generator, n: int, center: np.ndarray, radius: float) -> np.ndarray:
     angles = np.sort(rng.uniform(0, 2 * np.pi, n))
@@ -167,10 +179,25 @@ def random_scene(seed: int, order: int, kind: str) -> tuple[BSplineCurve, list[O
     return curve, obstacles
 
 
-SCENES = [(seed, order, kind) for seed, (order, kind) in enumerate(
-    [(2, "uniform"), (3, "nonuniform"), (4, "uniform"), (4, "repeated"), (5, "nonuniform"),
-     (6, "repeated"), (3, "repeated"), (2, "nonuniform"), (6, "uniform"), (5, "repeated"),
-     (4, "nonuniform"), (3, "uniform")])]
+SCENES = [
+    (seed, order, kind)
+    for seed, (order, kind) in enumerate(
+        [
+            (2, "uniform"),
+            (3, "nonuniform"),
+            (4, "uniform"),
+            (4, "repeated"),
+            (5, "nonuniform"),
+            (6, "repeated"),
+            (3, "repeated"),
+            (2, "nonuniform"),
+            (6, "uniform"),
+            (5, "repeated"),
+            (4, "nonuniform"),
+            (3, "uniform"),
+        ]
+    )
+]
 
 
 @pytest.mark.parametrize("seed,order,kind", SCENES)
@@ -286,7 +313,7 @@ def test_high_and_low_orders_with_c0_spans(order):
     n_control = 2 * order if order > 2 else 9
     points = np.column_stack([np.linspace(-6, 6, n_control), rng.normal(0, 2.0, n_control)])
     inner = np.sort(rng.uniform(1, 9, n_control - order))
-    inner[:order - 1] = inner[0]
+    inner[: order - 1] = inner[0]
     knots = np.r_[np.zeros(order), np.sort(inner), np.full(order, 10.0)]
     curve = BSplineCurve(points, order, knots)
     obstacles = [Obstacle.from_polygon(random_convex(rng, 6, c, 1.5)) for c in ([-2, 0], [2.5, 0.5])]
@@ -319,10 +346,11 @@ def test_no_obstacles_and_planar_only():
 
 # --------------------------------------------------------------------------- Bezier extraction
 
+
 def bernstein(control: np.ndarray, t: np.ndarray) -> np.ndarray:
     """A Bezier segment by its Bernstein form (not de Casteljau, not knot insertion)."""
     d = control.shape[0] - 1
-    basis = np.stack([comb(d, r) * t ** r * (1 - t) ** (d - r) for r in range(d + 1)], axis=1)
+    basis = np.stack([comb(d, r) * t**r * (1 - t) ** (d - r) for r in range(d + 1)], axis=1)
     return basis @ control
 
 

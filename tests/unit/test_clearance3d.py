@@ -19,9 +19,13 @@ from scipy.spatial import Delaunay
 
 from splinesynth import InputError
 from splinesynth.geometry.bspline import BSplineCurve
-from splinesynth.geometry.clearance3d import (SurfaceClearance, bezier_patches,
-                                              certified_clearance_3d, certified_surface_clearance,
-                                              sampled_clearance_3d)
+from splinesynth.geometry.clearance3d import (
+    SurfaceClearance,
+    bezier_patches,
+    certified_clearance_3d,
+    certified_surface_clearance,
+    sampled_clearance_3d,
+)
 from splinesynth.geometry.obstacles import Obstacle, pack_obstacles
 from splinesynth.geometry.surface import BSplineSurface
 
@@ -29,6 +33,7 @@ ROUNDING = 1e-12  # times the scene size
 
 
 # --------------------------------------------------------------------------- the reference
+
 
 class Solids:
     """Signed distance to obstacles made of convex pieces (vertex sets), by brute force."""
@@ -46,19 +51,20 @@ class Solids:
                 unsigned = np.empty(len(points))
                 chunk = max(1, 200_000 // len(tri))
                 for a in range(0, len(points), chunk):
-                    p = points[a:a + chunk]
+                    p = points[a : a + chunk]
                     repeated = np.repeat(p, len(tri), axis=0)
                     near = trimesh.triangles.closest_point(np.tile(tri, (len(p), 1, 1)), repeated)
                     dist = np.linalg.norm(near - repeated, axis=1)
-                    unsigned[a:a + chunk] = dist.reshape(len(p), len(tri)).min(axis=1)
+                    unsigned[a : a + chunk] = dist.reshape(len(p), len(tri)).min(axis=1)
                 inside = delaunay.find_simplex(points) >= 0
                 out[:, i] = np.minimum(out[:, i], np.where(inside, -unsigned, unsigned))
         return out
 
     def packed(self):
         """The obstacles packed for our kernels (the first piece's hull stands for the mesh)."""
-        obstacles = [Obstacle.from_mesh(o[0][0].vertices, o[0][0].faces, [h.vertices for h, _ in o])
-                     for o in self.pieces]
+        obstacles = [
+            Obstacle.from_mesh(o[0][0].vertices, o[0][0].faces, [h.vertices for h, _ in o]) for o in self.pieces
+        ]
         return pack_obstacles(obstacles, 0.0)
 
 
@@ -75,8 +81,9 @@ def curve_reference(curve: BSplineCurve, solids: Solids, samples: int = 20_001) 
     interior = np.flatnonzero((d[1:-1] <= d[:-2]) & (d[1:-1] <= d[2:])) + 1
     for i in interior[np.argsort(d[interior])][:6]:
         centre, width = u[i], u[1] - u[0]
-        res = minimize_scalar(lambda s: at(centre + s), bounds=(-width, width), method="bounded",
-                              options={"xatol": 1e-13 * (hi - lo)})
+        res = minimize_scalar(
+            lambda s: at(centre + s), bounds=(-width, width), method="bounded", options={"xatol": 1e-13 * (hi - lo)}
+        )
         if res.fun < best:
             best, where = float(res.fun), int(np.searchsorted(u, centre + res.x))
     return best, int(np.argmin(table[min(where, samples - 1)]))
@@ -111,9 +118,17 @@ def surface_reference(surface: Surface, solids: Solids, n: int = 151) -> tuple[f
     f = lambda x: float(solids.per_obstacle(surface.at(*x)).min())
     for k in np.argsort(d)[:4]:
         x0 = np.array([u[k // n], v[k % n]])
-        res = minimize(f, x0, method="Nelder-Mead",
-                       options={"xatol": 1e-12, "fatol": 1e-14, "maxiter": 4000,
-                                "initial_simplex": x0 + np.array([[0, 0], [1, 0], [0, 1]]) * (u[1] - u[0])})
+        res = minimize(
+            f,
+            x0,
+            method="Nelder-Mead",
+            options={
+                "xatol": 1e-12,
+                "fatol": 1e-14,
+                "maxiter": 4000,
+                "initial_simplex": x0 + np.array([[0, 0], [1, 0], [0, 1]]) * (u[1] - u[0]),
+            },
+        )
         if res.fun < best:
             best = float(res.fun)
             arg = int(np.argmin(solids.per_obstacle(surface.at(*res.x))[0]))
@@ -121,6 +136,7 @@ def surface_reference(surface: Surface, solids: Solids, n: int = 151) -> tuple[f
 
 
 # --------------------------------------------------------------------------- scenes
+
 
 def box(lo, hi) -> np.ndarray:
     return trimesh.creation.box(bounds=[lo, hi]).vertices
@@ -146,8 +162,7 @@ def check(result, ref: float, accuracy: float, scale: float) -> None:
     assert result.upper_bound - result.distance <= accuracy + tiny
 
 
-SEVEN = np.array([[-3, -3, 0], [0, 2.5, 0.5], [2, -1, 2], [4, 3, 0], [6, -2, -1], [8, 2, 2],
-                  [11, 0, 0]], dtype=float)
+SEVEN = np.array([[-3, -3, 0], [0, 2.5, 0.5], [2, -1, 2], [4, 3, 0], [6, -2, -1], [8, 2, 2], [11, 0, 0]], dtype=float)
 
 CURVES = {
     "cubic, 7 points": BSplineCurve(SEVEN, 4),
@@ -160,6 +175,7 @@ CURVES = {
 
 
 # --------------------------------------------------------------------------- curves
+
 
 @pytest.mark.parametrize("name", list(CURVES))
 def test_curve_against_dense_reference(name):
@@ -189,9 +205,13 @@ def test_coarse_accuracy_and_sampled():
 
 def test_right_obstacle_among_several_pieces():
     # obstacle 1 is an L of two boxes; the curve passes closest to its second piece
-    solids = Solids([[box([-5, -5, -5], [-4, -4, -4])],
-                     [box([0, 0, 0], [1, 3, 1]), box([0, 0, 0], [3, 1, 1])],
-                     [box([6, 6, 6], [7, 7, 7])]])
+    solids = Solids(
+        [
+            [box([-5, -5, -5], [-4, -4, -4])],
+            [box([0, 0, 0], [1, 3, 1]), box([0, 0, 0], [3, 1, 1])],
+            [box([6, 6, 6], [7, 7, 7])],
+        ]
+    )
     packed = solids.packed()
     curve = BSplineCurve([[-2, -1, 0.5], [2, -0.6, 0.5], [5, -1, 0.5]], 3)
     result = certified_clearance_3d(curve, packed)
@@ -216,17 +236,20 @@ def test_no_obstacles_and_bad_input():
     with pytest.raises(InputError):
         certified_clearance_3d(CURVES["bezier"], solid, accuracy=0.0)
     with pytest.raises(InputError):
-        certified_surface_clearance(BSplineSurface(np.zeros((3, 3, 2)), 3, 3, [0, 0, 0, 1, 1, 1], [0, 0, 0, 1, 1, 1]), solid)
+        certified_surface_clearance(
+            BSplineSurface(np.zeros((3, 3, 2)), 3, 3, [0, 0, 0, 1, 1, 1], [0, 0, 0, 1, 1, 1]), solid
+        )
     with pytest.raises(InputError):
         certified_surface_clearance(BSplineSurface(np.zeros((3, 3, 3)), 3, 3, [0, 0, 1, 1], [0, 0, 0, 1, 1, 1]), solid)
 
 
 # --------------------------------------------------------------------------- surfaces
 
+
 def bicubic_over_box(lift: float) -> tuple[np.ndarray, list, list]:
     g = np.linspace(-2.0, 2.0, 4)
     u, v = np.meshgrid(g, g, indexing="ij")
-    dent = 0.4 * (np.abs(u) < 1) * (np.abs(v) < 1)   # the middle control points dip toward the box
+    dent = 0.4 * (np.abs(u) < 1) * (np.abs(v) < 1)  # the middle control points dip toward the box
     control = np.stack([u, v, lift + 0.3 * np.sin(u) + 0.1 * v - dent], axis=-1)
     knots = [0, 0, 0, 0, 1, 1, 1, 1]
     return control, knots, knots
@@ -241,7 +264,7 @@ def test_bezier_patches_reproduce_the_surface():
     surface = Surface(control, tu, tv, 3, 2)
     for net, (u0, u1, v0, v1) in zip(nets, params):
         s, t = rng.uniform(0, 1, 2)
-        bu = [math.comb(2, i) * s**i * (1 - s)**(2 - i) for i in range(3)]
+        bu = [math.comb(2, i) * s**i * (1 - s) ** (2 - i) for i in range(3)]
         bv = [1 - t, t]
         point = np.einsum("i,j,ijc->c", bu, bv, net.reshape(3, 2, 3))
         assert np.allclose(point, surface.at(u0 + s * (u1 - u0), v0 + t * (v1 - v0)), atol=1e-13)
@@ -268,8 +291,8 @@ def test_multi_patch_surface_near_two_obstacles():
     nu, nv = 6, 5
     u, v = np.meshgrid(np.linspace(-3, 3, nu), np.linspace(-2, 2, nv), indexing="ij")
     control = np.stack([u, v, 1.0 + 0.3 * rng.normal(size=u.shape)], axis=-1)
-    tu = [0, 0, 0, 0.4, 0.4, 0.7, 1, 1, 1]       # order 3, a repeated interior knot
-    tv = [0, 0, 0, 0, 0.5, 1, 1, 1, 1]           # order 4
+    tu = [0, 0, 0, 0.4, 0.4, 0.7, 1, 1, 1]  # order 3, a repeated interior knot
+    tv = [0, 0, 0, 0, 0.5, 1, 1, 1, 1]  # order 4
     tetra = np.array([[1.5, -1, -1], [3, -1, -1], [2, 1, -1], [2.2, 0, 0.9]])
     solids = Solids([[box([-2, -1, -1], [0, 1, 0.5])], [tetra]])
     packed = solids.packed()

@@ -7,8 +7,8 @@ from shapely.geometry import Point, Polygon
 
 from splinesynth import make_problem
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.pipeline.kernels.curve_cost import curve_cost
 from splinesynth.pipeline.curve import kernel_inputs
+from splinesynth.pipeline.kernels.curve_cost import curve_cost
 
 
 def signed_distance(polygon: Polygon, xy) -> float:
@@ -54,14 +54,26 @@ def l_shape():
 
 
 @pytest.mark.parametrize("inside", ["constant", "depth"])
-@pytest.mark.parametrize("order,n_control,K5,bound", [(4, 4, 0.0, None), (4, 7, 1.5, None), (3, 9, 0.7, None),
-                                                      (6, 8, 0.0, None), (4, 7, 2.0, 0.05), (5, 6, 1.0, 0.3)])
+@pytest.mark.parametrize(
+    "order,n_control,K5,bound",
+    [(4, 4, 0.0, None), (4, 7, 1.5, None), (3, 9, 0.7, None), (6, 8, 0.0, None), (4, 7, 2.0, 0.05), (5, 6, 1.0, 0.3)],
+)
 def test_kernel_matches_reference(inside, order, n_control, K5, bound):
     rng = np.random.default_rng(n_control * 10 + order)
     triangle = Obstacle.from_polygon([[10, 2], [13, -2], [14, 3]])
-    settings = {"curve": {"order": order, "control_points": n_control},
-                "cost": {"K1": 75.0, "K2": 30.0, "K3": 1.3, "K4": 0.7, "K5": K5,
-                         "tolerance": 0.8, "samples": 41, "inside": inside}}
+    settings = {
+        "curve": {"order": order, "control_points": n_control},
+        "cost": {
+            "K1": 75.0,
+            "K2": 30.0,
+            "K3": 1.3,
+            "K4": 0.7,
+            "K5": K5,
+            "tolerance": 0.8,
+            "samples": 41,
+            "inside": inside,
+        },
+    }
     if bound is not None:
         settings["cost"]["curvature_max"] = bound
     problem = make_problem([l_shape(), triangle], [[0, 0], [16, 1]], settings)

@@ -8,11 +8,11 @@ import trimesh
 from scipy.interpolate import BSpline
 
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.pipeline.kernels.curve_cost import curve_cost, scratch
-from splinesynth.pipeline.surface import surface_kernel_inputs
-from splinesynth.pipeline.curve import kernel_inputs
 from splinesynth.model.problem import make_problem
 from splinesynth.model.surface_problem import bilinear_net, make_surface_problem
+from splinesynth.pipeline.curve import kernel_inputs
+from splinesynth.pipeline.kernels.curve_cost import curve_cost, scratch
+from splinesynth.pipeline.surface import surface_kernel_inputs
 
 
 def hull_distance(piece: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -51,8 +51,11 @@ def test_curve_cost_3d_matches_reference(inside, seed):
     rng = np.random.default_rng(seed)
     obstacles = solids(rng)
     path = np.array([[-5.0, -4.0, -3.0], [5.0, 4.5, 3.0]])
-    problem = make_problem(obstacles, path, {"curve": {"control_points": 7}, "cost": {
-        "tolerance": 0.6, "inside": inside, "samples": 41, "K5": 0.5}})
+    problem = make_problem(
+        obstacles,
+        path,
+        {"curve": {"control_points": 7}, "cost": {"tolerance": 0.6, "inside": inside, "samples": 41, "K5": 0.5}},
+    )
     k = kernel_inputs(problem)
     curve = problem.initial_curve
     P = curve.control_points + rng.normal(scale=1.0, size=curve.control_points.shape)
@@ -67,7 +70,12 @@ def test_curve_cost_3d_matches_reference(inside, seed):
     seg = np.linalg.norm(np.diff(samples, axis=0), axis=1)
     d1, d2 = spline(u, nu=1), spline(u, nu=2)
     kappa = np.linalg.norm(np.cross(d1, d2), axis=1) / np.linalg.norm(d1, axis=1) ** 3
-    expected = [obstacle, c.K3 * (seg.sum() - problem.chord), c.K4 * np.sum((seg - seg.mean()) ** 2), c.K5 * kappa.sum()]
+    expected = [
+        obstacle,
+        c.K3 * (seg.sum() - problem.chord),
+        c.K4 * np.sum((seg - seg.mean()) ** 2),
+        c.K5 * kappa.sum(),
+    ]
     assert obstacle > 0  # the test means something: some samples are near or inside
     np.testing.assert_allclose(terms[1:], expected, rtol=1e-9, atol=1e-9)
     assert total == pytest.approx(sum(expected), rel=1e-9)
@@ -76,10 +84,15 @@ def test_curve_cost_3d_matches_reference(inside, seed):
 def test_solid_grid_cull_matches_brute_force():
     """Many scattered pieces: the grid and box cull change nothing but the speed."""
     rng = np.random.default_rng(7)
-    obstacles = [Obstacle.from_mesh(np.zeros((4, 3)), np.zeros((0, 3)), [c + rng.normal(scale=0.9, size=(8, 3))])
-                 for c in rng.uniform(-10, 10, size=(300, 3))]
-    problem = make_problem(obstacles, [[-11, -11, -11], [11, 11, 11]], {"curve": {"control_points": 9},
-                                                                         "cost": {"tolerance": 0.5, "samples": 301}})
+    obstacles = [
+        Obstacle.from_mesh(np.zeros((4, 3)), np.zeros((0, 3)), [c + rng.normal(scale=0.9, size=(8, 3))])
+        for c in rng.uniform(-10, 10, size=(300, 3))
+    ]
+    problem = make_problem(
+        obstacles,
+        [[-11, -11, -11], [11, 11, 11]],
+        {"curve": {"control_points": 9}, "cost": {"tolerance": 0.5, "samples": 301}},
+    )
     k = kernel_inputs(problem)
     P = problem.initial_curve.control_points + rng.normal(scale=3.0, size=(9, 3))
     terms = scratch(301, 3)[3]
@@ -97,7 +110,7 @@ def reference_surface_terms(P, problem):
     v = np.linspace(*s.domain_v, nv)
 
     def partial(du, dv):
-        along_u = BSpline(s.knots_u, P, s.order_u - 1)(u, nu=du)          # (Nu, nv_ctrl, 3)
+        along_u = BSpline(s.knots_u, P, s.order_u - 1)(u, nu=du)  # (Nu, nv_ctrl, 3)
         return BSpline(s.knots_v, np.moveaxis(along_u, 1, 0), s.order_v - 1)(v, nu=dv).transpose(1, 0, 2)
 
     S = partial(0, 0)
@@ -105,8 +118,10 @@ def reference_surface_terms(P, problem):
 
     def area(grid):
         a, b, cc, d = grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:], grid[:-1, 1:]
-        return 0.5 * (np.linalg.norm(np.cross(b - a, cc - a), axis=-1).sum()
-                      + np.linalg.norm(np.cross(cc - a, d - a), axis=-1).sum())
+        return 0.5 * (
+            np.linalg.norm(np.cross(b - a, cc - a), axis=-1).sum()
+            + np.linalg.norm(np.cross(cc - a, d - a), axis=-1).sum()
+        )
 
     bilinear = bilinear_net(problem.corners, nu, nv)
     eu = np.linalg.norm(np.diff(S, axis=0), axis=-1)
@@ -121,23 +136,39 @@ def reference_surface_terms(P, problem):
     return np.array([obstacle, c.K3 * (area(S) - area(bilinear)), c.K4 * spread, c.K5 * H.sum()])
 
 
-@pytest.mark.parametrize("orders,counts,knots", [((4, 4), (4, 4), ("bezier", "bezier")),
-                                                 ((3, 4), (6, 5), ("clamped", "clamped")),
-                                                 ((4, 3), (7, 5), ((0, 0, 0, 0, 1, 1, 2, 3, 3, 3, 3), "clamped"))])
+@pytest.mark.parametrize(
+    "orders,counts,knots",
+    [
+        ((4, 4), (4, 4), ("bezier", "bezier")),
+        ((3, 4), (6, 5), ("clamped", "clamped")),
+        ((4, 3), (7, 5), ((0, 0, 0, 0, 1, 1, 2, 3, 3, 3, 3), "clamped")),
+    ],
+)
 def test_surface_cost_matches_reference(orders, counts, knots):
     rng = np.random.default_rng(sum(counts))
     obstacles = solids(rng, 6)
     corners = [[-4, -4, 0.2], [4, -4, -0.3], [4, 4, 0.5], [-4, 4, 0.0]]
-    settings = {"surface": {"corners": corners, "order_u": orders[0], "order_v": orders[1],
-                            "control_points_u": counts[0], "control_points_v": counts[1],
-                            "knots_u": knots[0], "knots_v": knots[1], "samples_u": 11, "samples_v": 9},
-                "cost": {"tolerance": 0.5, "K3": 2.0, "K4": 3.0, "K5": 0.7}}
+    settings = {
+        "surface": {
+            "corners": corners,
+            "order_u": orders[0],
+            "order_v": orders[1],
+            "control_points_u": counts[0],
+            "control_points_v": counts[1],
+            "knots_u": knots[0],
+            "knots_v": knots[1],
+            "samples_u": 11,
+            "samples_v": 9,
+        },
+        "cost": {"tolerance": 0.5, "K3": 2.0, "K4": 3.0, "K5": 0.7},
+    }
     problem = make_surface_problem(obstacles, settings)
     k = surface_kernel_inputs(problem)
     P = problem.initial_surface.control_points + rng.normal(scale=0.8, size=(counts[0], counts[1], 3))
     S, D1, D2, terms = scratch(k["first"].size, 3)
-    total = curve_cost(np.ascontiguousarray(P.reshape(-1, 3)), k["first"], k["basis"], k["scene"], k["params"],
-                       S, D1, D2, terms)
+    total = curve_cost(
+        np.ascontiguousarray(P.reshape(-1, 3)), k["first"], k["basis"], k["scene"], k["params"], S, D1, D2, terms
+    )
     expected = reference_surface_terms(P, problem)
     assert expected[0] > 0
     np.testing.assert_allclose(terms[1:], expected, rtol=1e-9, atol=1e-9)

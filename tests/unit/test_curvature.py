@@ -48,9 +48,12 @@ class Reference:
         for i in peaks[np.argsort(-k[peaks])][:n_maxima]:
             centre, width = u[i], (hi - lo) / (samples - 1)
             for _ in range(2):  # search an offset from the centre: scipy stops at sqrt(eps)*|x|
-                res = minimize_scalar(lambda s: -self.kappa(min(max(centre + s, lo), hi))[0],
-                                      bounds=(-width, width), method="bounded",
-                                      options={"xatol": 1e-15 * (hi - lo)})
+                res = minimize_scalar(
+                    lambda s: -self.kappa(min(max(centre + s, lo), hi))[0],
+                    bounds=(-width, width),
+                    method="bounded",
+                    options={"xatol": 1e-15 * (hi - lo)},
+                )
                 best = max(best, -float(res.fun))
                 centre, width = centre + float(res.x), 1e-3 * width
         return best
@@ -87,11 +90,28 @@ def random_curve(seed: int, order: int, kind: str, dim: int) -> BSplineCurve:
     return BSplineCurve(points, order, np.r_[np.zeros(order), inner, np.full(order, 10.0)])
 
 
-CASES = [(seed, order, kind, dim) for seed, (order, kind, dim) in enumerate(
-    [(3, "uniform", 2), (4, "uniform", 2), (4, "nonuniform", 2), (4, "repeated", 2),
-     (5, "nonuniform", 2), (6, "repeated", 2), (7, "uniform", 2), (8, "nonuniform", 2),
-     (10, "repeated", 2), (10, "uniform", 2), (3, "repeated", 2), (4, "uniform", 3),
-     (5, "repeated", 3), (7, "nonuniform", 3), (9, "uniform", 3)])]
+CASES = [
+    (seed, order, kind, dim)
+    for seed, (order, kind, dim) in enumerate(
+        [
+            (3, "uniform", 2),
+            (4, "uniform", 2),
+            (4, "nonuniform", 2),
+            (4, "repeated", 2),
+            (5, "nonuniform", 2),
+            (6, "repeated", 2),
+            (7, "uniform", 2),
+            (8, "nonuniform", 2),
+            (10, "repeated", 2),
+            (10, "uniform", 2),
+            (3, "repeated", 2),
+            (4, "uniform", 3),
+            (5, "repeated", 3),
+            (7, "nonuniform", 3),
+            (9, "uniform", 3),
+        ]
+    )
+]
 
 
 @pytest.mark.parametrize("seed,order,kind,dim", CASES)
@@ -117,8 +137,7 @@ def test_sharp_bend_between_samples():
 def test_c0_knot_is_not_a_curvature():
     """At a knot of multiplicity order-1 the tangent turns (a corner); the spans either side are
     straight lines, so the curvature of the curve is 0 everywhere else."""
-    curve = BSplineCurve([(0, 0), (1, 0), (2, 0), (3, 0), (3, 1), (3, 2), (3, 3)], 4,
-                         [0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 2])
+    curve = BSplineCurve([(0, 0), (1, 0), (2, 0), (3, 0), (3, 1), (3, 2), (3, 3)], 4, [0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 2])
     kappa, u = max_curvature(curve)
     assert kappa == pytest.approx(0.0, abs=1e-12)
 

@@ -104,8 +104,9 @@ def test_plate_with_many_holes():
 @st.composite
 def star_polygons(draw):
     n = draw(st.integers(4, 60))
-    angles = np.sort(np.array(draw(st.lists(st.floats(0, 2 * np.pi, exclude_max=True), min_size=n, max_size=n,
-                                              unique=True))))
+    angles = np.sort(
+        np.array(draw(st.lists(st.floats(0, 2 * np.pi, exclude_max=True), min_size=n, max_size=n, unique=True)))
+    )
     assume(np.min(np.diff(np.concatenate([angles, [angles[0] + 2 * np.pi]]))) > 1e-3)
     radii = np.array(draw(st.lists(st.floats(0.3, 1.0), min_size=n, max_size=n)))
     scale = draw(st.sampled_from([1e-3, 1.0, 250.0, 1e5]))
@@ -117,7 +118,7 @@ def star_polygons(draw):
         r = draw(st.floats(0.05, 0.25)) * scale
         holes.append(np.column_stack([r * np.cos(a), r * np.sin(a)])[::-1])
     polygon = shapely.Polygon(outer, holes)
-    assume(polygon.is_valid and polygon.area > 1e-3 * scale ** 2)
+    assume(polygon.is_valid and polygon.area > 1e-3 * scale**2)
     return outer, holes
 
 
@@ -136,8 +137,10 @@ def gear_outline() -> tuple[np.ndarray, list[np.ndarray]]:
     if not (CORPUS / "cadquery_gear.dxf").is_file():
         pytest.skip("corpus not found next to the repository")
     doc = ezdxf.readfile(CORPUS / "cadquery_gear.dxf")
-    lines = [shapely.set_precision(shapely.LineString([(v.x, v.y) for v in ezpath.make_path(e).flattening(0.01)]), 1e-3)
-             for e in doc.modelspace()]
+    lines = [
+        shapely.set_precision(shapely.LineString([(v.x, v.y) for v in ezpath.make_path(e).flattening(0.01)]), 1e-3)
+        for e in doc.modelspace()
+    ]
     faces = list(shapely.polygonize(shapely.get_parts(shapely.union_all(lines))).geoms)
     gear = max(faces, key=lambda f: f.area)
     outer = np.array(gear.exterior.coords)[:-1]
@@ -154,15 +157,29 @@ def test_gear_outline(capsys):
         convex_pieces(outer, holes)
         runs.append(time.perf_counter() - start)
     with capsys.disabled():
-        print(f"\ngear: {len(outer)} + {sum(map(len, holes))} vertices, {reflex_vertices(outer, holes)} reflex, "
-              f"{len(pieces)} convex pieces, best of 5: {1e3 * min(runs):.1f} ms")
+        print(
+            f"\ngear: {len(outer)} + {sum(map(len, holes))} vertices, {reflex_vertices(outer, holes)} reflex, "
+            f"{len(pieces)} convex pieces, best of 5: {1e3 * min(runs):.1f} ms"
+        )
 
 
 def test_square_hole_whose_diagonal_cuts_line_up():
     """A random run's find: the bisector cuts from a square hole's opposite corners run along one
     line, and the third cut's ray met the first cut's end exactly; a slightly turned cut resolves it."""
-    outer = np.array([[-2355.718022471526, 29907.366861671435], [-41614.68365471424, 90929.74268256818],
-                      [-98999.24966004454, 14112.000805986721], [32194.24506243066, -53092.13180099397]])
-    hole = np.array([[3808.8667919957497, -3239.218078615888], [-3239.2180786158874, -3808.86679199575],
-                     [-3808.86679199575, 3239.2180786158874], [3239.218078615888, 3808.8667919957497]])
+    outer = np.array(
+        [
+            [-2355.718022471526, 29907.366861671435],
+            [-41614.68365471424, 90929.74268256818],
+            [-98999.24966004454, 14112.000805986721],
+            [32194.24506243066, -53092.13180099397],
+        ]
+    )
+    hole = np.array(
+        [
+            [3808.8667919957497, -3239.218078615888],
+            [-3239.2180786158874, -3808.86679199575],
+            [-3808.86679199575, 3239.2180786158874],
+            [3239.218078615888, 3808.8667919957497],
+        ]
+    )
     assert len(check_decomposition(outer, [hole])) <= 5

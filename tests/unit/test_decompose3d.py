@@ -58,6 +58,7 @@ def uncovered_volume(vertices: np.ndarray, faces: np.ndarray, pieces) -> float:
 def no_coacd(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("CoACD called")
+
     monkeypatch.setattr(decompose3d, "run_coacd", refuse)
 
 
@@ -69,6 +70,7 @@ def counted_coacd(monkeypatch) -> list[int]:
     def counted(*args, **kwargs):
         calls.append(1)
         return real(*args, **kwargs)
+
     monkeypatch.setattr(decompose3d, "run_coacd", counted)
     return calls
 
@@ -104,7 +106,7 @@ def test_nonconvex_pieces_contain_the_mesh(decomposed, name):
     assert sum(trimesh.convex.convex_hull(p).volume for p in pieces) >= volume
     assert uncovered_volume(vertices, faces, pieces) <= 1e-6 * volume
     for piece in pieces:
-        corners, planes = hull_triangles(piece)          # the packer accepts each piece
+        corners, planes = hull_triangles(piece)  # the packer accepts each piece
         assert len(planes) >= 4
 
 
@@ -148,10 +150,10 @@ def test_cache_hit_skips_coacd_and_returns_identical_arrays(tmp_path, counted_co
     assert counted_coacd == [1]
     assert len(second) == len(first) and all(np.array_equal(a, b) for a, b in zip(first, second))
 
-    files[0].write_bytes(files[0].read_bytes()[:-40] + bytes(40))    # damaged: recomputed
+    files[0].write_bytes(files[0].read_bytes()[:-40] + bytes(40))  # damaged: recomputed
     third = convex_pieces_3d(vertices, faces, cache_dir=tmp_path)
     assert counted_coacd == [1, 1]
-    assert all(np.array_equal(a, b) for a, b in zip(first, third))   # CoACD is seeded
+    assert all(np.array_equal(a, b) for a, b in zip(first, third))  # CoACD is seeded
 
 
 def test_cache_key_and_default_folder(monkeypatch, tmp_path, counted_coacd):

@@ -56,8 +56,7 @@ def query_points(rng, hull, count=400):
 
 
 def ours(points, packed):
-    return signed_distances_3d(np.ascontiguousarray(points), packed.vertices, packed.normals,
-                               packed.piece_start)[:, 0]
+    return signed_distances_3d(np.ascontiguousarray(points), packed.vertices, packed.normals, packed.piece_start)[:, 0]
 
 
 def test_against_trimesh_signed_distance():
@@ -68,7 +67,7 @@ def test_against_trimesh_signed_distance():
         hull, packed = packed_of(vertices)
         points = query_points(rng, hull)
         ref = -trimesh.proximity.signed_distance(hull, points)  # trimesh: positive inside
-        scale = max(1.0, float(np.abs(points).max()) * 1e-6)    # far points: 1e-9 relative
+        scale = max(1.0, float(np.abs(points).max()) * 1e-6)  # far points: 1e-9 relative
         assert np.abs(ours(points, packed) - ref).max() <= 1e-9 * scale, name
         checked += len(points)
     assert checked >= 10_000
@@ -89,7 +88,7 @@ def test_against_brute_force():
     rng = np.random.default_rng(10)
     for name, vertices in polytopes(rng):
         hull, packed = packed_of(vertices)
-        points = query_points(rng, hull, count=150)[:-50]   # the far points are checked above
+        points = query_points(rng, hull, count=150)[:-50]  # the far points are checked above
         ref = brute_force_signed_distance(hull, points)
         # the Delaunay sign may differ within rounding of the surface, where both are ~0
         assert np.abs(ours(points, packed) - ref).max() <= 1e-9, name
@@ -114,8 +113,7 @@ def test_zero_on_the_surface_and_continuous():
 def test_exact_values_on_a_cube():
     cube = trimesh.creation.box(bounds=[[0, 0, 0], [2, 2, 2]]).vertices
     _, packed = packed_of(cube)
-    points = np.array([[1, 1, 1], [1, 1, 3], [3, 3, 1], [3, 3, 3], [0.2, 1, 1], [2, 2, 2], [1, 0, 1],
-                       [-1, 1, 1.5]])
+    points = np.array([[1, 1, 1], [1, 1, 3], [3, 3, 1], [3, 3, 3], [0.2, 1, 1], [2, 2, 2], [1, 0, 1], [-1, 1, 1.5]])
     expected = [-1, 1, np.sqrt(2), np.sqrt(3), -0.2, 0, 0, 1]
     assert np.allclose(ours(points, packed), expected, atol=1e-15)
 

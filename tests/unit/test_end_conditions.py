@@ -17,9 +17,15 @@ def sampled_curvature(curve, n=2001):
 
 def test_end_tangents_are_kept_exactly():
     start, end = np.array([1.0, 2.0]), np.array([1.0, -1.0])
-    problem = make_problem([BOX], [[0, 0], [10, 0]], {
-        "curve": {"order": 4, "control_points": 6, "start_tangent": start.tolist(), "end_tangent": end.tolist()},
-        "cost": {"tolerance": 0.5}, "anneal": {"restarts": 2}})
+    problem = make_problem(
+        [BOX],
+        [[0, 0], [10, 0]],
+        {
+            "curve": {"order": 4, "control_points": 6, "start_tangent": start.tolist(), "end_tangent": end.tolist()},
+            "cost": {"tolerance": 0.5},
+            "anneal": {"restarts": 2},
+        },
+    )
     result = synthesize(problem, seed=7)
     a, b = result.curve.domain
     for u, want in ((a, start), (b, end)):
@@ -35,13 +41,19 @@ def test_end_tangent_validation():
     with pytest.raises(InputError, match="3 coordinates, the path has 2"):
         make_problem([], [[0, 0], [1, 0]], {"curve": {"end_tangent": [0, 0, 1]}})
     with pytest.raises(InputError, match="at least 4 control points"):
-        make_problem([], [[0, 0], [1, 0]], {"curve": {"order": 3, "control_points": 3,
-                                                      "start_tangent": [1, 0], "end_tangent": [1, 0]}})
+        make_problem(
+            [],
+            [[0, 0], [1, 0]],
+            {"curve": {"order": 3, "control_points": 3, "start_tangent": [1, 0], "end_tangent": [1, 0]}},
+        )
 
 
 def test_curvature_bound_is_charged_only_above_the_bound():
-    base = {"curve": {"order": 4, "control_points": 7}, "cost": {"tolerance": 0.5, "K5": 5.0},
-            "anneal": {"restarts": 2}}
+    base = {
+        "curve": {"order": 4, "control_points": 7},
+        "cost": {"tolerance": 0.5, "K5": 5.0},
+        "anneal": {"restarts": 2},
+    }
     minimize = synthesize(make_problem([BOX], [[0, 0], [10, 0.5]], base), seed=11)
     kappa_max = 0.5 * sampled_curvature(minimize.curve).max()
     bounded_settings = {**base, "cost": {**base["cost"], "curvature_max": kappa_max}}

@@ -20,8 +20,11 @@ from splinesynth.geometry.flatten import FlatRing, conservative_ring
 from splinesynth.geometry.segments import bspline_beziers
 from splinesynth.io.dxf.read import read_drawing
 
-SLOW = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                                       HealthCheck.filter_too_much])
+SLOW = settings(
+    max_examples=25,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.filter_too_much],
+)
 
 
 def obstacle_shape(obstacle) -> shapely.Polygon:
@@ -39,7 +42,7 @@ def assert_close(shape: shapely.Geometry, points: np.ndarray, tol: float) -> Non
     """The shape's boundary stays within ~tol of the true curve (both ways)."""
     curve = shapely.LinearRing(points)
     ring = np.asarray(shape.exterior.coords)
-    probes = np.concatenate([ring, 0.5 * (ring[1:] + ring[:-1])])    # vertices and edge midpoints
+    probes = np.concatenate([ring, 0.5 * (ring[1:] + ring[:-1])])  # vertices and edge midpoints
     assert shapely.distance(curve, shapely.points(probes)).max() <= 2.0 * tol
     assert shapely.distance(shape.exterior, shapely.points(points)).max() <= 2.0 * tol
 
@@ -67,6 +70,7 @@ def test_circle_hole_shrinks(tmp_path):
     def build(msp):
         msp.add_lwpolyline([(-10, -10), (10, -10), (10, 10), (-10, 10)], close=True)
         msp.add_circle((1, 2), 4.0)
+
     drawing = read_one(tmp_path, build, chord_tolerance=0.02)
     (obstacle,) = drawing.obstacles
     assert len(obstacle.holes) == 1
@@ -78,8 +82,13 @@ def test_circle_hole_shrinks(tmp_path):
 
 
 @SLOW
-@given(center=st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)), major=st.floats(0.01, 100),
-       ratio=st.floats(0.02, 1.0), angle=st.floats(0, 2 * math.pi), tol=st.sampled_from([1e-4, 1e-3, 1e-2]))
+@given(
+    center=st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)),
+    major=st.floats(0.01, 100),
+    ratio=st.floats(0.02, 1.0),
+    angle=st.floats(0, 2 * math.pi),
+    tol=st.sampled_from([1e-4, 1e-3, 1e-2]),
+)
 def test_ellipse(tmp_path, center, major, ratio, angle, tol):
     tol *= major
     axis = (major * math.cos(angle), major * math.sin(angle), 0.0)
@@ -93,8 +102,10 @@ def test_ellipse(tmp_path, center, major, ratio, angle, tol):
 
 
 @SLOW
-@given(bulges=st.lists(st.floats(-2.5, 2.5).filter(lambda b: abs(b) > 1e-3 or b == 0), min_size=4, max_size=4),
-       tol=st.sampled_from([1e-3, 1e-2, 5e-2]))
+@given(
+    bulges=st.lists(st.floats(-2.5, 2.5).filter(lambda b: abs(b) > 1e-3 or b == 0), min_size=4, max_size=4),
+    tol=st.sampled_from([1e-3, 1e-2, 5e-2]),
+)
 def test_bulge_polyline(tmp_path, bulges, tol):
     corners = [(0, 0), (10, 0), (10, 6), (0, 6)]
     true = []
@@ -109,15 +120,25 @@ def test_bulge_polyline(tmp_path, bulges, tol):
         true.append(pts if b > 0 else pts[::-1])
     true = np.concatenate(true)
     assume(shapely.Polygon(true).is_valid)  # a self-crossing outline is refused by the reader
-    drawing = read_one(tmp_path, lambda msp: msp.add_lwpolyline(
-        [(x, y, 0, 0, b) for (x, y), b in zip(corners, bulges)], format="xyseb", close=True), chord_tolerance=tol)
+    drawing = read_one(
+        tmp_path,
+        lambda msp: msp.add_lwpolyline(
+            [(x, y, 0, 0, b) for (x, y), b in zip(corners, bulges)], format="xyseb", close=True
+        ),
+        chord_tolerance=tol,
+    )
     union = shapely.union_all([obstacle_shape(o) for o in drawing.obstacles])
     assert_covers(union, true, 20.0)
 
 
 @SLOW
-@given(n=st.integers(7, 12), noise=st.floats(0.0, 0.45), seed=st.integers(0, 2**31), degree=st.integers(2, 5),
-       rational=st.booleans())
+@given(
+    n=st.integers(7, 12),
+    noise=st.floats(0.0, 0.45),
+    seed=st.integers(0, 2**31),
+    degree=st.integers(2, 5),
+    rational=st.booleans(),
+)
 def test_closed_spline(tmp_path, n, noise, seed, degree, rational):
     rng = np.random.default_rng(seed)
     a = np.linspace(0, 2 * np.pi, n, endpoint=False)
@@ -131,7 +152,10 @@ def test_closed_spline(tmp_path, n, noise, seed, degree, rational):
         if rational:
             spline.weights = tool.weights()
         spline.closed = True
-    true = np.array([(v.x, v.y) for v in tool.points(np.linspace(tool.knots()[degree], tool.knots()[-degree - 1], 4001))])
+
+    true = np.array(
+        [(v.x, v.y) for v in tool.points(np.linspace(tool.knots()[degree], tool.knots()[-degree - 1], 4001))]
+    )
     assume(shapely.Polygon(true).is_valid)
     drawing = read_one(tmp_path, build, chord_tolerance=0.01)
     (obstacle,) = drawing.obstacles
@@ -145,6 +169,7 @@ def test_insert_non_uniform_scale_turns_circle_into_ellipse(tmp_path):
         block = msp.doc.blocks.new("B")
         block.add_circle((1, 0), 2.0)
         msp.add_blockref("B", (5, 5), dxfattribs={"xscale": 3.0, "yscale": -0.5, "rotation": 30.0})
+
     drawing = read_one(tmp_path, build, chord_tolerance=1e-3)
     (obstacle,) = drawing.obstacles
     insert = None
@@ -183,8 +208,14 @@ def scipy_curve(ctrl, knots, degree, weights):
 
 
 @settings(max_examples=80, deadline=None)
-@given(n=st.integers(2, 12), degree=st.integers(1, 5), clamped=st.booleans(), rational=st.booleans(),
-       repeat=st.booleans(), seed=st.integers(0, 2**31))
+@given(
+    n=st.integers(2, 12),
+    degree=st.integers(1, 5),
+    clamped=st.booleans(),
+    rational=st.booleans(),
+    repeat=st.booleans(),
+    seed=st.integers(0, 2**31),
+)
 def test_bspline_to_bezier_matches_scipy(n, degree, clamped, rational, repeat, seed):
     assume(n > degree)
     rng = np.random.default_rng(seed)
@@ -192,7 +223,7 @@ def test_bspline_to_bezier_matches_scipy(n, degree, clamped, rational, repeat, s
     inner = np.sort(rng.uniform(0, 1, n - degree - 1))
     if repeat and len(inner):
         k = len(inner) // 2
-        inner[k:k + degree] = inner[k]                          # an interior knot repeated up to p times
+        inner[k : k + degree] = inner[k]  # an interior knot repeated up to p times
     if clamped:
         knots = np.concatenate([np.zeros(degree + 1), inner, np.ones(degree + 1)])
     else:

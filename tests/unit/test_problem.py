@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from splinesynth import InputError, load_problem, make_problem
-from splinesynth.model.problem import parse_assignments, read_settings
+from splinesynth.model.settings import parse_assignments, read_settings
 
 PAPER = __import__("pathlib").Path(__file__).resolve().parents[2] / "data" / "paper"
 
@@ -17,19 +17,22 @@ def write_toml(tmp_path, text):
     return path
 
 
-@pytest.mark.parametrize("text,message", [
-    ("[cost]\nK9 = 1\n", "unknown key 'K9' in [cost]; valid keys: K1, K2, K3, K4, K5, tolerance, samples, inside"),
-    ("[costs]\nK1 = 1\n", "unknown section [costs]; valid sections: curve, cost, anneal"),
-    ("[cost]\nK1 = -3\n", "[cost] K1 must be >= 0"),
-    ("[cost]\nK1 = 'big'\n", "[cost] K1 must be a number"),
-    ("[curve]\norder = 2.5\n", "[curve] order must be an integer"),
-    ("[cost]\ninside = 'maybe'\n", "[cost] inside must be one of constant, depth"),
-    ("[anneal]\nalpha = 1.5\n", "[anneal] alpha must be in (0, 1)"),
-    ("[anneal]\nschedule = 'fast'\n", "[anneal] schedule must be one of hybrid, geometric"),
-    ("[anneal]\neps_max = 'lots'\n", "[anneal] eps_max must be a length or a percentage"),
-    ("[cost]\ntolerance = 'nan%'\n", "[cost] tolerance must be finite"),
-    ("[cost\nK1 = 1\n", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "text,message",
+    [
+        ("[cost]\nK9 = 1\n", "unknown key 'K9' in [cost]; valid keys: K1, K2, K3, K4, K5, tolerance, samples, inside"),
+        ("[costs]\nK1 = 1\n", "unknown section [costs]; valid sections: curve, cost, anneal"),
+        ("[cost]\nK1 = -3\n", "[cost] K1 must be >= 0"),
+        ("[cost]\nK1 = 'big'\n", "[cost] K1 must be a number"),
+        ("[curve]\norder = 2.5\n", "[curve] order must be an integer"),
+        ("[cost]\ninside = 'maybe'\n", "[cost] inside must be one of constant, depth"),
+        ("[anneal]\nalpha = 1.5\n", "[anneal] alpha must be in (0, 1)"),
+        ("[anneal]\nschedule = 'fast'\n", "[anneal] schedule must be one of hybrid, geometric"),
+        ("[anneal]\neps_max = 'lots'\n", "[anneal] eps_max must be a length or a percentage"),
+        ("[cost]\ntolerance = 'nan%'\n", "[cost] tolerance must be finite"),
+        ("[cost\nK1 = 1\n", "not valid TOML"),
+    ],
+)
 def test_sidecar_errors_name_the_file_and_the_problem(tmp_path, text, message):
     path = write_toml(tmp_path, text)
     with pytest.raises(InputError, match=re.escape(message)) as info:
@@ -70,8 +73,14 @@ def test_chord_start_and_resampled_polygon():
     assert np.allclose(bent.initial_curve.control_points, [[0, 0], [2, 0], [4, 0], [4, 2], [4, 4]])
 
 
-@pytest.mark.parametrize("item,message", [("K1=3", "expected section.key=value"), ("cost.K1", "expected section.key=value"),
-                                          ("anneal.seed=0", "must be >= 1")])
+@pytest.mark.parametrize(
+    "item,message",
+    [
+        ("K1=3", "expected section.key=value"),
+        ("cost.K1", "expected section.key=value"),
+        ("anneal.seed=0", "must be >= 1"),
+    ],
+)
 def test_bad_assignments(item, message):
     with pytest.raises(InputError, match=message):
         parse_assignments([item])

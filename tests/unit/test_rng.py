@@ -1,6 +1,5 @@
 """Park-Miller minimal standard generator: the published check value, and the range."""
 
-import numpy as np
 import pytest
 
 from splinesynth.pipeline.kernels.rng import MODULUS, make_state, next_int, uniform

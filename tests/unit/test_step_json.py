@@ -14,7 +14,8 @@ from pathlib import Path
 import jsonschema
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.interpolate import BSpline
 
 import splinesynth as ss
@@ -25,8 +26,10 @@ SCHEMA_PATH = Path(ss.__file__).parent / "io" / "step_json.schema.json"
 
 def load(path: Path) -> dict:
     """Strict JSON: NaN/Infinity literals are an error."""
+
     def reject(name: str):
         raise ValueError(f"non-standard JSON constant {name}")
+
     return json.loads(path.read_text(encoding="utf-8"), parse_constant=reject)
 
 
@@ -47,10 +50,20 @@ def test_file_is_valid_against_the_shipped_schema(exporter_result, tmp_path):
     doc = load(Path(out))
     validate(doc)
     assert schema() == json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
-    item, = doc["items"]
+    (item,) = doc["items"]
     assert item["entity"] == "B_SPLINE_CURVE_WITH_KNOTS"
-    assert list(item) == ["entity", "name", "degree", "control_points_list", "curve_form",
-                          "closed_curve", "self_intersect", "knot_multiplicities", "knots", "knot_spec"]
+    assert list(item) == [
+        "entity",
+        "name",
+        "degree",
+        "control_points_list",
+        "curve_form",
+        "closed_curve",
+        "self_intersect",
+        "knot_multiplicities",
+        "knots",
+        "knot_spec",
+    ]
     assert item["degree"] == 3
     assert item["knot_multiplicities"] == [4, 1, 1, 1, 4] and item["knots"] == [0.0, 1.0, 2.0, 3.0, 4.0]
     assert item["knot_spec"] == "QUASI_UNIFORM_KNOTS"
@@ -59,7 +72,7 @@ def test_file_is_valid_against_the_shipped_schema(exporter_result, tmp_path):
 
 def test_curve_evaluates_like_ours_in_scipy(exporter_result, tmp_path):
     out = ss.write(exporter_result, tmp_path / "c.json")
-    item, = load(Path(out))["items"]
+    (item,) = load(Path(out))["items"]
     curve = exporter_result.curve
     u = np.linspace(*curve.domain, 1000)
     size = np.ptp(curve.control_points, axis=0).max()
@@ -80,32 +93,36 @@ def test_run_block_records_problem_and_outcome(exporter_result, tmp_path):
     assert run["problem"]["schedule"]["schedule"] == "hybrid" and "seed" not in run["problem"]["schedule"]
     assert run["seed"] == 12345678
     assert run["cost"] == exporter_result.cost
-    assert run["clearance"] == {"distance": exporter_result.clearance,
-                                "parameter": exporter_result.clearance_parameter,
-                                "obstacle": exporter_result.clearance_obstacle}
+    assert run["clearance"] == {
+        "distance": exporter_result.clearance,
+        "parameter": exporter_result.clearance_parameter,
+        "obstacle": exporter_result.clearance_obstacle,
+    }
     assert run["feasible"] is True and run["evaluations"] == 300 and run["seconds"] == 0.125
     assert run["outer_loops"] == 3 and run["stop_reason"] == "unchanged"
 
 
 def test_no_obstacle_clearance_is_null_not_nan(plain_result, tmp_path):
-    result = dataclasses.replace(plain_result, clearance=math.inf, clearance_parameter=math.nan,
-                                 clearance_obstacle=-1)
+    result = dataclasses.replace(plain_result, clearance=math.inf, clearance_parameter=math.nan, clearance_obstacle=-1)
     doc = load(Path(ss.write(result, tmp_path / "c.json")))
     validate(doc)
     assert doc["splinesynth"]["clearance"] == {"distance": None, "parameter": None, "obstacle": None}
     assert doc["splinesynth"]["problem"]["source"] is None
 
 
-@pytest.mark.parametrize("knots, spec", [
-    ("clamped", "QUASI_UNIFORM_KNOTS"),
-    ([0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 2], "PIECEWISE_BEZIER_KNOTS"),
-    ([0, 0, 0, 0, 0.5, 2, 2.25, 3, 3, 3, 3], "UNSPECIFIED"),
-    ([0, 0, 0, 0, 1, 1, 2, 3, 3, 3, 3], "UNSPECIFIED"),
-])
+@pytest.mark.parametrize(
+    "knots, spec",
+    [
+        ("clamped", "QUASI_UNIFORM_KNOTS"),
+        ([0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 2], "PIECEWISE_BEZIER_KNOTS"),
+        ([0, 0, 0, 0, 0.5, 2, 2.25, 3, 3, 3, 3], "UNSPECIFIED"),
+        ([0, 0, 0, 0, 1, 1, 2, 3, 3, 3, 3], "UNSPECIFIED"),
+    ],
+)
 def test_knot_vectors_round_trip_and_evaluate(plain_result, tmp_path, knots, spec):
     curve = ss.BSplineCurve(plain_result.curve.control_points, 4, knots)
     out = ss.write(dataclasses.replace(plain_result, curve=curve), tmp_path / "c.json")
-    item, = load(Path(out))["items"]
+    (item,) = load(Path(out))["items"]
     assert item["knot_spec"] == spec
     u = np.linspace(*curve.domain, 1000)
     assert np.abs(scipy_curve(item)(u) - curve.evaluate(u)).max() <= 1e-12 * 12
@@ -119,12 +136,19 @@ def curves(draw) -> ss.BSplineCurve:
     dim = draw(st.sampled_from([2, 3]))
     interior = draw(st.lists(st.integers(1, order - 1), max_size=4))
     n_control = order + sum(interior)
-    values = sorted(draw(st.lists(st.floats(-1e6, 1e6, allow_subnormal=True), min_size=len(interior) + 2,
-                                  max_size=len(interior) + 2, unique=True)))
+    values = sorted(
+        draw(
+            st.lists(
+                st.floats(-1e6, 1e6, allow_subnormal=True),
+                min_size=len(interior) + 2,
+                max_size=len(interior) + 2,
+                unique=True,
+            )
+        )
+    )
     knots = np.repeat(values, [order, *interior, order])
     coord = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e300, max_value=1e300)
-    points = draw(st.lists(st.lists(coord, min_size=dim, max_size=dim), min_size=n_control,
-                           max_size=n_control))
+    points = draw(st.lists(st.lists(coord, min_size=dim, max_size=dim), min_size=n_control, max_size=n_control))
     return ss.BSplineCurve(points, order, knots)
 
 
@@ -151,11 +175,14 @@ class BadKnotCurve:
         return np.unique(self.knots, return_counts=True)
 
 
-@pytest.mark.parametrize("knots, message", [
-    ([0, 0, 0, 0, 1, 1, 1], "sum to 7"),
-    ([0, 0, 0, 0, 0, 1, 1, 1, 1], r"at most degree\+1"),
-    ([0, 0, 0, 0.5, 0.5, 0.5, 0.5, 1], r"at most degree\+1"),
-])
+@pytest.mark.parametrize(
+    "knots, message",
+    [
+        ([0, 0, 0, 0, 1, 1, 1], "sum to 7"),
+        ([0, 0, 0, 0, 0, 1, 1, 1, 1], r"at most degree\+1"),
+        ([0, 0, 0, 0.5, 0.5, 0.5, 0.5, 1], r"at most degree\+1"),
+    ],
+)
 def test_exporter_rejects_bad_knots_and_leaves_no_file(plain_result, tmp_path, knots, message):
     result = dataclasses.replace(plain_result, curve=BadKnotCurve(knots))
     with pytest.raises(ss.ExportError, match=message):

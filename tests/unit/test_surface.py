@@ -118,16 +118,19 @@ def test_equality_repr_and_read_only():
     assert a.sample_parameters(3, 2)[0].tolist() == [0.0, 0.5, 1.0]
 
 
-@pytest.mark.parametrize("args,message", [
-    ((np.zeros((3, 3, 2)), 2, 2), r"\(nu, nv, 3\)"),
-    ((np.zeros((3, 3)), 2, 2), r"\(nu, nv, 3\)"),
-    ((np.full((3, 3, 3), np.nan), 2, 2), "NaN"),
-    ((np.zeros((3, 3, 3)), 4, 2), "u direction: order 4 needs at least 4"),
-    ((np.zeros((3, 3, 3)), 2, 11), "v direction: order must be in 2..10"),
-    ((np.zeros((3, 6, 3)), 3, 3, "clamped", [0, 0, 0, 0.5, 0.5, 0.5, 1, 1, 1]), "multiplicity"),
-    ((np.zeros((3, 4, 3)), 2, 3, "bezier"), "u direction: knots = 'bezier'"),
-    ((np.zeros((3, 4, 3)), 3, 3, "clamped", [0, 0, 0, 1, 1, 1]), "v direction: knot vector must have"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        ((np.zeros((3, 3, 2)), 2, 2), r"\(nu, nv, 3\)"),
+        ((np.zeros((3, 3)), 2, 2), r"\(nu, nv, 3\)"),
+        ((np.full((3, 3, 3), np.nan), 2, 2), "NaN"),
+        ((np.zeros((3, 3, 3)), 4, 2), "u direction: order 4 needs at least 4"),
+        ((np.zeros((3, 3, 3)), 2, 11), "v direction: order must be in 2..10"),
+        ((np.zeros((3, 6, 3)), 3, 3, "clamped", [0, 0, 0, 0.5, 0.5, 0.5, 1, 1, 1]), "multiplicity"),
+        ((np.zeros((3, 4, 3)), 2, 3, "bezier"), "u direction: knots = 'bezier'"),
+        ((np.zeros((3, 4, 3)), 3, 3, "clamped", [0, 0, 0, 1, 1, 1]), "v direction: knot vector must have"),
+    ],
+)
 def test_validation_messages(args, message):
     with pytest.raises(InputError, match=message):
         BSplineSurface(*args)

@@ -42,10 +42,15 @@ def test_knot_moves_keep_the_vector_valid():
 
 
 def test_synthesis_with_variable_knots_reports_them():
-    obstacles = [Obstacle.from_polygon([[3, -1], [5, -1], [5, 2], [3, 2]]),
-                 Obstacle.from_polygon([[7, -2], [9, -2], [9, 0.5], [7, 0.5]])]
-    settings = {"curve": {"order": 4, "control_points": 7, "variable_knots": True, "knot_spacing": 0.05},
-                "cost": {"tolerance": 0.4}, "anneal": {"restarts": 2}}
+    obstacles = [
+        Obstacle.from_polygon([[3, -1], [5, -1], [5, 2], [3, 2]]),
+        Obstacle.from_polygon([[7, -2], [9, -2], [9, 0.5], [7, 0.5]]),
+    ]
+    settings = {
+        "curve": {"order": 4, "control_points": 7, "variable_knots": True, "knot_spacing": 0.05},
+        "cost": {"tolerance": 0.4},
+        "anneal": {"restarts": 2},
+    }
     problem = make_problem(obstacles, [[0, 0], [12, 0]], settings)
     a, b = synthesize(problem, seed=3), synthesize(problem, seed=3)
     assert np.array_equal(a.curve.knots, b.curve.knots)
@@ -54,6 +59,10 @@ def test_synthesis_with_variable_knots_reports_them():
     assert inner[0] == 0 and inner[-1] == 4 and np.all(np.diff(inner) >= 0.05 * 4 - 1e-12)
     assert a.trace.knots.shape == (len(a.trace), 11)
     assert a.feasible
-    fixed = synthesize(make_problem(obstacles, [[0, 0], [12, 0]],
-                                    {**settings, "curve": {**settings["curve"], "variable_knots": False}}), seed=3)
+    fixed = synthesize(
+        make_problem(
+            obstacles, [[0, 0], [12, 0]], {**settings, "curve": {**settings["curve"], "variable_knots": False}}
+        ),
+        seed=3,
+    )
     assert np.array_equal(fixed.curve.knots, problem.initial_curve.knots)

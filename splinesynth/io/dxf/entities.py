@@ -6,25 +6,61 @@ the transforms, turning circles into ellipses where it must)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Callable, Iterator
 
 import numpy as np
 
 from splinesynth.geometry.segments import EllipticArc, Line, Segment, bspline_beziers
 
 # Ignored without a word: drawing annotation, never an obstacle.
-ANNOTATION = frozenset({
-    "TEXT", "MTEXT", "ATTRIB", "ATTDEF", "DIMENSION", "ARC_DIMENSION", "LARGE_RADIAL_DIMENSION",
-    "LEADER", "MLEADER", "MULTILEADER", "TOLERANCE", "POINT", "VIEWPORT", "IMAGE", "WIPEOUT",
-    "SHAPE", "ACAD_TABLE", "TABLE", "PDFUNDERLAY", "DWFUNDERLAY", "DGNUNDERLAY", "OLE2FRAME",
-    "ACAD_PROXY_ENTITY", "SECTION", "LIGHT", "SUN",
-})
+ANNOTATION = frozenset(
+    {
+        "TEXT",
+        "MTEXT",
+        "ATTRIB",
+        "ATTDEF",
+        "DIMENSION",
+        "ARC_DIMENSION",
+        "LARGE_RADIAL_DIMENSION",
+        "LEADER",
+        "MLEADER",
+        "MULTILEADER",
+        "TOLERANCE",
+        "POINT",
+        "VIEWPORT",
+        "IMAGE",
+        "WIPEOUT",
+        "SHAPE",
+        "ACAD_TABLE",
+        "TABLE",
+        "PDFUNDERLAY",
+        "DWFUNDERLAY",
+        "DGNUNDERLAY",
+        "OLE2FRAME",
+        "ACAD_PROXY_ENTITY",
+        "SECTION",
+        "LIGHT",
+        "SUN",
+    }
+)
 # Skipped with a warning: solids and surfaces are 3D, not planar contours.
-NOT_PLANAR = frozenset({
-    "MESH", "3DSOLID", "BODY", "REGION", "SURFACE", "EXTRUDEDSURFACE", "LOFTEDSURFACE",
-    "REVOLVEDSURFACE", "SWEPTSURFACE", "PLANESURFACE", "NURBSURFACE", "HELIX",
-})
+NOT_PLANAR = frozenset(
+    {
+        "MESH",
+        "3DSOLID",
+        "BODY",
+        "REGION",
+        "SURFACE",
+        "EXTRUDEDSURFACE",
+        "LOFTEDSURFACE",
+        "REVOLVEDSURFACE",
+        "SWEPTSURFACE",
+        "PLANESURFACE",
+        "NURBSURFACE",
+        "HELIX",
+    }
+)
 MAX_BLOCK_DEPTH = 32
 
 
@@ -71,15 +107,24 @@ CONVERTERS: dict[str, Converter] = {}
 
 def converter(*types: str) -> Callable[[Converter], Converter]:
     """Register a function as the converter of the given DXF types."""
+
     def register(func: Converter) -> Converter:
         for name in types:
             CONVERTERS[name] = func
         return func
+
     return register
 
 
-def walk(entities, skipped: Callable[[Found, Skip], None], expanded: Callable[[Found, str | None], None], *,
-         layer: str | None = None, label: str = "", blocks: tuple[str, ...] = ()) -> Iterator[Found]:
+def walk(
+    entities,
+    skipped: Callable[[Found, Skip], None],
+    expanded: Callable[[Found, str | None], None],
+    *,
+    layer: str | None = None,
+    label: str = "",
+    blocks: tuple[str, ...] = (),
+) -> Iterator[Found]:
     """Every entity, with block references replaced by their transformed content (``expanded`` is
     told of each, with a note when its XCLIP boundary is ignored; ``skipped`` of the ones that
     cannot be expanded). An entity on layer "0" inside a block takes the layer of its INSERT."""
@@ -107,20 +152,23 @@ def walk(entities, skipped: Callable[[Found, Skip], None], expanded: Callable[[F
         except Exception as exc:  # noqa: BLE001 -- ezdxf raises many types on broken blocks
             skipped(found, Skip(f"block {name!r} cannot be expanded ({one_line(exc)})"))
             continue
-        expanded(found, f"XCLIP boundary of block {name!r} ignored: the whole block is read"
-                 if _clipped(entity) else None)
+        expanded(
+            found, f"XCLIP boundary of block {name!r} ignored: the whole block is read" if _clipped(entity) else None
+        )
         yield from walk(content, skipped, expanded, layer=eff, label=where, blocks=blocks + (name,))
 
 
 def _clipped(insert) -> bool:
     try:
         from ezdxf.xclip import XClip
+
         return bool(XClip(insert).has_clipping_path)
     except Exception:  # noqa: BLE001 -- a damaged clip record only loses the notice
         return False
 
 
 # --- coordinate systems -------------------------------------------------------------------
+
 
 def _flat_tolerance(values: np.ndarray) -> float:
     return 1e-9 * (1.0 + float(np.abs(values).max(initial=0.0)))
@@ -148,6 +196,7 @@ def flat_points(points, what: str = "vertices") -> np.ndarray:
 
 
 # --- building blocks ----------------------------------------------------------------------
+
 
 def bulge_segment(p: np.ndarray, q: np.ndarray, bulge: float) -> Segment:
     """The piece from p to q of a polyline vertex with ``bulge`` (tan of a quarter of the arc's
@@ -204,6 +253,7 @@ def ellipse_arc(center, major, minor, t0: float, t1: float) -> tuple[EllipticArc
 
 # --- converters ---------------------------------------------------------------------------
 
+
 @converter("LINE")
 def _line(e) -> list[Shape]:
     a, b = flat_points([e.dxf.start, e.dxf.end], "end points")
@@ -253,7 +303,7 @@ def _lwpolyline(e) -> list[Shape]:
 def _polyline(e) -> list[Shape]:
     if e.is_poly_face_mesh or e.is_polygon_mesh:
         raise Skip("a 3D mesh, not a planar contour")
-    verts = [v for v in e.vertices if not v.dxf.flags & 16]   # drop spline-frame control points
+    verts = [v for v in e.vertices if not v.dxf.flags & 16]  # drop spline-frame control points
     if e.is_2d_polyline:
         m = planar(e)
         pts = np.asarray([tuple(v.dxf.location)[:2] for v in verts], dtype=float).reshape(-1, 2)
@@ -344,6 +394,7 @@ def _hatch_edge(edge) -> list[Segment]:
             return bspline_beziers(ctrl, np.asarray(edge.knot_values, dtype=float), edge.degree, weights)
         if len(edge.fit_points) >= 2:
             from ezdxf.math import fit_points_to_cad_cv
+
             tool = fit_points_to_cad_cv([tuple(p)[:2] + (0.0,) for p in edge.fit_points])
             return bspline_beziers(flat_points(tool.control_points), np.asarray(tool.knots()), tool.degree)
         return []

@@ -17,14 +17,13 @@ import inspect
 import logging
 import warnings
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
 from splinesynth.errors import InputError
-from splinesynth.model.limits import LimitsSettings, check
 from splinesynth.geometry.chains import join_runs
 from splinesynth.geometry.crossing import crosses_itself
 from splinesynth.geometry.flatten import FlatRing, flatten_ring
@@ -32,13 +31,30 @@ from splinesynth.geometry.obstacles import Obstacle
 from splinesynth.geometry.regions import build_regions
 from splinesynth.io.dxf.entities import Found, Skip, convert, is_flat, one_line, path_vertices, walk
 from splinesynth.io.dxf.solids import is_solid, mesh_arrays, mesh_obstacles, not_planar
+from splinesynth.io.readers import Scene
+from splinesynth.model.settings import LimitsSettings, check
 
-INSUNITS = {0: "unitless", 1: "in", 2: "ft", 3: "mi", 4: "mm", 5: "cm", 6: "m", 7: "km",
-            8: "uin", 9: "mil", 10: "yd", 11: "A", 12: "nm", 13: "um", 14: "dm"}
+INSUNITS = {
+    0: "unitless",
+    1: "in",
+    2: "ft",
+    3: "mi",
+    4: "mm",
+    5: "cm",
+    6: "m",
+    7: "km",
+    8: "uin",
+    9: "mil",
+    10: "yd",
+    11: "A",
+    12: "nm",
+    13: "um",
+    14: "dm",
+}
 UNIT_CODES = {name: code for code, name in INSUNITS.items()} | {"inch": 1, "feet": 2, "foot": 2, "micron": 13}
-GAP_FRACTION = 1e-5      # default gap tolerance: this share of the drawing's diagonal
-CHORD_FRACTION = 1e-4    # default chordal tolerance, likewise
-LARGEST = 1e12           # coordinates beyond this (or NaN) mark a damaged entity
+GAP_FRACTION = 1e-5  # default gap tolerance: this share of the drawing's diagonal
+CHORD_FRACTION = 1e-4  # default chordal tolerance, likewise
+LARGEST = 1e12  # coordinates beyond this (or NaN) mark a damaged entity
 
 
 class DrawingWarning(UserWarning):
@@ -97,8 +113,10 @@ def load_document(path: str | Path):
     with _ezdxf_log_quiet():
         try:
             return ezdxf.readfile(path), []
-        except OSError as exc:   # ezdxf says "not a DXF file" with an IOError too
-            reason = f"cannot read the file ({exc.strerror})" if exc.errno else f"not a readable DXF file ({one_line(exc)})"
+        except OSError as exc:  # ezdxf says "not a DXF file" with an IOError too
+            reason = (
+                f"cannot read the file ({exc.strerror})" if exc.errno else f"not a readable DXF file ({one_line(exc)})"
+            )
             raise InputError(f"{path}: {reason}") from None
         except Exception as exc:  # noqa: BLE001 -- the parser fails on damage in many ways (even StopIteration)
             first = one_line(exc)
@@ -106,8 +124,10 @@ def load_document(path: str | Path):
             doc, auditor = recover.readfile(path)
         except Exception as exc:  # noqa: BLE001 -- and so does the recover loader on garbage
             raise InputError(f"{path}: not a readable DXF file ({first}; recovery failed: {one_line(exc)})") from None
-    note = (f"{path}: damaged DXF ({first}); read with ezdxf.recover: "
-            f"{len(auditor.fixes)} fixes, {len(auditor.errors)} unrecoverable errors")
+    note = (
+        f"{path}: damaged DXF ({first}); read with ezdxf.recover: "
+        f"{len(auditor.fixes)} fixes, {len(auditor.errors)} unrecoverable errors"
+    )
     return doc, [note]
 
 
@@ -154,6 +174,7 @@ def _layer_matcher(patterns: Sequence[str], path_layer: str):
     def is_obstacle(layer: str) -> bool:
         key = layer.casefold()
         return key != path_key and any(fnmatch.fnmatchcase(key, p) for p in pats)
+
     return is_obstacle
 
 
@@ -207,7 +228,7 @@ def read_drawing(path: str | Path, *args, **options) -> Drawing:
     boundary: any failure that is not already an InputError (a damaged file can trip ezdxf or the
     geometry in ways no list foresees) becomes one naming the file and the exception type; the
     original stays chained for ``--debug``."""
-    inspect.signature(_read_drawing).bind(path, *args, **options)   # a wrong call stays a TypeError
+    inspect.signature(_read_drawing).bind(path, *args, **options)  # a wrong call stays a TypeError
     try:
         return _read_drawing(path, *args, **options)
     except InputError:
@@ -216,10 +237,18 @@ def read_drawing(path: str | Path, *args, **options) -> Drawing:
         raise InputError(f"{path}: cannot read the drawing ({one_line(exc)})") from exc
 
 
-def _read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers: Sequence[str] = ("*",),
-                 gap_tolerance: float | None = None, chord_tolerance: float | None = None,
-                 units: str | None = None, separate_layers: bool = False,
-                 limits: LimitsSettings | None = None, threshold: float = 0.05) -> Drawing:
+def _read_drawing(
+    path: str | Path,
+    path_layer: str = "PATH",
+    *,
+    obstacle_layers: Sequence[str] = ("*",),
+    gap_tolerance: float | None = None,
+    chord_tolerance: float | None = None,
+    units: str | None = None,
+    separate_layers: bool = False,
+    limits: LimitsSettings | None = None,
+    threshold: float = 0.05,
+) -> Drawing:
     """Read obstacles and the path of a DXF drawing.
 
     Parameters
@@ -250,9 +279,10 @@ def _read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers
         msp = doc.modelspace()
     except Exception as exc:  # noqa: BLE001 -- a recovered file may have lost its layouts
         raise InputError(f"{path}: no modelspace in the drawing ({one_line(exc)})") from None
-    closed, runs, loose, paths, solids = _collect(msp, reader, path_layer,
-                                                  _layer_matcher(obstacle_layers, path_layer), limits)
-    hull = [s.hull() for r in closed + runs + loose for s in r.segments]       # the obstacles' extent
+    closed, runs, loose, paths, solids = _collect(
+        msp, reader, path_layer, _layer_matcher(obstacle_layers, path_layer), limits
+    )
+    hull = [s.hull() for r in closed + runs + loose for s in r.segments]  # the obstacles' extent
     diag = float(np.linalg.norm(np.ptp(np.concatenate(hull), axis=0))) if hull else 0.0
     gap = GAP_FRACTION * diag if gap_tolerance is None else float(gap_tolerance) / scale
     chord = CHORD_FRACTION * diag if chord_tolerance is None else float(chord_tolerance) / scale
@@ -269,26 +299,58 @@ def _read_drawing(path: str | Path, path_layer: str = "PATH", *, obstacle_layers
     solid_notes: list[str] = []
     if solids and obstacles:
         for _, _, found in solids:
-            reader.skip(found, Skip(f"{not_planar(found)} (the drawing's obstacles are its {len(rings)} planar "
-                                    f"contours: solids are read only from drawings without any)"))
+            reader.skip(
+                found,
+                Skip(
+                    f"{not_planar(found)} (the drawing's obstacles are its {len(rings)} planar "
+                    f"contours: solids are read only from drawings without any)"
+                ),
+            )
     elif solids:
-        obstacles = mesh_obstacles(solids, str(path), scale=scale, threshold=threshold, limits=limits,
-                                   skip=reader.skip, used=lambda f: reader.outcome(f, "solid"), notes=solid_notes)
+        obstacles = mesh_obstacles(
+            solids,
+            str(path),
+            scale=scale,
+            threshold=threshold,
+            limits=limits,
+            skip=reader.skip,
+            used=lambda f: reader.outcome(f, "solid"),
+            notes=solid_notes,
+        )
     check(limits, "pieces", sum(len(o.pieces) for o in obstacles), str(path), "the obstacles' convex pieces")
     path_pts, path_source = _path(paths, path, path_layer, reader, solid=bool(obstacles) and obstacles[0].dim == 3)
     contour_info = tuple(
-        ContourInfo(members[0].layer, tuple(f.dxftype for f in members), tuple(f.label for f in members),
-                    bool(hole), len(ring.points), abs(ring.area) * scale ** 2)
-        for ring, members, hole in zip(rings, infos, is_hole))
+        ContourInfo(
+            members[0].layer,
+            tuple(f.dxftype for f in members),
+            tuple(f.label for f in members),
+            bool(hole),
+            len(ring.points),
+            abs(ring.area) * scale**2,
+        )
+        for ring, members, hole in zip(rings, infos, is_hole)
+    )
     said = notes + unit_notes + reader.warnings() + solid_notes
     for message in said:
         warnings.warn(message, DrawingWarning, stacklevel=2)
     return Drawing(
-        obstacles=tuple(obstacles), path=None if path_pts is None else path_pts * scale, units=out_units,
-        path_layer=path_layer, source=str(path), dxfversion=doc.dxfversion, skipped=tuple(reader.skipped),
-        warnings=tuple(said), drawing_units=drawing_units, scale=scale, gap_tolerance=gap * scale,
-        chord_tolerance=chord * scale, contours=contour_info, entities=reader.counts(),
-        path_source=path_source, obstacle_layers=tuple(obstacle_layers))
+        obstacles=tuple(obstacles),
+        path=None if path_pts is None else path_pts * scale,
+        units=out_units,
+        path_layer=path_layer,
+        source=str(path),
+        dxfversion=doc.dxfversion,
+        skipped=tuple(reader.skipped),
+        warnings=tuple(said),
+        drawing_units=drawing_units,
+        scale=scale,
+        gap_tolerance=gap * scale,
+        chord_tolerance=chord * scale,
+        contours=contour_info,
+        entities=reader.counts(),
+        path_source=path_source,
+        obstacle_layers=tuple(obstacle_layers),
+    )
 
 
 def _collect(msp, reader: _Reader, path_layer: str, is_obstacle, limits: LimitsSettings):
@@ -302,7 +364,7 @@ def _collect(msp, reader: _Reader, path_layer: str, is_obstacle, limits: LimitsS
     paths: list[tuple[np.ndarray, Found]] = []
     solids: list[tuple[np.ndarray, np.ndarray, Found]] = []
     meshed = 0  # solid mesh vertices on obstacle layers
-    drawn = 0   # polyline vertices on obstacle layers: the vertex limit before the (slower) conversion
+    drawn = 0  # polyline vertices on obstacle layers: the vertex limit before the (slower) conversion
     for count, found in enumerate(walk(msp, reader.skip, reader.expanded), 1):
         check(limits, "entities", count, str(reader.path), "the entities (block references expanded)")
         if found.layer.casefold() == path_layer.casefold():
@@ -348,8 +410,9 @@ def _collect(msp, reader: _Reader, path_layer: str, is_obstacle, limits: LimitsS
     return closed, runs, loose, paths, solids
 
 
-def _flatten(contours, chord: float, reader: _Reader,
-             limits: LimitsSettings) -> tuple[list[FlatRing], list[list[Found]]]:
+def _flatten(
+    contours, chord: float, reader: _Reader, limits: LimitsSettings
+) -> tuple[list[FlatRing], list[list[Found]]]:
     """Flattened rings of the contours, and the entities that form each; zero-area ones skipped,
     self-crossing ones refused (which side is material is then a guess), InputError beyond the
     vertex limit (checked before the crossing test and the decomposition, which grow faster)."""
@@ -362,9 +425,11 @@ def _flatten(contours, chord: float, reader: _Reader,
             check(limits, "vertices", vertices, str(reader.path), "the obstacle contours' vertices")
             if len(ring.points) >= 3 and crosses_itself(ring.points):
                 label = ", ".join(f"{f.label} on layer {f.layer}" for f in members[:3])
-                raise InputError(f"{reader.path}: {label}: the contour crosses itself; redraw it as "
-                                 f"contours that do not cross (a self-crossing outline is refused: which "
-                                 f"side is material would be a guess)")
+                raise InputError(
+                    f"{reader.path}: {label}: the contour crosses itself; redraw it as "
+                    f"contours that do not cross (a self-crossing outline is refused: which "
+                    f"side is material would be a guess)"
+                )
             if len(ring.points) < 3 or ring.area == 0.0:
                 raise ValueError("zero area")
         except InputError:
@@ -387,8 +452,11 @@ def _obstacles(regions, infos: list[list[Found]], scale: float, path: Path, read
         source = f"{path}: {labels[0]}" + (f" + {len(labels) - 1} more" if len(labels) > 1 else "")
         layer = "+".join(sorted({f.layer for f in members})) or str(region.group)
         try:
-            obstacles.append(Obstacle.from_polygon(region.outline * scale, [h * scale for h in region.holes],
-                                                   source=source, layer=layer))
+            obstacles.append(
+                Obstacle.from_polygon(
+                    region.outline * scale, [h * scale for h in region.holes], source=source, layer=layer
+                )
+            )
         except InputError as exc:
             reader.skipped.append(f"{source}: dropped after the union ({exc})")
     return obstacles
@@ -411,21 +479,29 @@ def _join(runs: list[_Run], gap: float, reader: _Reader, what: str) -> list[tupl
     return [(segs, list(dict.fromkeys(runs[i].found for i in members))) for segs, members in chains.closed]
 
 
-def _path(paths: list[tuple[np.ndarray, Found]], path: Path, path_layer: str, reader: _Reader, *,
-          solid: bool) -> tuple[np.ndarray | None, str]:
+def _path(
+    paths: list[tuple[np.ndarray, Found]], path: Path, path_layer: str, reader: _Reader, *, solid: bool
+) -> tuple[np.ndarray | None, str]:
     """The one path of the drawing (or None): (m, 3) around solids, else (m, 2), a path that is not
     flat in z skipped; InputError when the path layer holds several."""
     if not solid:
         for pts, found in paths:
             if not is_flat(pts):
-                reader.skip(found, Skip(f"not in the XY plane (vertices at z from {pts[:, 2].min():.6g} to "
-                                        f"{pts[:, 2].max():.6g}; a 3D path needs solid obstacles)"))
+                reader.skip(
+                    found,
+                    Skip(
+                        f"not in the XY plane (vertices at z from {pts[:, 2].min():.6g} to "
+                        f"{pts[:, 2].max():.6g}; a 3D path needs solid obstacles)"
+                    ),
+                )
         paths = [(pts[:, :2], found) for pts, found in paths if is_flat(pts)]
     for _, found in paths:
         reader.outcome(found, "path")
     if len(paths) > 1:
-        raise InputError(f"{path}: {len(paths)} paths on layer {path_layer} "
-                         f"({', '.join(f.label for _, f in paths[:4])}), expected one")
+        raise InputError(
+            f"{path}: {len(paths)} paths on layer {path_layer} "
+            f"({', '.join(f.label for _, f in paths[:4])}), expected one"
+        )
     if not paths:
         return None, ""
     pts, found = paths[0]
@@ -434,3 +510,12 @@ def _path(paths: list[tuple[np.ndarray, Found]], path: Path, path_layer: str, re
     if len(pts) < 2:
         raise InputError(f"{path}: the path ({found.label}) has fewer than 2 distinct vertices")
     return pts, f"{found.label} on layer {found.layer}"
+
+
+def read_scene(path: Path, options: dict, limits: LimitsSettings) -> Scene:
+    """The reader registry's entry (io/readers.py): obstacles, path, units and path layer of a
+    drawing (its warnings are issued as it is read)."""
+    from splinesynth.io.readers import Scene
+
+    drawing = read_drawing(path, **options, limits=limits)
+    return Scene(drawing.obstacles, drawing.path, drawing.units, drawing.path_layer)

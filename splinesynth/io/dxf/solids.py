@@ -15,15 +15,15 @@ Which wins in a drawing that has both solids and planar contours is decided by t
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.model.limits import LimitsSettings, check
 from splinesynth.io.dxf.entities import Found, Skip, one_line
+from splinesynth.model.settings import LimitsSettings, check
 
-LARGEST = 1e12   # coordinates beyond this (or NaN) mark a damaged entity, as for planar entities
+LARGEST = 1e12  # coordinates beyond this (or NaN) mark a damaged entity, as for planar entities
 
 
 def is_solid(entity) -> bool:
@@ -34,8 +34,9 @@ def is_solid(entity) -> bool:
 
 def not_planar(found: Found) -> str:
     """Why a solid is not read in a drawing of planar contours (the wording of ``dxf_entities``)."""
-    return "a 3D solid or surface, not a planar contour" if found.dxftype == "MESH" else \
-        "a 3D mesh, not a planar contour"
+    return (
+        "a 3D solid or surface, not a planar contour" if found.dxftype == "MESH" else "a 3D mesh, not a planar contour"
+    )
 
 
 def fan_triangles(faces: Sequence[Sequence[int]], count: int) -> np.ndarray:
@@ -63,6 +64,7 @@ def mesh_arrays(found: Found) -> tuple[np.ndarray, np.ndarray]:
             vertices, faces = list(entity.vertices), list(entity.faces)
         else:
             from ezdxf.render import MeshBuilder
+
             built = MeshBuilder.from_polyface(entity)
             vertices, faces = built.vertices, built.faces
         V = np.asarray([tuple(v)[:3] for v in vertices], dtype=float).reshape(-1, 3)
@@ -90,8 +92,9 @@ def _bodies(V: np.ndarray, F: np.ndarray):
     return list(mesh.split(only_watertight=False)) if mesh.body_count > 1 else [mesh]
 
 
-def solid_obstacles(V: np.ndarray, F: np.ndarray, found: Found, where: str, *, scale: float = 1.0,
-                    threshold: float = 0.05) -> tuple[list[Obstacle], list[str]]:
+def solid_obstacles(
+    V: np.ndarray, F: np.ndarray, found: Found, where: str, *, scale: float = 1.0, threshold: float = 0.05
+) -> tuple[list[Obstacle], list[str]]:
     """The solid obstacles (scaled by ``scale``) of one mesh entity, one per body, and notes on
     what was replaced or dropped; ``where`` names the file. Skip when no body has volume."""
     from scipy.spatial import ConvexHull
@@ -136,9 +139,17 @@ def _hull_mesh(hull) -> tuple[np.ndarray, np.ndarray]:
     return verts, tris
 
 
-def mesh_obstacles(meshes: Sequence[tuple[np.ndarray, np.ndarray, Found]], where: str, *, scale: float,
-                   threshold: float, limits: LimitsSettings, skip: Callable[[Found, Skip], None],
-                   used: Callable[[Found], None], notes: list[str]) -> list[Obstacle]:
+def mesh_obstacles(
+    meshes: Sequence[tuple[np.ndarray, np.ndarray, Found]],
+    where: str,
+    *,
+    scale: float,
+    threshold: float,
+    limits: LimitsSettings,
+    skip: Callable[[Found, Skip], None],
+    used: Callable[[Found], None],
+    notes: list[str],
+) -> list[Obstacle]:
     """Solid obstacles of the meshes (``mesh_arrays`` of each entity), one per connected body;
     ``skip`` is told of entities that give none, ``used`` of the others; notes on bodies replaced
     or dropped are appended to ``notes``; InputError beyond the piece limit."""

@@ -40,7 +40,7 @@ def _read_source(source: Path, expected_hash: str | None, notes: list[str]):
     import ezdxf
     from ezdxf import recover
 
-    from splinesynth.model.problem import file_hash
+    from splinesynth.io.readers import file_hash
 
     try:
         if expected_hash is not None and file_hash(source) != expected_hash:
@@ -49,8 +49,7 @@ def _read_source(source: Path, expected_hash: str | None, notes: list[str]):
             return ezdxf.readfile(source)
         except ezdxf.DXFStructureError:
             doc, auditor = recover.readfile(source)
-            notes.append(f"input drawing {source.name} was repaired while copying "
-                         f"({len(auditor.fixes)} fixes)")
+            notes.append(f"input drawing {source.name} was repaired while copying ({len(auditor.fixes)} fixes)")
             return doc
     except FileNotFoundError:
         raise ExportError(f"the input drawing {source} is gone; cannot copy it") from None
@@ -67,18 +66,22 @@ def _new_document(units: str, version: str = "R2000"):
     return ezdxf.new(version, units=UNIT_CODES.get(units, 0))
 
 
-def is_new_drawing(result: "Result | SurfaceResult") -> bool:
+def is_new_drawing(result: Result | SurfaceResult) -> bool:
     """True when no input DXF is behind the problem (built in memory, or read from a mesh file)."""
     source = result.problem.source
     return not (source and Path(source).suffix.lower() == ".dxf")
 
 
-def _is_3d(result: "Result | SurfaceResult") -> bool:
-    return (not hasattr(result, "curve") or result.curve.dim == 3 or result.problem.source is not None
-            or any(o.dim == 3 for o in result.problem.obstacles))
+def _is_3d(result: Result | SurfaceResult) -> bool:
+    return (
+        not hasattr(result, "curve")
+        or result.curve.dim == 3
+        or result.problem.source is not None
+        or any(o.dim == 3 for o in result.problem.obstacles)
+    )
 
 
-def base_document(result: "Result | SurfaceResult", notes: list[str]):
+def base_document(result: Result | SurfaceResult, notes: list[str]):
     """The drawing to add the result to: the input DXF (raised to R2000 if older), else a new one
     (R2010 for 3D problems and mesh inputs, R2000 for planar problems built in memory)."""
     if is_new_drawing(result):
@@ -86,13 +89,15 @@ def base_document(result: "Result | SurfaceResult", notes: list[str]):
     source = result.problem.source
     doc = _read_source(Path(source), getattr(result.problem, "source_hash", None), notes)
     if doc.dxfversion < MIN_VERSION:
-        notes.append(f"input drawing is DXF {doc.acad_release} ({doc.dxfversion}); saved as R2000 "
-                     f"because SPLINE needs R2000 or later")
+        notes.append(
+            f"input drawing is DXF {doc.acad_release} ({doc.dxfversion}); saved as R2000 "
+            f"because SPLINE needs R2000 or later"
+        )
         doc.dxfversion = MIN_VERSION
     return doc
 
 
-def add_result(doc, result: "Result") -> None:
+def add_result(doc, result: Result) -> None:
     """The SPLINE (knots and control points as computed, no fit points) and its control polygon."""
     for name, color in LAYER_COLORS.items():
         if name not in doc.layers:
@@ -101,8 +106,9 @@ def add_result(doc, result: "Result") -> None:
     curve = result.curve
     scale = drawing_scale(doc, result.problem.units)
     points = [tuple(float(c) * scale for c in p) for p in curve.control_points]
-    spline = msp.add_open_spline(points, degree=curve.degree, knots=[float(k) for k in curve.knots],
-                                 dxfattribs={"layer": CURVE_LAYER})
+    spline = msp.add_open_spline(
+        points, degree=curve.degree, knots=[float(k) for k in curve.knots], dxfattribs={"layer": CURVE_LAYER}
+    )
     attach_result_data(doc, spline, result, scale)
     if curve.dim == 2:
         msp.add_lwpolyline(points, format="xy", dxfattribs={"layer": CONTROL_LAYER})
@@ -134,29 +140,48 @@ def _real(value: float) -> tuple[int, float]:
     return (1040, float(value) if value == value and abs(value) != float("inf") else -1.0)
 
 
-def _set_verdict(doc, entity, result: "Result | SurfaceResult", scale: float, extra: list) -> None:
+def _set_verdict(doc, entity, result: Result | SurfaceResult, scale: float, extra: list) -> None:
     """XDATA (application SPLINESYNTH) on ``entity``: clearance, tolerance, feasible, then
     ``extra``, then total cost and seed."""
     if XDATA_APP not in doc.appids:
         doc.appids.new(XDATA_APP)
-    entity.set_xdata(XDATA_APP, [
-        (1000, "clearance"), _real(result.clearance * scale),
-        (1000, "tolerance"), _real(result.problem.cost.tolerance * scale),
-        (1000, "feasible"), (1070, int(result.feasible)), *extra,
-        (1000, "cost"), _real(result.cost["total"]), (1000, "seed"), (1071, int(result.seed)),
-    ])
+    entity.set_xdata(
+        XDATA_APP,
+        [
+            (1000, "clearance"),
+            _real(result.clearance * scale),
+            (1000, "tolerance"),
+            _real(result.problem.cost.tolerance * scale),
+            (1000, "feasible"),
+            (1070, int(result.feasible)),
+            *extra,
+            (1000, "cost"),
+            _real(result.cost["total"]),
+            (1000, "seed"),
+            (1071, int(result.seed)),
+        ],
+    )
 
 
-def attach_result_data(doc, spline, result: "Result", scale: float = 1.0) -> None:
+def attach_result_data(doc, spline, result: Result, scale: float = 1.0) -> None:
     """XDATA on the SPLINE (application SPLINESYNTH): certified clearance, tolerance, feasible,
     maximum curvature and where, total cost, seed: the verdict travels with the curve (lengths in
     the drawing's units, like the curve)."""
-    _set_verdict(doc, spline, result, scale, [
-        (1000, "max_curvature"), _real(result.max_curvature / scale),
-        (1000, "max_curvature_u"), _real(result.max_curvature_parameter)])
+    _set_verdict(
+        doc,
+        spline,
+        result,
+        scale,
+        [
+            (1000, "max_curvature"),
+            _real(result.max_curvature / scale),
+            (1000, "max_curvature_u"),
+            _real(result.max_curvature_parameter),
+        ],
+    )
 
 
-def mark_infeasible(doc, result: "Result | SurfaceResult", scale: float = 1.0) -> None:
+def mark_infeasible(doc, result: Result | SurfaceResult, scale: float = 1.0) -> None:
     """Layer SYNTH_INFEASIBLE: a POINT where the clearance is smallest and a TEXT saying by how
     much the tolerance is missed, so the drawing itself tells that the result is not acceptable."""
     if INFEASIBLE_LAYER not in doc.layers:
@@ -177,8 +202,11 @@ def mark_infeasible(doc, result: "Result | SurfaceResult", scale: float = 1.0) -
     location = tuple(float(c) * scale for c in where) + (0.0,) * (3 - len(where))
     msp.add_point(location, dxfattribs={"layer": INFEASIBLE_LAYER})
     height = 0.02 * max(size, 1e-9) * scale
-    msp.add_text(f"INFEASIBLE: clearance {result.clearance:.6g} < tolerance {result.problem.cost.tolerance:.6g}",
-                 height=height, dxfattribs={"layer": INFEASIBLE_LAYER, "insert": location})
+    msp.add_text(
+        f"INFEASIBLE: clearance {result.clearance:.6g} < tolerance {result.problem.cost.tolerance:.6g}",
+        height=height,
+        dxfattribs={"layer": INFEASIBLE_LAYER, "insert": location},
+    )
 
 
 def add_mesh(msp, vertices: np.ndarray, faces: np.ndarray, layer: str, scale: float = 1.0):
@@ -190,7 +218,7 @@ def add_mesh(msp, vertices: np.ndarray, faces: np.ndarray, layer: str, scale: fl
     return mesh
 
 
-def add_solid_obstacles(doc, result: "Result | SurfaceResult", scale: float = 1.0) -> int:
+def add_solid_obstacles(doc, result: Result | SurfaceResult, scale: float = 1.0) -> int:
     """Each solid obstacle (mesh vertices and triangles) as a MESH on layer OBSTACLES; returns
     how many were drawn (planar obstacles are not: a new drawing keeps only the result for them)."""
     solids = [o for o in result.problem.obstacles if o.dim == 3 and o.faces is not None]
@@ -202,7 +230,7 @@ def add_solid_obstacles(doc, result: "Result | SurfaceResult", scale: float = 1.
     return len(solids)
 
 
-def add_surface(doc, result: "SurfaceResult") -> None:
+def add_surface(doc, result: SurfaceResult) -> None:
     """The surface's tessellation as a MESH on SYNTH_SURFACE (XDATA SPLINESYNTH with the verdict)
     and its control net as 3D POLYLINEs on SYNTH_CONTROL: one per row (fixed first index), then one
     per column."""
@@ -222,18 +250,32 @@ def add_surface(doc, result: "SurfaceResult") -> None:
         mark_infeasible(doc, result, scale)
 
 
-def attach_surface_data(doc, mesh, result: "SurfaceResult", scale: float = 1.0) -> None:
+def attach_surface_data(doc, mesh, result: SurfaceResult, scale: float = 1.0) -> None:
     """XDATA on the surface MESH (application SPLINESYNTH): certified clearance, tolerance,
     feasible, where the clearance occurs (u, v), the orders and control-net size, total cost, seed."""
     surface = result.surface
     u, v = result.clearance_point
-    _set_verdict(doc, mesh, result, scale, [
-        (1000, "clearance_u"), _real(u), (1000, "clearance_v"), _real(v),
-        (1000, "order"), (1070, int(surface.order_u)), (1070, int(surface.order_v)),
-        (1000, "control_net"), (1070, int(surface.n_control_u)), (1070, int(surface.n_control_v))])
+    _set_verdict(
+        doc,
+        mesh,
+        result,
+        scale,
+        [
+            (1000, "clearance_u"),
+            _real(u),
+            (1000, "clearance_v"),
+            _real(v),
+            (1000, "order"),
+            (1070, int(surface.order_u)),
+            (1070, int(surface.order_v)),
+            (1000, "control_net"),
+            (1070, int(surface.n_control_u)),
+            (1070, int(surface.n_control_v)),
+        ],
+    )
 
 
-def write_dxf(result: "Result | SurfaceResult", path: Path) -> tuple[str, ...]:
+def write_dxf(result: Result | SurfaceResult, path: Path) -> tuple[str, ...]:
     """Save the drawing with the curve (or the surface) at ``path``; returns notes (version
     raised, file repaired)."""
     import ezdxf

@@ -60,8 +60,11 @@ def band_strips(pieces, tolerance: float) -> list[np.ndarray]:
         ring, dist, keep = (np.roll(a, -shift, axis=0) for a in (ring, dist, keep))
         edges = np.flatnonzero(np.diff(keep.astype(np.int8), append=np.int8(keep[0])))
         for s, e in zip(edges[0::2] + 1, edges[1::2] + 1):
-            run = [_crossing(ring, dist, s - 1, s, tolerance), ring[s:e],
-                   _crossing(ring, dist, e - 1, e % len(ring), tolerance)]
+            run = [
+                _crossing(ring, dist, s - 1, s, tolerance),
+                ring[s:e],
+                _crossing(ring, dist, e - 1, e % len(ring), tolerance),
+            ]
             strips.append(np.vstack(run))
     return strips
 

@@ -18,13 +18,17 @@ if TYPE_CHECKING:
 
 SCHEDULE = {"temperature": "temperature", "step_size": "step", "acceptance": "acceptance"}
 COLORS = {
-    "obstacle": (200, 60, 50), "piece": (150, 150, 150), "band": (240, 160, 60),
-    "initial": (130, 130, 130), "current": (60, 120, 220), "best": (40, 170, 80),
+    "obstacle": (200, 60, 50),
+    "piece": (150, 150, 150),
+    "band": (240, 160, 60),
+    "initial": (130, 130, 130),
+    "current": (60, 120, 220),
+    "best": (40, 170, 80),
     "result": (245, 245, 245),
 }
 
 
-def send_series(rec, result: "Result | SurfaceResult", indexes) -> None:
+def send_series(rec, result: Result | SurfaceResult, indexes) -> None:
     """Cost terms (COST_TERMS or SURFACE_COST_TERMS), best total and schedule, one column each."""
     trace = result.trace
     for j, name in enumerate(cost_terms(result)):
@@ -34,24 +38,31 @@ def send_series(rec, result: "Result | SurfaceResult", indexes) -> None:
         _send_scalars(rec, f"schedule/{name}", name.replace("_", " "), getattr(trace, attribute), indexes())
 
 
-def cost_terms(result: "Result | SurfaceResult") -> tuple[str, ...]:
+def cost_terms(result: Result | SurfaceResult) -> tuple[str, ...]:
     return SURFACE_COST_TERMS if hasattr(result, "surface") else COST_TERMS
 
 
 def _send_scalars(rec, entity: str, label: str, values: np.ndarray, indexes: list) -> None:
     import rerun as rr
+
     rec.log(entity, rr.SeriesLines(names=label), static=True)
     rec.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
 
 
-def phase_messages(result: "Result") -> list[tuple[int, str, str]]:
+def phase_messages(result: Result) -> list[tuple[int, str, str]]:
     """The text log as ``(step, level, text)``: the melting result, which cost term leads each
     phase of the search (runs of at least 3 outer loops), when the obstacle term reaches 0, why the
     loop stopped and the final summary."""
     trace = result.trace
     last = max(len(trace) - 1, 0)
-    out = [(0, "INFO", f"melting: T0 = {trace.melt_temperature:.6g} after {trace.melt_rounds} rounds, "
-                       f"acceptance {trace.melt_acceptance:.1%}")]
+    out = [
+        (
+            0,
+            "INFO",
+            f"melting: T0 = {trace.melt_temperature:.6g} after {trace.melt_rounds} rounds, "
+            f"acceptance {trace.melt_acceptance:.1%}",
+        )
+    ]
     if len(trace):
         terms = np.asarray(trace.cost[:, 1:], dtype=float)
         leader = np.argmax(terms, axis=1)
@@ -62,8 +73,13 @@ def phase_messages(result: "Result") -> list[tuple[int, str, str]]:
                     name = cost_terms(result)[1 + leader[start]]
                     total = float(trace.cost[start, 0])
                     share = terms[start, leader[start]] / total if total > 0 else 1.0
-                    out.append((start, "INFO", f"phase: {name} leads the cost ({share:.0%} of the total) "
-                                               f"for outer loops {start}-{i - 1}"))
+                    out.append(
+                        (
+                            start,
+                            "INFO",
+                            f"phase: {name} leads the cost ({share:.0%} of the total) for outer loops {start}-{i - 1}",
+                        )
+                    )
                     shown = leader[start]
                 start = i
         clear = np.flatnonzero(terms[:, 0] == 0)
@@ -75,10 +91,13 @@ def phase_messages(result: "Result") -> list[tuple[int, str, str]]:
     return sorted(out, key=lambda m: m[0])
 
 
-def send_text(rec, result: "Result", steps: np.ndarray, evaluations: np.ndarray) -> None:
+def send_text(rec, result: Result, steps: np.ndarray, evaluations: np.ndarray) -> None:
     import rerun as rr
+
     messages = phase_messages(result)
     rows = np.array([m[0] for m in messages], dtype=np.int64)
-    rec.send_columns("log", indexes=[rr.TimeColumn("step", sequence=rows),
-                                     rr.TimeColumn("evaluations", sequence=evaluations[rows])],
-                     columns=rr.TextLog.columns(text=[m[2] for m in messages], level=[m[1] for m in messages]))
+    rec.send_columns(
+        "log",
+        indexes=[rr.TimeColumn("step", sequence=rows), rr.TimeColumn("evaluations", sequence=evaluations[rows])],
+        columns=rr.TextLog.columns(text=[m[2] for m in messages], level=[m[1] for m in messages]),
+    )

@@ -37,27 +37,34 @@ from splinesynth.io.atomic import atomic_path
 from splinesynth.io.runlog.band import band_strips, closed_ring
 from splinesynth.io.runlog.common import COLORS, SCHEDULE, cost_terms, phase_messages, send_series, send_text
 from splinesynth.io.runlog.surface import SURFACE_GRID, send_solids, send_surface
-from splinesynth.cli.view import view
 
 if TYPE_CHECKING:
     from splinesynth.model.result import Result
 
-__all__ = ["APP_ID", "CURVE_SAMPLES", "SURFACE_GRID", "band_strips", "phase_messages", "recording_id_for", "view",
-           "write_rrd"]
+__all__ = ["APP_ID", "CURVE_SAMPLES", "SURFACE_GRID", "band_strips", "phase_messages", "recording_id_for", "write_rrd"]
 
 APP_ID = "splinesynth"
 CURVE_SAMPLES = 200
 
 
-def recording_id_for(result: "Result") -> str:
+def recording_id_for(result: Result) -> str:
     """A recording id that is the same for the same design, seed and settings, and differs between
     designs: a UUID-shaped digest of the input file (path and SHA-256, or the geometry when the
     problem was built in memory), the seed and the resolved settings."""
     problem = result.problem
     digest = hashlib.sha256()
-    digest.update(json.dumps({"source": problem.source, "source_hash": problem.source_hash,
-                              "seed": int(result.seed), "settings": _settings(problem)},
-                             sort_keys=True, default=str).encode())
+    digest.update(
+        json.dumps(
+            {
+                "source": problem.source,
+                "source_hash": problem.source_hash,
+                "seed": int(result.seed),
+                "settings": _settings(problem),
+            },
+            sort_keys=True,
+            default=str,
+        ).encode()
+    )
     if problem.source_hash is None:
         initial = problem.initial_surface if hasattr(result, "surface") else problem.initial_curve
         digest.update(np.ascontiguousarray(initial.control_points).tobytes())
@@ -67,7 +74,7 @@ def recording_id_for(result: "Result") -> str:
     return f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}"
 
 
-def write_rrd(result: "Result", path: str | Path, *, recording_id: str | None = None) -> Path:
+def write_rrd(result: Result, path: str | Path, *, recording_id: str | None = None) -> Path:
     """Write the run log of ``result`` (its trace, obstacles and outcome) to ``path`` atomically.
 
     The file carries a default blueprint (the curve in a 2D view, or 3D when ``curve.dim == 3``,
@@ -78,8 +85,7 @@ def write_rrd(result: "Result", path: str | Path, *, recording_id: str | None = 
     path = Path(path)
     surface = hasattr(result, "surface")
     columns = None if surface else _columns(result)
-    rec = rr.RecordingStream(APP_ID, recording_id=recording_id or recording_id_for(result),
-                             send_properties=True)
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id or recording_id_for(result), send_properties=True)
     with atomic_path(path) as tmp:
         rec.save(tmp, default_blueprint=_blueprint(result))
         with rec:
@@ -98,11 +104,14 @@ def _settings(problem) -> dict:
     """The problem's resolved settings (``settings()``, else its cost and anneal dataclasses)."""
     if hasattr(problem, "settings"):
         return problem.settings()
-    return {name: dataclasses.asdict(value) for name in ("cost", "anneal")
-            if dataclasses.is_dataclass(value := getattr(problem, name, None))}
+    return {
+        name: dataclasses.asdict(value)
+        for name in ("cost", "anneal")
+        if dataclasses.is_dataclass(value := getattr(problem, name, None))
+    }
 
 
-def _design_name(result: "Result") -> str:
+def _design_name(result: Result) -> str:
     source = result.problem.source
     return f"{Path(source).stem if source else 'design'} seed {result.seed}"
 
@@ -115,7 +124,7 @@ def _curves(curve, u: np.ndarray, points: np.ndarray, knots: np.ndarray | None) 
     return np.stack([curve.with_knots(k).basis_matrix(u) @ p for k, p in zip(knots, points)]).astype(np.float32)
 
 
-def _columns(result: "Result") -> dict[str, np.ndarray]:
+def _columns(result: Result) -> dict[str, np.ndarray]:
     """The per-step geometry as float32 arrays: curves (L, S, dim) and control points (L, n+1, dim)."""
     curve, trace = result.curve, result.trace
     u = curve.sample_parameters(CURVE_SAMPLES)
@@ -130,6 +139,7 @@ def _columns(result: "Result") -> dict[str, np.ndarray]:
 
 def _archetypes(dim: int):
     import rerun as rr
+
     return (rr.LineStrips3D, rr.Points3D) if dim == 3 else (rr.LineStrips2D, rr.Points2D)
 
 
@@ -141,9 +151,7 @@ def _lift(points: np.ndarray, dim: int) -> np.ndarray:
     return points
 
 
-
-
-def _send_static(rec, result: "Result", initial_curve: np.ndarray) -> None:
+def _send_static(rec, result: Result, initial_curve: np.ndarray) -> None:
     """Obstacles (outlines with holes, convex pieces, tolerance band; one entity each, a strip per
     ring labelled with its obstacle) and the initial curve."""
     import rerun as rr
@@ -159,28 +167,43 @@ def _send_static(rec, result: "Result", initial_curve: np.ndarray) -> None:
         if obstacle.dim == 3:
             continue
         label = f"{i}: {obstacle.source}" if obstacle.source else str(i)
-        rings = {"outlines": [closed_ring(r) for r in (obstacle.outline, *obstacle.holes)],
-                 "pieces": [closed_ring(p) for p in obstacle.pieces if np.ndim(p) == 2 and len(p) >= 3],
-                 "band": band_strips(obstacle.pieces or (obstacle.outline,), tolerance)
-                 if tolerance > 0 and np.shape(obstacle.outline)[1] == 2 else []}
+        rings = {
+            "outlines": [closed_ring(r) for r in (obstacle.outline, *obstacle.holes)],
+            "pieces": [closed_ring(p) for p in obstacle.pieces if np.ndim(p) == 2 and len(p) >= 3],
+            "band": band_strips(obstacle.pieces or (obstacle.outline,), tolerance)
+            if tolerance > 0 and np.shape(obstacle.outline)[1] == 2
+            else [],
+        }
         for name, strips in rings.items():
             groups[name][0].extend(_lift(r, dim) for r in strips)
             groups[name][1].extend([label] * len(strips))
     for name, key, radius in (("outlines", "obstacle", 2.0), ("pieces", "piece", 0.5), ("band", "band", 1.0)):
         strips, labels = groups[name]
         if strips:
-            rec.log(f"world/obstacles/{name}", lines(strips, colors=COLORS[key], radii=rr.Radius.ui_points(radius),
-                                                     labels=labels, show_labels=False), static=True)
+            rec.log(
+                f"world/obstacles/{name}",
+                lines(strips, colors=COLORS[key], radii=rr.Radius.ui_points(radius), labels=labels, show_labels=False),
+                static=True,
+            )
     initial = result.initial_curve
-    rec.log("world/initial/control_polygon", lines([initial.control_points], colors=COLORS["initial"],
-                                                  radii=rr.Radius.ui_points(1.0)), static=True)
-    rec.log("world/initial/control_points", points(initial.control_points, colors=COLORS["initial"],
-                                                  radii=rr.Radius.ui_points(3.0)), static=True)
-    rec.log("world/initial/curve", lines([initial_curve], colors=COLORS["initial"],
-                                         radii=rr.Radius.ui_points(1.0)), static=True)
+    rec.log(
+        "world/initial/control_polygon",
+        lines([initial.control_points], colors=COLORS["initial"], radii=rr.Radius.ui_points(1.0)),
+        static=True,
+    )
+    rec.log(
+        "world/initial/control_points",
+        points(initial.control_points, colors=COLORS["initial"], radii=rr.Radius.ui_points(3.0)),
+        static=True,
+    )
+    rec.log(
+        "world/initial/curve",
+        lines([initial_curve], colors=COLORS["initial"], radii=rr.Radius.ui_points(1.0)),
+        static=True,
+    )
 
 
-def _send_trace(rec, result: "Result", columns: dict[str, np.ndarray]) -> None:
+def _send_trace(rec, result: Result, columns: dict[str, np.ndarray]) -> None:
     """Everything on the ``step`` and ``evaluations`` timelines, one send_columns per entity."""
     import rerun as rr
 
@@ -199,43 +222,70 @@ def _send_trace(rec, result: "Result", columns: dict[str, np.ndarray]) -> None:
     lines, points = _archetypes(result.curve.dim)
     ones = np.ones(count, dtype=np.int64)
     n_control = columns["control"].shape[1]
-    for name, key, radius in (("current/curve", "current", 2.0), ("best/curve", "best", 1.5),
-                              ("current/control_polygon", "control", 1.0)):
+    for name, key, radius in (
+        ("current/curve", "current", 2.0),
+        ("best/curve", "best", 1.5),
+        ("current/control_polygon", "control", 1.0),
+    ):
         color = COLORS["best" if key == "best" else "current"]
         rec.log(f"world/{name}", lines.from_fields(colors=color, radii=rr.Radius.ui_points(radius)), static=True)
-        rec.send_columns(f"world/{name}", indexes=indexes(),
-                         columns=lines.columns(strips=columns[key]).partition(ones))
-    rec.log("world/current/control_points", points.from_fields(colors=COLORS["current"],
-                                                              radii=rr.Radius.ui_points(3.0)), static=True)
-    rec.send_columns("world/current/control_points", indexes=indexes(),
-                     columns=points.columns(positions=columns["control"].reshape(-1, columns["control"].shape[2]))
-                     .partition(np.full(count, n_control)))
+        rec.send_columns(f"world/{name}", indexes=indexes(), columns=lines.columns(strips=columns[key]).partition(ones))
+    rec.log(
+        "world/current/control_points",
+        points.from_fields(colors=COLORS["current"], radii=rr.Radius.ui_points(3.0)),
+        static=True,
+    )
+    rec.send_columns(
+        "world/current/control_points",
+        indexes=indexes(),
+        columns=points.columns(positions=columns["control"].reshape(-1, columns["control"].shape[2])).partition(
+            np.full(count, n_control)
+        ),
+    )
     last = steps[-1:]
     final = result.curve.control_points.astype(np.float32)
-    rec.send_columns("world/result/curve", indexes=indexes(last),
-                     columns=lines.columns(strips=columns["result"][None], colors=[COLORS["result"]],
-                                           radii=[rr.Radius.ui_points(2.5)]).partition([1]))
-    rec.send_columns("world/result/control_polygon", indexes=indexes(last),
-                     columns=lines.columns(strips=final[None], colors=[COLORS["result"]],
-                                           radii=[rr.Radius.ui_points(0.75)]).partition([1]))
+    rec.send_columns(
+        "world/result/curve",
+        indexes=indexes(last),
+        columns=lines.columns(
+            strips=columns["result"][None], colors=[COLORS["result"]], radii=[rr.Radius.ui_points(2.5)]
+        ).partition([1]),
+    )
+    rec.send_columns(
+        "world/result/control_polygon",
+        indexes=indexes(last),
+        columns=lines.columns(
+            strips=final[None], colors=[COLORS["result"]], radii=[rr.Radius.ui_points(0.75)]
+        ).partition([1]),
+    )
     send_text(rec, result, steps, evaluations)
 
 
-def _send_properties(rec, result: "Result") -> None:
+def _send_properties(rec, result: Result) -> None:
     """Recording properties: input, seed, version; weights; schedule; outcome."""
     import rerun as rr
-    from splinesynth import __version__
+
+    from splinesynth._version import __version__
 
     problem, trace = result.problem, result.trace
     run: dict[str, Any] = {
-        "source": problem.source, "source_hash": getattr(problem, "source_hash", None),
-        "config": problem.config, "units": problem.units, "seed": int(result.seed),
-        "splinesynth_version": __version__, "rerun_version": rr.__version__,
+        "source": problem.source,
+        "source_hash": getattr(problem, "source_hash", None),
+        "config": problem.config,
+        "units": problem.units,
+        "seed": int(result.seed),
+        "splinesynth_version": __version__,
+        "rerun_version": rr.__version__,
     }
     if hasattr(result, "surface"):
         s = result.surface
-        run.update(dim=3, order=[s.order_u, s.order_v], control_points=[s.n_control_u, s.n_control_v],
-                   knots_u=s.knots_u.tolist(), knots_v=s.knots_v.tolist())
+        run.update(
+            dim=3,
+            order=[s.order_u, s.order_v],
+            control_points=[s.n_control_u, s.n_control_v],
+            knots_u=s.knots_u.tolist(),
+            knots_v=s.knots_v.tolist(),
+        )
     else:
         curve = result.curve
         run.update(dim=curve.dim, order=curve.order, control_points=curve.n_control, knots=curve.knots.tolist())
@@ -245,11 +295,17 @@ def _send_properties(rec, result: "Result") -> None:
     schedule = getattr(problem, "anneal", None)
     anneal = {k: (float(v) if isinstance(v, float) else v) for k, v in vars(schedule).items()} if schedule else {}
     outcome = {"cost_" + k: float(result.cost[k]) for k in cost_terms(result)}
-    outcome.update(clearance=float(result.clearance), feasible=result.feasible,
-                   evaluations=int(result.evaluations), seconds=float(result.seconds),
-                   outer_loops=len(trace), stop_reason=trace.stop_reason,
-                   melt_temperature=float(trace.melt_temperature),
-                   melt_acceptance=float(trace.melt_acceptance), melt_rounds=int(trace.melt_rounds))
+    outcome.update(
+        clearance=float(result.clearance),
+        feasible=result.feasible,
+        evaluations=int(result.evaluations),
+        seconds=float(result.seconds),
+        outer_loops=len(trace),
+        stop_reason=trace.stop_reason,
+        melt_temperature=float(trace.melt_temperature),
+        melt_acceptance=float(trace.melt_acceptance),
+        melt_rounds=int(trace.melt_rounds),
+    )
     for name, values in (("run", run), ("weights", weights), ("anneal", anneal), ("outcome", outcome)):
         if values:
             rec.send_property(name, rr.AnyValues(**{k: v for k, v in values.items() if v is not None}))
@@ -268,7 +324,7 @@ def _axis(*series: np.ndarray):
     return rrb.ScalarAxis(range=(lo - pad, hi + pad))
 
 
-def _blueprint(result: "Result"):
+def _blueprint(result: Result):
     """The curve (2D, or 3D when ``curve.dim == 3``) and the text log beside the time series."""
     import rerun.blueprint as rrb
 
@@ -280,13 +336,26 @@ def _blueprint(result: "Result"):
     else:  # origin "/" so the y-flip of /world applies
         world = rrb.Spatial2DView(origin="/", contents="/world/**", name="curve")
     series = rrb.Vertical(
-        rrb.TimeSeriesView(origin="/cost", contents=["/cost/total", "/cost/best_total"], name="total cost",
-                           axis_y=_axis(trace.cost[:, 0], trace.best_cost)),
-        rrb.TimeSeriesView(origin="/cost", contents=[f"/cost/{t}" for t in cost_terms(result)[1:]], name="cost terms",
-                           axis_y=_axis(trace.cost[:, 1:])),
-        *(rrb.TimeSeriesView(origin=f"/schedule/{name}", name=title, axis_y=_axis(getattr(trace, SCHEDULE[name])))
-          for name, title in (("temperature", "temperature"), ("step_size", "step size"),
-                              ("acceptance", "acceptance ratio"))),
+        rrb.TimeSeriesView(
+            origin="/cost",
+            contents=["/cost/total", "/cost/best_total"],
+            name="total cost",
+            axis_y=_axis(trace.cost[:, 0], trace.best_cost),
+        ),
+        rrb.TimeSeriesView(
+            origin="/cost",
+            contents=[f"/cost/{t}" for t in cost_terms(result)[1:]],
+            name="cost terms",
+            axis_y=_axis(trace.cost[:, 1:]),
+        ),
+        *(
+            rrb.TimeSeriesView(origin=f"/schedule/{name}", name=title, axis_y=_axis(getattr(trace, SCHEDULE[name])))
+            for name, title in (
+                ("temperature", "temperature"),
+                ("step_size", "step size"),
+                ("acceptance", "acceptance ratio"),
+            )
+        ),
     )
     left = rrb.Vertical(world, rrb.TextLogView(origin="/log", name="phases"), row_shares=[4, 1])
     # open on the final state; pressing play runs the anneal from step 0 at 15 outer loops a second

@@ -33,11 +33,15 @@ class RunLogWriter:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self.process = subprocess.Popen([sys.executable, "-m", __name__, str(self.path)],
-                                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                        preexec_fn=_lower_priority)
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", __name__, str(self.path)],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            preexec_fn=_lower_priority,
+        )
 
-    def send(self, result: "Result") -> None:
+    def send(self, result: Result) -> None:
         """Hand the result over; the writer works while this process writes its other outputs."""
         try:
             self.process.stdin.write(pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL))
@@ -46,7 +50,7 @@ class RunLogWriter:
             self.close()
             raise
 
-    def write(self, result: "Result | None" = None) -> Path:
+    def write(self, result: Result | None = None) -> Path:
         """Send the result (unless :meth:`send` did); return once the .rrd is complete
         (ExportError if it could not be). The writer says DONE when the file is in place; its own
         exit (rerun's shutdown, ~0.1 s) is not waited for."""
@@ -80,7 +84,7 @@ class RunLogWriter:
                 self.process.kill()
                 self.process.wait()
 
-    def __enter__(self) -> "RunLogWriter":
+    def __enter__(self) -> RunLogWriter:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -37,9 +37,16 @@ def send_solids(rec, obstacles) -> None:
     offsets = np.cumsum([0] + [len(o.outline) for o in solids])
     vertices = np.concatenate([o.outline for o in solids])
     triangles = np.concatenate([o.faces + k for o, k in zip(solids, offsets)])
-    rec.log("world/obstacles/solids", rr.Mesh3D(vertex_positions=vertices, triangle_indices=triangles,
-                                                vertex_normals=vertex_normals(vertices, triangles),
-                                                albedo_factor=(*COLORS["obstacle"], 140)), static=True)
+    rec.log(
+        "world/obstacles/solids",
+        rr.Mesh3D(
+            vertex_positions=vertices,
+            triangle_indices=triangles,
+            vertex_normals=vertex_normals(vertices, triangles),
+            albedo_factor=(*COLORS["obstacle"], 140),
+        ),
+        static=True,
+    )
 
 
 def _surface_mesh(rr, surface, size: tuple[int, int] | None, color: tuple[int, ...]):
@@ -47,11 +54,12 @@ def _surface_mesh(rr, surface, size: tuple[int, int] | None, color: tuple[int, .
     from splinesynth.io.tessellation import grid_size, meshes_along
 
     vertices, normals, triangles = meshes_along(surface, surface.control_points[None], size or grid_size(surface))
-    return rr.Mesh3D(vertex_positions=vertices[0], vertex_normals=normals[0], triangle_indices=triangles,
-                     albedo_factor=color)
+    return rr.Mesh3D(
+        vertex_positions=vertices[0], vertex_normals=normals[0], triangle_indices=triangles, albedo_factor=color
+    )
 
 
-def send_surface(rec, result: "SurfaceResult") -> None:
+def send_surface(rec, result: SurfaceResult) -> None:
     """A surface run: solid obstacles and the initial surface and net (static); per outer loop
     the current surface (Mesh3D: triangles static, vertex positions and normals in columns), the
     current and best control nets (a strip per row and per column) and control points; the
@@ -64,11 +72,18 @@ def send_surface(rec, result: "SurfaceResult") -> None:
     nu, nv = surface.n_control_u, surface.n_control_v
     send_solids(rec, result.problem.obstacles)
     initial = result.initial_surface
-    rec.log("world/initial/surface", _surface_mesh(rr, initial, (SURFACE_GRID, SURFACE_GRID),
-                                                   (*COLORS["initial"], 110)), static=True)
-    rec.log("world/initial/control_net", rr.LineStrips3D(control_net_lines(initial.control_points),
-                                                         colors=COLORS["initial"], radii=rr.Radius.ui_points(1.0)),
-            static=True)
+    rec.log(
+        "world/initial/surface",
+        _surface_mesh(rr, initial, (SURFACE_GRID, SURFACE_GRID), (*COLORS["initial"], 110)),
+        static=True,
+    )
+    rec.log(
+        "world/initial/control_net",
+        rr.LineStrips3D(
+            control_net_lines(initial.control_points), colors=COLORS["initial"], radii=rr.Radius.ui_points(1.0)
+        ),
+        static=True,
+    )
     count = len(trace)
     steps = np.arange(count, dtype=np.int64)
     evaluations = np.asarray(trace.evaluations, dtype=np.int64)
@@ -81,27 +96,51 @@ def send_surface(rec, result: "SurfaceResult") -> None:
 
     send_series(rec, result, indexes)
     vertices, normals, triangles = meshes_along(surface, trace.control_points, (SURFACE_GRID, SURFACE_GRID))
-    rec.log("world/current/surface", rr.Mesh3D.from_fields(triangle_indices=triangles,
-                                                           albedo_factor=(*COLORS["current"], 255)), static=True)
-    rec.send_columns("world/current/surface", indexes=indexes(),
-                     columns=rr.Mesh3D.columns(vertex_positions=vertices.reshape(-1, 3),
-                                               vertex_normals=normals.reshape(-1, 3))
-                     .partition(np.full(count, vertices.shape[1])))
+    rec.log(
+        "world/current/surface",
+        rr.Mesh3D.from_fields(triangle_indices=triangles, albedo_factor=(*COLORS["current"], 255)),
+        static=True,
+    )
+    rec.send_columns(
+        "world/current/surface",
+        indexes=indexes(),
+        columns=rr.Mesh3D.columns(
+            vertex_positions=vertices.reshape(-1, 3), vertex_normals=normals.reshape(-1, 3)
+        ).partition(np.full(count, vertices.shape[1])),
+    )
     for name, points in (("current", trace.control_points), ("best", trace.best_control_points)):
         nets = np.asarray(points, dtype=np.float32).reshape(count, nu, nv, 3)
-        rec.log(f"world/{name}/control_net", rr.LineStrips3D.from_fields(
-            colors=COLORS[name], radii=rr.Radius.ui_points(1.0)), static=True)
-        rec.send_columns(f"world/{name}/control_net", indexes=indexes(),
-                         columns=rr.LineStrips3D.columns(strips=[s for net in nets for s in control_net_lines(net)])
-                         .partition(np.full(count, nu + nv)))
-    rec.log("world/current/control_points", rr.Points3D.from_fields(colors=COLORS["current"],
-                                                                   radii=rr.Radius.ui_points(3.0)), static=True)
-    rec.send_columns("world/current/control_points", indexes=indexes(),
-                     columns=rr.Points3D.columns(positions=np.asarray(trace.control_points, dtype=np.float32)
-                                                 .reshape(-1, 3)).partition(np.full(count, nu * nv)))
+        rec.log(
+            f"world/{name}/control_net",
+            rr.LineStrips3D.from_fields(colors=COLORS[name], radii=rr.Radius.ui_points(1.0)),
+            static=True,
+        )
+        rec.send_columns(
+            f"world/{name}/control_net",
+            indexes=indexes(),
+            columns=rr.LineStrips3D.columns(strips=[s for net in nets for s in control_net_lines(net)]).partition(
+                np.full(count, nu + nv)
+            ),
+        )
+    rec.log(
+        "world/current/control_points",
+        rr.Points3D.from_fields(colors=COLORS["current"], radii=rr.Radius.ui_points(3.0)),
+        static=True,
+    )
+    rec.send_columns(
+        "world/current/control_points",
+        indexes=indexes(),
+        columns=rr.Points3D.columns(
+            positions=np.asarray(trace.control_points, dtype=np.float32).reshape(-1, 3)
+        ).partition(np.full(count, nu * nv)),
+    )
     rec.set_time("step", sequence=int(steps[-1]))
     rec.set_time("evaluations", sequence=int(evaluations[-1]))
     rec.log("world/result/surface", _surface_mesh(rr, surface, None, (*COLORS["result"], 255)))
-    rec.log("world/result/control_net", rr.LineStrips3D(control_net_lines(surface.control_points),
-                                                        colors=COLORS["result"], radii=rr.Radius.ui_points(0.75)))
+    rec.log(
+        "world/result/control_net",
+        rr.LineStrips3D(
+            control_net_lines(surface.control_points), colors=COLORS["result"], radii=rr.Radius.ui_points(0.75)
+        ),
+    )
     send_text(rec, result, steps, evaluations)

@@ -16,16 +16,32 @@ from numba import njit
 from splinesynth.pipeline.kernels.curve_cost import curve_cost, scratch
 from splinesynth.pipeline.kernels.knots import basis_into, propose_knots
 from splinesynth.pipeline.kernels.rng import uniform
-from splinesynth.pipeline.kernels.schedule import (SCHEDULE_HYBRID, STOP_FINAL_TEMPERATURE, STOP_OUTER_MAX, STOP_UNCHANGED,
-                       inner_length, rho, step_limit, unchanged)
+from splinesynth.pipeline.kernels.schedule import (
+    SCHEDULE_HYBRID,
+    STOP_FINAL_TEMPERATURE,
+    STOP_OUTER_MAX,
+    STOP_UNCHANGED,
+    inner_length,
+    rho,
+    step_limit,
+    unchanged,
+)
 
 MELT_MAX_ROUNDS = 40
 MELT_HIGH = 0.95  # above this acceptance the system is over-melted: scale T0 down
 
 
 @njit(cache=True)
-def propose(P: np.ndarray, free: np.ndarray, axes: np.ndarray, anchor: np.ndarray,
-            reach: np.ndarray, eps: float, state: np.ndarray, out: np.ndarray) -> None:
+def propose(
+    P: np.ndarray,
+    free: np.ndarray,
+    axes: np.ndarray,
+    anchor: np.ndarray,
+    reach: np.ndarray,
+    eps: float,
+    state: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """out = P with every free point moved by U[-eps, eps] per coordinate; a point with an anchor
     moves along its unit axis only, between reach[i, 0] and reach[i, 1] out along it from the
     anchor: on an end tangent (so the tangent direction never changes; no upper end), or on a
@@ -72,8 +88,30 @@ def metropolis(delta: float, T: float, state: np.ndarray) -> bool:
 
 
 @njit(cache=True)
-def trial_cost(P, trial, K, trial_K, knot_moves, eps, eps_max, free, axes, anchor, reach, state,
-               first, basis, trial_first, trial_basis, scene, params, S, D1, D2, terms):
+def trial_cost(
+    P,
+    trial,
+    K,
+    trial_K,
+    knot_moves,
+    eps,
+    eps_max,
+    free,
+    axes,
+    anchor,
+    reach,
+    state,
+    first,
+    basis,
+    trial_first,
+    trial_basis,
+    scene,
+    params,
+    S,
+    D1,
+    D2,
+    terms,
+):
     """Propose a move (control points, and the interior knots when they are variables) and
     return its cost. With variable knots the basis at the samples is recomputed for trial_K."""
     propose(P, free, axes, anchor, reach, eps, state, trial)
@@ -106,10 +144,38 @@ def restore(P, P0, K, K0, first, first0, basis, basis0) -> None:
 
 
 @njit(cache=True, nogil=True)
-def anneal(P0, free, axes, anchor, reach, K0, knot_moves, first, basis, scene, params,
-           seed_state, alpha, eps_max, eps_floor, outer_max, schedule, target_acceptance,
-           stop_loops, stop_rtol, trace_T, trace_eps, trace_acc, trace_evals, trace_cost,
-           trace_best, trace_P, trace_best_P, trace_K, trace_best_K):
+def anneal(
+    P0,
+    free,
+    axes,
+    anchor,
+    reach,
+    K0,
+    knot_moves,
+    first,
+    basis,
+    scene,
+    params,
+    seed_state,
+    alpha,
+    eps_max,
+    eps_floor,
+    outer_max,
+    schedule,
+    target_acceptance,
+    stop_loops,
+    stop_rtol,
+    trace_T,
+    trace_eps,
+    trace_acc,
+    trace_evals,
+    trace_cost,
+    trace_best,
+    trace_P,
+    trace_best_P,
+    trace_K,
+    trace_best_K,
+):
     """Run the anneal from control points P0 (n+1, dim) and knots K0; free (n+1,) bool marks
     design variables, axes (n+1, dim) and anchor (n+1,) the points held on an end tangent (see
     ``propose``; reach (n+1, 2) their range along it); knot_moves = (groups, group_len, sample parameters, largest knot step, minimum
@@ -128,8 +194,7 @@ def anneal(P0, free, axes, anchor, reach, K0, knot_moves, first, basis, scene, p
     first, basis = first.copy(), basis.copy()  # the current basis (changes with variable knots)
     first0, basis0 = first.copy(), basis.copy()
     trial_first, trial_basis = first.copy(), basis.copy()
-    C = curve_cost(P, first, basis, scene, params,
-                   S, D1, D2, terms)
+    C = curve_cost(P, first, basis, scene, params, S, D1, D2, terms)
     cur_terms = terms.copy()
     best_P = P.copy()
     best_terms = terms.copy()
@@ -140,8 +205,33 @@ def anneal(P0, free, axes, anchor, reach, K0, knot_moves, first, basis, scene, p
     uphill = 0.0
     n_up = 0
     for _ in range(n_melt):
-        dC = trial_cost(P0, trial, K0, trial_K, knot_moves, eps_max, eps_max, free, axes, anchor, reach,
-                        seed_state, first, basis, trial_first, trial_basis, scene, params, S, D1, D2, terms) - C
+        dC = (
+            trial_cost(
+                P0,
+                trial,
+                K0,
+                trial_K,
+                knot_moves,
+                eps_max,
+                eps_max,
+                free,
+                axes,
+                anchor,
+                reach,
+                seed_state,
+                first,
+                basis,
+                trial_first,
+                trial_basis,
+                scene,
+                params,
+                S,
+                D1,
+                D2,
+                terms,
+            )
+            - C
+        )
         evaluations += 1
         if dC > 0.0:
             uphill += dC
@@ -155,8 +245,30 @@ def anneal(P0, free, axes, anchor, reach, K0, knot_moves, first, basis, scene, p
         Cm = C
         accepted = 0
         for _ in range(n_melt):
-            Cn = trial_cost(P, trial, K, trial_K, knot_moves, eps_max, eps_max, free, axes, anchor, reach,
-                            seed_state, first, basis, trial_first, trial_basis, scene, params, S, D1, D2, terms)
+            Cn = trial_cost(
+                P,
+                trial,
+                K,
+                trial_K,
+                knot_moves,
+                eps_max,
+                eps_max,
+                free,
+                axes,
+                anchor,
+                reach,
+                seed_state,
+                first,
+                basis,
+                trial_first,
+                trial_basis,
+                scene,
+                params,
+                S,
+                D1,
+                D2,
+                terms,
+            )
             evaluations += 1
             if metropolis(Cn - Cm, T, seed_state):
                 take_trial(P, trial, K, trial_K, knot_moves, first, basis, trial_first, trial_basis)
@@ -170,7 +282,7 @@ def anneal(P0, free, axes, anchor, reach, K0, knot_moves, first, basis, scene, p
         else:
             break
     T0 = T
-    Tf = T0 * alpha ** outer_max
+    Tf = T0 * alpha**outer_max
 
     restore(P, P0, K, K0, first, first0, basis, basis0)
     previous = C
@@ -183,8 +295,30 @@ def anneal(P0, free, axes, anchor, reach, K0, knot_moves, first, basis, scene, p
         n_inner = inner_length(r, n_dof)
         accepted = 0
         for _ in range(n_inner):
-            Cn = trial_cost(P, trial, K, trial_K, knot_moves, eps, eps_max, free, axes, anchor, reach,
-                            seed_state, first, basis, trial_first, trial_basis, scene, params, S, D1, D2, terms)
+            Cn = trial_cost(
+                P,
+                trial,
+                K,
+                trial_K,
+                knot_moves,
+                eps,
+                eps_max,
+                free,
+                axes,
+                anchor,
+                reach,
+                seed_state,
+                first,
+                basis,
+                trial_first,
+                trial_basis,
+                scene,
+                params,
+                S,
+                D1,
+                D2,
+                terms,
+            )
             evaluations += 1
             if metropolis(Cn - C, T, seed_state):
                 if schedule == SCHEDULE_HYBRID and C > 0.0 and Cn > 0.0:

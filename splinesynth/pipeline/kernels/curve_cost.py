@@ -22,11 +22,21 @@ from numba import njit
 
 from splinesynth.geometry.bspline import BSplineCurve
 from splinesynth.pipeline.kernels.obstacle_cost import obstacle_term
-from splinesynth.pipeline.kernels.params import (PARAM_CHORD, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_KAPPA_MAX, PARAM_NET_V,
-                     PARAM_SAMPLES, TERM_CURVATURE, TERM_LENGTH, TERM_OBSTACLE,
-                     TERM_PARAMETRIC, TERM_TOTAL)
+from splinesynth.pipeline.kernels.params import (
+    PARAM_CHORD,
+    PARAM_K3,
+    PARAM_K4,
+    PARAM_K5,
+    PARAM_KAPPA_MAX,
+    PARAM_NET_V,
+    PARAM_SAMPLES,
+    TERM_CURVATURE,
+    TERM_LENGTH,
+    TERM_OBSTACLE,
+    TERM_PARAMETRIC,
+    TERM_TOTAL,
+)
 from splinesynth.pipeline.kernels.surface_cost import surface_cost
-
 
 
 def compact_basis(curve: BSplineCurve, u: np.ndarray, max_deriv: int = 2) -> tuple[np.ndarray, np.ndarray]:
@@ -43,8 +53,7 @@ def compact_basis(curve: BSplineCurve, u: np.ndarray, max_deriv: int = 2) -> tup
 @njit(cache=True)
 def scratch(n_samples: int, dim: int) -> tuple:
     """The buffers curve_cost writes into: S, D1, D2 (n_samples, dim) and terms (5,)."""
-    return (np.empty((n_samples, dim)), np.empty((n_samples, dim)), np.empty((n_samples, dim)),
-            np.empty(5))
+    return (np.empty((n_samples, dim)), np.empty((n_samples, dim)), np.empty((n_samples, dim)), np.empty(5))
 
 
 @njit(cache=True)
@@ -125,9 +134,17 @@ def curvature_term(D1: np.ndarray, D2: np.ndarray, K5: float, kappa_max: float) 
 
 
 @njit(cache=True)
-def curve_cost(P: np.ndarray, first: np.ndarray, basis: np.ndarray, scene: tuple,
-               params: np.ndarray, S: np.ndarray, D1: np.ndarray, D2: np.ndarray,
-               terms: np.ndarray) -> float:
+def curve_cost(
+    P: np.ndarray,
+    first: np.ndarray,
+    basis: np.ndarray,
+    scene: tuple,
+    params: np.ndarray,
+    S: np.ndarray,
+    D1: np.ndarray,
+    D2: np.ndarray,
+    terms: np.ndarray,
+) -> float:
     """Total cost of control points P (n+1, dim); fills terms (5,) in COST_TERMS order.
     scene is PackedObstacles.scene; S, D1, D2 are (N, dim) scratch buffers. A surface's state
     (params[PARAM_NET_V] > 0) goes to surface_cost (its first/basis: surface_cost.tensor_basis)."""

@@ -27,8 +27,16 @@ def knot_groups(knots: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
-def propose_knots(knots: np.ndarray, groups: np.ndarray, group_len: np.ndarray, order: int,
-                  step: float, min_spacing: float, state: np.ndarray, out: np.ndarray) -> None:
+def propose_knots(
+    knots: np.ndarray,
+    groups: np.ndarray,
+    group_len: np.ndarray,
+    order: int,
+    step: float,
+    min_spacing: float,
+    state: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """out = knots with each group moved by U[-step, step], clipped left to right into
     [previous group's new value + min_spacing, next group's old value - min_spacing] (the domain
     ends count as groups): the vector stays clamped, non-decreasing, multiplicities unchanged."""
@@ -50,8 +58,9 @@ def propose_knots(knots: np.ndarray, groups: np.ndarray, group_len: np.ndarray, 
 
 
 @njit(cache=True)
-def basis_into(knots: np.ndarray, degree: int, n_control: int, u: np.ndarray, n_deriv: int,
-               first: np.ndarray, basis: np.ndarray) -> None:
+def basis_into(
+    knots: np.ndarray, degree: int, n_control: int, u: np.ndarray, n_deriv: int, first: np.ndarray, basis: np.ndarray
+) -> None:
     """The compact basis of ``pipeline.cost.compact_basis`` computed in place: first[i] and
     basis[m, i, :] (m <= n_deriv) at every parameter u[i] (The NURBS Book, A2.1 and A2.3)."""
     p = degree

@@ -71,8 +71,9 @@ def obstacle_term(S: np.ndarray, scene: tuple, params: np.ndarray) -> float:
             if dim == 2:
                 d = convex_signed_distance(S[i, 0], S[i, 1], vertices, normals, piece_start[j], piece_start[j + 1])
             else:
-                d = polytope_signed_distance(S[i, 0], S[i, 1], S[i, 2], vertices, normals,
-                                             piece_start[j], piece_start[j + 1])
+                d = polytope_signed_distance(
+                    S[i, 0], S[i, 1], S[i, 2], vertices, normals, piece_start[j], piece_start[j + 1]
+                )
             if d < d_min:
                 d_min = d
         if current >= 0:

@@ -8,6 +8,19 @@ points along v (0 for a curve: the vector may stop before it), the samples along
 along v.
 terms: total, obstacle, length (a surface: area), parametric, curvature."""
 
-(PARAM_K1, PARAM_K2, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_TOL, PARAM_DEPTH, PARAM_CHORD, PARAM_KAPPA_MAX,
- PARAM_SAMPLES, PARAM_NET_V, PARAM_SAMPLES_V, PARAM_ORDER_V) = range(13)
+(
+    PARAM_K1,
+    PARAM_K2,
+    PARAM_K3,
+    PARAM_K4,
+    PARAM_K5,
+    PARAM_TOL,
+    PARAM_DEPTH,
+    PARAM_CHORD,
+    PARAM_KAPPA_MAX,
+    PARAM_SAMPLES,
+    PARAM_NET_V,
+    PARAM_SAMPLES_V,
+    PARAM_ORDER_V,
+) = range(13)
 TERM_TOTAL, TERM_OBSTACLE, TERM_LENGTH, TERM_PARAMETRIC, TERM_CURVATURE = range(5)

@@ -10,8 +10,7 @@ from splinesynth.pipeline.kernels.curve_cost import curve_cost, scratch
 
 
 @njit(cache=True, nogil=True)
-def polish(P, free, axes, anchor, reach, first, basis, scene, params,
-           step, min_step, max_evaluations):
+def polish(P, free, axes, anchor, reach, first, basis, scene, params, step, min_step, max_evaluations):
     """Try +-step on each free coordinate in turn (along its axis for a point on an end
     tangent), keep every improvement, halve the step when a whole sweep improves nothing; stop
     below min_step or after max_evaluations.
@@ -21,8 +20,7 @@ def polish(P, free, axes, anchor, reach, first, basis, scene, params,
     dim = P.shape[1]
     S, D1, D2, terms = scratch(first.size, dim)
     best_terms = np.empty(5)
-    C = curve_cost(P, first, basis, scene, params,
-                   S, D1, D2, best_terms)
+    C = curve_cost(P, first, basis, scene, params, S, D1, D2, best_terms)
     evaluations = 1
     h = step
     while h >= min_step and evaluations < max_evaluations:

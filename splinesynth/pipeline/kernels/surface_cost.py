@@ -24,21 +24,42 @@ from numba import njit
 
 from splinesynth.geometry.bspline import basis_derivatives, find_spans
 from splinesynth.pipeline.kernels.obstacle_cost import obstacle_term
-from splinesynth.pipeline.kernels.params import (PARAM_CHORD, PARAM_K3, PARAM_K4, PARAM_K5, PARAM_KAPPA_MAX, PARAM_NET_V,
-                     PARAM_ORDER_V, PARAM_SAMPLES, PARAM_SAMPLES_V, TERM_CURVATURE, TERM_LENGTH, TERM_OBSTACLE,
-                     TERM_PARAMETRIC, TERM_TOTAL)
+from splinesynth.pipeline.kernels.params import (
+    PARAM_CHORD,
+    PARAM_K3,
+    PARAM_K4,
+    PARAM_K5,
+    PARAM_KAPPA_MAX,
+    PARAM_NET_V,
+    PARAM_ORDER_V,
+    PARAM_SAMPLES,
+    PARAM_SAMPLES_V,
+    TERM_CURVATURE,
+    TERM_LENGTH,
+    TERM_OBSTACLE,
+    TERM_PARAMETRIC,
+    TERM_TOTAL,
+)
 
 DERIVATIVES = ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))  # (d/du, d/dv) of basis[m]
 
 
-def tensor_basis(knots_u: np.ndarray, knots_v: np.ndarray, order_u: int, order_v: int,
-                 n_u: int, n_v: int, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def tensor_basis(
+    knots_u: np.ndarray,
+    knots_v: np.ndarray,
+    order_u: int,
+    order_v: int,
+    n_u: int,
+    n_v: int,
+    u: np.ndarray,
+    v: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """first : (len(u)*len(v),) int64 and basis : (6, len(u)*len(v), order_u*order_v) for the
     sample grid u x v of a surface with n_u x n_v control points (see the module docstring)."""
     spans_u = find_spans(knots_u, order_u - 1, n_u, u)
     spans_v = find_spans(knots_v, order_v - 1, n_v, v)
-    du = basis_derivatives(knots_u, order_u - 1, spans_u, u, 2)   # (Nu, 3, ku)
-    dv = basis_derivatives(knots_v, order_v - 1, spans_v, v, 2)   # (Nv, 3, kv)
+    du = basis_derivatives(knots_u, order_u - 1, spans_u, u, 2)  # (Nu, 3, ku)
+    dv = basis_derivatives(knots_v, order_v - 1, spans_v, v, 2)  # (Nv, 3, kv)
     first = ((spans_u - (order_u - 1))[:, None] * n_v + (spans_v - (order_v - 1))[None, :]).ravel()
     basis = np.empty((len(DERIVATIVES), u.size * v.size, order_u * order_v))
     for m, (mu, mv) in enumerate(DERIVATIVES):
@@ -47,11 +68,13 @@ def tensor_basis(knots_u: np.ndarray, knots_v: np.ndarray, order_u: int, order_v
     return first.astype(np.int64), np.ascontiguousarray(basis)
 
 
-def guard_basis(knots_u: np.ndarray, knots_v: np.ndarray, order_u: int, order_v: int, n_u: int, n_v: int,
-                points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def guard_basis(
+    knots_u: np.ndarray, knots_v: np.ndarray, order_u: int, order_v: int, n_u: int, n_v: int, points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """first, basis (as tensor_basis) for single (u, v) points (M, 2): the guard samples."""
-    parts = [tensor_basis(knots_u, knots_v, order_u, order_v, n_u, n_v, np.array([u]), np.array([v]))
-             for u, v in points]
+    parts = [
+        tensor_basis(knots_u, knots_v, order_u, order_v, n_u, n_v, np.array([u]), np.array([v])) for u, v in points
+    ]
     if not parts:
         return np.zeros(0, dtype=np.int64), np.zeros((len(DERIVATIVES), 0, order_u * order_v))
     return np.concatenate([f for f, _ in parts]), np.concatenate([b for _, b in parts], axis=1)
@@ -75,15 +98,17 @@ def grid_area_and_spread(S: np.ndarray, n_u: int, n_v: int) -> tuple[float, floa
         for iv in range(n_v):
             i = iu * n_v + iv
             if iu + 1 < n_u:
-                d = math.sqrt((S[i + n_v, 0] - S[i, 0]) ** 2 + (S[i + n_v, 1] - S[i, 1]) ** 2
-                              + (S[i + n_v, 2] - S[i, 2]) ** 2)
+                d = math.sqrt(
+                    (S[i + n_v, 0] - S[i, 0]) ** 2 + (S[i + n_v, 1] - S[i, 1]) ** 2 + (S[i + n_v, 2] - S[i, 2]) ** 2
+                )
                 if shift_u < 0.0:
                     shift_u = d
                 su += d - shift_u
                 su2 += (d - shift_u) ** 2
             if iv + 1 < n_v:
-                d = math.sqrt((S[i + 1, 0] - S[i, 0]) ** 2 + (S[i + 1, 1] - S[i, 1]) ** 2
-                              + (S[i + 1, 2] - S[i, 2]) ** 2)
+                d = math.sqrt(
+                    (S[i + 1, 0] - S[i, 0]) ** 2 + (S[i + 1, 1] - S[i, 1]) ** 2 + (S[i + 1, 2] - S[i, 2]) ** 2
+                )
                 if shift_v < 0.0:
                     shift_v = d
                 sv += d - shift_v
@@ -97,8 +122,9 @@ def grid_area_and_spread(S: np.ndarray, n_u: int, n_v: int) -> tuple[float, floa
                     x2 = S[c, 0] - S[i, 0]
                     y2 = S[c, 1] - S[i, 1]
                     z2 = S[c, 2] - S[i, 2]
-                    area += 0.5 * math.sqrt((y1 * z2 - z1 * y2) ** 2 + (z1 * x2 - x1 * z2) ** 2
-                                            + (x1 * y2 - y1 * x2) ** 2)
+                    area += 0.5 * math.sqrt(
+                        (y1 * z2 - z1 * y2) ** 2 + (z1 * x2 - x1 * z2) ** 2 + (x1 * y2 - y1 * x2) ** 2
+                    )
     spread = 0.0
     if n_u > 1:
         spread += _spread(su, su2, (n_u - 1) * n_v)
@@ -127,8 +153,15 @@ def mean_curvature(D: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def surface_cost(P: np.ndarray, first: np.ndarray, basis: np.ndarray, scene: tuple,
-                 params: np.ndarray, S: np.ndarray, terms: np.ndarray) -> float:
+def surface_cost(
+    P: np.ndarray,
+    first: np.ndarray,
+    basis: np.ndarray,
+    scene: tuple,
+    params: np.ndarray,
+    S: np.ndarray,
+    terms: np.ndarray,
+) -> float:
     """Total cost of the control net P (nu*nv, 3) (u-major); fills S with the samples and
     terms (5,) (the length column holds the area term). Rows past the N = params[PARAM_SAMPLES]
     of the grid are guard samples: they count in C_o only (the clearance guarantee's)."""

@@ -1,0 +1,113 @@
+"""The options several commands share: the import options (``--path-layer``, ``--units``, ...) of
+``synth``, ``inspect`` and ``batch``, and the limit options (``--max-*``, ``--time-limit``)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from splinesynth.io.dxf.read import INSUNITS
+from splinesynth.model.settings import LIMIT_OPTIONS, LimitsSettings, parse_assignments, validate_settings
+
+LIMIT_KINDS = {
+    "file_size": (int, "BYTES"),
+    "entities": (int, "N"),
+    "vertices": (int, "N"),
+    "pieces": (int, "N"),
+    "time": (float, "S"),
+}
+
+
+def _layer_patterns(text: str) -> list[str]:
+    return [p.strip() for p in text.split(",") if p.strip()]
+
+
+def add_import_options(parser: argparse.ArgumentParser) -> None:
+    """The options that steer the DXF import (for ``synth``, ``inspect`` and ``batch``)."""
+    group = parser.add_argument_group("DXF import")
+    group.add_argument("--path-layer", metavar="NAME", help="layer holding the path polyline (default PATH)")
+    group.add_argument(
+        "--obstacle-layers",
+        metavar="GLOBS",
+        action="append",
+        type=_layer_patterns,
+        help="layers whose contours are obstacles: comma-separated glob patterns, "
+        "case-insensitive, repeatable (default: every layer but the path layer)",
+    )
+    group.add_argument(
+        "--units",
+        choices=sorted(set(INSUNITS.values()) - {"unitless"}),
+        help="convert the drawing to these units (from its $INSUNITS)",
+    )
+    group.add_argument(
+        "--gap-tolerance",
+        type=float,
+        metavar="LENGTH",
+        help="join LINE/ARC/open-polyline ends closer than this (default 1e-5 of the drawing size)",
+    )
+    group.add_argument(
+        "--chord-tolerance",
+        type=float,
+        metavar="LENGTH",
+        help="largest distance of a flattened curve from the true one; the polygon always "
+        "contains the curve (default 1e-4 of the drawing size)",
+    )
+    group.add_argument(
+        "--separate-layers",
+        action="store_true",
+        help="find holes and union overlaps per layer, not over all obstacle layers",
+    )
+    mesh = parser.add_argument_group("mesh import (STL, OBJ, PLY, OFF)")
+    mesh.add_argument(
+        "--coacd-threshold",
+        type=float,
+        metavar="X",
+        help="CoACD concavity threshold for nonconvex bodies (default 0.05; smaller: more pieces)",
+    )
+
+
+def import_options(args: argparse.Namespace) -> dict[str, Any]:
+    """Keyword arguments for the readers from parsed options (only the ones given)."""
+    out: dict[str, Any] = {}
+    if getattr(args, "path_layer", None):
+        out["path_layer"] = args.path_layer
+    if getattr(args, "obstacle_layers", None):
+        out["obstacle_layers"] = tuple(p for group in args.obstacle_layers for p in group)
+    for name in ("units", "gap_tolerance", "chord_tolerance"):
+        if getattr(args, name, None) is not None:
+            out[name] = getattr(args, name)
+    if getattr(args, "separate_layers", False):
+        out["separate_layers"] = True
+    if getattr(args, "coacd_threshold", None) is not None:
+        out["threshold"] = args.coacd_threshold
+    return out
+
+
+def add_limit_options(parser: argparse.ArgumentParser, what: str) -> None:
+    """The --max-* / --time-limit options of a command (``what``: what happens beyond a limit)."""
+    group = parser.add_argument_group(f"limits (also [limits] in the settings): {what}")
+    for key, option in LIMIT_OPTIONS.items():
+        kind, metavar = LIMIT_KINDS[key]
+        group.add_argument(
+            option,
+            dest=f"limit_{key}",
+            type=kind,
+            metavar=metavar,
+            help=f"[limits] {key} (default {getattr(LimitsSettings, key)})",
+        )
+
+
+def limit_assignments(args: argparse.Namespace) -> list[str]:
+    """The --max-* / --time-limit options given, as ``limits.KEY=VALUE`` settings, each checked
+    first under its option's name (so an error says --max-pieces, not --set)."""
+    given = {
+        key: getattr(args, f"limit_{key}") for key in LIMIT_OPTIONS if getattr(args, f"limit_{key}", None) is not None
+    }
+    for key, value in given.items():
+        validate_settings({"limits": {key: value}}, LIMIT_OPTIONS[key])
+    return [f"limits.{key}={value!r}" for key, value in given.items()]
+
+
+def limits_from(args: argparse.Namespace) -> LimitsSettings:
+    """The limits a command's options ask for (the defaults for the others), validated."""
+    return LimitsSettings(**parse_assignments(limit_assignments(args)).get("limits", {}))

@@ -1,0 +1,56 @@
+"""Rings (closed polygons as (m, 2) vertex arrays): area, cleaning and orientation, convexity.
+Shared by the obstacles, their decomposition and the importer's geometry."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from splinesynth.errors import InputError
+
+
+def signed_area(ring: np.ndarray) -> float:
+    """Shoelace area of a closed ring (last vertex joins the first): > 0 when counter-clockwise."""
+    x, y = ring[:, 0], ring[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def clean_ring(ring: np.ndarray | Sequence, *, ccw: bool = True, what: str = "contour") -> np.ndarray:
+    """A ring as an (m, 2) array: closing duplicate, repeated and collinear vertices removed,
+    oriented counter-clockwise (``ccw``) or clockwise. Raises InputError for degenerate rings."""
+    pts = np.asarray(ring, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] < 2:
+        raise InputError(f"{what}: expected an (m, 2) array of vertices, got shape {pts.shape}")
+    pts = pts[:, :2]
+    if not np.all(np.isfinite(pts)):
+        raise InputError(f"{what}: coordinates hold NaN or infinite values")
+    scale = max(float(np.abs(pts).max(initial=0.0)), 1e-300)
+    keep = np.linalg.norm(pts - np.roll(pts, 1, axis=0), axis=1) > 1e-12 * scale
+    pts = pts[keep]
+    changed = True
+    while changed and len(pts) >= 3:
+        prev, nxt = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
+        cross = (pts[:, 0] - prev[:, 0]) * (nxt[:, 1] - prev[:, 1]) - (pts[:, 1] - prev[:, 1]) * (
+            nxt[:, 0] - prev[:, 0]
+        )
+        span = np.linalg.norm(nxt - prev, axis=1)
+        collinear = np.abs(cross) <= 1e-12 * scale * np.maximum(span, 1e-300)
+        changed = bool(collinear.any())
+        if changed:
+            pts = pts[~collinear]
+    if len(pts) < 3:
+        raise InputError(f"{what}: fewer than 3 distinct, non-collinear vertices (zero area)")
+    area = signed_area(pts)
+    if area == 0.0:
+        raise InputError(f"{what}: zero area")
+    if (area > 0) != ccw:
+        pts = pts[::-1].copy()
+    return pts
+
+
+def is_convex(ring: np.ndarray) -> bool:
+    """True when a counter-clockwise ring turns left (or goes straight) at every vertex."""
+    prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+    cross = (ring[:, 0] - prev[:, 0]) * (nxt[:, 1] - ring[:, 1]) - (ring[:, 1] - prev[:, 1]) * (nxt[:, 0] - ring[:, 0])
+    return bool(np.all(cross >= 0))

@@ -1,0 +1,143 @@
+"""Input formats keyed by file extension (a registry, beside the writers'), and ``load_problem``:
+a drawing or a mesh plus its settings, made into a curve or surface problem.
+
+A scene reader is ``function(path, options, limits) -> Scene``: the obstacles, the path drawn in
+the file (or None), its units and the name of the path layer (None for meshes, which have none).
+Modules are imported only when their format is read.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from splinesynth.errors import InputError
+from splinesynth.model.problem import make_problem
+from splinesynth.model.settings import (
+    LimitsSettings,
+    merge_settings,
+    parse_assignments,
+    read_settings,
+    validate_settings,
+)
+
+if TYPE_CHECKING:
+    from splinesynth.geometry.obstacles import Obstacle
+    from splinesynth.model.problem import Problem
+    from splinesynth.model.surface_problem import SurfaceProblem
+
+
+@dataclass(frozen=True)
+class Scene:
+    """What a reader found in a file: the obstacles, the path drawn (None if none), the units
+    (None if unknown), the path layer (None for a mesh), and notes the user should read."""
+
+    obstacles: tuple[Obstacle, ...]
+    path: np.ndarray | None = None
+    units: str | None = None
+    path_layer: str | None = None
+    notes: tuple[str, ...] = field(default=())
+
+
+# extension -> "module:function"
+READERS: dict[str, str] = {
+    ".dxf": "splinesynth.io.dxf.read:read_scene",
+    ".stl": "splinesynth.io.mesh:read_scene",
+    ".obj": "splinesynth.io.mesh:read_scene",
+    ".ply": "splinesynth.io.mesh:read_scene",
+    ".off": "splinesynth.io.mesh:read_scene",
+}
+MESH_SUFFIXES = tuple(ext for ext, target in READERS.items() if target.startswith("splinesynth.io.mesh:"))
+
+
+def reader_for(path: str | Path) -> Callable[..., Scene]:
+    """The scene reader registered for a path's extension; a file with another extension is read
+    as DXF (a drawing saved without its extension), whose reader then says if it is not one."""
+    module, func = READERS.get(Path(path).suffix.lower(), READERS[".dxf"]).split(":")
+    return getattr(importlib.import_module(module), func)
+
+
+def read_scene(
+    path: str | Path, options: Mapping[str, Any] | None = None, limits: LimitsSettings | None = None
+) -> Scene:
+    """The scene of a file, read by the reader its extension names."""
+    return reader_for(path)(Path(path), dict(options or {}), limits or LimitsSettings())
+
+
+def file_hash(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def load_problem(
+    path: str | Path,
+    config: str | Path | None = None,
+    assignments: Sequence[str] = (),
+    import_options: Mapping[str, Any] | None = None,
+    **overrides: Mapping[str, Any],
+) -> Problem | SurfaceProblem:
+    """Read a drawing (DXF) or a mesh (STL, OBJ, PLY, OFF: solid obstacles) and its settings: the
+    sidecar (``config``, else ``path`` with ``.toml`` beside it, if present), then ``overrides``
+    by section (``cost={"K1": 100}``), then ``assignments`` (``"cost.K1=100"``). With a
+    ``[surface]`` section the problem is a surface patch (a SurfaceProblem); else a curve whose
+    path comes from ``[curve] path`` / ``start`` + ``end``, or the drawing's PATH."""
+    path = Path(path)
+    sidecar = Path(config) if config is not None else path.with_suffix(".toml")
+    layers = []
+    if config is not None or sidecar.is_file():
+        layers.append(read_settings(sidecar))
+    layers.append(validate_settings(overrides, "overrides"))
+    layers.append(parse_assignments(assignments))
+    settings = merge_settings(*layers)
+    limits = LimitsSettings(**settings.get("limits", {}))  # known before the drawing is read
+    scene = read_scene(path, import_options, limits)
+    for note in scene.notes:
+        warnings.warn(note, UserWarning, stacklevel=2)
+    obstacles, drawn_path, units, path_layer = scene.obstacles, scene.path, scene.units, scene.path_layer
+    common = dict(
+        source=str(path),
+        source_hash=file_hash(path),
+        config=str(sidecar) if layers[0:1] and sidecar.is_file() else None,
+        units=units,
+        where=str(path),
+    )
+    curve = settings.get("curve", {})
+    if "path" in curve:
+        drawn_path = np.array(curve["path"], dtype=float)
+    elif "start" in curve or "end" in curve:
+        if "start" not in curve or "end" not in curve:
+            raise InputError(f"{path}: [curve] needs both start and end (or a path)")
+        if len(curve["start"]) != len(curve["end"]):
+            raise InputError(f"{path}: [curve] start and end must both be 2D or both 3D points")
+        drawn_path = np.array([curve["start"], curve["end"]], dtype=float)
+    if drawn_path is None and "surface" not in settings:
+        raise InputError(
+            f"{path}: no path found ("
+            + (
+                "give [curve] start and end, or path, in the sidecar TOML)"
+                if path_layer is None
+                else f"an open polyline or LINE on layer {path_layer}, or [curve] start/end in the sidecar)"
+            )
+        )
+    if not obstacles:
+        what = "solid bodies" if path_layer is None else f"closed contours on layers other than {path_layer}"
+        raise InputError(f"{path}: no obstacles found ({what})")
+    if "surface" in settings:
+        from splinesynth.model.surface_problem import make_surface_problem
+
+        ignored = [f"[curve] {k}" for k in settings.get("curve", {})] + (
+            ["[cost] samples (the patch uses [surface] samples_u, samples_v)"]
+            if "samples" in settings.get("cost", {})
+            else []
+        )
+        if ignored:
+            warnings.warn(f"{path}: a surface problem ignores {', '.join(ignored)}", UserWarning, stacklevel=2)
+        return make_surface_problem(obstacles, settings, **common)
+    return make_problem(obstacles, drawn_path, settings, **common)
