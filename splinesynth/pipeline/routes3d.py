@@ -1,0 +1,400 @@
+"""Route classes in space: a topological PRM in the free space of the solids grown by the
+tolerance, after Fast-Planner's topo_prm (Zhou, Gao, Shen, "Robust real-time UAV replanning using
+guided gradient-based optimization and topological paths", ICRA 2020).
+
+Growth is conservative: a convex piece grown by t is the intersection of the half-spaces
+n . x <= h(n) + t (h its support function) over its own face normals and 90 fixed directions
+(the 26 of a cube's faces, edges and corners and 64 spread over the sphere by a Fibonacci
+lattice). Every such half-space holds the true t-offset, so a point outside the intersection is
+farther than t from the piece. Boxes are exact on their faces; the bulge over the true offset is
+up to 9 % of t at a box's edges (1 / cos 22.5 deg). So that the bulge never swallows an end that
+keeps t, each piece also gets the plane facing each end. Collision of a segment with a grown
+piece is Cyrus-Beck clipping against those planes, vectorized over segments x pieces.
+
+The roadmap (deterministic: numpy Generator with ``seed``): samples in the box around the chord
+(``margin`` x chord wider on every side) are classified against the guards so far (the ends
+first): a sample that sees no guard becomes a guard; one that sees two becomes a connector
+between them unless an existing connector of that pair gives an equivalent path (then the
+shorter of the two stays). Paths from start to end in the guard-connector graph (depth-first,
+at most ``max_raw``) are shortened by string pulling on a dense resampling, then deduplicated
+by deformation: two paths are one class when the straight segments between corresponding
+points (same arc-length fraction) are all collision-free (uniform visibility deformation).
+The K shortest distinct classes are returned.
+
+In 3D there is no enclosure test (no ``connected``): no route found is not a proof. An end
+within t of a solid is detected exactly (:func:`end_clearance_3d`) and yields no routes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry.obstacles import PackedObstacles, hull_triangles
+from .routes import RouteClass
+
+
+def _directions() -> np.ndarray:
+    cube = np.array(
+        [(x, y, z) for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1) if (x, y, z) != (0, 0, 0)], dtype=float
+    )
+    n = 64
+    i = np.arange(n) + 0.5
+    z = 1 - 2 * i / n
+    phi = np.pi * (1 + 5**0.5) * i
+    fib = np.column_stack([np.sqrt(1 - z * z) * np.cos(phi), np.sqrt(1 - z * z) * np.sin(phi), z])
+    d = np.vstack([cube, fib])
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+DIRECTIONS = _directions()  # (90, 3)
+_EPS = 1e-10
+
+
+@dataclass(frozen=True)
+class SolidScene:
+    """Convex solid pieces (each (p, 3) vertices) and their owners (P,) int; the hulls' triangles
+    packed as PackedObstacles' solid layout for the exact distances."""
+
+    pieces: tuple[np.ndarray, ...]
+    owners: np.ndarray
+    corners: np.ndarray
+    planes: np.ndarray
+    piece_start: np.ndarray
+    scale: float
+    _cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @classmethod
+    def build(cls, pieces: Sequence[np.ndarray], owners: Sequence[int] | np.ndarray | None = None) -> SolidScene:
+        pieces = tuple(np.asarray(p, dtype=float).reshape(-1, 3) for p in pieces)
+        owners_arr = np.arange(len(pieces)) if owners is None else np.asarray(owners, dtype=np.int64)
+        if owners_arr.shape != (len(pieces),):
+            raise InputError(f"owners: expected {len(pieces)} obstacle indices, got shape {owners_arr.shape}")
+        corners, planes, start = [], [], [0]
+        for p in pieces:
+            c, pl = hull_triangles(p)
+            corners.append(c)
+            planes.append(pl)
+            start.append(start[-1] + len(pl))
+        pts = np.concatenate(pieces) if pieces else np.zeros((1, 3))
+        size = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+        scale = max(size + 1e-4 * float(np.abs(pts).max()), 1e-300)  # as RouteScene.scale
+        return cls(
+            pieces,
+            owners_arr,
+            np.concatenate(corners) if corners else np.zeros((0, 3)),
+            np.concatenate(planes) if planes else np.zeros((0, 4)),
+            np.asarray(start, dtype=np.int64),
+            scale,
+        )
+
+    @classmethod
+    def from_packed(cls, packed: PackedObstacles) -> SolidScene:
+        """A solid PackedObstacles: piece j's vertices are the corners of its triangles."""
+        s = packed.piece_start
+        pieces = [np.unique(packed.vertices[3 * s[j] : 3 * s[j + 1]], axis=0) for j in range(s.size - 1)]
+        return cls.build(pieces, packed.piece_obstacle)
+
+    @property
+    def eps(self) -> float:
+        return _EPS * self.scale
+
+    def grown(self, t: float, directions: np.ndarray = DIRECTIONS) -> np.ndarray:
+        """Half-spaces (P, F, 4) (n, h: n . x <= h inside; padded with 0 . x <= 1) of the pieces
+        grown by t + 2 eps: their face normals and ``directions``. Cached per t."""
+        key = (float(t), len(directions))
+        if key not in self._cache:
+            if not t > 0:
+                raise InputError(f"tolerance must be > 0, got {t}")
+            sets = []
+            for j, p in enumerate(self.pieces):
+                n = np.unique(
+                    np.round(
+                        np.vstack([self.planes[self.piece_start[j] : self.piece_start[j + 1], :3], directions]), 12
+                    ),
+                    axis=0,
+                )
+                sets.append(np.column_stack([n, (p @ n.T).max(axis=0) + t + 2 * self.eps]))
+            planes = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), (len(sets), max((len(x) for x in sets), default=1), 1))
+            for j, x in enumerate(sets):
+                planes[j, : len(x)] = x
+            self._cache[key] = planes
+        return self._cache[key]
+
+
+def _nearest(scene: SolidScene, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exact signed distance (P,) from a point (3,) to each piece (negative inside: the largest
+    plane gap) and the nearest point (P, 3) of each (outside: on the nearest hull triangle, by
+    projection or on its edges)."""
+    tri = scene.corners.reshape(-1, 3, 3)
+    n, gap = scene.planes[:, :3], scene.planes[:, :3] @ point - scene.planes[:, 3]
+    foot = point - gap[:, None] * n
+    edge = np.roll(tri, -1, axis=1) - tri  # (T, 3, 3)
+    inside = np.all(np.einsum("tik,tk->ti", np.cross(edge, foot[:, None] - tri), n) >= 0, axis=1)
+    rel = point - tri
+    lam = np.clip(np.einsum("tik,tik->ti", rel, edge) / np.maximum(np.einsum("tik,tik->ti", edge, edge), 1e-300), 0, 1)
+    on_edge = tri + lam[..., None] * edge
+    k = np.linalg.norm(point - on_edge, axis=2).argmin(axis=1)
+    near = np.where(inside[:, None], foot, on_edge[np.arange(len(tri)), k])
+    dist = np.linalg.norm(point - near, axis=1)
+    signed, out = np.empty(len(scene.pieces)), np.empty((len(scene.pieces), 3))
+    for j in range(len(scene.pieces)):
+        sl = slice(scene.piece_start[j], scene.piece_start[j + 1])
+        best = sl.start + int(np.argmin(dist[sl]))
+        worst = float(gap[sl].max())
+        signed[j], out[j] = (worst, point) if worst <= 0 else (dist[best], near[best])
+    return signed, out
+
+
+def end_clearance_3d(scene: SolidScene, point) -> tuple[float, int]:
+    """Exact signed distance from a point (3,) to the nearest solid piece (negative inside) and
+    that piece's owner; (inf, -1) without pieces."""
+    if not scene.pieces:
+        return float("inf"), -1
+    signed, _ = _nearest(scene, np.asarray(point, dtype=float).reshape(3))
+    j = int(np.argmin(signed))
+    return float(signed[j]), int(scene.owners[j])
+
+
+class _Free:
+    """Collision tests against the grown pieces (one tolerance). A segment is tested against a
+    piece's box, then its coarse polytope (face normals and the 26 cube directions: a superset,
+    so missing it settles the case), and only then against all its planes. Each piece also gets
+    the plane facing each end (normal from its nearest point to the end, offset t past it, or
+    the end's own distance if less -- never less than t), so an end that keeps t from every piece
+    is outside every grown piece, whatever the bulge of the other planes."""
+
+    def __init__(self, scene: SolidScene, t: float, ends: tuple[np.ndarray, ...]):
+        facing = []
+        for end in ends:
+            dist, near = _nearest(scene, end)
+            n = (end - near) / np.maximum(dist, 1e-300)[:, None]
+            facing.append(np.column_stack([n, np.einsum("pk,pk->p", n, near) + np.minimum(t + 2 * scene.eps, dist)]))
+        extra = np.stack(facing, axis=1)  # (P, len(ends), 4)
+        self.fine = np.concatenate([scene.grown(t), extra], axis=1)
+        self.coarse = np.concatenate([scene.grown(t, DIRECTIONS[:26]), extra], axis=1)
+        grow = t + 2 * scene.eps
+        self.lo = np.array([p.min(axis=0) - grow for p in scene.pieces]).reshape(-1, 3)
+        self.hi = np.array([p.max(axis=0) + grow for p in scene.pieces]).reshape(-1, 3)
+        self.eps = scene.eps
+
+    def points(self, x: np.ndarray) -> np.ndarray:
+        """(M,) bool: the points (M, 3) lie in no grown piece (deeper than eps)."""
+        f = np.einsum("pfk,mk->mpf", self.fine[..., :3], x) - self.fine[None, ..., 3]
+        return ~np.any(f.max(axis=2) < -self.eps, axis=1)
+
+    def segments(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(E,) bool: the segments a -> b (E, 3) enter no grown piece deeper than eps."""
+        free = np.ones(len(a), dtype=bool)
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        e, p = np.nonzero(np.all((lo[:, None] <= self.hi[None]) & (self.lo[None] <= hi[:, None]), axis=2))
+        d = b - a
+        for planes in (self.coarse, self.fine):
+            hit = _clipped(a[e], d[e], planes[p], self.eps)
+            e, p = e[hit], p[hit]
+        free[e] = False
+        return free
+
+
+def _clipped(a: np.ndarray, d: np.ndarray, planes: np.ndarray, eps: float) -> np.ndarray:
+    """(M,) bool: Cyrus-Beck -- the segment a + lam d (M, 3), 0 <= lam <= 1, keeps a stretch
+    inside every plane n . x <= h - eps of its piece (planes (M, F, 4))."""
+    n = planes[..., :3]
+    f0 = np.einsum("mfk,mk->mf", n, a) - (planes[..., 3] - eps)
+    df = np.einsum("mfk,mk->mf", n, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cut = -f0 / df
+    enter = np.maximum(np.where(df < 0, cut, -np.inf).max(axis=1, initial=-np.inf), 0.0)
+    leave = np.minimum(np.where(df > 0, cut, np.inf).min(axis=1, initial=np.inf), 1.0)
+    return (enter < leave) & ~np.any((df == 0) & (f0 >= 0), axis=1)
+
+
+def _resample(path: np.ndarray, count: int) -> np.ndarray:
+    """``count`` points at equal arc-length fractions of a polyline (m, 3), ends kept."""
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
+    u = np.linspace(0.0, arc[-1], count)
+    return np.column_stack([np.interp(u, arc, path[:, d]) for d in range(path.shape[1])])
+
+
+def _length(path: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
+def _densify(path: np.ndarray, step: float) -> np.ndarray:
+    out = [path[:1]]
+    for a, b in zip(path[:-1], path[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        out.append(a + np.outer(np.arange(1, n + 1) / n, b - a))
+    return np.vstack(out)
+
+
+def _shortcut(path: np.ndarray, free: _Free, step: float, passes: int = 3) -> np.ndarray:
+    """String pulling: from each kept point, jump to the last point of the dense resampling
+    before the first one it cannot see; repeated on the result."""
+    for _ in range(passes):
+        pts = _densify(path, step)
+        out, i = [pts[0]], 0
+        while i < len(pts) - 1:
+            ok = free.segments(np.repeat(pts[i][None], len(pts) - i - 1, axis=0), pts[i + 1 :])
+            blocked = np.nonzero(~ok)[0]
+            j = i + 1 + (blocked[0] - 1 if len(blocked) else len(ok) - 1)
+            j = max(j, i + 1)
+            out.append(pts[j])
+            i = j
+        new = np.array(out)
+        if _length(new) >= _length(path) - 1e-12 * max(_length(path), 1.0):
+            break
+        path = new
+    return path
+
+
+def _relax(path: np.ndarray, free: _Free, step: float, sweeps: int = 20) -> np.ndarray:
+    """Tighten a route: subdivide it, then move the interior points (odd ones, then even ones,
+    all at once) toward their neighbours' midpoint by the largest of 1, 1/2, 1/4, 1/8 of the way
+    that keeps both adjacent segments free; string-pull the result. Kept only when shorter and
+    still of the same class."""
+    pts = _densify(path, max(step * 2, _length(path) / 48))
+    for _ in range(sweeps):
+        moved = False
+        for first in (1, 2):
+            idx = np.arange(first, len(pts) - 1, 2)
+            if not len(idx):
+                continue
+            target = 0.5 * (pts[idx - 1] + pts[idx + 1]) - pts[idx]
+            fracs = np.array([1.0, 0.5, 0.25, 0.125])
+            q = pts[idx][None] + fracs[:, None, None] * target[None]  # (4, n, 3)
+            before = np.broadcast_to(pts[idx - 1], q.shape).reshape(-1, 3)
+            after = np.broadcast_to(pts[idx + 1], q.shape).reshape(-1, 3)
+            flat = q.reshape(-1, 3)
+            ok = (free.segments(before, flat) & free.segments(flat, after)).reshape(q.shape[:2])
+            best = np.argmax(ok, axis=0)  # the largest step that is free
+            go = ok.any(axis=0) & (np.abs(target).max(axis=1) > 1e-9 * step)
+            pts[idx[go]] = q[best[go], np.nonzero(go)[0]]
+            moved |= bool(go.any())
+        if not moved:
+            break
+    out = _shortcut(pts, free, step, passes=1)
+    if _length(out) < _length(path) and _same_class(out, path, free, step):
+        return out
+    return path
+
+
+def _same_class(p: np.ndarray, q: np.ndarray, free: _Free, step: float) -> bool:
+    """Uniform visibility deformation: the segments between points at equal arc-length
+    fractions of p and q are all collision-free."""
+    n = max(10, int(np.ceil(max(_length(p), _length(q)) / step)))
+    return bool(free.segments(_resample(p, n), _resample(q, n)).all())
+
+
+def _raw_paths(adj: list[list[int]], start: int, end: int, max_raw: int, max_depth: int) -> list[list[int]]:
+    out: list[list[int]] = []
+    stack = [(start, [start])]
+    while stack and len(out) < max_raw:
+        node, path = stack.pop()
+        if node == end:
+            out.append(path)
+            continue
+        if len(path) > max_depth:
+            continue
+        for nxt in reversed(adj[node]):
+            if nxt not in path:
+                stack.append((nxt, path + [nxt]))
+    return out
+
+
+def route_classes_3d(
+    scene: SolidScene,
+    start,
+    end,
+    t: float,
+    *,
+    k: int = 4,
+    samples: int = 800,
+    seed: int = 0,
+    margin: float = 0.5,
+    max_raw: int = 300,
+    patience: int = 250,
+    resolution: float | None = None,
+) -> list[RouteClass]:
+    """Up to k shortest pairwise non-deformable routes (RouteClass with path (m, 3) and
+    signature (i,), i the rank) from start to end in the free space of the pieces grown by t;
+    [] when an end is within t of a solid (see :func:`end_clearance_3d`) or none is found.
+
+    samples : roadmap samples drawn in the box around the chord, ``margin`` x chord wider on
+        every side; seed : the Generator's seed (same inputs, same routes); patience : sampling
+        stops after this many samples in a row added no guard or connector; max_raw : paths
+        enumerated in the roadmap; resolution : the step of resampling and deformation checks
+        (default chord / 60)."""
+    s, e = (np.asarray(p, dtype=float).reshape(3) for p in (start, end))
+    for p in (s, e):
+        if end_clearance_3d(scene, p)[0] < t:
+            return []
+    chord = float(np.linalg.norm(e - s))
+    if chord == 0.0:
+        return [RouteClass(np.array([s, e]), 0.0, (0,))]
+    if not scene.pieces:
+        return [RouteClass(np.array([s, e]), chord, (0,))]
+    free = _Free(scene, t, (s, e))
+    step = resolution or chord / 60
+    u = (e - s) / chord
+    v = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+    v /= np.linalg.norm(v)
+    w = np.cross(u, v)
+    rng = np.random.default_rng(seed)
+    lo, hi = np.array([-margin, -margin, -margin]) * chord, np.array([1 + margin, margin, margin]) * chord
+    local = rng.uniform(lo, hi, size=(int(samples), 3))
+    pts = s + local[:, :1] * u + local[:, 1:2] * v + local[:, 2:] * w
+    pts = pts[free.points(pts)]
+    nodes, guards = [s, e], [0, 1]
+    adj: list[list[int]] = [[], []]
+    connectors: dict[tuple[int, int], list[int]] = {}
+    sees = [free.segments(pts, np.repeat(g[None], len(pts), axis=0)) for g in (s, e)]  # per guard
+    coarse = max(step, chord / 25)
+    quiet = 0
+    for i, x in enumerate(pts):
+        quiet += 1
+        if quiet > patience:
+            break
+        seen = [g for g, row in zip(guards, sees) if row[i]][:2]
+        if not seen:
+            quiet = 0
+            guards.append(len(nodes))
+            nodes.append(x)
+            adj.append([])
+            row = np.zeros(len(pts), dtype=bool)
+            row[i + 1 :] = free.segments(pts[i + 1 :], np.repeat(x[None], len(pts) - i - 1, axis=0))
+            sees.append(row)
+            continue
+        if len(seen) < 2:
+            continue
+        g1, g2 = seen
+        pair = connectors.setdefault((g1, g2), [])
+        new = np.array([nodes[g1], x, nodes[g2]])
+        via = [np.array([nodes[g1], nodes[c], nodes[g2]]) for c in pair]
+        near = sorted(range(len(pair)), key=lambda m: float(np.linalg.norm(via[m][1] - x)))  # nearest first
+        match = next((m for m in near if _same_class(new, via[m], free, coarse)), None)
+        if match is not None:  # one class with an existing connector: keep the shorter
+            if _length(new) < _length(via[match]):
+                nodes[pair[match]] = x
+            continue
+        quiet = 0
+        pair.append(len(nodes))
+        adj.append([g1, g2])
+        adj[g1].append(len(nodes))
+        adj[g2].append(len(nodes))
+        nodes.append(x)
+    raw = [np.array([nodes[i] for i in p]) for p in _raw_paths(adj, 0, 1, max_raw, 2 * len(guards) + 1)]
+    if free.segments(s[None], e[None])[0]:
+        raw.append(np.array([s, e]))
+    short = sorted((_shortcut(p, free, step) for p in raw), key=_length)
+    kept: list[np.ndarray] = []
+    for p in short:
+        if not any(_same_class(p, q, free, step) for q in kept):
+            kept.append(p)
+            if len(kept) == k:
+                break
+    kept = sorted((_relax(p, free, step) for p in kept), key=_length)
+    return [RouteClass(p, _length(p), (i,)) for i, p in enumerate(kept)]
