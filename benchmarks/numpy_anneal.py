@@ -256,7 +256,7 @@ def anneal_problem(problem, seed: int, cost: Callable[[np.ndarray], float]) -> A
 
     a = problem.anneal
     m = problem_moves(problem)
-    moves = Moves(m["free"], m["axes"], m["anchor"], m["reach"])
+    moves = Moves(m.free, m.axes, m.anchor, m.reach)
     return anneal(
         cost,
         problem.initial_curve.control_points,

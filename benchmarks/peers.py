@@ -240,7 +240,7 @@ def run_case(name: str, seeds: list[int], log: Callable[[str], None]) -> Case:
             warnings.simplefilter("ignore")  # cma's notes on flat fitness, scipy's on maxfun
             case.runs[method] = [run(s) for s in seeds]
         log(f"{name}: {method} {time.perf_counter() - start:.1f} s for {len(seeds)} seeds")
-    packed = kernel_inputs(default)["packed"]
+    packed = kernel_inputs(default).packed
     for runs in case.runs.values():
         for r in runs:
             r.clearance = certified_clearance(default.initial_curve.with_control_points(r.points), packed).distance

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,9 @@ import report  # noqa: E402
 import splinesynth as ss  # noqa: E402
 from splinesynth.geometry.obstacles import Obstacle  # noqa: E402
 from splinesynth.pipeline.curve import kernel_inputs  # noqa: E402
-from splinesynth.pipeline.kernels.curve_cost import curve_cost  # noqa: E402
+from splinesynth.pipeline.kernels.state_cost import make_scratch, state_cost  # noqa: E402
+from splinesynth.pipeline.kernels.types import CostInputs  # noqa: E402
+from splinesynth.pipeline.search import KernelInputs  # noqa: E402
 
 DOMAIN = 100.0
 
@@ -35,36 +38,34 @@ def scattered_squares(count: int, seed: int = 1) -> list[Obstacle]:
 
 
 @njit(cache=True)
-def cost_loop(P, n, first, basis, scene, params):
+def cost_loop(P, n, basis, cost):
     """n cost evaluations in compiled code (P nudged each time), for the evaluations/s figures."""
-    S = np.empty((first.size, P.shape[1]))
-    D1 = np.empty_like(S)
-    D2 = np.empty_like(S)
-    terms = np.empty(5)
+    scratch = make_scratch(basis.first.size, P.shape[1])
     acc = 0.0
     for _ in range(n):
         P[1, 1] += 1e-9
-        acc += curve_cost(P, first, basis, scene, params, S, D1, D2, terms)
+        acc += state_cost(P, basis, cost, scratch)
     return acc
 
 
 def rate(problem: ss.Problem, single_cell: bool = False, seconds: float = 0.4) -> float:
     k = kernel_inputs(problem)
-    scene = k["scene"]
+    scene = k.cost.scene
     if single_cell:  # one cell holding every piece: the box cull alone
-        n_pieces = k["packed"].boxes.shape[0]
+        n_pieces = k.packed.boxes.shape[0]
         grid = np.array([-1e300, -1e300, 0.0, 0.0, 1.0, 1.0])
         scene = scene[:5] + (grid, np.array([0, n_pieces], dtype=np.int64), np.arange(n_pieces, dtype=np.int64))
-    return evaluation_rate(problem.initial_curve.control_points.copy(), dict(k, scene=scene), seconds)
+    k = replace(k, cost=CostInputs(scene, k.cost.params))
+    return evaluation_rate(problem.initial_curve.control_points.copy(), k, seconds)
 
 
-def evaluation_rate(P, k: dict, seconds: float = 0.4) -> float:
-    """Cost evaluations per second of the state P with kernel inputs k (first, basis, scene, params)."""
-    cost_loop(P, 10, k["first"], k["basis"], k["scene"], k["params"])
+def evaluation_rate(P, k: KernelInputs, seconds: float = 0.4) -> float:
+    """Cost evaluations per second of the state P with kernel inputs k (its basis and cost)."""
+    cost_loop(P, 10, k.basis, k.cost)
     n = 1000
     while True:
         start = time.perf_counter()
-        cost_loop(P, n, k["first"], k["basis"], k["scene"], k["params"])
+        cost_loop(P, n, k.basis, k.cost)
         elapsed = time.perf_counter() - start
         if elapsed > seconds:
             return n / elapsed

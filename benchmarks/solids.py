@@ -57,7 +57,7 @@ def fig15() -> dict:
         tolerance=problem.cost.tolerance,
         cost_median=statistics.median(r.cost["total"] for _, r in runs),
         evaluations_median=statistics.median(r.evaluations for _, r in runs),
-        rate=evaluation_rate(k["P0"].copy(), k),
+        rate=evaluation_rate(k.control_points.copy(), k),
     )
 
 

@@ -192,7 +192,8 @@ def max_curvature(curve: BSplineCurve) -> tuple[float, float]:
     ``(0.0, start)`` for curves of order 2 (straight spans) and ``(inf, u)`` where P' vanishes.
     """
     segments, lo, hi = bezier_segments(curve)
-    best, where = -1.0, (None, 0.0, 0)
+    best = -1.0
+    where: tuple[_Segment | None, float, int] = (None, 0.0, 0)
     for j, control in enumerate(segments):
         seg = _Segment(control)
         kappa, t = _segment_max(seg)
@@ -200,7 +201,7 @@ def max_curvature(curve: BSplineCurve) -> tuple[float, float]:
             best, where = kappa, (seg, t, j)
         if math.isinf(best):
             break
-    seg, t, j = where
-    if math.isfinite(best) and seg.degree >= 2:
-        best, t = _polish(seg, best, t)
+    top, t, j = where
+    if math.isfinite(best) and top is not None and top.degree >= 2:
+        best, t = _polish(top, best, t)
     return float(best), float(lo[j] + t * (hi[j] - lo[j]))

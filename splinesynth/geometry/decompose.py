@@ -211,7 +211,8 @@ def _bisector_cuts(vertices: np.ndarray, rings: list[list[int]], turn: float = 0
     ring splits the polygon."""
     pts: list = [tuple(p) for p in vertices]
     scale = float(np.abs(vertices).max())
-    queue, done = [rings], []
+    queue = [rings]
+    done: list[list[int]] = []
     for _ in range(4 * len(pts) + 16):
         if not queue:
             return [_drop_straight(np.asarray([pts[k] for k in ring])) for ring in done]

@@ -223,9 +223,7 @@ def pack_obstacles(obstacles: Sequence[Obstacle], tolerance: float, dim: int | N
         piece_start=np.asarray(piece_start, dtype=np.int64),
         obstacle_start=np.asarray(obstacle_start, dtype=np.int64),
         boxes=boxes_array,
-        piece_obstacle=np.repeat(
-            np.arange(len(obstacles), dtype=np.int64), np.diff(np.asarray(obstacle_start, dtype=np.int64))
-        ),
+        piece_obstacle=np.repeat(np.arange(len(obstacles), dtype=np.int64), np.diff(obstacle_start)),
         grid=grid,
         cell_start=cell_start,
         cell_pieces=cell_pieces,

@@ -164,7 +164,9 @@ class BSplineSurface:
 
     def knot_multiplicities(self) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
         """``((u values, u counts), (v values, v counts))``: the STEP form of both knot vectors."""
-        return (tuple(np.unique(self.knots_u, return_counts=True)), tuple(np.unique(self.knots_v, return_counts=True)))
+        u_values, u_counts = np.unique(self.knots_u, return_counts=True)
+        v_values, v_counts = np.unique(self.knots_v, return_counts=True)
+        return (u_values, u_counts), (v_values, v_counts)
 
     def __repr__(self) -> str:
         return (
@@ -183,7 +185,7 @@ class BSplineSurface:
             and np.array_equal(self.control_points, other.control_points)
         )
 
-    __hash__ = None  # mutable-looking arrays inside: not hashable
+    __hash__ = None  # type: ignore[assignment]  # mutable-looking arrays inside: not hashable
 
 
 def _params(u: Params, domain: tuple[float, float], name: str) -> np.ndarray:

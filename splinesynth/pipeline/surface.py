@@ -1,6 +1,6 @@
-"""One surface run: SurfaceProblem -> tensor basis and packed solids (once) -> the same numba
-anneal and polish as curves (``cost.curve_cost`` hands a surface state to ``surface_cost``) ->
-certified clearance -> SurfaceResult. Restarts, seeds, threads and the time limit as for curves."""
+"""One surface run: SurfaceProblem -> tensor basis and packed solids (once) -> the search curves
+use too (``search.py``; ``state_cost`` hands a surface's state to ``surface_cost``) -> certified
+clearance -> SurfaceResult. Restarts, seeds, threads and the time limit as for curves."""
 
 from __future__ import annotations
 
@@ -9,13 +9,22 @@ import time
 
 import numpy as np
 
-from splinesynth.geometry.clearance3d import certified_surface_clearance
+from splinesynth.geometry.clearance3d import SurfaceClearance, certified_surface_clearance
 from splinesynth.geometry.obstacles import pack_obstacles
 from splinesynth.model.result import SURFACE_COST_TERMS, SurfaceResult
 from splinesynth.model.surface_problem import SurfaceProblem, bilinear_net
-from splinesynth.pipeline.curve import MIN_TANGENT_OFFSET, _polish, best_of_restarts, final_terms, guarantee, stop_note
 from splinesynth.pipeline.kernels.params import PARAM_NET_V, PARAM_ORDER_V, PARAM_SAMPLES_V
 from splinesynth.pipeline.kernels.surface_cost import grid_area_and_spread, guard_basis, tensor_basis
+from splinesynth.pipeline.kernels.types import Basis, CostInputs, KnotMoves, Moves
+from splinesynth.pipeline.search import (
+    MIN_TANGENT_OFFSET,
+    KernelInputs,
+    best_of_restarts,
+    final_terms,
+    guarantee,
+    polish_state,
+    stop_note,
+)
 
 SURFACE_GUARD_MIN_STEP = 1e-6  # the guard rounds' polish stops at steps of 1e-6 x the chord: it only
 # has to lift the patch past t (1 + GUARD_MARGIN); finer steps cost time and change ~nothing
@@ -54,26 +63,28 @@ def surface_params(problem: SurfaceProblem) -> np.ndarray:
     return params
 
 
-def surface_kernel_inputs(problem: SurfaceProblem) -> dict:
-    """What the kernels read: the tensor basis at the sample grid, the packed solids, params."""
+def surface_kernel_inputs(problem: SurfaceProblem) -> KernelInputs:
+    """What the kernels read: the initial net (u-major rows), its moves (no knot moves: the
+    knots stay), the tensor basis at the sample grid, the packed solids (the cost's scene) and
+    params."""
     s = problem.initial_surface
     u, v = s.sample_parameters(problem.samples_u, problem.samples_v)
-    first, basis = tensor_basis(s.knots_u, s.knots_v, s.order_u, s.order_v, s.n_control_u, s.n_control_v, u, v)
-    packed = pack_obstacles(problem.obstacles, problem.cost.tolerance, 3)
-    no_knot_moves = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.asarray(u, dtype=float), 0.0, 0.0)
-    return dict(
-        first=first,
-        basis=basis,
-        scene=packed.scene,
-        params=surface_params(problem),
-        packed=packed,
+    packed = pack_obstacles(problem.obstacles, float(problem.cost.tolerance), 3)
+    no_knot_moves = KnotMoves(
+        np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.asarray(u, dtype=float), 0.0, 0.0
+    )
+    return KernelInputs(
+        control_points=np.ascontiguousarray(s.control_points.reshape(-1, 3)),
+        knots=np.zeros(1),
+        moves=surface_moves(problem),
         knot_moves=no_knot_moves,
-        P0=np.ascontiguousarray(s.control_points.reshape(-1, 3)),
-        K0=np.zeros(1),
+        basis=tensor_basis(s.knots_u, s.knots_v, s.order_u, s.order_v, s.n_control_u, s.n_control_v, u, v),
+        cost=CostInputs(packed.scene, surface_params(problem)),
+        packed=packed,
     )
 
 
-def surface_moves(problem: SurfaceProblem) -> dict:
+def surface_moves(problem: SurfaceProblem) -> Moves:
     """Corners fixed; other boundary points fixed, or sliding on the segment between their edge's
     corners (axis and anchor, one degree of freedom; reach keeps them MIN_TANGENT_OFFSET x the
     chord inside it); interior points free."""
@@ -96,23 +107,25 @@ def surface_moves(problem: SurfaceProblem) -> dict:
             axes[ids[1:-1]] = (points[-1] - points[0]) / length
             reach[ids[1:-1], 1] = max(length - margin, margin)  # an edge shorter than 2 margins: pinned
         free[0, 0] = free[-1, 0] = free[0, -1] = free[-1, -1] = False
-    return dict(free=free.ravel(), axes=axes, anchor=anchor, reach=reach)
+    return Moves(free.ravel(), axes, anchor, reach)
 
 
-def _surface_guarantee(problem: SurfaceProblem, k: dict, P: np.ndarray, deadline: float):
-    """The clearance guarantee (synth.guarantee) for a surface: guard samples at the clearance's
-    (u, v) and a quarter grid spacing to each side along u and v."""
-    s, packed = problem.initial_surface, k["packed"]
+def surface_guarantee(
+    problem: SurfaceProblem, k: KernelInputs, P: np.ndarray, deadline: float
+) -> tuple[np.ndarray, SurfaceClearance, list[tuple[float, float]], int]:
+    """The clearance guarantee (search.guarantee) for a surface: guard samples at the
+    clearance's (u, v) and a quarter grid spacing to each side along u and v."""
+    s, packed = problem.initial_surface, k.packed
     (u0, u1), (v0, v1) = s.domain_u, s.domain_v
     du, dv = (u1 - u0) / (problem.samples_u - 1), (v1 - v0) / (problem.samples_v - 1)
 
-    def inputs(guards: list) -> dict:
-        first, basis = guard_basis(
+    def with_guards(guards: list[tuple[float, float]]) -> Basis:
+        first, values = guard_basis(
             s.knots_u, s.knots_v, s.order_u, s.order_v, s.n_control_u, s.n_control_v, np.array(guards).reshape(-1, 2)
         )
-        return dict(first=np.concatenate([k["first"], first]), basis=np.concatenate([k["basis"], basis], axis=1))
+        return Basis(np.concatenate([k.basis.first, first]), np.concatenate([k.basis.values, values], axis=1))
 
-    def new_guards(c) -> list:
+    def new_guards(c: SurfaceClearance) -> list[tuple[float, float]]:
         return [
             (float(np.clip(c.u + a * du, u0, u1)), float(np.clip(c.v + b * dv, v0, v1)))
             for a, b in ((0, 0), (-0.25, 0), (0.25, 0), (0, -0.25), (0, 0.25))
@@ -123,7 +136,7 @@ def _surface_guarantee(problem: SurfaceProblem, k: dict, P: np.ndarray, deadline
         k,
         P,
         lambda Q: certified_surface_clearance(s.with_control_points(Q), packed),
-        inputs,
+        with_guards,
         new_guards,
         deadline,
         SURFACE_GUARD_MIN_STEP,
@@ -138,15 +151,14 @@ def run_surface(problem: SurfaceProblem, seed: int | None = None) -> SurfaceResu
     a = problem.anneal
     seed = a.seed if seed is None else int(seed)
     k = surface_kernel_inputs(problem)
-    k.update(surface_moves(problem))
     start = time.perf_counter()
     deadline = start + problem.limits.time
     runs, best, asked = best_of_restarts(problem, k, seed, deadline)
-    trace = dataclasses.replace(best["trace"], knots=None, best_knots=None)
-    P = best["P"]
-    evaluations = sum(r["evaluations"] for r in runs)
+    trace = dataclasses.replace(best.trace, knots=None, best_knots=None)
+    P = best.control_points
+    evaluations = sum(r.evaluations for r in runs)
     if a.polish:
-        P, _, n = _polish(
+        P, _, n = polish_state(
             problem,
             k,
             P,
@@ -154,7 +166,7 @@ def run_surface(problem: SurfaceProblem, seed: int | None = None) -> SurfaceResu
             max_evaluations=SURFACE_POLISH_EVALUATIONS,
         )
         evaluations += n
-    P, clearance, guards, n = _surface_guarantee(problem, k, P, deadline)
+    P, clearance, guards, n = surface_guarantee(problem, k, P, deadline)
     evaluations += n
     surface = problem.initial_surface.with_control_points(P)
     return SurfaceResult(
@@ -168,7 +180,7 @@ def run_surface(problem: SurfaceProblem, seed: int | None = None) -> SurfaceResu
         seed=seed,
         trace=trace,
         problem=problem,
-        anneal_cost=float(best["terms"][0]),
-        restarts=tuple((r["seed"], float(r["terms"][0])) for r in runs),
+        anneal_cost=best.total,
+        restarts=tuple((r.seed, r.total) for r in runs),
         stopped=stop_note(problem, len(runs), asked, clearance.distance, deadline),
     )

@@ -39,11 +39,12 @@ def test_degrees_of_freedom_count_six_per_free_point_in_space():
         [box_obstacle([-1, -1, -1], [1, 1, 1])], [[-3, 0, 0], [3, 0, 0]], {"curve": {"control_points": 7}}
     )
     m = moves(problem)
-    assert degrees_of_freedom(m["free"], m["anchor"], 3) == 6 * 5
+    assert degrees_of_freedom(m, 3) == 6 * 5
     s = surface_moves(fig15_problem())
-    assert degrees_of_freedom(s["free"], s["anchor"], 3) == 6 * 4 + 2 * 8  # interior free, edges sliding
+    assert degrees_of_freedom(s, 3) == 6 * 4 + 2 * 8  # interior free, edges sliding
 
 
+@pytest.mark.slow
 def test_boundary_curves_from_a_fixed_control_net():
     """A control net with edges = "fixed": its boundary rows and columns are the boundary curves
     and stay exactly; only the interior moves."""
@@ -90,10 +91,11 @@ def fig15_problem():
     )
 
 
+@pytest.mark.slow
 def test_fig15_patch_clears_the_block_with_sliding_edges():
     problem = fig15_problem()
     moves = surface_moves(problem)
-    assert moves["free"].sum() == 12 and (moves["anchor"] >= 0).sum() == 8  # 4 interior + 8 sliding
+    assert moves.free.sum() == 12 and (moves.anchor >= 0).sum() == 8  # 4 interior + 8 sliding
     result = ss.synthesize(problem)
     net, start = result.surface.control_points, problem.initial_surface.control_points
     corners = np.array([net[0, 0], net[-1, 0], net[-1, -1], net[0, -1]])
@@ -122,12 +124,12 @@ def test_sliding_points_stay_between_their_corners():
     m = surface_moves(problem)
     P = np.ascontiguousarray(problem.initial_surface.control_points.reshape(-1, 3))
     out = np.empty_like(P)
-    sliding = np.flatnonzero(m["anchor"] >= 0)
+    sliding = np.flatnonzero(m.anchor >= 0)
     for seed in (7, 8, 9, 10):
-        propose(P, m["free"], m["axes"], m["anchor"], m["reach"], 1e3, make_state(seed), out)
-        along = np.einsum("ij,ij->i", out[sliding] - out[m["anchor"][sliding]], m["axes"][sliding])
-        assert np.all(along >= m["reach"][sliding, 0]) and np.all(along <= m["reach"][sliding, 1])
-        assert np.all(m["reach"][sliding, 1] < 10.0)  # each edge is 10 long
+        propose(P, m, 1e3, make_state(seed), out)
+        along = np.einsum("ij,ij->i", out[sliding] - out[m.anchor[sliding]], m.axes[sliding])
+        assert np.all(along >= m.reach[sliding, 0]) and np.all(along <= m.reach[sliding, 1])
+        assert np.all(m.reach[sliding, 1] < 10.0)  # each edge is 10 long
 
 
 @pytest.mark.parametrize(

@@ -9,6 +9,7 @@ from splinesynth import make_problem
 from splinesynth.geometry.obstacles import Obstacle
 from splinesynth.pipeline.curve import kernel_inputs
 from splinesynth.pipeline.kernels.curve_cost import curve_cost
+from splinesynth.pipeline.kernels.types import Scratch
 
 
 def signed_distance(polygon: Polygon, xy) -> float:
@@ -84,7 +85,7 @@ def test_kernel_matches_reference(inside, order, n_control, K5, bound):
         P = problem.initial_curve.control_points + rng.normal(scale=2.0, size=(n_control, 2))
         P[0], P[-1] = problem.initial_curve.control_points[[0, -1]]
         terms = np.empty(5)
-        total = curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], *buffers, terms)
+        total = curve_cost(P, k.basis, k.cost, Scratch(*buffers, terms))
         ref = reference_cost(P, problem)
         assert total == terms[0]
         assert np.allclose(terms, ref, rtol=1e-10, atol=1e-9), (terms, ref)
@@ -96,5 +97,5 @@ def test_a_straight_evenly_parametrized_line_costs_nothing():
     terms = np.empty(5)
     buffers = [np.empty((31, 2)) for _ in range(3)]
     P = np.array([[0, 0], [10 / 3, 0], [20 / 3, 0], [10, 0]])
-    curve_cost(P, k["first"], k["basis"], k["scene"], k["params"], *buffers, terms)
+    curve_cost(P, k.basis, k.cost, Scratch(*buffers, terms))
     assert np.allclose(terms, 0.0, atol=1e-12)

@@ -11,7 +11,8 @@ from splinesynth.geometry.obstacles import Obstacle
 from splinesynth.model.problem import make_problem
 from splinesynth.model.surface_problem import bilinear_net, make_surface_problem
 from splinesynth.pipeline.curve import kernel_inputs
-from splinesynth.pipeline.kernels.curve_cost import curve_cost, scratch
+from splinesynth.pipeline.kernels.curve_cost import curve_cost
+from splinesynth.pipeline.kernels.state_cost import make_scratch, state_cost
 from splinesynth.pipeline.surface import surface_kernel_inputs
 
 
@@ -60,8 +61,9 @@ def test_curve_cost_3d_matches_reference(inside, seed):
     curve = problem.initial_curve
     P = curve.control_points + rng.normal(scale=1.0, size=curve.control_points.shape)
     P[0], P[-1] = path
-    S, D1, D2, terms = scratch(41, 3)
-    total = curve_cost(np.ascontiguousarray(P), k["first"], k["basis"], k["scene"], k["params"], S, D1, D2, terms)
+    scratch = make_scratch(41, 3)
+    terms = scratch.terms
+    total = curve_cost(np.ascontiguousarray(P), k.basis, k.cost, scratch)
     spline = BSpline(curve.knots, P, curve.order - 1)
     u = np.linspace(*curve.domain, 41)
     samples = spline(u)
@@ -81,6 +83,7 @@ def test_curve_cost_3d_matches_reference(inside, seed):
     assert total == pytest.approx(sum(expected), rel=1e-9)
 
 
+@pytest.mark.slow
 def test_solid_grid_cull_matches_brute_force():
     """Many scattered pieces: the grid and box cull change nothing but the speed."""
     rng = np.random.default_rng(7)
@@ -95,8 +98,9 @@ def test_solid_grid_cull_matches_brute_force():
     )
     k = kernel_inputs(problem)
     P = problem.initial_curve.control_points + rng.normal(scale=3.0, size=(9, 3))
-    terms = scratch(301, 3)[3]
-    curve_cost(np.ascontiguousarray(P), k["first"], k["basis"], k["scene"], k["params"], *scratch(301, 3)[:3], terms)
+    scratch = make_scratch(301, 3)
+    terms = scratch.terms
+    curve_cost(np.ascontiguousarray(P), k.basis, k.cost, scratch)
     samples = BSpline(problem.initial_curve.knots, P, 3)(np.linspace(*problem.initial_curve.domain, 301))
     expected = reference_obstacle(samples, obstacles, problem.cost)
     assert expected > 0
@@ -165,10 +169,9 @@ def test_surface_cost_matches_reference(orders, counts, knots):
     problem = make_surface_problem(obstacles, settings)
     k = surface_kernel_inputs(problem)
     P = problem.initial_surface.control_points + rng.normal(scale=0.8, size=(counts[0], counts[1], 3))
-    S, D1, D2, terms = scratch(k["first"].size, 3)
-    total = curve_cost(
-        np.ascontiguousarray(P.reshape(-1, 3)), k["first"], k["basis"], k["scene"], k["params"], S, D1, D2, terms
-    )
+    scratch = make_scratch(k.basis.first.size, 3)
+    terms = scratch.terms
+    total = state_cost(np.ascontiguousarray(P.reshape(-1, 3)), k.basis, k.cost, scratch)
     expected = reference_surface_terms(P, problem)
     assert expected[0] > 0
     np.testing.assert_allclose(terms[1:], expected, rtol=1e-9, atol=1e-9)

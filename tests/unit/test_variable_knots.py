@@ -9,6 +9,7 @@ from splinesynth import make_problem, synthesize
 from splinesynth.geometry.obstacles import Obstacle
 from splinesynth.pipeline.kernels.knots import basis_into, knot_groups, propose_knots
 from splinesynth.pipeline.kernels.rng import make_state
+from splinesynth.pipeline.kernels.types import Basis, KnotMoves
 
 
 @pytest.mark.parametrize("order,n_control", [(2, 5), (3, 6), (4, 7), (5, 9), (7, 12)])
@@ -19,7 +20,7 @@ def test_compiled_basis_against_scipy(order, n_control):
     u = np.concatenate([np.linspace(0, 3, 57), inner])
     first = np.empty(u.size, dtype=np.int64)
     basis = np.empty((3, u.size, order))
-    basis_into(knots, order - 1, n_control, u, 2, first, basis)
+    basis_into(knots, order - 1, n_control, u, 2, Basis(first, basis))
     P = rng.normal(size=(n_control, 2))
     spline = BSpline(knots, P, order - 1)
     for m in range(3):
@@ -32,8 +33,9 @@ def test_knot_moves_keep_the_vector_valid():
     groups, lengths = knot_groups(knots, 4)
     assert groups.tolist() == [4, 7] and lengths.tolist() == [3, 1]
     state, out, current = make_state(77), np.empty_like(knots), knots.copy()
+    moves = KnotMoves(groups, lengths, np.zeros(0), 0.8, 0.05)
     for _ in range(2000):
-        propose_knots(current, groups, lengths, 4, 0.8, 0.05, state, out)
+        propose_knots(current, moves, 4, 0.8, state, out)
         current = out.copy()
         assert np.all(current[:4] == 0) and np.all(current[-4:] == 3)
         assert current[4] == current[5] == current[6]  # the triple knot moves as one

@@ -4,7 +4,11 @@ Every free control point moves at every step (each coordinate by U[-eps, eps]); 
 accepted with probability exp(-dC/T). The hybrid schedule lets T follow the cost inside the inner
 loop (Elperin: on each acceptance T <- T * C_new / C_last_accepted) and cools by alpha between
 outer loops; ``geometric`` keeps T fixed inside the inner loop. T0 comes from melting the initial
-state to the target acceptance. Each outer loop writes one row of the trace arrays."""
+state to the target acceptance. Each outer loop writes one row of the trace arrays.
+
+The kernels take named bundles (``types.py``). The helpers on the path of every evaluation
+(``propose``, ``trial_cost``, ``take_trial``, ``state_cost``) are inlined into the loop at numba's
+level: as calls, passing and unpacking the bundles made the anneal ~15% slower (fig09)."""
 
 from __future__ import annotations
 
@@ -13,7 +17,6 @@ import math
 import numpy as np
 from numba import njit
 
-from splinesynth.pipeline.kernels.curve_cost import curve_cost, scratch
 from splinesynth.pipeline.kernels.knots import basis_into, propose_knots
 from splinesynth.pipeline.kernels.rng import uniform
 from splinesynth.pipeline.kernels.schedule import (
@@ -26,26 +29,30 @@ from splinesynth.pipeline.kernels.schedule import (
     step_limit,
     unchanged,
 )
+from splinesynth.pipeline.kernels.state_cost import make_scratch, state_cost
+from splinesynth.pipeline.kernels.types import (
+    AnnealOutcome,
+    Basis,
+    CostInputs,
+    KnotMoves,
+    Moves,
+    Schedule,
+    Scratch,
+    State,
+    TraceBuffers,
+)
 
 MELT_MAX_ROUNDS = 40
 MELT_HIGH = 0.95  # above this acceptance the system is over-melted: scale T0 down
 
 
-@njit(cache=True)
-def propose(
-    P: np.ndarray,
-    free: np.ndarray,
-    axes: np.ndarray,
-    anchor: np.ndarray,
-    reach: np.ndarray,
-    eps: float,
-    state: np.ndarray,
-    out: np.ndarray,
-) -> None:
+@njit(cache=True, inline="always")
+def propose(P: np.ndarray, moves: Moves, eps: float, state: np.ndarray, out: np.ndarray) -> None:
     """out = P with every free point moved by U[-eps, eps] per coordinate; a point with an anchor
     moves along its unit axis only, between reach[i, 0] and reach[i, 1] out along it from the
     anchor: on an end tangent (so the tangent direction never changes; no upper end), or on a
     surface edge between its two corners."""
+    free, axes, anchor, reach = moves
     for i in range(P.shape[0]):
         if not free[i]:
             for c in range(P.shape[1]):
@@ -68,8 +75,10 @@ def propose(
 
 
 @njit(cache=True)
-def degrees_of_freedom(free: np.ndarray, anchor: np.ndarray, dim: int) -> int:
+def degrees_of_freedom(moves: Moves, dim: int) -> int:
     """Two signs per axis per free point, as the paper counts them (an anchored point: one axis)."""
+    free = moves.free
+    anchor = moves.anchor
     n = 0
     for i in range(free.size):
         if free[i]:
@@ -87,114 +96,79 @@ def metropolis(delta: float, T: float, state: np.ndarray) -> bool:
     return uniform(state) < math.exp(-delta / T)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def trial_cost(
-    P,
-    trial,
-    K,
-    trial_K,
-    knot_moves,
-    eps,
-    eps_max,
-    free,
-    axes,
-    anchor,
-    reach,
-    state,
-    first,
-    basis,
-    trial_first,
-    trial_basis,
-    scene,
-    params,
-    S,
-    D1,
-    D2,
-    terms,
-):
-    """Propose a move (control points, and the interior knots when they are variables) and
-    return its cost. With variable knots the basis at the samples is recomputed for trial_K."""
-    propose(P, free, axes, anchor, reach, eps, state, trial)
-    groups, group_len, u, knot_step_max, min_spacing = knot_moves
-    if groups.size == 0:
-        return curve_cost(trial, first, basis, scene, params, S, D1, D2, terms)
-    order = K.size - P.shape[0]
-    propose_knots(K, groups, group_len, order, knot_step_max * eps / eps_max, min_spacing, state, trial_K)
-    basis_into(trial_K, order - 1, P.shape[0], u, trial_basis.shape[0] - 1, trial_first, trial_basis)
-    return curve_cost(trial, trial_first, trial_basis, scene, params, S, D1, D2, terms)
+    current: State,
+    trial: State,
+    moves: Moves,
+    knot_moves: KnotMoves,
+    eps: float,
+    eps_max: float,
+    rng: np.ndarray,
+    cost: CostInputs,
+    scratch: Scratch,
+) -> float:
+    """Propose a move from ``current`` into ``trial`` (control points, and the interior knots
+    when they are variables) and return its cost. With variable knots the basis at the samples
+    is recomputed for the trial knots; otherwise the trial is costed on the current basis."""
+    propose(current.P, moves, eps, rng, trial.P)
+    if knot_moves.groups.size == 0:
+        return state_cost(trial.P, current.basis, cost, scratch)
+    order = current.K.size - current.P.shape[0]
+    propose_knots(current.K, knot_moves, order, knot_moves.step * eps / eps_max, rng, trial.K)
+    basis_into(trial.K, order - 1, current.P.shape[0], knot_moves.u, trial.basis.values.shape[0] - 1, trial.basis)
+    return state_cost(trial.P, trial.basis, cost, scratch)
 
 
-@njit(cache=True)
-def take_trial(P, trial, K, trial_K, knot_moves, first, basis, trial_first, trial_basis) -> None:
+@njit(cache=True, inline="always")
+def take_trial(current: State, trial: State, knot_moves: KnotMoves) -> None:
     """The accepted trial becomes the current state."""
-    P[:, :] = trial
-    if knot_moves[0].size > 0:
-        K[:] = trial_K
-        first[:] = trial_first
-        basis[:, :, :] = trial_basis
+    current.P[:, :] = trial.P
+    if knot_moves.groups.size > 0:
+        current.K[:] = trial.K
+        current.basis.first[:] = trial.basis.first
+        current.basis.values[:, :, :] = trial.basis.values
 
 
 @njit(cache=True)
-def restore(P, P0, K, K0, first, first0, basis, basis0) -> None:
+def restore(current: State, initial: State) -> None:
     """Back to the initial state (control points, knots and their basis)."""
-    P[:, :] = P0
-    K[:] = K0
-    first[:] = first0
-    basis[:, :, :] = basis0
+    current.P[:, :] = initial.P
+    current.K[:] = initial.K
+    current.basis.first[:] = initial.basis.first
+    current.basis.values[:, :, :] = initial.basis.values
 
 
 @njit(cache=True, nogil=True)
 def anneal(
-    P0,
-    free,
-    axes,
-    anchor,
-    reach,
-    K0,
-    knot_moves,
-    first,
-    basis,
-    scene,
-    params,
-    seed_state,
-    alpha,
-    eps_max,
-    eps_floor,
-    outer_max,
-    schedule,
-    target_acceptance,
-    stop_loops,
-    stop_rtol,
-    trace_T,
-    trace_eps,
-    trace_acc,
-    trace_evals,
-    trace_cost,
-    trace_best,
-    trace_P,
-    trace_best_P,
-    trace_K,
-    trace_best_K,
-):
-    """Run the anneal from control points P0 (n+1, dim) and knots K0; free (n+1,) bool marks
-    design variables, axes (n+1, dim) and anchor (n+1,) the points held on an end tangent (see
-    ``propose``; reach (n+1, 2) their range along it); knot_moves = (groups, group_len, sample parameters, largest knot step, minimum
-    knot spacing) makes the interior knots variables too (no groups: fixed knots).
+    start: State,
+    moves: Moves,
+    knot_moves: KnotMoves,
+    cost: CostInputs,
+    schedule: Schedule,
+    rng: np.ndarray,
+    trace: TraceBuffers,
+) -> AnnealOutcome:
+    """Run the anneal from the state ``start`` (control points (n+1, dim), knots, their basis at
+    the samples); ``moves`` says which points move and how (see ``propose``), ``knot_moves``
+    makes the interior knots variables too (no groups: fixed knots); ``rng`` is the generator
+    state (rng.make_state), advanced in place. ``start`` is only read.
 
-    Returns (best_P, best_K, best_terms (5,), evaluations, loops, stop_code, T0,
-    melt_acceptance, melt_rounds). Trace arrays have outer_max rows; the first ``loops`` are filled.
-    """
+    Fills the first ``loops`` rows of the trace buffers (outer_max rows each) and returns the
+    best state, the counts and the melting result (``AnnealOutcome``)."""
+    P0, K0 = start.P, start.K
+    alpha, eps_max, eps_floor, outer_max, kind, target_acceptance, stop_loops, stop_rtol = schedule
     dim = P0.shape[1]
-    S, D1, D2, terms = scratch(first.size, dim)
-    n_dof = degrees_of_freedom(free, anchor, dim)
+    scratch = make_scratch(start.basis.first.size, dim)
+    terms = scratch.terms
+    n_dof = degrees_of_freedom(moves, dim)
 
-    P = P0.copy()
-    trial = P0.copy()
-    K, trial_K, best_K = K0.copy(), K0.copy(), K0.copy()
-    first, basis = first.copy(), basis.copy()  # the current basis (changes with variable knots)
-    first0, basis0 = first.copy(), basis.copy()
-    trial_first, trial_basis = first.copy(), basis.copy()
-    C = curve_cost(P, first, basis, scene, params, S, D1, D2, terms)
+    # the current basis changes with variable knots; the trial's is recomputed per proposal
+    current = State(P0.copy(), K0.copy(), Basis(start.basis.first.copy(), start.basis.values.copy()))
+    trial = State(P0.copy(), K0.copy(), Basis(start.basis.first.copy(), start.basis.values.copy()))
+    P, K = current.P, current.K
+    best_K = K0.copy()
+    C = state_cost(P, current.basis, cost, scratch)
     cur_terms = terms.copy()
     best_P = P.copy()
     best_terms = terms.copy()
@@ -205,33 +179,7 @@ def anneal(
     uphill = 0.0
     n_up = 0
     for _ in range(n_melt):
-        dC = (
-            trial_cost(
-                P0,
-                trial,
-                K0,
-                trial_K,
-                knot_moves,
-                eps_max,
-                eps_max,
-                free,
-                axes,
-                anchor,
-                reach,
-                seed_state,
-                first,
-                basis,
-                trial_first,
-                trial_basis,
-                scene,
-                params,
-                S,
-                D1,
-                D2,
-                terms,
-            )
-            - C
-        )
+        dC = trial_cost(start, trial, moves, knot_moves, eps_max, eps_max, rng, cost, scratch) - C
         evaluations += 1
         if dC > 0.0:
             uphill += dC
@@ -241,37 +189,14 @@ def anneal(
     rounds = 0
     while rounds < MELT_MAX_ROUNDS:
         rounds += 1
-        restore(P, P0, K, K0, first, first0, basis, basis0)
+        restore(current, start)
         Cm = C
         accepted = 0
         for _ in range(n_melt):
-            Cn = trial_cost(
-                P,
-                trial,
-                K,
-                trial_K,
-                knot_moves,
-                eps_max,
-                eps_max,
-                free,
-                axes,
-                anchor,
-                reach,
-                seed_state,
-                first,
-                basis,
-                trial_first,
-                trial_basis,
-                scene,
-                params,
-                S,
-                D1,
-                D2,
-                terms,
-            )
+            Cn = trial_cost(current, trial, moves, knot_moves, eps_max, eps_max, rng, cost, scratch)
             evaluations += 1
-            if metropolis(Cn - Cm, T, seed_state):
-                take_trial(P, trial, K, trial_K, knot_moves, first, basis, trial_first, trial_basis)
+            if metropolis(Cn - Cm, T, rng):
+                take_trial(current, trial, knot_moves)
                 Cm = Cn
                 accepted += 1
         acc_ratio = accepted / n_melt
@@ -284,7 +209,7 @@ def anneal(
     T0 = T
     Tf = T0 * alpha**outer_max
 
-    restore(P, P0, K, K0, first, first0, basis, basis0)
+    restore(current, start)
     previous = C
     n_same = 0
     loops = 0
@@ -295,35 +220,12 @@ def anneal(
         n_inner = inner_length(r, n_dof)
         accepted = 0
         for _ in range(n_inner):
-            Cn = trial_cost(
-                P,
-                trial,
-                K,
-                trial_K,
-                knot_moves,
-                eps,
-                eps_max,
-                free,
-                axes,
-                anchor,
-                reach,
-                seed_state,
-                first,
-                basis,
-                trial_first,
-                trial_basis,
-                scene,
-                params,
-                S,
-                D1,
-                D2,
-                terms,
-            )
+            Cn = trial_cost(current, trial, moves, knot_moves, eps, eps_max, rng, cost, scratch)
             evaluations += 1
-            if metropolis(Cn - C, T, seed_state):
-                if schedule == SCHEDULE_HYBRID and C > 0.0 and Cn > 0.0:
+            if metropolis(Cn - C, T, rng):
+                if kind == SCHEDULE_HYBRID and C > 0.0 and Cn > 0.0:
                     T = T * Cn / C
-                take_trial(P, trial, K, trial_K, knot_moves, first, basis, trial_first, trial_basis)
+                take_trial(current, trial, knot_moves)
                 C = Cn
                 cur_terms[:] = terms
                 accepted += 1
@@ -331,16 +233,16 @@ def anneal(
                     best_P[:, :] = P
                     best_K[:] = K
                     best_terms[:] = terms
-        trace_T[loop] = T
-        trace_eps[loop] = eps
-        trace_acc[loop] = accepted / n_inner if n_inner > 0 else 0.0
-        trace_evals[loop] = evaluations
-        trace_cost[loop, :] = cur_terms
-        trace_best[loop] = best_terms[0]
-        trace_P[loop, :, :] = P
-        trace_best_P[loop, :, :] = best_P
-        trace_K[loop, :] = K
-        trace_best_K[loop, :] = best_K
+        trace.temperature[loop] = T
+        trace.step[loop] = eps
+        trace.acceptance[loop] = accepted / n_inner if n_inner > 0 else 0.0
+        trace.evaluations[loop] = evaluations
+        trace.cost[loop, :] = cur_terms
+        trace.best_cost[loop] = best_terms[0]
+        trace.control_points[loop, :, :] = P
+        trace.best_control_points[loop, :, :] = best_P
+        trace.knots[loop, :] = K
+        trace.best_knots[loop, :] = best_K
         loops = loop + 1
         if unchanged(C, previous, stop_rtol):
             n_same += 1
@@ -354,4 +256,4 @@ def anneal(
             stop_code = STOP_FINAL_TEMPERATURE
             break
         T *= alpha
-    return best_P, best_K, best_terms, evaluations, loops, stop_code, T0, acc_ratio, rounds
+    return AnnealOutcome(best_P, best_K, best_terms, evaluations, loops, stop_code, T0, acc_ratio, rounds)

@@ -9,9 +9,8 @@ tolerance between samples); ``scene`` = PackedObstacles.scene, planar or solid (
 ``obstacle_cost.py``). With curvature_max > 0 the curvature term is a bound: only curvature above
 it is charged (PAPER section 7's generalization), K5 * sum max(0, kappa - max).
 
-``curve_cost`` is the one cost the annealer and the polish call: when params name a control net
-(PARAM_NET_V > 0) the state is a surface and ``surface_cost`` answers instead, so one compiled
-Metropolis loop serves curves and surfaces."""
+The annealer and the polish call ``state_cost.state_cost``, which hands a curve's state to
+``curve_cost`` and a surface's to ``surface_cost``."""
 
 from __future__ import annotations
 
@@ -28,7 +27,6 @@ from splinesynth.pipeline.kernels.params import (
     PARAM_K4,
     PARAM_K5,
     PARAM_KAPPA_MAX,
-    PARAM_NET_V,
     PARAM_SAMPLES,
     TERM_CURVATURE,
     TERM_LENGTH,
@@ -36,10 +34,10 @@ from splinesynth.pipeline.kernels.params import (
     TERM_PARAMETRIC,
     TERM_TOTAL,
 )
-from splinesynth.pipeline.kernels.surface_cost import surface_cost
+from splinesynth.pipeline.kernels.types import Basis, CostInputs, Scratch
 
 
-def compact_basis(curve: BSplineCurve, u: np.ndarray, max_deriv: int = 2) -> tuple[np.ndarray, np.ndarray]:
+def compact_basis(curve: BSplineCurve, u: np.ndarray, max_deriv: int = 2) -> Basis:
     """first : (N,) int64 and values : (max_deriv+1, N, k): the nonzero basis values (and
     derivatives) at the sample parameters u."""
     from splinesynth.geometry.bspline import basis_derivatives, find_spans
@@ -47,13 +45,7 @@ def compact_basis(curve: BSplineCurve, u: np.ndarray, max_deriv: int = 2) -> tup
     spans = find_spans(curve.knots, curve.degree, curve.n_control, u)
     ders = basis_derivatives(curve.knots, curve.degree, spans, u, max_deriv)
     values = np.ascontiguousarray(np.transpose(ders, (1, 0, 2)))
-    return (spans - curve.degree).astype(np.int64), values
-
-
-@njit(cache=True)
-def scratch(n_samples: int, dim: int) -> tuple:
-    """The buffers curve_cost writes into: S, D1, D2 (n_samples, dim) and terms (5,)."""
-    return (np.empty((n_samples, dim)), np.empty((n_samples, dim)), np.empty((n_samples, dim)), np.empty(5))
+    return Basis((spans - curve.degree).astype(np.int64), values)
 
 
 @njit(cache=True)
@@ -134,30 +126,21 @@ def curvature_term(D1: np.ndarray, D2: np.ndarray, K5: float, kappa_max: float) 
 
 
 @njit(cache=True)
-def curve_cost(
-    P: np.ndarray,
-    first: np.ndarray,
-    basis: np.ndarray,
-    scene: tuple,
-    params: np.ndarray,
-    S: np.ndarray,
-    D1: np.ndarray,
-    D2: np.ndarray,
-    terms: np.ndarray,
-) -> float:
-    """Total cost of control points P (n+1, dim); fills terms (5,) in COST_TERMS order.
-    scene is PackedObstacles.scene; S, D1, D2 are (N, dim) scratch buffers. A surface's state
-    (params[PARAM_NET_V] > 0) goes to surface_cost (its first/basis: surface_cost.tensor_basis)."""
-    if params.size > PARAM_NET_V and params[PARAM_NET_V] > 0.0:
-        return surface_cost(P, first, basis, scene, params, S, terms)
+def curve_cost(P: np.ndarray, basis: Basis, cost: CostInputs, scratch: Scratch) -> float:
+    """Total cost of a curve's control points P (n+1, dim); fills scratch.terms (5,) in
+    COST_TERMS order (S, D1, D2 (N, dim): the samples and derivatives). Rows of the basis past
+    the params[PARAM_SAMPLES] samples are guard samples (C_o only)."""
+    first, values = basis
+    scene, params = cost
+    S, D1, D2, terms = scratch
     n = int(params[PARAM_SAMPLES])
-    evaluate_samples(P, first, basis[0], S)
+    evaluate_samples(P, first, values[0], S)
     terms[TERM_OBSTACLE] = obstacle_term(S, scene, params)
     intrinsic_terms(S[:n], params, terms)
     K5 = params[PARAM_K5]
     if K5 != 0.0:
-        evaluate_samples(P, first[:n], basis[1], D1)
-        evaluate_samples(P, first[:n], basis[2], D2)
+        evaluate_samples(P, first[:n], values[1], D1)
+        evaluate_samples(P, first[:n], values[2], D2)
         terms[TERM_CURVATURE] = curvature_term(D1[:n], D2[:n], K5, params[PARAM_KAPPA_MAX])
     else:
         terms[TERM_CURVATURE] = 0.0

@@ -10,6 +10,7 @@ import numpy as np
 from numba import njit
 
 from splinesynth.pipeline.kernels.rng import uniform
+from splinesynth.pipeline.kernels.types import Basis, KnotMoves
 
 
 def knot_groups(knots: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
@@ -28,18 +29,14 @@ def knot_groups(knots: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
 
 @njit(cache=True)
 def propose_knots(
-    knots: np.ndarray,
-    groups: np.ndarray,
-    group_len: np.ndarray,
-    order: int,
-    step: float,
-    min_spacing: float,
-    state: np.ndarray,
-    out: np.ndarray,
+    knots: np.ndarray, moves: KnotMoves, order: int, step: float, state: np.ndarray, out: np.ndarray
 ) -> None:
-    """out = knots with each group moved by U[-step, step], clipped left to right into
-    [previous group's new value + min_spacing, next group's old value - min_spacing] (the domain
+    """out = knots with each of the moves' groups moved by U[-step, step], clipped left to right
+    into [previous group's new value + spacing, next group's old value - spacing] (the domain
     ends count as groups): the vector stays clamped, non-decreasing, multiplicities unchanged."""
+    groups = moves.groups
+    group_len = moves.group_len
+    min_spacing = moves.spacing
     out[:] = knots
     n_groups = groups.size
     for g in range(n_groups):
@@ -58,11 +55,10 @@ def propose_knots(
 
 
 @njit(cache=True)
-def basis_into(
-    knots: np.ndarray, degree: int, n_control: int, u: np.ndarray, n_deriv: int, first: np.ndarray, basis: np.ndarray
-) -> None:
-    """The compact basis of ``pipeline.cost.compact_basis`` computed in place: first[i] and
-    basis[m, i, :] (m <= n_deriv) at every parameter u[i] (The NURBS Book, A2.1 and A2.3)."""
+def basis_into(knots: np.ndarray, degree: int, n_control: int, u: np.ndarray, n_deriv: int, out: Basis) -> None:
+    """The compact basis of ``curve_cost.compact_basis`` computed in place: out.first[i] and
+    out.values[m, i, :] (m <= n_deriv) at every parameter u[i] (The NURBS Book, A2.1 and A2.3)."""
+    first, basis = out
     p = degree
     ndu = np.empty((p + 1, p + 1))
     left = np.empty(p + 1)

@@ -6,21 +6,26 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from splinesynth.pipeline.kernels.curve_cost import curve_cost, scratch
+from splinesynth.pipeline.kernels.state_cost import make_scratch, state_cost
+from splinesynth.pipeline.kernels.types import Basis, CostInputs, Moves, Scratch
 
 
 @njit(cache=True, nogil=True)
-def polish(P, free, axes, anchor, reach, first, basis, scene, params, step, min_step, max_evaluations):
-    """Try +-step on each free coordinate in turn (along its axis for a point on an end
-    tangent), keep every improvement, halve the step when a whole sweep improves nothing; stop
-    below min_step or after max_evaluations.
+def polish(
+    P: np.ndarray, moves: Moves, basis: Basis, cost: CostInputs, step: float, min_step: float, max_evaluations: int
+):
+    """Try +-step on each free coordinate of the state P in turn (along its axis for a point on
+    a line, see ``Moves``), keep every improvement, halve the step when a whole sweep improves
+    nothing; stop below min_step or after max_evaluations.
 
     Returns (P, terms (5,), evaluations)."""
+    free, axes, anchor, reach = moves
     P = P.copy()
     dim = P.shape[1]
-    S, D1, D2, terms = scratch(first.size, dim)
+    scratch = make_scratch(basis.first.size, dim)
+    terms = scratch.terms
     best_terms = np.empty(5)
-    C = curve_cost(P, first, basis, scene, params, S, D1, D2, best_terms)
+    C = state_cost(P, basis, cost, Scratch(scratch.S, scratch.D1, scratch.D2, best_terms))
     evaluations = 1
     h = step
     while h >= min_step and evaluations < max_evaluations:
@@ -38,7 +43,7 @@ def polish(P, free, axes, anchor, reach, first, basis, scene, params, step, min_
                         P[i] = P[a] + along * axes[i]
                     else:
                         P[i, c] = old[c] + sign * h
-                    Cn = curve_cost(P, first, basis, scene, params, S, D1, D2, terms)
+                    Cn = state_cost(P, basis, cost, scratch)
                     evaluations += 1
                     if Cn < C:
                         C = Cn

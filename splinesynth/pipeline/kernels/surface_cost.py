@@ -1,6 +1,6 @@
 """The cost of a B-spline surface patch on an Nu x Nv sample grid, as a numba kernel over the same
-arrays as the curve's (so ``cost.curve_cost`` hands a surface state here and one compiled annealer
-serves both). The paper: "cost like the curve's"; our reading, term by term:
+arrays as the curve's (``state_cost.state_cost`` hands a surface's state here, so one compiled
+annealer serves both). The paper: "cost like the curve's"; our reading, term by term:
 
 - C_o: the obstacle term of every sample (``obstacle_cost``), as for curves;
 - area: K3 * (A - A_ref), A the area of the sample grid's triangles (two per cell), A_ref the same
@@ -40,6 +40,7 @@ from splinesynth.pipeline.kernels.params import (
     TERM_PARAMETRIC,
     TERM_TOTAL,
 )
+from splinesynth.pipeline.kernels.types import Basis, CostInputs, Scratch
 
 DERIVATIVES = ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))  # (d/du, d/dv) of basis[m]
 
@@ -53,8 +54,8 @@ def tensor_basis(
     n_v: int,
     u: np.ndarray,
     v: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """first : (len(u)*len(v),) int64 and basis : (6, len(u)*len(v), order_u*order_v) for the
+) -> Basis:
+    """first : (len(u)*len(v),) int64 and values : (6, len(u)*len(v), order_u*order_v) for the
     sample grid u x v of a surface with n_u x n_v control points (see the module docstring)."""
     spans_u = find_spans(knots_u, order_u - 1, n_u, u)
     spans_v = find_spans(knots_v, order_v - 1, n_v, v)
@@ -65,19 +66,19 @@ def tensor_basis(
     for m, (mu, mv) in enumerate(DERIVATIVES):
         # (Nu, ku) x (Nv, kv) -> (Nu, Nv, ku, kv) -> rows u-major, weights a*kv + b
         basis[m] = np.einsum("ia,jb->ijab", du[:, mu, :], dv[:, mv, :]).reshape(u.size * v.size, -1)
-    return first.astype(np.int64), np.ascontiguousarray(basis)
+    return Basis(first.astype(np.int64), np.ascontiguousarray(basis))
 
 
 def guard_basis(
     knots_u: np.ndarray, knots_v: np.ndarray, order_u: int, order_v: int, n_u: int, n_v: int, points: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """first, basis (as tensor_basis) for single (u, v) points (M, 2): the guard samples."""
+) -> Basis:
+    """first, values (as tensor_basis) for single (u, v) points (M, 2): the guard samples."""
     parts = [
         tensor_basis(knots_u, knots_v, order_u, order_v, n_u, n_v, np.array([u]), np.array([v])) for u, v in points
     ]
     if not parts:
-        return np.zeros(0, dtype=np.int64), np.zeros((len(DERIVATIVES), 0, order_u * order_v))
-    return np.concatenate([f for f, _ in parts]), np.concatenate([b for _, b in parts], axis=1)
+        return Basis(np.zeros(0, dtype=np.int64), np.zeros((len(DERIVATIVES), 0, order_u * order_v)))
+    return Basis(np.concatenate([f for f, _ in parts]), np.concatenate([b for _, b in parts], axis=1))
 
 
 @njit(cache=True)
@@ -153,27 +154,24 @@ def mean_curvature(D: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def surface_cost(
-    P: np.ndarray,
-    first: np.ndarray,
-    basis: np.ndarray,
-    scene: tuple,
-    params: np.ndarray,
-    S: np.ndarray,
-    terms: np.ndarray,
-) -> float:
-    """Total cost of the control net P (nu*nv, 3) (u-major); fills S with the samples and
-    terms (5,) (the length column holds the area term). Rows past the N = params[PARAM_SAMPLES]
-    of the grid are guard samples: they count in C_o only (the clearance guarantee's)."""
+def surface_cost(P: np.ndarray, basis: Basis, cost: CostInputs, scratch: Scratch) -> float:
+    """Total cost of the control net P (nu*nv, 3) (u-major); fills scratch.S with the samples and
+    scratch.terms (5,) (the length column holds the area term). Rows past the N =
+    params[PARAM_SAMPLES] of the grid are guard samples: they count in C_o only (the clearance
+    guarantee's)."""
+    first, values = basis
+    scene, params = cost
+    S = scratch.S
+    terms = scratch.terms
     n_net_v = int(params[PARAM_NET_V])
     n_v = int(params[PARAM_SAMPLES_V])
     order_v = int(params[PARAM_ORDER_V])
     n = int(params[PARAM_SAMPLES])
     n_all = first.size
-    order_u = basis.shape[2] // order_v
+    order_u = values.shape[2] // order_v
     K5 = params[PARAM_K5]
     kappa_max = params[PARAM_KAPPA_MAX]
-    n_terms = basis.shape[0] if K5 != 0.0 else 1
+    n_terms = values.shape[0] if K5 != 0.0 else 1
     D = np.zeros((6, 3))
     curvature = 0.0
     for i in range(n_all):
@@ -184,7 +182,7 @@ def surface_cost(
             for b in range(order_v):
                 r = a * order_v + b
                 for m in range(n_terms):
-                    w = basis[m, i, r]
+                    w = values[m, i, r]
                     D[m, 0] += w * P[row + b, 0]
                     D[m, 1] += w * P[row + b, 1]
                     D[m, 2] += w * P[row + b, 2]
