@@ -65,7 +65,8 @@ def _inspect_mesh(args: argparse.Namespace) -> int:
         f"{sum(len(o.pieces) for o in solids.obstacles)} ({solids.seconds:.2f} s)",
     ]
     lines += [
-        f"  {o.source}: {len(o.outline)} vertices, {len(o.faces)} triangles, {len(o.pieces)} convex pieces"
+        f"  {o.source}: {len(o.outline)} vertices, {0 if o.faces is None else len(o.faces)} triangles, "
+        f"{len(o.pieces)} convex pieces"
         for o in solids.obstacles
     ]
     if solids.notes:
@@ -158,15 +159,15 @@ def report(drawing: Drawing) -> str:
     if obstacles:
         width = max([len(k) for k in obstacles] + [5])
         lines.append(f"  {'layer':<{width}} obstacles  holes  convex pieces  area" + (f" ({u}^2)" if unit else ""))
-        for layer, (n, h, p, a) in sorted(obstacles.items()):
-            lines.append(f"  {layer:<{width}} {n:9d} {h:6d} {p:14d}  {_fmt(a)}")
+        for layer, (count, holes, pieces, area) in sorted(obstacles.items()):
+            lines.append(f"  {layer:<{width}} {count:9d} {holes:6d} {pieces:14d}  {_fmt(area)}")
     if drawing.path is None:
         lines.append(f"path: none (no open polyline or LINE on layer {drawing.path_layer})")
     else:
-        p = drawing.path
+        path = drawing.path
         lines.append(
-            f"path: {drawing.path_source}: {len(p)} vertices, ({', '.join(map(_fmt, p[0]))}) -> "
-            f"({', '.join(map(_fmt, p[-1]))})"
+            f"path: {drawing.path_source}: {len(path)} vertices, ({', '.join(map(_fmt, path[0]))}) -> "
+            f"({', '.join(map(_fmt, path[-1]))})"
         )
     if drawing.skipped:
         lines += ["", f"skipped ({len(drawing.skipped)}):"]

@@ -4,10 +4,12 @@
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
 from splinesynth.io.dxf.read import INSUNITS
 from splinesynth.model.settings import LIMIT_OPTIONS, LimitsSettings, parse_assignments, validate_settings
+from splinesynth.model.units import UNITLESS, canonical_unit, known_units
 
 LIMIT_KINDS = {
     "file_size": (int, "BYTES"),
@@ -20,6 +22,51 @@ LIMIT_KINDS = {
 
 def _layer_patterns(text: str) -> list[str]:
     return [p.strip() for p in text.split(",") if p.strip()]
+
+
+def unit_name(text: str) -> str:
+    """``--units``: a unit as users spell it (``inch``, ``inches``, ``millimetre``, ``mm``, ``metre``)
+    normalized to its canonical name (``in``, ``mm``, ``m``: the names of DXF's $INSUNITS)."""
+    unit = canonical_unit(text)
+    if unit is None or unit == UNITLESS or unit not in INSUNITS.values():
+        raise argparse.ArgumentTypeError(f"unknown unit {text!r}; known: {known_units()}")
+    return unit
+
+
+def point(text: str) -> tuple[float, ...]:
+    """``--start`` / ``--end``: ``X,Y`` or ``X,Y,Z`` (finite numbers; spaces allowed)."""
+    parts = [p.strip() for p in text.replace(";", ",").split(",")]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y or X,Y,Z, got {text!r}") from None
+    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected X,Y or X,Y,Z of finite numbers, got {text!r}")
+    return values
+
+
+def add_route_options(parser: argparse.ArgumentParser) -> None:
+    """``--start`` / ``--end``: the route's fixed ends, for drawings and meshes alike."""
+    group = parser.add_argument_group(
+        "route",
+        "the curve's fixed ends in drawing units, over the drawn PATH and [curve] start / end: both\n"
+        "together give the straight line between them as the initial curve; one alone moves that end\n"
+        "of the PATH (or [curve] path) and keeps the rest. Write --start=-5,3 when X is negative.",
+    )
+    for end in ("start", "end"):
+        group.add_argument(
+            f"--{end}", type=point, metavar="X,Y[,Z]", help=f"the {end} point (same as --set 'curve.{end}=[X, Y]')"
+        )
+
+
+def route_assignments(args: argparse.Namespace) -> list[str]:
+    """--start / --end as ``curve.start=[x, y]`` settings (they override --set and the sidecar)."""
+    out = []
+    for end in ("start", "end"):
+        value = getattr(args, end, None)
+        if value is not None:
+            out.append(f"curve.{end}=[{', '.join(repr(v) for v in value)}]")
+    return out
 
 
 def add_import_options(parser: argparse.ArgumentParser) -> None:
@@ -36,8 +83,11 @@ def add_import_options(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument(
         "--units",
-        choices=sorted(set(INSUNITS.values()) - {"unitless"}),
-        help="convert the drawing to these units (from its $INSUNITS)",
+        type=unit_name,
+        metavar="UNIT",
+        help="convert the drawing to these units (from its $INSUNITS; a unitless drawing or a mesh is taken "
+        f"as being in them): {', '.join(sorted(set(INSUNITS.values()) - {UNITLESS}))}, also spelled e.g. inch, "
+        "inches, millimetre, millimeter, metre, micron",
     )
     group.add_argument(
         "--gap-tolerance",

@@ -4,7 +4,9 @@ annealer uses once per problem."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from functools import cache
 from math import factorial
 
 import numpy as np
@@ -12,6 +14,15 @@ import numpy as np
 from splinesynth.errors import InputError
 
 MIN_ORDER, MAX_ORDER = 2, 10
+GAUSS_POINTS = 8  # Gauss-Legendre nodes per interval of BSplineCurve.length (exact for degree 15)
+MAX_HALVINGS = 40  # halvings of an interval before length() takes the estimate it has
+
+
+@cache
+def _gauss_legendre(points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and weights of the Gauss-Legendre rule with ``points`` nodes on [-1, 1]."""
+    nodes, weights = np.polynomial.legendre.leggauss(points)
+    return nodes, weights
 
 
 def clamped_uniform_knots(n_control: int, order: int) -> np.ndarray:
@@ -192,7 +203,7 @@ class BSplineCurve:
         a, b = self.domain
         return np.linspace(a, b, int(n_samples))
 
-    def basis_matrix(self, u: np.ndarray | Sequence[float], m: int = 0) -> np.ndarray:
+    def basis_matrix(self, u: float | np.ndarray | Sequence[float], m: int = 0) -> np.ndarray:
         """Dense ``(len(u), n+1)`` matrix of the m-th derivatives of all basis functions at u."""
         u = self._params(u)
         spans = find_spans(self.knots, self.degree, self.n_control, u)
@@ -213,6 +224,55 @@ class BSplineCurve:
         scalar = np.ndim(u) == 0
         values = self.basis_matrix(u, m) @ self.control_points
         return values[0] if scalar else values
+
+    def length(self, rtol: float = 1e-12) -> float:
+        """Arc length ``integral |P'(u)| du`` over the domain: Gauss-Legendre (GAUSS_POINTS nodes)
+        on every knot span, each span halved until the halves agree with the whole within its share
+        of ``rtol`` times the length (|P'| is smooth inside a span, so this converges fast; near a
+        stop of the curve the halving goes on until the share is met or MAX_HALVINGS is reached)."""
+        breaks = np.unique(self.knots)
+        a, b = breaks[:-1], breaks[1:]
+        whole = self._gauss_length(a, b)
+        budget = rtol * float(whole.sum()) / (breaks[-1] - breaks[0])  # allowed error per parameter unit
+        accepted: list[float] = []
+        for _ in range(MAX_HALVINGS):
+            mid = 0.5 * (a + b)
+            left, right = self._gauss_length(a, mid), self._gauss_length(mid, b)
+            fine = left + right
+            done = np.abs(fine - whole) <= budget * (b - a)
+            accepted.extend(fine[done].tolist())
+            todo = ~done
+            a, b = np.concatenate([a[todo], mid[todo]]), np.concatenate([mid[todo], b[todo]])
+            whole = np.concatenate([left[todo], right[todo]])
+            if not a.size:
+                break
+        return math.fsum(accepted + whole.tolist())
+
+    def _gauss_length(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Gauss-Legendre estimates (len(a),) of the arc length over the intervals [a_i, b_i]."""
+        if not a.size:
+            return np.zeros(0)
+        nodes, weights = _gauss_legendre(GAUSS_POINTS)
+        half = 0.5 * (b - a)
+        u = (0.5 * (a + b))[:, None] + half[:, None] * nodes[None, :]
+        speed = np.linalg.norm(self.basis_matrix(u.ravel(), 1) @ self.control_points, axis=1)
+        return half * (speed.reshape(u.shape) @ weights)
+
+    def curvature(self, u: float | np.ndarray | Sequence[float]) -> np.ndarray:
+        """Curvature ``|P' x P''| / |P'|**3`` at u (2D and 3D): a float for a scalar u, ``(len(u),)``
+        otherwise; ``inf`` where P' vanishes (the curve stops there). At a knot the value is the
+        limit from the right, like :meth:`derivative`."""
+        scalar = np.ndim(u) == 0
+        d1 = np.atleast_2d(self.derivative(u, 1))
+        d2 = np.atleast_2d(self.derivative(u, 2))
+        if self.dim == 2:
+            cross = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+        else:
+            cross = np.linalg.norm(np.cross(d1, d2), axis=1)
+        speed = np.linalg.norm(d1, axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kappa = np.where(speed > 0.0, cross / speed**3, np.inf)
+        return kappa[0] if scalar else kappa
 
     def _params(self, u: float | np.ndarray | Sequence[float]) -> np.ndarray:
         u = np.atleast_1d(np.asarray(u, dtype=float)).ravel()
@@ -239,4 +299,4 @@ class BSplineCurve:
             and np.array_equal(self.control_points, other.control_points)
         )
 
-    __hash__ = None  # mutable-looking arrays inside: not hashable
+    __hash__ = None  # type: ignore[assignment]  # mutable-looking arrays inside: not hashable

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import tempfile
 from collections.abc import Sequence
@@ -336,6 +337,7 @@ def convex_pieces_3d(
     cached = _load_cached(path) if cache else None
     if cached is not None:
         return cached
+    logging.getLogger(__name__).info(f"decomposing {where} ({len(faces):,} triangles) with CoACD ...")
     pieces = [p for p in (hull_vertices(r) for r in run_coacd(vertices, faces, threshold, where)) if p is not None]
     pieces = conservative(pieces or [hull], vertices, faces, where)
     if cache:

@@ -25,6 +25,7 @@ from splinesynth.model.settings import (
     merge_settings,
     parse_assignments,
     read_settings,
+    resolve_units,
     validate_settings,
 )
 
@@ -76,6 +77,33 @@ def file_hash(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+def route_polyline(
+    drawn: np.ndarray | None, curve: Mapping[str, Any], where: str, path_layer: str | None = None
+) -> np.ndarray | None:
+    """The route's polyline: ``[curve] path``, else the straight line of ``[curve] start`` and
+    ``end`` when both are given, else the PATH drawn in the file; a lone ``start`` or ``end``
+    (``--start`` / ``--end``) replaces that end of the route and keeps the rest."""
+    if "path" not in curve and "start" in curve and "end" in curve:
+        if len(curve["start"]) != len(curve["end"]):
+            raise InputError(f"{where}: [curve] start and end must both be 2D or both 3D points")
+        return np.array([curve["start"], curve["end"]], dtype=float)
+    route = np.array(curve["path"], dtype=float) if "path" in curve else drawn
+    for key, index in (("start", 0), ("end", -1)):
+        if key not in curve:
+            continue
+        if route is None:
+            other = "end" if key == "start" else "start"
+            raise InputError(
+                f"{where}: [curve] {key} (--{key}) alone needs a route to take the {other} from: give --{other} too"
+                + ("" if path_layer is None else f", or draw the path on layer {path_layer}")
+            )
+        if len(curve[key]) != route.shape[1]:
+            raise InputError(f"{where}: [curve] {key} is a {len(curve[key])}D point on a {route.shape[1]}D route")
+        route = np.array(route, dtype=float)
+        route[index] = curve[key]
+    return route
+
+
 def load_problem(
     path: str | Path,
     config: str | Path | None = None,
@@ -87,7 +115,9 @@ def load_problem(
     sidecar (``config``, else ``path`` with ``.toml`` beside it, if present), then ``overrides``
     by section (``cost={"K1": 100}``), then ``assignments`` (``"cost.K1=100"``). With a
     ``[surface]`` section the problem is a surface patch (a SurfaceProblem); else a curve whose
-    path comes from ``[curve] path`` / ``start`` + ``end``, or the drawing's PATH."""
+    path comes from ``[curve] path`` / ``start`` + ``end``, or the drawing's PATH (see
+    ``route_polyline``). Lengths given with a unit (``tolerance = "2.5mm"``) are converted into
+    the drawing's units."""
     path = Path(path)
     sidecar = Path(config) if config is not None else path.with_suffix(".toml")
     layers = []
@@ -101,22 +131,16 @@ def load_problem(
     for note in scene.notes:
         warnings.warn(note, UserWarning, stacklevel=2)
     obstacles, drawn_path, units, path_layer = scene.obstacles, scene.path, scene.units, scene.path_layer
-    common = dict(
+    common: dict[str, Any] = dict(  # provenance, the same for a curve and a surface problem
         source=str(path),
         source_hash=file_hash(path),
         config=str(sidecar) if layers[0:1] and sidecar.is_file() else None,
         units=units,
         where=str(path),
     )
-    curve = settings.get("curve", {})
-    if "path" in curve:
-        drawn_path = np.array(curve["path"], dtype=float)
-    elif "start" in curve or "end" in curve:
-        if "start" not in curve or "end" not in curve:
-            raise InputError(f"{path}: [curve] needs both start and end (or a path)")
-        if len(curve["start"]) != len(curve["end"]):
-            raise InputError(f"{path}: [curve] start and end must both be 2D or both 3D points")
-        drawn_path = np.array([curve["start"], curve["end"]], dtype=float)
+    settings = resolve_units(settings, units or "unitless", str(path))  # "2.5mm" -> drawing units
+    if "surface" not in settings:
+        drawn_path = route_polyline(drawn_path, settings.get("curve", {}), str(path), path_layer)
     if drawn_path is None and "surface" not in settings:
         raise InputError(
             f"{path}: no path found ("
@@ -140,4 +164,5 @@ def load_problem(
         if ignored:
             warnings.warn(f"{path}: a surface problem ignores {', '.join(ignored)}", UserWarning, stacklevel=2)
         return make_surface_problem(obstacles, settings, **common)
+    assert drawn_path is not None  # a curve problem without a path was refused above
     return make_problem(obstacles, drawn_path, settings, **common)

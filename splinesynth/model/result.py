@@ -10,6 +10,8 @@ import numpy as np
 from splinesynth.geometry.bspline import BSplineCurve
 
 if TYPE_CHECKING:
+    from typing_extensions import TypeIs
+
     from splinesynth.geometry.surface import BSplineSurface
     from splinesynth.model.problem import Problem
 
@@ -92,30 +94,25 @@ class Result:
 
     @property
     def feasible(self) -> bool:
-        return bool(self.clearance >= self.problem.cost.tolerance)
+        return bool(self.clearance >= float(self.problem.cost.tolerance))  # a length: make_problem resolved it
 
     @property
     def initial_curve(self) -> BSplineCurve:
         return self.problem.initial_curve
 
+    def summary_record(self) -> dict[str, Any]:
+        """Everything :meth:`summary` says as plain values (``model/summary.py``): the curve's
+        length and chord, cost terms, clearance, tolerance, curvature, search, in the problem's units."""
+        from splinesynth.model.summary import curve_record
+
+        return curve_record(self)
+
     def summary(self) -> str:
-        """A few lines for the terminal: each cost term, clearance, evaluations, seconds."""
-        terms = "  ".join(f"{k}={self.cost[k]:.6g}" for k in COST_TERMS)
-        status = "feasible" if self.feasible else "INFEASIBLE"
-        knots = (
-            f"knots     {' '.join(f'{k:.6g}' for k in self.curve.knots)} (variable)\n"
-            if self.problem.variable_knots
-            else ""
-        )
-        return (
-            f"cost      {terms}\n{knots}"
-            f"clearance {self.clearance:.6g} (certified, continuous curve; tolerance "
-            f"{self.problem.cost.tolerance:.6g}: {status})\n"
-            f"curvature max {self.max_curvature:.6g} at u = {self.max_curvature_parameter:.6g}\n"
-            f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
-            f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}"
-            + (f"\nstopped   {self.stopped} (the best curve so far)" if self.stopped else "")
-        )
+        """A few lines for the terminal: the curve's length, each cost term, clearance and
+        tolerance, maximum curvature, evaluations, seconds, with units."""
+        from splinesynth.model.summary import render
+
+        return render(self.summary_record())
 
 
 SURFACE_COST_TERMS = ("total", "obstacle", "area", "parametric", "curvature")
@@ -158,17 +155,20 @@ class SurfaceResult:
     def initial_surface(self) -> BSplineSurface:
         return self.problem.initial_surface
 
+    def summary_record(self) -> dict[str, Any]:
+        """Everything :meth:`summary` says as plain values (``model/summary.py``), in the problem's units."""
+        from splinesynth.model.summary import surface_record
+
+        return surface_record(self)
+
     def summary(self) -> str:
-        """A few lines for the terminal: each cost term, clearance, evaluations, seconds."""
-        terms = "  ".join(f"{k}={self.cost[k]:.6g}" for k in SURFACE_COST_TERMS)
-        status = "feasible" if self.feasible else "INFEASIBLE"
-        s = self.surface
-        return (
-            f"surface   order {s.order_u}x{s.order_v}, {s.n_control_u}x{s.n_control_v} control points\n"
-            f"cost      {terms}\n"
-            f"clearance {self.clearance:.6g} (certified, continuous surface; tolerance "
-            f"{self.problem.cost.tolerance:.6g}: {status})\n"
-            f"search    {self.evaluations} evaluations, {len(self.trace)} outer loops "
-            f"({self.trace.stop_reason}), {self.seconds * 1e3:.1f} ms, seed {self.seed}"
-            + (f"\nstopped   {self.stopped} (the best surface so far)" if self.stopped else "")
-        )
+        """A few lines for the terminal: the patch, each cost term, clearance and tolerance,
+        evaluations, seconds, with units."""
+        from splinesynth.model.summary import render
+
+        return render(self.summary_record())
+
+
+def is_surface_result(result: object) -> TypeIs[SurfaceResult]:
+    """True for a surface synthesis outcome (it has ``.surface``), False for a curve's (``.curve``)."""
+    return getattr(result, "surface", None) is not None

@@ -16,6 +16,7 @@ import numpy as np
 from splinesynth.errors import InputError
 from splinesynth.model.setting_values import knot_spec, point_list
 from splinesynth.model.surface_settings import SurfaceSettings, check_surface_value
+from splinesynth.model.units import convert_length, known_units, looks_like_length, split_length
 
 
 @dataclass(frozen=True)
@@ -80,8 +81,8 @@ class CurveSettings:
 
 @dataclass(frozen=True)
 class CostSettings:
-    """``[cost]``: weights K1..K5 (PAPER section 3), the tolerance band t (a length, or ``"p%"`` of
-    the chord), the sample count N, how a sample inside an obstacle is charged, and whether K5
+    """``[cost]``: weights K1..K5 (PAPER section 3), the tolerance band t (a length in drawing
+    units, a length with a unit such as ``"2.5mm"`` or ``"0.1in"``, or ``"p%"`` of the chord), the sample count N, how a sample inside an obstacle is charged, and whether K5
     minimizes curvature or only charges curvature above ``curvature_max`` (``"bound"``)."""
 
     K1: float = 75.0
@@ -171,10 +172,18 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
         return v
 
     def length_or_percent(v: Any, *, positive: bool) -> float | str:
+        if isinstance(v, ResolvedLength):
+            return v
+        if isinstance(v, str) and looks_like_length(v):  # "2.5mm": converted once the drawing's units are known
+            given = split_length(v)
+            if given is None:
+                raise InputError(f"{name}: unknown unit in {v!r}; known: {known_units()}")
+            number(given[0], positive=positive)
+            return v.strip()
         if isinstance(v, str):
             text = v.strip()
             if not text.endswith("%"):
-                raise InputError(f"{name} must be a length or a percentage like '5%', got {v!r}")
+                raise InputError(f"{name} must be a length or a percentage like '5%' (or '2.5mm': a unit), got {v!r}")
             try:
                 pct = float(text[:-1])
             except ValueError:
@@ -308,8 +317,43 @@ def merge_settings(*layers: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[s
     return out
 
 
+class ResolvedLength(float):
+    """A length setting resolved to a number that remembers how it was given (``"2.5% of the
+    chord"``, ``"0.1in"``), so a summary can say so; in every other respect a float."""
+
+    given: str
+
+    def __new__(cls, value: float, given: str) -> ResolvedLength:
+        self = super().__new__(cls, value)
+        self.given = given
+        return self
+
+    def __reduce__(self) -> tuple[type, tuple[float, str]]:
+        return ResolvedLength, (float(self), self.given)
+
+    __repr__ = float.__repr__
+
+
+UNIT_LENGTHS = (("cost", "tolerance"), ("anneal", "eps_max"))  # the length settings that may carry a unit
+
+
+def resolve_units(settings: Mapping[str, Mapping[str, Any]], units: str, where: str) -> dict[str, dict[str, Any]]:
+    """The settings with each length given with a unit (``[cost] tolerance = "2.5mm"``) converted
+    into ``units``, the drawing's (an InputError for a unitless drawing: the scale is unknown)."""
+    out = {section: dict(values) for section, values in settings.items()}
+    for section, key in UNIT_LENGTHS:
+        value = out.get(section, {}).get(key)
+        given = split_length(value) if isinstance(value, str) else None
+        if isinstance(value, str) and given is not None:
+            converted = convert_length(*given, units, f"{where}: [{section}] {key} = {value!r}")
+            out[section][key] = ResolvedLength(converted, value)
+    return out
+
+
 def resolve_length(value: float | str, chord: float) -> float:
-    """A length setting: a number, or a percentage of the chord."""
+    """A length setting: a number, or a percentage of the chord (remembered in a ResolvedLength)."""
     if isinstance(value, str):
-        return float(value.rstrip("%")) / 100.0 * chord
-    return float(value)
+        if split_length(value) is not None:
+            raise InputError(f"a length with a unit ({value!r}) needs the drawing's units: resolve_units first")
+        return ResolvedLength(float(value.rstrip("%")) / 100.0 * chord, f"{value} of the chord")
+    return value if isinstance(value, ResolvedLength) else float(value)

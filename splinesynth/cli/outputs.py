@@ -1,0 +1,63 @@
+"""The output paths of a command checked before any work starts (a refusal after a long synthesis
+wastes the run): a known format, not the input drawing nor its settings file, not given twice,
+not a folder, and in a folder that exists and is writable or can be created."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from splinesynth.errors import InputError
+from splinesynth.io.writers import WRITERS
+
+RUN_LOG_SUFFIX = ".rrd"
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether two paths name one file (also through links, when both exist)."""
+    if a.resolve() == b.resolve():
+        return True
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def _writable_folder(target: Path) -> None:
+    """InputError unless the nearest existing folder above ``target`` is a writable directory
+    (the missing folders between are created when the file is written)."""
+    folder = target.absolute().parent
+    while not folder.exists():
+        folder = folder.parent
+    if not folder.is_dir():
+        raise InputError(f"{target}: cannot create its folder: {folder} is a file")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(f"{target}: the folder {folder} is not writable")
+
+
+def check_outputs(
+    source: str | Path, config: str | Path | None, outputs: Sequence[str | Path], run_log: str | Path | None = None
+) -> None:
+    """InputError (one line naming the file) for the first output that cannot be written:
+    ``outputs`` by extension (io.writers.WRITERS), ``run_log`` an .rrd file; none may be ``source``,
+    its settings file (``config``, else the ``.toml`` beside ``source``) or another output."""
+    source = Path(source)
+    protected = [("input drawing", source), ("config file", Path(config) if config else source.with_suffix(".toml"))]
+    targets = [(Path(out), False) for out in outputs] + ([(Path(run_log), True)] if run_log is not None else [])
+    seen: list[Path] = []
+    for target, is_log in targets:
+        ext = target.suffix.lower()
+        if is_log and ext != RUN_LOG_SUFFIX:
+            raise InputError(f"{target}: a run log must end in {RUN_LOG_SUFFIX}")
+        if not is_log and ext not in WRITERS:
+            raise InputError(f"{target}: unknown output format '{ext}'; known: {', '.join(sorted(WRITERS))}")
+        for what, path in protected:
+            if _same_file(target, path):
+                raise InputError(f"{target}: refusing to overwrite the {what}")
+        if any(_same_file(target, other) for other in seen):
+            raise InputError(f"{target}: named twice as an output")
+        if target.is_dir():
+            raise InputError(f"{target}: is a folder, not a file")
+        _writable_folder(target)
+        seen.append(target)

@@ -1,0 +1,223 @@
+"""What ``synth`` says while it works: a notice when the numba kernels have to be compiled (the
+first run in an environment, or after an upgrade), the compile (or the ~1 s load from numba's
+cache) timed apart from the search by a tiny warm-up synthesis, and a progress bar over the
+restarts of a run longer than a few seconds (tqdm on stderr, only when stderr is a terminal).
+
+Compilation is detected from numba's own on-disk cache: a cached kernel whose index file is
+missing, from another numba version, or older than its source (numba's staleness rule) is
+compiled on its first call. The check imports the kernel modules (not numba's compiler)."""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any, TextIO
+
+COMPILE_NOTICE = "compiling the synthesis kernels once, ~30 s (later runs load them from the cache)"
+PROGRESS_AFTER = 2.0  # seconds before a run shows its progress bar
+PROGRESS_REFRESH = 0.25  # seconds between updates of the bar
+
+# by kind of problem: the module that runs it and the clearance module that certifies it
+KIND_MODULES = {
+    "curve2d": ("splinesynth.pipeline.curve", "splinesynth.geometry.clearance"),
+    "curve3d": ("splinesynth.pipeline.curve", "splinesynth.geometry.clearance3d"),
+    "surface": ("splinesynth.pipeline.surface", "splinesynth.geometry.clearance3d"),
+}
+# the warm-up problems that compile every kernel a kind's check looks at (a patch's clearance
+# module also certifies 3D curves)
+WARM_UPS = {"curve2d": ("curve2d",), "curve3d": ("curve3d",), "surface": ("curve3d", "surface")}
+_KERNELS = "splinesynth.pipeline.kernels."
+_CHECKED = (_KERNELS, "splinesynth.geometry.clearance")  # where the checked kernels are defined
+
+
+def problem_kind(problem: Any) -> str:
+    """``"curve2d"``, ``"curve3d"`` or ``"surface"``: the kernels a problem needs."""
+    if getattr(problem, "initial_surface", None) is not None:
+        return "surface"
+    return f"curve{problem.dim}d"
+
+
+def _cached_dispatchers(kind: str) -> list[Any]:
+    """The numba functions with ``cache=True`` a run of this kind compiles: every kernel (one
+    cost serves curves and surfaces, so they compile together) and the functions of the kind's
+    clearance module (its own and those it imports from the 2D one). The small distance helpers
+    are left out: their callers' cached code holds them, and some are called only off the main
+    path. Imported here; nothing is compiled."""
+    modules = [importlib.import_module(name) for name in KIND_MODULES[kind]]
+    modules += [m for name, m in list(sys.modules.items()) if name.startswith(_KERNELS) and m is not None]
+    found = {
+        id(v): v
+        for m in modules
+        for v in vars(m).values()
+        if hasattr(getattr(v, "_cache", None), "_cache_file") and str(getattr(v, "__module__", "")).startswith(_CHECKED)
+    }
+    return list(found.values())
+
+
+def _is_cached(dispatcher: Any) -> bool:
+    """Whether numba's index for this function lists a compiled version that is still valid
+    (same numba version, source unchanged since). Unknown layouts of numba count as cached."""
+    try:
+        return bool(dispatcher._cache._cache_file._load_index())
+    except Exception:  # a numba without this private layout: do not claim a compile
+        return True
+
+
+def cold_kernels(kind: str) -> list[str]:
+    """The cached kernels of a problem kind (see :func:`problem_kind`) that numba would compile
+    on their first call, as ``module.function`` names; empty when all load from the cache."""
+    return sorted(f"{d.__module__}.{d.__name__}" for d in _cached_dispatchers(kind) if not _is_cached(d))
+
+
+def warm_up_problem(kind: str) -> Any:
+    """A tiny problem of this kind (one obstacle, one short anneal) whose synthesis calls every
+    kernel the real run calls, so that compiling them is timed apart from the search."""
+    import numpy as np
+
+    from splinesynth.geometry.obstacles import Obstacle
+    from splinesynth.model.problem import make_problem
+
+    settings: dict[str, dict[str, Any]] = {
+        "anneal": {"restarts": 1, "outer_max": 2, "seed": 1},
+        "cost": {"tolerance": 0.5, "samples": 9},
+    }
+    if kind == "curve2d":
+        square = Obstacle.from_polygon([[4.0, -1.0], [6.0, -1.0], [6.0, 1.0], [4.0, 1.0]], source="warm-up")
+        return make_problem([square], [[0.0, 2.0], [10.0, 2.0]], settings, where="warm-up")
+    corners = np.array([[x, y, z] for x in (4.0, 6.0) for y in (-1.0, 1.0) for z in (-1.0, 1.0)])
+    faces = [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1]]
+    faces += [[2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]]
+    box = Obstacle.from_mesh(corners, np.array(faces), [corners], source="warm-up")
+    if kind == "curve3d":
+        return make_problem([box], [[0.0, 0.0, 2.0], [10.0, 0.0, 2.0]], settings, where="warm-up")
+    from splinesynth.model.surface_problem import make_surface_problem
+
+    corners4 = [[0.0, -3.0, 2.0], [10.0, -3.0, 2.0], [10.0, 3.0, 2.0], [0.0, 3.0, 2.0]]
+    surface = {"corners": corners4, "control_points_u": 3, "control_points_v": 3, "order_u": 3, "order_v": 3}
+    surface |= {"samples_u": 5, "samples_v": 5}
+    return make_surface_problem([box], {"surface": surface, "anneal": settings["anneal"]}, where="warm-up")
+
+
+@dataclass(frozen=True)
+class WarmUp:
+    """The kernels made ready before a run: the seconds it took, and whether they were compiled
+    (a first run) or only loaded from numba's cache (~1 s, which a run's search time would hold)."""
+
+    seconds: float
+    compiled: bool
+
+
+def warm_up(kind: str, notice: TextIO | None = None) -> WarmUp:
+    """Make the kernels of ``kind`` ready with the tiny warm-up synthesis, so that neither their
+    compile nor their first load from the cache is counted as search time; when some must be
+    compiled, print the notice first (on ``notice``, default stderr)."""
+    compiled = bool(cold_kernels(kind))
+    if compiled:
+        print(COMPILE_NOTICE, file=sys.stderr if notice is None else notice, flush=True)
+    from splinesynth import synthesize
+
+    start = time.perf_counter()
+    for warm in WARM_UPS[kind]:
+        synthesize(warm_up_problem(warm))
+    return WarmUp(time.perf_counter() - start, compiled)
+
+
+class RestartCounter:
+    """Counts the anneals a synthesis has finished by wrapping, while it runs, the function the
+    search calls once per restart (``pipeline.search.anneal_once``; ``pipeline.curve._anneal``
+    before the search moved there). Without either the count stays 0 and the bar shows time only."""
+
+    HOOKS = (("splinesynth.pipeline.search", "anneal_once"), ("splinesynth.pipeline.curve", "_anneal"))
+
+    def __init__(self) -> None:
+        self.done = 0
+        self._lock = threading.Lock()
+
+    @contextlib.contextmanager
+    def counting(self) -> Iterator[RestartCounter]:
+        patched = []
+        for module_name, attribute in self.HOOKS:
+            try:
+                module = importlib.import_module(module_name)
+            except ImportError:
+                continue
+            original = getattr(module, attribute, None)
+            if callable(original):
+                setattr(module, attribute, self._wrap(original))
+                patched.append((module, attribute, original))
+                break
+        try:
+            yield self
+        finally:
+            for module, attribute, original in patched:
+                setattr(module, attribute, original)
+
+    def _wrap(self, function: Any) -> Any:
+        def counted(*args: Any, **kwargs: Any) -> Any:
+            out = function(*args, **kwargs)
+            with self._lock:
+                self.done += 1
+            return out
+
+        return counted
+
+
+@contextlib.contextmanager
+def restart_progress(restarts: int, stream: TextIO | None = None) -> Iterator[None]:
+    """A tqdm bar over the ``restarts`` anneals on ``stream`` (default stderr), shown once the
+    run has taken PROGRESS_AFTER seconds and only when the stream is a terminal; silent otherwise."""
+    stream = sys.stderr if stream is None else stream
+    if not _is_terminal(stream):
+        yield
+        return
+    counter = RestartCounter()
+    finished = threading.Event()
+
+    def show() -> None:
+        if finished.wait(PROGRESS_AFTER):
+            return
+        from tqdm import tqdm
+
+        with tqdm(total=restarts, desc="synthesis", unit="anneal", file=stream, leave=False) as bar:
+            while not finished.wait(PROGRESS_REFRESH):
+                bar.update(min(counter.done, restarts) - bar.n)
+                if counter.done >= restarts:
+                    bar.set_postfix_str("polish and clearance guarantee", refresh=True)
+
+    thread = threading.Thread(target=show, name="splinesynth-progress", daemon=True)
+    with counter.counting():
+        thread.start()
+        try:
+            yield
+        finally:
+            finished.set()
+            thread.join()
+
+
+def _is_terminal(stream: TextIO) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
+
+
+KINDS = {"curve2d": "2D curves", "curve3d": "3D curves", "surface": "surface patches"}
+
+
+def warm_all(stream: TextIO | None = None) -> None:
+    """Compile (or find in the cache) the kernels of every kind of problem, saying which: the
+    ``make setup`` step, so that a first ``make synth`` loads them instead of compiling."""
+    stream = sys.stdout if stream is None else stream
+    for kind, what in KINDS.items():
+        done = warm_up(kind, notice=stream)
+        state = f"compiled in {done.seconds:.1f} s" if done.compiled else "already in numba's cache"
+        print(f"kernels for {what}: {state}", file=stream, flush=True)
+
+
+if __name__ == "__main__":
+    warm_all()

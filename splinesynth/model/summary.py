@@ -1,0 +1,151 @@
+"""What a run reports: one record of plain values per result (``summary_record``; the CLI's
+``--json`` prints it) and the terminal summary written from that record, so the two always
+say the same (a Result or a SurfaceResult comes in; this module imports neither). Lengths carry the problem's units ("unitless" drawings say so once), curvature is
+in 1/unit, and rounding noise (-0.0, -6.57e-15 beside terms of order 1) is printed as 0."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+NOISE = 1e-12  # a value below this share of the quantities it is computed from is rounding noise
+
+
+def tidy(value: float, scale: float = 0.0) -> float:
+    """``value`` with rounding noise removed: -0.0, and anything within NOISE * ``scale`` of 0
+    (``scale``: the size of the quantities it was summed or subtracted from), become 0.0."""
+    value = float(value)
+    if value == 0.0 or (math.isfinite(value) and abs(value) <= NOISE * abs(scale)):
+        return 0.0
+    return value
+
+
+def number(value: float, scale: float = 0.0, digits: int = 6) -> str:
+    """``value`` for the terminal: ``digits`` significant digits, rounding noise as 0."""
+    return f"{tidy(value, scale):.{digits}g}"
+
+
+def finite_or_none(value: Any) -> Any:
+    """A record with every non-finite float (an infinite clearance, NaN) made None, for strict JSON."""
+    if isinstance(value, dict):
+        return {key: finite_or_none(v) for key, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_or_none(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _tolerance(problem: Any) -> dict[str, Any]:
+    """The tolerance band and, when it was derived (``"2.5%"`` of the chord) or converted
+    (``"0.1in"``), how it was given."""
+    tolerance = problem.cost.tolerance
+    return {"tolerance": float(tolerance), "tolerance_given": getattr(tolerance, "given", None)}
+
+
+def _search(result: Any) -> dict[str, Any]:
+    return {
+        "evaluations": int(result.evaluations),
+        "outer_loops": len(result.trace),
+        "stop_reason": result.trace.stop_reason,
+        "seconds": float(result.seconds),
+        "seed": int(result.seed),
+        "restarts": len(result.restarts),
+    }
+
+
+def curve_record(result: Any) -> dict[str, Any]:
+    """Everything the summary of a curve says, as JSON-ready values in the problem's units."""
+    problem, curve = result.problem, result.curve
+    chord = problem.chord
+    cost_scale = max([chord * problem.cost.K3, *(abs(v) for v in result.cost.values())])
+    return {
+        "kind": "curve",
+        "units": problem.units or "unitless",
+        "length": float(curve.length()),
+        "chord": chord,
+        "cost": {key: tidy(value, cost_scale) for key, value in result.cost.items()},
+        "clearance": tidy(result.clearance, chord),
+        "clearance_parameter": float(result.clearance_parameter),
+        "clearance_obstacle": int(result.clearance_obstacle),
+        **_tolerance(problem),
+        "feasible": result.feasible,
+        "max_curvature": tidy(result.max_curvature, 1.0 / chord),
+        "max_curvature_parameter": float(result.max_curvature_parameter),
+        "knots": [float(k) for k in curve.knots] if problem.variable_knots else None,
+        "search": _search(result),
+        "stopped": result.stopped,
+    }
+
+
+def surface_record(result: Any) -> dict[str, Any]:
+    """Everything the summary of a surface patch says, as JSON-ready values in the problem's units."""
+    problem, surface = result.problem, result.surface
+    chord = problem.chord
+    cost_scale = max([chord * chord, *(abs(v) for v in result.cost.values())])
+    return {
+        "kind": "surface",
+        "units": problem.units or "unitless",
+        "order": [surface.order_u, surface.order_v],
+        "control_points": [surface.n_control_u, surface.n_control_v],
+        "chord": chord,
+        "cost": {key: tidy(value, cost_scale) for key, value in result.cost.items()},
+        "clearance": tidy(result.clearance, chord),
+        "clearance_point": [float(x) for x in result.clearance_point],
+        "clearance_obstacle": int(result.clearance_obstacle),
+        **_tolerance(problem),
+        "feasible": result.feasible,
+        "search": _search(result),
+        "stopped": result.stopped,
+    }
+
+
+def _lengths(units: str) -> tuple[str, str]:
+    """The suffixes of a length and of a curvature (" mm", " 1/mm"); none for a unitless drawing."""
+    return ("", "") if units == "unitless" else (f" {units}", f" 1/{units}")
+
+
+def _tolerance_text(record: dict[str, Any], unit: str) -> str:
+    """``tolerance 0.25 mm`` and how it was given when it was not a plain length."""
+    given = record["tolerance_given"]
+    text = f"tolerance {number(record['tolerance'])}{unit}"
+    if given and given.endswith("of the chord"):
+        return text + f" = {given} {number(record['chord'])}{unit}, so it moves with the ends: set [cost] tolerance"
+    return text + (f" = {given}" if given else "")
+
+
+def _search_text(search: dict[str, Any]) -> str:
+    return (
+        f"search    {search['evaluations']} evaluations, {search['outer_loops']} outer loops "
+        f"({search['stop_reason']}), {search['seconds'] * 1e3:.1f} ms, seed {search['seed']}"
+    )
+
+
+def render(record: dict[str, Any]) -> str:
+    """The terminal summary of a record from :func:`curve_record` or :func:`surface_record`."""
+    unit, per_unit = _lengths(record["units"])
+    what = record["kind"]
+    status = "feasible" if record["feasible"] else "INFEASIBLE"
+    lines = ["units     none: the drawing is unitless, lengths are in drawing units"] if not unit else []
+    if what == "curve":
+        lines.append(f"length    {number(record['length'])}{unit} (chord {number(record['chord'])}{unit})")
+    else:
+        (ou, ov), (nu, nv) = record["order"], record["control_points"]
+        lines.append(f"surface   order {ou}x{ov}, {nu}x{nv} control points")
+    terms = "  ".join(f"{key}={number(value)}" for key, value in record["cost"].items())
+    lines.append(f"cost      {terms}" + ("  (length: the excess over the chord)" if what == "curve" else ""))
+    if record.get("knots") is not None:
+        lines.append(f"knots     {' '.join(number(k) for k in record['knots'])} (variable)")
+    lines.append(
+        f"clearance {number(record['clearance'])}{unit} (certified, continuous {what}; "
+        f"{_tolerance_text(record, unit)}: {status})"
+    )
+    if what == "curve":
+        lines.append(
+            f"curvature max {number(record['max_curvature'])}{per_unit} at u = "
+            f"{number(record['max_curvature_parameter'])}"
+        )
+    lines.append(_search_text(record["search"]))
+    if record["stopped"]:
+        lines.append(f"stopped   {record['stopped']} (the best {what} so far)")
+    return "\n".join(lines)
