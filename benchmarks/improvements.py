@@ -38,7 +38,7 @@ def median_cost(results: list[ss.Result]) -> float:
 
 
 def main() -> int:
-    single = {"restarts": 1, "polish": False, "guarantee": False}
+    single = {"restarts": 1, "polish": False, "guarantee": False, "routes": 0}
     lines = [
         "| case | sampled only: certified >= t | guaranteed: certified >= t | single run | + polish | "
         "4 restarts + polish | + variable knots | guaranteed (default) |",

@@ -23,7 +23,7 @@ PAPER = report.ROOT / "data" / "paper"
 CASE_A = [453675415, 12345678, 87654321, 462383, 9725]
 CASE_B = [12345678, 29, 19483, 675391, 583]
 BOX_TOP = 16.0
-SINGLE_RUN = {"restarts": 1, "polish": False, "guarantee": False}  # the paper's single anneal, as it was
+SINGLE_RUN = {"restarts": 1, "polish": False, "guarantee": False, "routes": 0}  # the paper's single anneal, as it was
 
 
 def over_the_obstacle(result: ss.Result) -> bool:

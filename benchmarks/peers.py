@@ -74,7 +74,7 @@ from splinesynth.pipeline.curve import cost_function, kernel_inputs  # noqa: E40
 PAPER = report.ROOT / "data" / "paper"
 CASES = ("fig05", "fig09", "fig12")
 SEARCH_ONLY = {"guarantee": False}
-SINGLE_RUN = {"restarts": 1, "polish": False, "guarantee": False}
+SINGLE_RUN = {"restarts": 1, "polish": False, "guarantee": False, "routes": 0}
 BASIN = 0.05  # in the best-known basin: within 5% of the best-known cost
 WITHIN = 0.01  # "to 1%": within 1% of the best-known cost
 BOX_MARGIN = 0.25  # the search box: the scene's bounding box grown on every side by this share

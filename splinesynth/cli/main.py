@@ -93,6 +93,14 @@ def _add_synth_parser(subparsers) -> None:
     p.add_argument("--config", metavar="F", help="settings TOML (default: IN's .toml sidecar if present)")
     p.add_argument("--seed", type=int, help="random seed (default: [anneal] seed)")
     p.add_argument(
+        "--routes",
+        type=int,
+        metavar="K",
+        help="route classes searched and written: the best curve of each of the top K classes goes to "
+        "layers SYNTH_ROUTE_2... in a DXF and to 'alternatives' in the JSON ([anneal] routes, default 3; "
+        "0: anneal from the drawn path only)",
+    )
+    p.add_argument(
         "--set",
         action="append",
         default=[],
@@ -189,9 +197,10 @@ class _SynthStatus:
         result = self.result
         if not result.feasible:
             what = "surface" if hasattr(result, "surface") else "curve"
+            reason = getattr(result, "infeasibility", "")
             print(
-                f"splinesynth: {self.args.input}: infeasible: the best {what} found keeps {result.clearance:.6g} "
-                f"of the tolerance {result.problem.cost.tolerance:.6g}; written anyway",
+                f"splinesynth: {self.args.input}: {reason or 'infeasible'}; the best {what} found keeps "
+                f"{result.clearance:.6g} of the tolerance {float(result.problem.cost.tolerance):.6g}; written anyway",
                 file=sys.stderr,
             )
             return EXIT_INFEASIBLE
@@ -208,7 +217,12 @@ def _synth(args: argparse.Namespace, outputs: list[Path], send_log=None) -> _Syn
     problem = load_problem(
         args.input,
         config=args.config,
-        assignments=[*args.set, *limit_assignments(args), *route_assignments(args)],
+        assignments=[
+            *args.set,
+            *limit_assignments(args),
+            *route_assignments(args),
+            *([f"anneal.routes={args.routes}"] if args.routes is not None else []),
+        ],
         import_options=import_options(args),
     )
     kernels = warm_up(problem_kind(problem))  # timed apart: compiling (or loading) them is not searching

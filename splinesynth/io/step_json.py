@@ -22,6 +22,7 @@ import numpy as np
 from splinesynth.errors import ExportError, InputError
 from splinesynth.geometry.bspline import BSplineCurve
 from splinesynth.geometry.surface import BSplineSurface
+from splinesynth.model.result import Alternative, is_surface_result
 
 if TYPE_CHECKING:
     from splinesynth.model.result import Result, SurfaceResult
@@ -148,10 +149,25 @@ def run_block(result: Result) -> dict[str, Any]:
             "parameter": _number(result.max_curvature_parameter),
         },
         "feasible": result.feasible,
+        "infeasibility": result.infeasibility or None,
+        "route": result.route or None,
+        "alternatives": [_alternative(alt) for alt in result.alternatives],
         "evaluations": int(result.evaluations),
         "seconds": float(result.seconds),
         "outer_loops": len(result.trace),
         "stop_reason": result.trace.stop_reason,
+    }
+
+
+def _alternative(alt: Alternative) -> dict[str, Any]:
+    """One route class's best curve (``Result.alternatives``) as the ISO entity plus its numbers."""
+    return {
+        "curve": curve_entity(alt.curve),
+        "cost": {k: float(v) for k, v in alt.cost.items()},
+        "clearance": _number(alt.clearance),
+        "feasible": bool(alt.feasible),
+        "route": alt.route,
+        "signature": None if alt.signature is None else [int(x) for x in alt.signature],
     }
 
 
@@ -250,11 +266,6 @@ def surface_run_block(result: SurfaceResult) -> dict[str, Any]:
         "outer_loops": len(result.trace),
         "stop_reason": result.trace.stop_reason,
     }
-
-
-def is_surface_result(result: Any) -> bool:
-    """True for a surface synthesis outcome (it has ``.surface``), False for a curve's (``.curve``)."""
-    return getattr(result, "surface", None) is not None
 
 
 def document(result: Result | SurfaceResult) -> dict[str, Any]:

@@ -20,6 +20,7 @@ from splinesynth.model.settings import (
     CostSettings,
     CurveSettings,
     LimitsSettings,
+    curvature_bound,
     resolve_length,
     validate_settings,
 )
@@ -127,16 +128,9 @@ def make_problem(
             f"{'solids need a 3D path [x, y, z]' if 3 in dims else 'a 3D path needs solid obstacles (a mesh)'}"
         )
     _check_ends(obstacles, path, where)
-    control = _onto_tangents(np.array(control, dtype=float), *tangents)
+    control = onto_tangents(np.array(control, dtype=float), *tangents)
     curve = BSplineCurve(control, curve_s.order, knots)
-    if cost_s.curvature == "bound" and cost_s.curvature_max is None:
-        raise InputError(f"{where}: [cost] curvature = 'bound' needs curvature_max")
-    if (
-        cost_s.curvature_max is not None
-        and cost_s.curvature == "minimize"
-        and "curvature" not in settings.get("cost", {})
-    ):
-        cost_s = dataclasses.replace(cost_s, curvature="bound")
+    cost_s = curvature_bound(cost_s, settings.get("cost", {}), where)
     cost_s = dataclasses.replace(cost_s, tolerance=resolve_length(cost_s.tolerance, chord))
     anneal_s = dataclasses.replace(anneal_s, eps_max=resolve_length(anneal_s.eps_max, chord))
     return Problem(
@@ -197,7 +191,7 @@ def _unit(direction: tuple[float, ...] | None, dim: int, name: str) -> np.ndarra
     return vector / np.linalg.norm(vector)
 
 
-def _onto_tangents(control: np.ndarray, start: np.ndarray | None, end: np.ndarray | None) -> np.ndarray:
+def onto_tangents(control: np.ndarray, start: np.ndarray | None, end: np.ndarray | None) -> np.ndarray:
     """Move the second (last-but-one) control point onto the start (end) tangent ray, keeping its
     distance along the ray, at least a sixth of the chord, so the initial curve is G1 already."""
     chord = float(np.linalg.norm(control[-1] - control[0]))

@@ -58,6 +58,21 @@ class Trace:
 
 
 @dataclass(frozen=True)
+class Alternative:
+    """The best curve found in one route class between the ends (``Result.alternatives``): the
+    curve, its cost terms, its certified clearance, whether it keeps the tolerance, the start it
+    was annealed from ("drawn path", "route 2 of 6, length 31.05") and its class's signature
+    (the reduced word of reference-ray crossings, ``pipeline/routes.py``; None when unknown)."""
+
+    curve: BSplineCurve
+    cost: dict[str, float]
+    clearance: float
+    feasible: bool
+    route: str
+    signature: tuple[int, ...] | None = None
+
+
+@dataclass(frozen=True)
 class Result:
     """The outcome of one synthesis.
 
@@ -73,6 +88,11 @@ class Result:
     max_curvature, max_curvature_parameter : the largest curvature of the continuous curve and
     the parameter where it occurs (geometry/curvature.py);
     stopped : why the run stopped early ("" when it did not: ``[limits] time`` reached).
+    alternatives : the best curve of each of the top route classes (up to ``[anneal] routes``),
+        cheapest valid first; the result's own curve is the first when it keeps the tolerance.
+    route : the start the result was annealed from; infeasibility : why no curve keeps the
+        tolerance ("" when one does): a proof (no route exists, the widest passage) or the
+        escalation steps tried; search_log : one line per search round (starts, anneals, outcome).
     """
 
     curve: BSplineCurve
@@ -91,6 +111,10 @@ class Result:
     max_curvature: float = float("nan")
     max_curvature_parameter: float = float("nan")
     stopped: str = ""
+    alternatives: tuple[Alternative, ...] = ()
+    route: str = ""
+    infeasibility: str = ""
+    search_log: tuple[str, ...] = ()
 
     @property
     def feasible(self) -> bool:

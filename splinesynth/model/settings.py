@@ -53,6 +53,7 @@ def check(limits: LimitsSettings, name: str, count: float, where: str, what: str
 
 
 INSIDE_MODES = ("constant", "depth")
+SCALES = ("chord", "paper")  # [cost] scale: lengths over the chord (unit-free), or the paper's raw terms
 CURVATURE_MODES = ("minimize", "bound")
 SCHEDULES = ("hybrid", "geometric")
 
@@ -82,8 +83,11 @@ class CurveSettings:
 @dataclass(frozen=True)
 class CostSettings:
     """``[cost]``: weights K1..K5 (PAPER section 3), the tolerance band t (a length in drawing
-    units, a length with a unit such as ``"2.5mm"`` or ``"0.1in"``, or ``"p%"`` of the chord), the sample count N, how a sample inside an obstacle is charged, and whether K5
-    minimizes curvature or only charges curvature above ``curvature_max`` (``"bound"``)."""
+    units, a length with a unit such as ``"2.5mm"`` or ``"0.1in"``, or ``"p%"`` of the chord), the
+    sample count N, how a sample inside an obstacle is charged, and whether K5 minimizes curvature
+    or only curvature above ``curvature_max`` (``"bound"``; ``min_bend_radius`` r is the same bound
+    as curvature_max = 1/r). ``scale``: ``"chord"`` measures every length over the chord, so the
+    same drawing in mm or inch gives the same curve; ``"paper"`` takes the paper's raw terms."""
 
     K1: float = 75.0
     K2: float = 30.0
@@ -95,6 +99,8 @@ class CostSettings:
     inside: str = "depth"
     curvature: str = "minimize"
     curvature_max: float | None = None
+    min_bend_radius: float | None = None
+    scale: str = "chord"
 
 
 @dataclass(frozen=True)
@@ -104,7 +110,9 @@ class AnnealSettings:
     (``"hybrid"`` or ``"geometric"``), melting acceptance target, and the stop rule (cost unchanged
     to stop_rtol for stop_loops outer loops); polish (a local search after the anneal that never
     raises the cost), restarts (independent anneals from derived seeds, the best kept) and
-    guarantee (guard samples until the continuous curve keeps the tolerance, or infeasible)."""
+    guarantee (guard samples until the continuous curve keeps the tolerance, or infeasible);
+    routes: how many route classes between the ends (pipeline/routes.py) get their own anneals
+    and come back as alternatives (0: anneal from the drawn path or the chord only)."""
 
     seed: int = 12345678
     alpha: float = 0.9
@@ -118,6 +126,7 @@ class AnnealSettings:
     polish: bool = True
     restarts: int = 4
     guarantee: bool = True
+    routes: int = 3
 
 
 SECTIONS: dict[str, type] = {
@@ -237,8 +246,10 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
             return choice(value, INSIDE_MODES)
         if key == "curvature":
             return choice(value, CURVATURE_MODES)
-        if key == "curvature_max":
+        if key in ("curvature_max", "min_bend_radius"):
             return number(value, positive=True)
+        if key == "scale":
+            return choice(value, SCALES)
     if section == "limits":
         return number(value, positive=True) if key == "time" else integer(value, 1)
     if section == "anneal":
@@ -255,6 +266,8 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
             return below_one(value, inclusive=True)
         if key in ("outer_max", "stop_loops", "restarts"):
             return integer(value, 1)
+        if key == "routes":
+            return integer(value, 0)
         if key in ("polish", "guarantee"):
             return boolean(value)
         if key == "schedule":
@@ -357,3 +370,22 @@ def resolve_length(value: float | str, chord: float) -> float:
             raise InputError(f"a length with a unit ({value!r}) needs the drawing's units: resolve_units first")
         return ResolvedLength(float(value.rstrip("%")) / 100.0 * chord, f"{value} of the chord")
     return value if isinstance(value, ResolvedLength) else float(value)
+
+
+def curvature_bound(cost: CostSettings, given: Mapping[str, Any], where: str) -> CostSettings:
+    """The ``[cost]`` curvature settings made consistent: ``min_bend_radius`` r becomes
+    curvature_max = 1/r (both given: they must agree), and a bound given is a bound (curvature =
+    "bound" unless the user set curvature explicitly); "bound" without a bound is refused."""
+    if cost.min_bend_radius is not None:
+        bound = 1.0 / cost.min_bend_radius
+        if cost.curvature_max is not None and not np.isclose(cost.curvature_max, bound, rtol=1e-12):
+            raise InputError(
+                f"{where}: [cost] min_bend_radius {cost.min_bend_radius:g} and curvature_max "
+                f"{cost.curvature_max:g} disagree (min_bend_radius = 1 / curvature_max); give one"
+            )
+        cost = dataclasses.replace(cost, curvature_max=bound)
+    if cost.curvature == "bound" and cost.curvature_max is None:
+        raise InputError(f"{where}: [cost] curvature = 'bound' needs curvature_max (or min_bend_radius)")
+    if cost.curvature_max is not None and cost.curvature == "minimize" and "curvature" not in given:
+        cost = dataclasses.replace(cost, curvature="bound")
+    return cost

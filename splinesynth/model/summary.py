@@ -75,7 +75,28 @@ def curve_record(result: Any) -> dict[str, Any]:
         "knots": [float(k) for k in curve.knots] if problem.variable_knots else None,
         "search": _search(result),
         "stopped": result.stopped,
+        "cost_scale": problem.cost.scale,
+        "curvature_bound": _bound(problem, result),
+        "route": getattr(result, "route", ""),
+        "infeasibility": getattr(result, "infeasibility", ""),
+        "alternatives": [
+            {
+                "route": a.route,
+                "total": tidy(a.cost["total"], cost_scale),
+                "clearance": tidy(a.clearance, chord),
+                "feasible": bool(a.feasible),
+            }
+            for a in getattr(result, "alternatives", ())
+        ],
     }
+
+
+def _bound(problem: Any, result: Any) -> dict[str, Any] | None:
+    """The curvature bound and whether the curve reaches it (within 0.1 %), or None."""
+    bound = problem.cost.curvature_max
+    if problem.cost.curvature != "bound" or bound is None:
+        return None
+    return {"curvature_max": float(bound), "binds": bool(result.max_curvature >= 0.999 * bound)}
 
 
 def surface_record(result: Any) -> dict[str, Any]:
@@ -133,7 +154,14 @@ def render(record: dict[str, Any]) -> str:
         (ou, ov), (nu, nv) = record["order"], record["control_points"]
         lines.append(f"surface   order {ou}x{ov}, {nu}x{nv} control points")
     terms = "  ".join(f"{key}={number(value)}" for key, value in record["cost"].items())
-    lines.append(f"cost      {terms}" + ("  (length: the excess over the chord)" if what == "curve" else ""))
+    note = ""
+    if what == "curve":
+        note = (
+            "  (terms over the chord, [cost] scale = chord; length: the excess over the chord)"
+            if record.get("cost_scale") == "chord"
+            else "  (length: the excess over the chord)"
+        )
+    lines.append(f"cost      {terms}{note}")
     if record.get("knots") is not None:
         lines.append(f"knots     {' '.join(number(k) for k in record['knots'])} (variable)")
     lines.append(
@@ -141,10 +169,25 @@ def render(record: dict[str, Any]) -> str:
         f"{_tolerance_text(record, unit)}: {status})"
     )
     if what == "curve":
+        bound = record.get("curvature_bound")
         lines.append(
             f"curvature max {number(record['max_curvature'])}{per_unit} at u = "
             f"{number(record['max_curvature_parameter'])}"
+            + (
+                f"; the bound {number(bound['curvature_max'])}{per_unit} "
+                f"{'binds there' if bound['binds'] else 'does not bind'}"
+                if bound
+                else ""
+            )
         )
+        alternatives = record.get("alternatives") or []
+        if record.get("route"):
+            others = ", ".join(
+                f"{a['route']}: {number(a['total'])}{'' if a['feasible'] else ' (infeasible)'}" for a in alternatives
+            )
+            lines.append(f"route     {record['route']}" + (f"; best of each class: {others}" if others else ""))
+        if record.get("infeasibility"):
+            lines.append(f"why       {record['infeasibility']}")
     lines.append(_search_text(record["search"]))
     if record["stopped"]:
         lines.append(f"stopped   {record['stopped']} (the best {what} so far)")

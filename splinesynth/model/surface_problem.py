@@ -14,7 +14,14 @@ from splinesynth.errors import InputError
 from splinesynth.geometry.bspline import make_knots
 from splinesynth.geometry.obstacles import Obstacle
 from splinesynth.geometry.surface import BSplineSurface
-from splinesynth.model.settings import AnnealSettings, CostSettings, LimitsSettings, resolve_length, validate_settings
+from splinesynth.model.settings import (
+    AnnealSettings,
+    CostSettings,
+    LimitsSettings,
+    curvature_bound,
+    resolve_length,
+    validate_settings,
+)
 from splinesynth.model.surface_settings import SurfaceSettings
 
 
@@ -75,8 +82,8 @@ def corners_of(net: np.ndarray) -> np.ndarray:
 def bilinear_net(corners: np.ndarray, u: int | np.ndarray, v: int | np.ndarray) -> np.ndarray:
     """(len(u), len(v), 3): points of the bilinear patch of the corners at parameters u, v in
     [0, 1] (a count: evenly spread)."""
-    u = np.linspace(0.0, 1.0, u) if np.isscalar(u) else np.asarray(u, dtype=float)
-    v = np.linspace(0.0, 1.0, v) if np.isscalar(v) else np.asarray(v, dtype=float)
+    u = np.linspace(0.0, 1.0, u) if isinstance(u, (int, np.integer)) else np.asarray(u, dtype=float)
+    v = np.linspace(0.0, 1.0, v) if isinstance(v, (int, np.integer)) else np.asarray(v, dtype=float)
     u, v = u[:, None, None], v[None, :, None]
     c00, c10, c11, c01 = corners
     return (1 - u) * (1 - v) * c00 + u * (1 - v) * c10 + u * v * c11 + (1 - u) * v * c01
@@ -194,9 +201,6 @@ def make_surface_problem(
     if problem.chord == 0.0:
         raise InputError(f"{where}: [surface] both diagonals of the corners have zero length")
     cost = dataclasses.replace(problem.cost, tolerance=resolve_length(problem.cost.tolerance, problem.chord))
-    if cost.curvature == "bound" and cost.curvature_max is None:
-        raise InputError(f"{where}: [cost] curvature = 'bound' needs curvature_max")
-    if cost.curvature_max is not None and "curvature" not in settings.get("cost", {}):
-        cost = dataclasses.replace(cost, curvature="bound")  # as for curves: a bound given is a bound
+    cost = curvature_bound(cost, settings.get("cost", {}), where)
     anneal = dataclasses.replace(problem.anneal, eps_max=resolve_length(problem.anneal.eps_max, problem.chord))
     return dataclasses.replace(problem, cost=cost, anneal=anneal)

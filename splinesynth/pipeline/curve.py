@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 
 import numpy as np
 
@@ -15,20 +14,34 @@ from splinesynth.geometry.clearance import Clearance, certified_clearance
 from splinesynth.geometry.curvature import max_curvature
 from splinesynth.geometry.obstacles import PackedObstacles, pack_obstacles
 from splinesynth.model.problem import Problem
-from splinesynth.model.result import COST_TERMS, Result
+from splinesynth.model.result import COST_TERMS, Alternative, Result
+from splinesynth.pipeline.curve_search import (
+    Candidate,
+    SearchOutcome,
+    best_per_class,
+    refine_start,
+    search_starts,
+    with_signatures,
+)
+from splinesynth.pipeline.frame import Frame
 from splinesynth.pipeline.kernels.curve_cost import compact_basis, curve_cost
 from splinesynth.pipeline.kernels.knots import knot_groups
 from splinesynth.pipeline.kernels.state_cost import make_scratch
 from splinesynth.pipeline.kernels.types import Basis, CostInputs, KnotMoves, Moves
+from splinesynth.pipeline.route_starts import Start, proof_sentence
 from splinesynth.pipeline.search import (
     MIN_TANGENT_OFFSET,
     KernelInputs,
-    best_of_restarts,
-    final_terms,
     guarantee,
-    polish_state,
     stop_note,
 )
+
+
+def curvature_weight(problem: Problem) -> float:
+    """K5, or with a curvature bound and K5 = 0 the inside weight K1: a bound given is kept
+    whatever K5 says (the term then charges only curvature above the bound)."""
+    c = problem.cost
+    return c.K1 if c.curvature == "bound" and c.K5 == 0.0 else c.K5
 
 
 def cost_params(problem: Problem) -> np.ndarray:
@@ -40,7 +53,7 @@ def cost_params(problem: Problem) -> np.ndarray:
             c.K2,
             c.K3,
             c.K4,
-            c.K5,
+            curvature_weight(problem),
             c.tolerance,
             1.0 if c.inside == "depth" else 0.0,
             problem.chord,
@@ -145,46 +158,84 @@ def curve_guarantee(
     )
 
 
+def _refine(problem: Problem, k: KernelInputs, start: Start, seeds: list[int], deadline: float) -> Candidate:
+    return refine_start(problem, k, start, seeds, deadline, curve_basis, curve_guarantee)
+
+
+def _alternative(frame: Frame, c: Candidate, packed: PackedObstacles, tolerance: float) -> Alternative:
+    """A candidate in drawing coordinates, its clearance certified there."""
+    curve = c.curve.with_control_points(frame.outward(c.curve.control_points))
+    clearance = curve_clearance(curve, packed).distance
+    return Alternative(
+        curve,
+        dict(zip(COST_TERMS, map(float, c.terms))),
+        clearance,
+        bool(clearance >= tolerance),
+        c.start.label,
+        c.signature,
+    )
+
+
+def _infeasibility(problem: Problem, outcome: SearchOutcome, frame: Frame, clearance: float) -> str:
+    """Why no curve keeps the tolerance: the proof, else every escalation step tried."""
+    routes = outcome.routes
+    if routes.proof:
+        passage = routes.passage
+        if passage is None:
+            return routes.proof
+        return proof_sentence(problem, passage, float(problem.cost.tolerance) / frame.scale, frame.scale, frame.origin)
+    steps = "; ".join(outcome.log)
+    return (
+        f"infeasible: no curve found keeps {float(problem.cost.tolerance):.6g} (the best keeps {clearance:.6g}) "
+        f"after every escalation step: {steps}"
+    )
+
+
 def run(problem: Problem, seed: int | None = None) -> Result:
-    """Synthesize the curve of ``problem``: ``restarts`` anneals (in parallel threads), the best
-    one kept, the local polish, then the clearance guarantee. Bit-identical for the same problem
-    and seed (unless ``[limits] time`` cuts the run short, which the result then says)."""
-    a = problem.anneal
-    seed = a.seed if seed is None else int(seed)
-    k = kernel_inputs(problem)
+    """Synthesize the curve of ``problem``: anneals from the drawn path and from each of the
+    cheapest route classes (``curve_search.py``; threads), each start's best polished and
+    guaranteed, escalation while none keeps the tolerance, the best valid candidate kept. With
+    ``[cost] scale = "chord"`` the search runs in the canonical frame (``frame.py``). Bit-identical
+    for the same problem and seed (unless ``[limits] time`` cuts the run short, which the result
+    then says)."""
+    seed = problem.anneal.seed if seed is None else int(seed)
+    frame = Frame.of(problem)
+    inner = frame.problem(problem)
     start = time.perf_counter()
     deadline = start + problem.limits.time  # [limits] time: checked between anneals and guard rounds
-    runs, best, asked = best_of_restarts(problem, k, seed, deadline)
-    trace, P = best.trace, best.control_points
-    evaluations = sum(r.evaluations for r in runs)
-    found = problem.initial_curve.with_knots(best.knots)
-    if k.knot_moves.groups.size:  # the polish and the guarantee work on the knots found
-        k = replace(k, basis=curve_basis(problem, found))
-    if a.polish:
-        P, _, n = polish_state(problem, k, P, float(trace.step[-1]) if len(trace) else float(a.eps_max))
-        evaluations += n
-    P, clearance, guards, n = curve_guarantee(problem, k, found, P, deadline)
-    evaluations += n
-    stopped = stop_note(problem, len(runs), asked, clearance.distance, deadline)
-    terms = final_terms(k, P)
+    outcome = search_starts(inner, kernel_inputs, _refine, seed, deadline)
+    best = outcome.best
+    runs = [r for c in outcome.candidates for r in c.runs]
+    tolerance = float(problem.cost.tolerance)
+    packed = pack_obstacles(problem.obstacles, tolerance, problem.dim)  # in drawing coordinates
+    curve = best.curve.with_control_points(frame.outward(best.curve.control_points))
+    clearance = best.clearance if frame.identity else curve_clearance(curve, packed)
+    stopped = stop_note(inner, len(runs), outcome.asked, best.clearance.distance, deadline)
     seconds = time.perf_counter() - start
-    curve = found.with_control_points(P)
     kappa, kappa_at = max_curvature(curve)
+    candidates = with_signatures(list(outcome.candidates), outcome.routes)
+    top = best_per_class(candidates, max(1, problem.anneal.routes))
+    alternatives = tuple(_alternative(frame, c, packed, tolerance) for c in top) if problem.anneal.routes else ()
+    feasible = clearance.distance >= tolerance
     return Result(
         curve=curve,
-        cost=dict(zip(COST_TERMS, map(float, terms))),
+        cost=dict(zip(COST_TERMS, map(float, best.terms))),
         clearance=clearance.distance,
         clearance_parameter=clearance.parameter,
         clearance_obstacle=clearance.obstacle,
-        evaluations=evaluations,
+        evaluations=sum(c.evaluations for c in outcome.candidates),
         seconds=seconds,
         seed=seed,
-        trace=trace,
+        trace=frame.trace(best.best.trace),
         problem=problem,
-        anneal_cost=best.total,
+        anneal_cost=best.best.total,
         restarts=tuple((r.seed, r.total) for r in runs),
-        guard_samples=tuple(guards),
+        guard_samples=best.guards,
         max_curvature=float(kappa),
         max_curvature_parameter=float(kappa_at),
         stopped=stopped,
+        alternatives=alternatives,
+        route=best.start.label,
+        infeasibility="" if feasible else _infeasibility(problem, outcome, frame, clearance.distance),
+        search_log=outcome.log,
     )

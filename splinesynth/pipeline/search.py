@@ -144,14 +144,17 @@ def anneal_once(problem: SearchProblem, k: KernelInputs, seed: int) -> AnnealRun
     return AnnealRun(out.best_P, out.best_K, out.best_terms, int(out.evaluations), trace, seed)
 
 
-def anneal_restarts(problem: SearchProblem, k: KernelInputs, seeds: list[int], deadline: float) -> list[AnnealRun]:
-    """The restarts in threads (the kernel releases the GIL); the first always runs, a later one
-    only before the deadline; on Ctrl-C / SIGTERM the ones not started never start."""
+def anneal_restarts(
+    problem: SearchProblem, k: KernelInputs, seeds: list[int], deadline: float, threads: int | None = None
+) -> list[AnnealRun]:
+    """The restarts in threads (the kernel releases the GIL; ``threads`` default
+    ``restart_threads()``); the first always runs, a later one only before the deadline; on
+    Ctrl-C / SIGTERM the ones not started never start."""
 
     def one(index: int) -> AnnealRun | None:
         return None if index and time.perf_counter() > deadline else anneal_once(problem, k, seeds[index])
 
-    threads = min(len(seeds), restart_threads())
+    threads = min(len(seeds), restart_threads() if threads is None else threads)
     if threads == 1:
         return [r for r in map(one, range(len(seeds))) if r is not None]
     with ThreadPoolExecutor(max_workers=threads) as pool:

@@ -50,7 +50,7 @@ def surface_params(problem: SurfaceProblem) -> np.ndarray:
         c.K2,
         c.K3,
         c.K4,
-        c.K5,
+        c.K1 if c.curvature == "bound" and c.K5 == 0.0 else c.K5,  # a bound holds whatever K5 is
         c.tolerance,
         1.0 if c.inside == "depth" else 0.0,
         reference_area(problem),

@@ -56,7 +56,7 @@ def test_fig05_has_two_minima_over_is_global():
 @pytest.mark.parametrize("case,seeds", [("fig05", CASE_A_SEEDS), ("fig06", CASE_B_SEEDS)])
 def test_table1_every_run_ends_over_the_obstacle(case, seeds):
     problem = ss.load_problem(
-        PAPER / f"{case}.dxf", anneal={"restarts": 1, "polish": False, "guarantee": False}
+        PAPER / f"{case}.dxf", anneal={"restarts": 1, "polish": False, "guarantee": False, "routes": 0}
     )  # as the paper
     costs = []
     for seed in seeds:
@@ -75,6 +75,7 @@ def test_fig14_keeps_the_repeated_knot():
     assert np.allclose(result.curve.evaluate(1.0), result.curve.control_points[3])
 
 
+@pytest.mark.slow
 def test_fig09_and_fig11_reach_nearly_identical_solutions():
     """The paper: from the chord and from a perturbed start, nearly identical curves (with the
     default restarts)."""

@@ -90,7 +90,7 @@ def box_problem():
         [[2, 13], [22, 19]],
         {
             "curve": {"order": 4, "knots": "bezier", "control_points": 4},
-            "cost": {"tolerance": 1.0, "inside": "constant"},
+            "cost": {"tolerance": 1.0, "inside": "constant", "scale": "paper"},
             "anneal": {
                 "eps_max": 1.0,
                 "outer_max": 4,
@@ -98,6 +98,7 @@ def box_problem():
                 "polish": False,
                 "restarts": 1,
                 "guarantee": False,
+                "routes": 0,
             },
         },
     )

@@ -1,0 +1,144 @@
+"""The search over route classes (issue 14): valid routes where a single class's anneals fail,
+proven infeasibility with the widest passage, escalation, alternatives, unit invariance and the
+curvature bound. References: shapely distances to the obstacles, the scene's known geometry."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+import shapely
+
+import splinesynth as ss
+from splinesynth.pipeline.curve_search import MAX_CONTROL_POINTS, _more_control_points
+
+pytestmark = pytest.mark.slow
+
+# a plate whose hole holds the start, and a slot of width 1.38 from the hole out of the plate
+PLATE = [
+    (-10, -10),
+    (10, -10),
+    (10, -0.69),
+    (3, -0.69),
+    (3, -3),
+    (-3, -3),
+    (-3, 3),
+    (3, 3),
+    (3, 0.69),
+    (10, 0.69),
+    (10, 10),
+    (-10, 10),
+]
+CUP = [(8, -5), (14, -5), (14, 5), (8, 5), (8, 4), (11, 4), (11, -4), (8, -4)]
+
+
+def problem(outlines, path, **settings) -> ss.Problem:
+    obstacles = [
+        ss.Obstacle.from_polygon(np.asarray(o, dtype=float), source=f"part {i + 1}") for i, o in enumerate(outlines)
+    ]
+    return ss.make_problem(obstacles, path, settings)
+
+
+def dense_clearance(result: ss.Result, outlines) -> float:
+    """The curve's distance to the drawn material at 4001 points (shapely), negative inside."""
+    material = shapely.union_all([shapely.Polygon(o) for o in outlines])
+    a, b = result.curve.domain
+    points = shapely.points(result.curve.evaluate(np.linspace(a, b, 4001)))
+    d = shapely.distance(points, material.boundary)
+    return float(np.min(np.where(shapely.contains(material, points), -d, d)))
+
+
+def test_the_cup_is_routed_around_and_keeps_the_tolerance():
+    p = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 7}, cost={"tolerance": 0.5})
+    for seed in (1, 2, 3):
+        result = ss.synthesize(p, seed=seed)
+        assert result.feasible and result.infeasibility == ""
+        assert dense_clearance(result, [CUP]) >= 0.5 - 1e-9
+
+
+def test_alternatives_are_distinct_route_classes_each_certified():
+    p = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 7}, cost={"tolerance": 0.5})
+    result = ss.synthesize(p, seed=4)
+    alternatives = result.alternatives
+    assert 2 <= len(alternatives) <= p.anneal.routes
+    assert len({a.signature for a in alternatives}) == len(alternatives)
+    assert alternatives[0].curve.control_points.tolist() == result.curve.control_points.tolist()
+    for alt in alternatives:
+        fake = ss.Result(alt.curve, alt.cost, alt.clearance, 0.0, 0, 0, 0.0, 1, result.trace, p)
+        assert dense_clearance(fake, [CUP]) >= alt.clearance - 1e-9  # certified: a lower bound
+        assert alt.feasible == (alt.clearance >= 0.5)
+    over, under = (a.curve.evaluate(0.5)[1] for a in alternatives[:2])
+    assert over * under < 0  # one above the cup, one below
+
+
+def test_no_route_is_a_proof_with_the_widest_passage():
+    p = problem([PLATE], [(0, 0), (16, 0)], curve={"control_points": 6}, cost={"tolerance": 1.0})
+    result = ss.synthesize(p, seed=1)
+    assert not result.feasible
+    assert "infeasible: no route keeps 1 from the obstacles; the widest passage allows 0.69" in result.infeasibility
+    assert "inside obstacle 1 (part 1)" in result.infeasibility
+    assert "escalation" not in result.infeasibility  # a fact, not a search that gave up
+    wide = ss.synthesize(
+        problem([PLATE], [(0, 0), (16, 0)], curve={"control_points": 6}, cost={"tolerance": 0.5}), seed=1
+    )
+    assert wide.feasible and dense_clearance(wide, [PLATE]) >= 0.5 - 1e-9
+
+
+def test_an_end_too_close_is_a_proof_naming_it():
+    p = problem([CUP], [(0, 0), (7.6, 4.5)], curve={"control_points": 6}, cost={"tolerance": 0.5})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = ss.synthesize(p, seed=1)
+    assert not result.feasible
+    assert "the end (7.6, 4.5) lies 0.4 from obstacle 1 (part 1)" in result.infeasibility
+
+
+def test_more_control_points_for_escalation():
+    p = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 7})
+    more = _more_control_points(p, 1.5)
+    assert more is not None and more.initial_curve.n_control == 10
+    assert np.array_equal(more.initial_curve.control_points[[0, -1]], p.initial_curve.control_points[[0, -1]])
+    assert _more_control_points(p, 100.0).initial_curve.n_control == MAX_CONTROL_POINTS
+    bezier = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 4, "knots": "bezier"})
+    assert _more_control_points(bezier, 2.0) is None  # other knots than uniform: the count is theirs
+
+
+@pytest.mark.parametrize("factor", [25.4, 1000.0])
+def test_the_same_curve_in_any_unit(factor):
+    """A drawing scaled by s gives the curve scaled by s (scale = "chord", the default)."""
+    offset = np.array([3.0, -7.0])
+    base = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 7}, cost={"tolerance": 0.5})
+    scaled = problem(
+        [np.asarray(CUP) * factor + offset],
+        [offset, np.array([24.0, 0.0]) * factor + offset],
+        curve={"control_points": 7},
+        cost={"tolerance": 0.5 * factor},
+    )
+    a, b = ss.synthesize(base, seed=3), ss.synthesize(scaled, seed=3)
+    np.testing.assert_allclose(
+        (b.curve.control_points - offset) / factor, a.curve.control_points, rtol=0, atol=1e-4 * base.chord
+    )
+    assert b.clearance / factor == pytest.approx(a.clearance, rel=1e-6)
+
+
+def test_paper_scale_keeps_the_raw_terms():
+    p = problem(
+        [CUP],
+        [(0, 0), (24, 0)],
+        curve={"control_points": 7},
+        cost={"tolerance": 0.5, "scale": "paper"},
+        anneal={"routes": 0},
+    )
+    result = ss.synthesize(p, seed=2)
+    length = np.sum(np.linalg.norm(np.diff(result.curve.evaluate(result.curve.sample_parameters(31)), axis=0), axis=1))
+    assert result.cost["length"] == pytest.approx(length - 24.0, rel=1e-9)  # K3 (L - chord), in drawing units
+
+
+def test_a_curvature_bound_holds_at_k5_zero_and_min_bend_radius_is_its_alias():
+    p = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 7}, cost={"tolerance": 0.5, "min_bend_radius": 5})
+    assert p.cost.curvature == "bound" and p.cost.curvature_max == pytest.approx(0.2) and p.cost.K5 == 0
+    result = ss.synthesize(p, seed=1)
+    assert result.feasible and result.max_curvature <= 0.2 * 1.01
+    with pytest.raises(ss.InputError, match="disagree"):
+        problem([CUP], [(0, 0), (24, 0)], cost={"min_bend_radius": 5, "curvature_max": 0.5})
