@@ -23,6 +23,7 @@ import numpy as np
 from splinesynth.geometry.bspline import BSplineCurve, clamped_uniform_knots
 from splinesynth.geometry.clearance import Clearance
 from splinesynth.model.problem import Problem, onto_tangents
+from splinesynth.pipeline.kernels.types import Basis
 from splinesynth.pipeline.route_starts import CANDIDATES, Routes, Start, curve_signature, find_routes
 from splinesynth.pipeline.routes import fit_control_polygon
 from splinesynth.pipeline.search import (
@@ -216,7 +217,7 @@ def refine_start(
     start: Start,
     seeds: list[int],
     deadline: float,
-    basis_for: Callable[[Problem, BSplineCurve], object],
+    basis_for: Callable[[Problem, BSplineCurve], Basis],
     guarantee_for: Callable[..., tuple[np.ndarray, Clearance, list[float], int]],
 ) -> Candidate:
     """A start's anneals (one thread: the round runs starts in parallel), the best polished, then
