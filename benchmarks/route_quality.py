@@ -9,8 +9,9 @@ for every method); a run is within 1% (5%) when it is valid and its cost is <= 1
     .venv/bin/python benchmarks/route_quality.py [--seeds 20] [--scenes slalom cup] [--methods ...]
 
 Methods: ``default`` (the shipped settings), ``no routes`` (the same with ``[anneal] routes = 0``:
-restarts from the chord or drawn path only, as before route classes existed), ``64 restarts``
-(no routes, 64 restarts: more of the same search).
+restarts from the chord or drawn path only, as before route classes existed), and on request
+(``--methods``) ``64 restarts`` (no routes, 64 restarts: more of the same search). The peers
+(dual_annealing, CMA-ES) are not in this table: see ``peers.py``.
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--scenes", nargs="*", default=[*route_scenes.SCENES, *route_scenes.PAPER])
-    parser.add_argument("--methods", nargs="*", default=list(METHODS))
+    parser.add_argument("--methods", nargs="*", default=["default", "no routes"])
     parser.add_argument("--no-publish", action="store_true", help="print only, leave the README alone")
     args = parser.parse_args()
     seeds = list(range(1, args.seeds + 1))

@@ -159,7 +159,9 @@ def curve_guarantee(
 
 
 def _refine(problem: Problem, k: KernelInputs, start: Start, seeds: list[int], deadline: float) -> Candidate:
-    return refine_start(problem, k, start, seeds, deadline, curve_basis, curve_guarantee)
+    return refine_start(
+        problem, k, start, seeds, deadline, curve_basis, curve_guarantee, lambda c, kk: curve_clearance(c, kk.packed)
+    )
 
 
 def _alternative(frame: Frame, c: Candidate, packed: PackedObstacles, tolerance: float) -> Alternative:

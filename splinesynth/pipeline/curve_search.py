@@ -16,7 +16,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -59,6 +59,7 @@ class Candidate:
     guards: tuple[float, ...]
     evaluations: int
     signature: tuple[int, ...] | None
+    pending: Callable[[], Candidate] | None = field(default=None, compare=False, repr=False)
 
     @property
     def feasible(self) -> bool:
@@ -103,6 +104,23 @@ def _refit(problem: Problem, start: Start) -> Start:
     curve = problem.initial_curve
     control = fit_control_polygon(old, curve.n_control, curve.order, np.asarray(curve.knots))
     return replace(start, control_points=onto_tangents(control, problem.start_tangent, problem.end_tangent))
+
+
+def _settle(candidates: list[Candidate], deadline: float) -> list[Candidate]:
+    """Run the guarantee of the candidates that need one, cheapest first, and only while it can
+    still win: the guarantee never makes a curve cheaper than its polished self, so a candidate
+    whose polished cost is no lower than the best valid one's is left as it is (infeasible, not
+    guaranteed). Saves most guarantees on scenes with several classes."""
+    best = min((c.total for c in candidates if c.feasible), default=float("inf"))
+    out = list(candidates)
+    for i in sorted(range(len(out)), key=lambda j: out[j].total):
+        c = out[i]
+        if c.pending is None or c.total >= best:
+            continue
+        out[i] = c.pending() if (i == 0 or time.perf_counter() <= deadline) else c
+        if out[i].feasible:
+            best = min(best, out[i].total)
+    return out
 
 
 def _round(
@@ -162,7 +180,7 @@ def search_starts(
         return [(s, [next(stream) for _ in range(n)]) for s, n in zip(starts, per)]
 
     asked = sum(counts)
-    candidates = _round(problem, k, refine, jobs(first, counts), deadline)
+    candidates = _settle(_round(problem, k, refine, jobs(first, counts), deadline), deadline)
     log = [f"round 1: {len(first)} starts ({', '.join(s.label for s in first)}), {asked} anneals"]
     rounds: list[tuple[str, Problem, list[Start]]] = []
     if not routes.proof:
@@ -178,7 +196,7 @@ def search_starts(
         per = [ANNEALS_PER_CLASS] * len(starts)
         asked += sum(per)
         kk = k if p is problem else build(p)
-        candidates += _round(p, kk, refine, jobs(starts, per), deadline)
+        candidates = _settle(candidates + _round(p, kk, refine, jobs(starts, per), deadline), deadline)
         log.append(f"escalation: {what}: {len(starts)} starts, {sum(per)} anneals")
     best = min(candidates, key=_rank)
     if (
@@ -186,7 +204,8 @@ def search_starts(
     ):  # the winner's class, annealed cold again
         again = Start(best.curve.control_points, best.start.label, best.signature or ())
         kk = replace(k if best.problem is problem else build(best.problem), knots=np.array(best.curve.knots))
-        candidates += _round(best.problem, kk, refine, jobs([again] * INTENSIFY, [1] * INTENSIFY), deadline)
+        again_jobs = jobs([again] * INTENSIFY, [1] * INTENSIFY)
+        candidates = _settle(candidates + _round(best.problem, kk, refine, again_jobs, deadline), deadline)
         asked += INTENSIFY
         log.append(f"refined: {INTENSIFY} cold anneals from the best ({best.start.label})")
         best = min(candidates, key=_rank)
@@ -219,9 +238,11 @@ def refine_start(
     deadline: float,
     basis_for: Callable[[Problem, BSplineCurve], Basis],
     guarantee_for: Callable[..., tuple[np.ndarray, Clearance, list[float], int]],
+    clearance_for: Callable[[BSplineCurve, KernelInputs], Clearance],
 ) -> Candidate:
-    """A start's anneals (one thread: the round runs starts in parallel), the best polished, then
-    the guarantee, as the single-start run always did."""
+    """A start's anneals (one thread: the round runs starts in parallel) and the best polished; a
+    polished curve that does not keep the tolerance comes back with its guarantee pending
+    (``_settle`` runs it when the candidate can still win)."""
     if start.signature is not None and start.label != "drawn path":  # a route class: anneal cold, stay in it
         cold = replace(
             problem.anneal,
@@ -239,17 +260,23 @@ def refine_start(
     if problem.anneal.polish:
         P, _, n = polish_state(problem, k, P, float(trace.step[-1]) if len(trace) else float(problem.anneal.eps_max))
         evaluations += n
-    P, clearance, guards, n = guarantee_for(problem, k, found, P, deadline)
-    evaluations += n
-    return Candidate(
-        start,
-        problem,
-        found.with_control_points(P),
-        clearance,
-        final_terms(k, P),
-        tuple(runs),
-        best,
-        tuple(guards),
-        evaluations,
-        start.signature,
+    terms = final_terms(k, P)
+    curve = found.with_control_points(P)
+    polished = Candidate(
+        start, problem, curve, clearance_for(curve, k), terms, tuple(runs), best, (), evaluations, start.signature
     )
+    if polished.feasible:
+        return polished
+
+    def guaranteed() -> Candidate:
+        Q, clearance, guards, n = guarantee_for(problem, k, found, P, deadline)
+        return replace(
+            polished,
+            curve=found.with_control_points(Q),
+            clearance=clearance,
+            terms=final_terms(k, Q),
+            guards=tuple(guards),
+            evaluations=evaluations + n,
+        )
+
+    return replace(polished, pending=guaranteed)
