@@ -164,9 +164,11 @@ def _refine(problem: Problem, k: KernelInputs, start: Start, seeds: list[int], d
     )
 
 
-def _alternative(frame: Frame, c: Candidate, packed: PackedObstacles, tolerance: float) -> Alternative:
+def _alternative(
+    frame: Frame, c: Candidate, packed: PackedObstacles, tolerance: float, ends: np.ndarray
+) -> Alternative:
     """A candidate in drawing coordinates, its clearance certified there."""
-    curve = c.curve.with_control_points(frame.outward(c.curve.control_points))
+    curve = c.curve.with_control_points(frame.control_points(c.curve.control_points, ends))
     clearance = curve_clearance(curve, packed).distance
     return Alternative(
         curve,
@@ -178,7 +180,7 @@ def _alternative(frame: Frame, c: Candidate, packed: PackedObstacles, tolerance:
     )
 
 
-def _infeasibility(problem: Problem, outcome: SearchOutcome, frame: Frame, clearance: float) -> str:
+def _infeasibility(problem: Problem, outcome: SearchOutcome, frame: Frame, clearance: float, stopped: str) -> str:
     """Why no curve keeps the tolerance: the proof, else every escalation step tried."""
     routes = outcome.routes
     if routes.proof:
@@ -187,6 +189,11 @@ def _infeasibility(problem: Problem, outcome: SearchOutcome, frame: Frame, clear
             return routes.proof
         return proof_sentence(problem, passage, float(problem.cost.tolerance) / frame.scale, frame.scale, frame.origin)
     steps = "; ".join(outcome.log)
+    if stopped:
+        return (
+            f"infeasible so far: the {stopped.split(':')[0]} cut the search short (the best keeps "
+            f"{clearance:.6g} of {float(problem.cost.tolerance):.6g}): {steps}"
+        )
     return (
         f"infeasible: no curve found keeps {float(problem.cost.tolerance):.6g} (the best keeps {clearance:.6g}) "
         f"after every escalation step: {steps}"
@@ -210,14 +217,15 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     runs = [r for c in outcome.candidates for r in c.runs]
     tolerance = float(problem.cost.tolerance)
     packed = pack_obstacles(problem.obstacles, tolerance, problem.dim)  # in drawing coordinates
-    curve = best.curve.with_control_points(frame.outward(best.curve.control_points))
+    ends = problem.initial_curve.control_points
+    curve = best.curve.with_control_points(frame.control_points(best.curve.control_points, ends))
     clearance = best.clearance if frame.identity else curve_clearance(curve, packed)
     stopped = stop_note(inner, len(runs), outcome.asked, best.clearance.distance, deadline)
     seconds = time.perf_counter() - start
     kappa, kappa_at = max_curvature(curve)
     candidates = with_signatures(list(outcome.candidates), outcome.routes)
     top = best_per_class(candidates, max(1, problem.anneal.routes))
-    alternatives = tuple(_alternative(frame, c, packed, tolerance) for c in top) if problem.anneal.routes else ()
+    alternatives = tuple(_alternative(frame, c, packed, tolerance, ends) for c in top) if problem.anneal.routes else ()
     feasible = clearance.distance >= tolerance
     return Result(
         curve=curve,
@@ -238,6 +246,6 @@ def run(problem: Problem, seed: int | None = None) -> Result:
         stopped=stopped,
         alternatives=alternatives,
         route=best.start.label,
-        infeasibility="" if feasible else _infeasibility(problem, outcome, frame, clearance.distance),
+        infeasibility="" if feasible else _infeasibility(problem, outcome, frame, clearance.distance, stopped),
         search_log=outcome.log,
     )

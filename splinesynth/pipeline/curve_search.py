@@ -203,7 +203,7 @@ def search_starts(
         INTENSIFY and a.routes and best.feasible and time.perf_counter() <= deadline
     ):  # the winner's class, annealed cold again
         again = Start(best.curve.control_points, best.start.label, best.signature or ())
-        kk = replace(k if best.problem is problem else build(best.problem), knots=np.array(best.curve.knots))
+        kk = k if best.problem is problem else build(best.problem)  # the initial knots: their basis is kk's
         again_jobs = jobs([again] * INTENSIFY, [1] * INTENSIFY)
         candidates = _settle(candidates + _round(best.problem, kk, refine, again_jobs, deadline), deadline)
         asked += INTENSIFY

@@ -42,6 +42,13 @@ class Frame:
         """Frame coordinates (..., dim) back into the drawing."""
         return self.origin + self.scale * np.asarray(points, dtype=float)
 
+    def control_points(self, points: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """A curve's control points (n+1, dim) back in the drawing, its fixed ends set to the
+        drawn ends bit for bit (the round trip through the frame may move them by an ulp)."""
+        out = self.outward(points)
+        out[[0, -1]] = ends[[0, -1]]
+        return out
+
     def obstacle(self, o: Obstacle) -> Obstacle:
         """An obstacle in the frame (planar: outline, holes, pieces; solid: vertices, pieces)."""
         return replace(

@@ -3,6 +3,7 @@ problem, no traceback, no output file. Each test here backs a row of the README'
 "Bad input and what you see"."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -82,6 +83,7 @@ def test_no_path(tmp_path, capsys):
     refused(capsys, tmp_path, drawing(tmp_path / "nopath.dxf", route=None), "no path found")
 
 
+@pytest.mark.slow
 def test_path_end_inside_an_obstacle_warns_and_ends_infeasible(tmp_path, capsys):
     """Not refused: the run writes the best curve, marked infeasible, exit 3 (issue 8, item 2); the
     warning before the run says why it cannot succeed."""
@@ -100,21 +102,31 @@ def test_contour_that_does_not_close(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    "outline",
+    "outline, crossing",
     [
-        [(4, -1), (8, 1.5), (8, -1), (4, 1.5)],  # a symmetric bow tie (shoelace area 0)
-        [(4, -1), (9, 2), (9, -1), (4, 1.5)],  # a lopsided one
-        [(4, -1), (8, -1), (8, 1.5), (3, 1.5), (3, 3), (5, 3), (5, -2)],  # a loop through itself
+        ([(4, -1), (8, 1.5), (8, -1), (4, 1.5)], "(6, 0.25)"),  # a symmetric bow tie (shoelace area 0)
+        ([(4, -1), (9, 2), (9, -1), (4, 1.5)], "(6.27273, "),  # a lopsided one
+        ([(4, -1), (8, -1), (8, 1.5), (3, 1.5), (3, 3), (5, 3), (5, -2)], "(5, "),  # a loop through itself
     ],
 )
-def test_self_crossing_contour_is_refused(tmp_path, capsys, outline):
-    refused(
-        capsys,
-        tmp_path,
-        drawing(tmp_path / "cross.dxf", obstacles=[outline]),
-        "LWPOLYLINE",
-        "the contour crosses itself",
-    )
+def test_self_crossing_contour_warns_and_is_read_as_the_union_of_its_faces(tmp_path, capsys, outline, crossing):
+    """Not refused (issue 15, item 3): a warning names the entity and the crossing point, and the
+    obstacle is every face the outline encloses (each lobe of a bow tie); the run goes around it
+    (feasible, exit 0), which shapely confirms against the faces of the drawn ring."""
+    import shapely
+
+    out = tmp_path / "c.dxf"
+    code = main(["synth", str(drawing(tmp_path / "cross.dxf", obstacles=[outline])), "-o", str(out), *QUICK])
+    err = capsys.readouterr().err
+    assert code == 0 and "Traceback" not in err
+    assert "cross.dxf: LWPOLYLINE #" in err and f"crosses itself at {crossing}" in err
+    assert "read as the union of the faces it encloses" in err
+    faces = shapely.polygonize(shapely.get_parts(shapely.node(shapely.LinearRing(outline))))
+    material = shapely.union_all(shapely.get_parts(faces))
+    (spline,) = ezdxf.readfile(out).modelspace().query('SPLINE[layer=="SYNTH_CURVE"]')
+    tool = spline.construction_tool()
+    curve = shapely.points(np.array([(v.x, v.y) for v in tool.points(np.linspace(0, tool.max_t, 2001))]))
+    assert shapely.distance(material, curve).min() >= 0.025 * 12 * (1 - 1e-6)  # the default tolerance
 
 
 def test_zero_area_contour(tmp_path, capsys):
@@ -148,6 +160,7 @@ def million_vertex_drawing(path: Path, n: int = 10**6) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_obstacle_of_a_million_vertices_is_refused_by_the_vertex_limit(tmp_path, capsys):
     refused(
         capsys,
@@ -188,7 +201,7 @@ def test_time_limit_stops_with_the_best_curve_so_far(tmp_path, capsys):
     )
     captured = capsys.readouterr()
     assert status in (0, 3) and out.is_file()
-    assert "time limit 1e-06 s reached: 1 of 4 anneals run" in captured.out
+    assert re.search(r"time limit 1e-06 s reached: 1 of \d+ anneals run", captured.out)
     assert "the best result so far is written" in captured.err
 
 
@@ -247,6 +260,7 @@ def test_bad_set_option(tmp_path, capsys):
 # --- as a user runs it ---------------------------------------------------------------------------------
 
 
+@pytest.mark.subprocess
 def test_subprocess_status_message_and_debug_traceback(tmp_path):
     bad = tmp_path / "noise.dxf"
     bad.write_bytes(os.urandom(2000))

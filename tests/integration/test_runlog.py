@@ -288,7 +288,7 @@ def test_tolerance_band_is_the_offset_of_the_obstacle() -> None:
     tolerance = 0.25
     for obstacle in _obstacles():
         polygon = shapely.Polygon(obstacle.outline)
-        strips = band_strips(obstacle.pieces, tolerance)
+        strips = band_strips(obstacle, tolerance)
         points = np.vstack(strips)
         dist = shapely.distance(polygon, shapely.points(points))
         assert np.all(np.abs(dist - tolerance) <= 1e-3 * tolerance)
@@ -296,6 +296,37 @@ def test_tolerance_band_is_the_offset_of_the_obstacle() -> None:
         probe = shapely.line_interpolate_point(edge, np.linspace(0.0, 1.0, 200), normalized=True)
         lines = shapely.MultiLineString([s.tolist() for s in strips])
         assert shapely.distance(lines, probe).max() < 0.02 * tolerance
+
+
+def test_band_of_a_plate_with_holes_is_shapelys_buffer_edge() -> None:
+    """Holes wider than 2t keep a shrunken band edge inside (sharp where the hole has corners),
+    narrower ones close; a notch narrower than 2t is bridged. Every strip point is at distance t
+    from the plate, and shapely's buffer edge is covered by the strips."""
+    shapely = pytest.importorskip("shapely")
+    from splinesynth.io.runlog.band import obstacle_band_strips
+
+    t = 0.5
+    outline = np.array([[0, 0], [14, 0], [14, 4], [6.4, 4], [6.4, 2.5], [5.9, 2.5], [5.9, 4], [0, 4]], float)
+    clockwise = np.linspace(0, -2 * np.pi, 40, endpoint=False)
+    holes = (
+        np.array([[1, 1], [1, 3], [4, 3], [4, 1]], float),  # 3 x 2: wider than 2t, a sharp-cornered edge inside
+        np.array([[8, 1.5], [8, 2.2], [8.7, 2.2], [8.7, 1.5]], float),  # 0.7 wide: closes
+        [12.0, 2.0] + 0.8 * np.column_stack([np.cos(clockwise), np.sin(clockwise)]),  # round: a smaller circle
+    )
+    plate = Obstacle(outline, holes, (), "plate", "OBST")
+    lone = Obstacle(np.array([[16.0, 0], [17, 0], [17, 1], [16, 1]]), (), (), "square", "OBST")
+    packed, owners = obstacle_band_strips([plate, lone], t)
+    strips = packed.as_list()
+    assert len(strips) == len(owners) and set(owners.tolist()) == {0, 1}
+    for k, obstacle in enumerate([plate, lone]):
+        polygon = shapely.Polygon(obstacle.outline, obstacle.holes)
+        mine = [s for s, o in zip(strips, owners) if o == k]
+        dist = shapely.distance(polygon, shapely.points(np.vstack(mine)))
+        np.testing.assert_allclose(dist, t, rtol=1e-9)
+        edge = polygon.buffer(t, quad_segs=64).boundary
+        probe = shapely.line_interpolate_point(edge, np.linspace(0.0, 1.0, 4000), normalized=True)
+        assert shapely.distance(shapely.MultiLineString([s.tolist() for s in mine]), probe).max() < 0.01 * t
+    assert band_strips(plate, t)[0].tolist() == strips[0].tolist()
 
 
 def test_write_is_atomic_and_leaves_no_partial_file(result: Result, tmp_path: Path) -> None:
@@ -354,9 +385,11 @@ def spawned(monkeypatch: pytest.MonkeyPatch) -> list[list[str]]:
         return subprocess.CompletedProcess(args, 0)
 
     monkeypatch.setattr(subprocess, "run", run)
+    monkeypatch.setenv("DISPLAY", ":0")  # the viewer's window needs a display; nothing is started here
     return calls
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not FIG09.is_file(), reason="paper case fig09 not generated")
 def test_synth_writes_a_run_log_beside_the_output(tmp_path: Path, spawned: list) -> None:
     from splinesynth.cli.main import main

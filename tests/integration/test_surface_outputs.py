@@ -20,8 +20,8 @@ from rerun.chunk import RrdReader
 import splinesynth as ss
 from splinesynth.geometry.surface import BSplineSurface
 from splinesynth.io.tessellation import grid_size, surface_mesh
-from splinesynth.model.settings import CostSettings
 from splinesynth.model.result import SURFACE_COST_TERMS, SurfaceResult, Trace
+from splinesynth.model.settings import CostSettings
 from tests.integration.test_dxf_writer import read_back
 from tests.integration.test_outputs_3d import box_distance, box_obstacle
 from tests.integration.test_runlog import entity_paths, read_column, read_scalars
@@ -40,6 +40,7 @@ class SurfaceProblemStub:
     source_hash: str | None = "hash"
     config: str | None = None
     units: str = "mm"
+    chord: float = 200**0.5  # the diagonal of the 10 x 10 patch the tests use
 
 
 def bilinear_net(z: float = 1.0) -> np.ndarray:
@@ -161,6 +162,7 @@ def test_curve_result_refuses_tessellation(tmp_path):
 # --- DXF -----------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_dxf_has_surface_mesh_control_net_and_obstacle(result, tmp_path):
     doc = read_back(Path(ss.write(result, tmp_path / "skin.dxf")))
     assert doc.dxfversion == "AC1024" and doc.header["$INSUNITS"] == 4
@@ -189,13 +191,15 @@ def test_infeasible_surface_is_marked_in_the_dxf(tmp_path):
     (point,) = doc.modelspace().query("POINT[layer=='SYNTH_INFEASIBLE']")
     expected = result.surface.evaluate(*result.clearance_point)
     assert np.abs(np.array(tuple(point.dxf.location)) - expected).max() <= 1e-12
-    xdata = [v for _, v in doc.modelspace().query("MESH[layer=='SYNTH_SURFACE']")[0].get_xdata("SPLINESYNTH")]
+    xdata = [v for _, v in doc.modelspace().query("MESH[layer=='SYNTH_INFEASIBLE']")[0].get_xdata("SPLINESYNTH")]
     assert xdata[xdata.index("feasible") + 1] == 0
+    assert not doc.modelspace().query("*[layer=='SYNTH_SURFACE' | layer=='SYNTH_SURFACE_FACES']")
 
 
 # --- preview -------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_png_preview_of_the_surface(result, tmp_path):
     from splinesynth.io.preview import COLORS_3D
     from tests.integration.test_preview import pixels_near, rgb

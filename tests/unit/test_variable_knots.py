@@ -51,7 +51,7 @@ def test_synthesis_with_variable_knots_reports_them():
     settings = {
         "curve": {"order": 4, "control_points": 7, "variable_knots": True, "knot_spacing": 0.05},
         "cost": {"tolerance": 0.4},
-        "anneal": {"restarts": 2},
+        "anneal": {"restarts": 2, "routes": 0},  # hot anneals from the chord: the knots move
     }
     problem = make_problem(obstacles, [[0, 0], [12, 0]], settings)
     a, b = synthesize(problem, seed=3), synthesize(problem, seed=3)
