@@ -1,11 +1,11 @@
 """``splinesynth inspect FILE [--png OUT.png]``: what the importer found in a drawing, per layer
 and entity type (contours, holes, obstacles, convex pieces), the path, the units and everything
-skipped and why; optionally a picture of obstacles, pieces and path."""
+skipped and why; optionally a picture of obstacles, pieces, the path and the geometry left out
+(in its own colour), with the layers the drawing has."""
 
 from __future__ import annotations
 
 import argparse
-import re
 import warnings
 from collections import defaultdict
 from pathlib import Path
@@ -161,24 +161,29 @@ def report(drawing: Drawing) -> str:
         lines.append(f"  {'layer':<{width}} obstacles  holes  convex pieces  area" + (f" ({u}^2)" if unit else ""))
         for layer, (count, holes, pieces, area) in sorted(obstacles.items()):
             lines.append(f"  {layer:<{width}} {count:9d} {holes:6d} {pieces:14d}  {_fmt(area)}")
+    if drawing.keep_in:
+        lines.append(f"keep-in: {drawing.keep_in}")
     if drawing.path is None:
-        lines.append(f"path: none (no open polyline or LINE on layer {drawing.path_layer})")
+        lines.append(f"path: none (no open polyline or LINE on layer {drawing.path_layer}){drawing.path_hint}")
     else:
         path = drawing.path
         lines.append(
             f"path: {drawing.path_source}: {len(path)} vertices, ({', '.join(map(_fmt, path[0]))}) -> "
             f"({', '.join(map(_fmt, path[-1]))})"
         )
+    if drawing.unused_share > 0:
+        lines.append(f"not used: {100 * drawing.unused_share:.1f}% of the drawn length bounds no region")
     if drawing.skipped:
         lines += ["", f"skipped ({len(drawing.skipped)}):"]
         groups: dict[str, list[str]] = defaultdict(list)
+        for label, layer, kind, reason, detail in drawing.skips:
+            groups[f"layer {layer}: {kind}: {reason}"].append(label + detail)
+        listed = {f"{label} on layer {layer}: {reason}{detail}" for label, layer, _, reason, detail in drawing.skips}
         for item in drawing.skipped:
-            label, _, rest = item.partition(" on layer ")
-            layer, _, reason = rest.partition(": ")
-            kind = re.split(r" #| in ", label)[0]
-            groups[f"layer {layer}: {kind}: {reason}"].append(label)
+            if item not in listed:  # an obstacle dropped after the union: no one entity
+                groups["dropped after the union"].append(item)
         for key, labels in sorted(groups.items()):
-            shown = ", ".join(labels[:3]) + (", ..." if len(labels) > 3 else "")
+            shown = "; ".join(labels[:3]) + ("; ..." if len(labels) > 3 else "")
             lines.append(f"  {len(labels):5d}  {key}  [{shown}]")
     if drawing.warnings:
         lines += ["", f"warnings ({len(drawing.warnings)}):"] + [f"  {w}" for w in drawing.warnings]
@@ -204,28 +209,75 @@ def draw(drawing: Drawing, out: Path | str) -> None:
     from matplotlib.patches import PathPatch
     from matplotlib.path import Path as MplPath
 
-    extent = [o.bounds for o in drawing.obstacles] + (
-        [] if drawing.path is None else [np.array([drawing.path.min(axis=0), drawing.path.max(axis=0)])]
+    frame = _keep_in_frame(drawing)
+    extent = [o.bounds for o in drawing.obstacles if o is not frame] + [
+        np.array([u.min(axis=0), u.max(axis=0)]) for u in drawing.unused
+    ]
+    extent += [] if frame is None else [np.array([h.min(axis=0), h.max(axis=0)]) for h in frame.holes]
+    extent += [] if drawing.path is None else [np.array([drawing.path.min(axis=0), drawing.path.max(axis=0)])]
+    lo, hi = (
+        (np.concatenate(extent).min(axis=0), np.concatenate(extent).max(axis=0))
+        if extent
+        else (np.zeros(2), np.ones(2))
     )
-    width, height = (np.ptp(np.concatenate(extent), axis=0) if extent else np.ones(2)) + 1e-300
-    fig, ax = plt.subplots(figsize=(8, float(np.clip(8 * height / width, 3, 10))), dpi=120)
+    width, height = hi - lo + 1e-300
+    fig, ax = plt.subplots(figsize=(8, float(np.clip(8 * height / width, 3, 10)) + 0.6), dpi=120)
     for o in drawing.obstacles:
         rings = [o.outline] + list(o.holes)
         verts = [v for r in rings for v in list(r) + [r[0]]]
         codes = [c for r in rings for c in [MplPath.MOVETO] + [MplPath.LINETO] * (len(r) - 1) + [MplPath.CLOSEPOLY]]
-        ax.add_patch(PathPatch(MplPath(verts, codes), facecolor="#d9d9d9", edgecolor="black", linewidth=0.8))
+        face, edge = ("#e5f0e0", "#2e7d32") if o is frame else ("#d9d9d9", "black")
+        ax.add_patch(PathPatch(MplPath(verts, codes), facecolor=face, edgecolor=edge, linewidth=0.8))
+        if o is frame:
+            continue
         for piece in o.pieces:
             closed = list(piece) + [piece[0]]
             ax.plot([p[0] for p in closed], [p[1] for p in closed], color="#3a78b5", linewidth=0.3)
+    for k, line in enumerate(drawing.unused):  # what bounds nothing: left out
+        ax.plot(
+            line[:, 0],
+            line[:, 1],
+            color="#ff7f0e",
+            linewidth=1.6,
+            label="not used (bounds nothing)" if k == 0 else None,
+        )
     if drawing.path is not None:
         ax.plot(drawing.path[:, 0], drawing.path[:, 1], color="#d62728", linewidth=1.2, marker="o", markersize=3)
+    pad = 0.03 * max(width, height)
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
     ax.set_aspect("equal")
-    ax.autoscale_view()
+    if drawing.unused:
+        ax.legend(loc="upper right", fontsize=7)
     ax.set_title(
         f"{Path(drawing.source).name}: {len(drawing.obstacles)} obstacles, "
-        f"{sum(len(o.pieces) for o in drawing.obstacles)} convex pieces ({drawing.units})",
+        f"{sum(len(o.pieces) for o in drawing.obstacles)} convex pieces ({drawing.units})"
+        + (f"; {100 * drawing.unused_share:.0f}% of the drawn length not used" if drawing.unused_share > 0.005 else ""),
         fontsize=9,
     )
-    fig.tight_layout()
+    fig.text(0.01, 0.01, _layer_legend(drawing), fontsize=6, family="monospace", va="bottom", wrap=True)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.savefig(out, format="png")
     plt.close(fig)
+
+
+def _keep_in_frame(drawing: Drawing):
+    """The obstacle that is the outside of the keep-in region (drawn as a frame), or None."""
+    if drawing.keep_in_layer is None:
+        return None
+    name = f": keep-in {drawing.keep_in_layer}"
+    return next((o for o in drawing.obstacles if o.source.endswith(name)), None)
+
+
+def _layer_legend(drawing: Drawing) -> str:
+    """The layers of the drawing, each with its entity count and what became of them."""
+    roles: dict[str, set[str]] = defaultdict(set)
+    for layer, _, outcome, _ in drawing.entities:
+        roles[layer].update(outcome.split("+"))
+    parts = [f"{layer} ({n}: {', '.join(sorted(roles.get(layer, {'?'})))})" for layer, n in drawing.layers]
+    text, line = "layers: ", ""
+    for part in parts:
+        if len(line) + len(part) > 150:
+            text, line = text + line + "\n        ", ""
+        line += part + "  "
+    return text + line

@@ -107,6 +107,17 @@ def add_import_options(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="find holes and union overlaps per layer, not over all obstacle layers",
     )
+    group.add_argument(
+        "--keep-in-layer",
+        metavar="NAME",
+        help="the curve must stay inside the outline drawn on this layer (a housing, a panel); its "
+        "cut-outs are obstacles (same as [import] keep_in)",
+    )
+    group.add_argument(
+        "--accept-damaged",
+        action="store_true",
+        help="read a damaged DXF even when the repair lost numbers (coordinates may be wrong)",
+    )
     mesh = parser.add_argument_group("mesh import (STL, OBJ, PLY, OFF)")
     mesh.add_argument(
         "--coacd-threshold",
@@ -128,6 +139,10 @@ def import_options(args: argparse.Namespace) -> dict[str, Any]:
             out[name] = getattr(args, name)
     if getattr(args, "separate_layers", False):
         out["separate_layers"] = True
+    if getattr(args, "keep_in_layer", None):
+        out["keep_in_layer"] = args.keep_in_layer
+    if getattr(args, "accept_damaged", False):
+        out["accept_damaged"] = True
     if getattr(args, "coacd_threshold", None) is not None:
         out["threshold"] = args.coacd_threshold
     return out

@@ -37,8 +37,8 @@ def clean_ring(ring: np.ndarray | Sequence, *, ccw: bool = True, what: str = "co
         span = np.linalg.norm(nxt - prev, axis=1)
         collinear = np.abs(cross) <= 1e-12 * scale * np.maximum(span, 1e-300)
         changed = bool(collinear.any())
-        if changed:
-            pts = pts[~collinear]
+        if changed:  # not two neighbours at once: a near-duplicate pair at a corner would cut the corner off
+            pts = pts[~(collinear if collinear.all() else collinear & ~np.roll(collinear, 1))]
     if len(pts) < 3:
         raise InputError(f"{what}: fewer than 3 distinct, non-collinear vertices (zero area)")
     area = signed_area(pts)

@@ -38,13 +38,16 @@ if TYPE_CHECKING:
 @dataclass(frozen=True)
 class Scene:
     """What a reader found in a file: the obstacles, the path drawn (None if none), the units
-    (None if unknown), the path layer (None for a mesh), and notes the user should read."""
+    (None if unknown), the path layer (None for a mesh), notes the user should read, and what the
+    file has instead of a path / of obstacles (appended to the refusal when either is missing)."""
 
     obstacles: tuple[Obstacle, ...]
     path: np.ndarray | None = None
     units: str | None = None
     path_layer: str | None = None
     notes: tuple[str, ...] = field(default=())
+    path_hint: str = ""
+    obstacle_hint: str = ""
 
 
 # extension -> "module:function"
@@ -127,7 +130,10 @@ def load_problem(
     layers.append(parse_assignments(assignments))
     settings = merge_settings(*layers)
     limits = LimitsSettings(**settings.get("limits", {}))  # known before the drawing is read
-    scene = read_scene(path, import_options, limits)
+    options = dict(import_options or {})
+    if "keep_in" in settings.get("import", {}):  # a --keep-in-layer given wins
+        options.setdefault("keep_in_layer", settings["import"]["keep_in"])
+    scene = read_scene(path, options, limits)
     for note in scene.notes:
         warnings.warn(note, UserWarning, stacklevel=2)
     obstacles, drawn_path, units, path_layer = scene.obstacles, scene.path, scene.units, scene.path_layer
@@ -149,10 +155,11 @@ def load_problem(
                 if path_layer is None
                 else f"an open polyline or LINE on layer {path_layer}, or [curve] start/end in the sidecar)"
             )
+            + scene.path_hint
         )
     if not obstacles:
         what = "solid bodies" if path_layer is None else f"closed contours on layers other than {path_layer}"
-        raise InputError(f"{path}: no obstacles found ({what})")
+        raise InputError(f"{path}: no obstacles found ({what})" + scene.obstacle_hint)
     if "surface" in settings:
         from splinesynth.model.surface_problem import make_surface_problem
 

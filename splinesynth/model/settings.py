@@ -1,5 +1,5 @@
 """The settings of a run: the dataclasses that are the one home of the defaults (``[curve]``,
-``[cost]``, ``[anneal]``, ``[limits]``, ``[surface]``), and the TOML sidecar's and ``--set``'s
+``[cost]``, ``[anneal]``, ``[limits]``, ``[surface]``, ``[import]``), and the TOML sidecar's and ``--set``'s
 validation and merging. ``problem.py`` turns validated settings into a Problem."""
 
 from __future__ import annotations
@@ -129,12 +129,21 @@ class AnnealSettings:
     routes: int = 3
 
 
+@dataclass(frozen=True)
+class ImportSettings:
+    """``[import]``: how a drawing is read. keep_in: the layer whose outline the curve must stay
+    inside (``--keep-in-layer``, which wins over it)."""
+
+    keep_in: str | None = None
+
+
 SECTIONS: dict[str, type] = {
     "curve": CurveSettings,
     "cost": CostSettings,
     "anneal": AnnealSettings,
     "limits": LimitsSettings,
     "surface": SurfaceSettings,
+    "import": ImportSettings,
 }
 
 
@@ -252,6 +261,10 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
             return choice(value, SCALES)
     if section == "limits":
         return number(value, positive=True) if key == "time" else integer(value, 1)
+    if section == "import" and key == "keep_in":
+        if not isinstance(value, str) or not value.strip():
+            raise InputError(f"{name} must be a layer name, got {value!r}")
+        return value.strip()
     if section == "anneal":
         if key in ("seed",):
             value = integer(value, 1)

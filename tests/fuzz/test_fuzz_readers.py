@@ -21,6 +21,8 @@ from splinesynth.model.problem import make_problem
 from splinesynth.model.settings import read_settings
 from tests.fuzz.conftest import EXAMPLES, TALLY
 
+pytestmark = pytest.mark.slow
+
 CORPUS = Path(__file__).resolve().parents[2].parent / "shared" / "corpus" / "dxf"
 FILES = sorted(CORPUS.glob("*.dxf")) if CORPUS.is_dir() else []
 SMALL = [p for p in FILES if p.stat().st_size < 200_000]  # the large ones make an example slow
@@ -174,9 +176,9 @@ def test_random_settings_raise_only_input_errors(text):
 def test_the_reader_boundary_turns_any_failure_into_an_input_error(monkeypatch):
     """A failure no converter foresaw (here: deep in the geometry) still leaves read_drawing as an
     InputError naming the file and the exception type, the original chained for --debug."""
-    import splinesynth.io.dxf.read as dxf
+    import splinesynth.io.dxf.material as material
 
-    monkeypatch.setattr(dxf, "build_regions", lambda *a: 1 / 0)
+    monkeypatch.setattr(material, "material_regions", lambda *a: 1 / 0)
     source = Path(__file__).resolve().parents[2] / "data" / "paper" / "fig12.dxf"
     with pytest.raises(InputError, match=r"fig12.dxf: cannot read the drawing \(ZeroDivisionError") as info:
         read_drawing(source)

@@ -152,7 +152,7 @@ def test_bad_meshes_are_skipped_with_reasons(tmp_path):
     np.testing.assert_allclose(hull.bounds, [[4, 0, 0], [5, 1, 1]])
 
 
-def test_mixed_drawing_keeps_planar_contours_and_skips_solids(tmp_path):
+def test_mixed_drawing_keeps_planar_regions_and_skips_solids(tmp_path):
     doc = ezdxf.new("R2010")
     msp = doc.modelspace()
     msp.add_circle((0, 0), 1, dxfattribs={"layer": "OBSTACLES"})
@@ -165,7 +165,7 @@ def test_mixed_drawing_keeps_planar_contours_and_skips_solids(tmp_path):
     assert [o.dim for o in drawing.obstacles] == [2, 2] and drawing.path.shape == (2, 2)
     text = "\n".join(said)
     assert "MESH skipped: a 3D solid or surface" in text and "POLYLINE skipped: a 3D mesh" in text
-    assert "its 2 planar contours" in text
+    assert "its 2 planar regions" in text
 
 
 def test_planar_drawing_refuses_a_3d_path_and_limits_hold(tmp_path):

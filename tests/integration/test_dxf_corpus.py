@@ -1,8 +1,10 @@
 """Every real drawing of the shared corpus either imports or fails with an InputError naming the
 file; what imports is cross-checked against an independent reading: ezdxf's own path conversion
-(``ezdxf.path.make_path`` after ``ezdxf.disassemble.recursive_decompose``), flattened by ezdxf,
-assembled, nested and unioned with shapely. Obstacle count and total area must agree within the
-flattening tolerances, and the reference must lie inside our (conservative) obstacles."""
+(``ezdxf.path.make_path`` after ``ezdxf.disassemble.recursive_decompose``, arcs as 16 or more
+Bézier pieces per turn), noded and polygonized by shapely and read by the region rule written
+out in ``tests/unit/test_arrangement.py`` (``reference_material``). Our (conservative)
+obstacles must contain every sampled point of the reference material, exceed it by at most the
+chord tolerance times its perimeter, and have as many parts and holes."""
 
 from __future__ import annotations
 
@@ -15,172 +17,14 @@ import shapely
 
 from splinesynth.errors import InputError
 from splinesynth.io.dxf.read import read_drawing
+from tests.unit.test_arrangement import corpus_items, perimeter, reference_material
+
+pytestmark = pytest.mark.corpus
 
 CORPUS = Path(__file__).resolve().parents[2] / ".." / "shared" / "corpus" / "dxf"
 FILES = sorted(CORPUS.glob("*.dxf")) if CORPUS.is_dir() else []
 UNREADABLE = {"trimesh_cycloidal_nonstd.dxf"}  # SPLINE without AcDbSpline: readfile and recover fail
 RECOVERED = {"ezdxf_AC1003_ancient.dxf", "ezdxf_recover01_damaged.dxf"}
-
-# what the reference leaves out: drawing annotation, infinite lines, 3D bodies and meshes
-IGNORED = {
-    "TEXT",
-    "MTEXT",
-    "ATTRIB",
-    "ATTDEF",
-    "DIMENSION",
-    "ARC_DIMENSION",
-    "LARGE_RADIAL_DIMENSION",
-    "LEADER",
-    "MLEADER",
-    "MULTILEADER",
-    "POINT",
-    "RAY",
-    "XLINE",
-    "MESH",
-    "3DSOLID",
-    "REGION",
-    "BODY",
-    "EXTRUDEDSURFACE",
-    "LOFTEDSURFACE",
-    "REVOLVEDSURFACE",
-    "SWEPTSURFACE",
-    "PLANESURFACE",
-    "VIEWPORT",
-}
-REF_FLATTEN = 1e-3  # of the chord tolerance: the reference polygons' own flattening distance
-
-
-def load(path: Path):
-    import ezdxf
-    from ezdxf import recover
-
-    try:
-        return ezdxf.readfile(path)
-    except ezdxf.DXFStructureError:
-        return recover.readfile(path)[0]
-
-
-def reference_curves(path: Path, flatten: float):
-    """(closed rings, open polylines) as (n, 2) arrays, from ezdxf's path conversion."""
-    from ezdxf import disassemble
-    from ezdxf import path as ezpath
-
-    msp = load(path).modelspace()
-    closed, open_ = [], []
-    drawn = [e for e in msp if e.dxftype() not in IGNORED]  # before DIMENSIONs explode into lines
-    for entity in disassemble.recursive_decompose(drawn):
-        kind = entity.dxftype()
-        if kind in IGNORED or (kind == "POLYLINE" and (entity.is_poly_face_mesh or entity.is_polygon_mesh)):
-            continue
-        try:
-            paths = list(ezpath.from_hatch(entity)) if kind == "HATCH" else [ezpath.make_path(entity, segments=16)]
-        except (TypeError, ValueError):
-            continue
-        for p in paths:
-            pts = np.array([(v.x, v.y, v.z) for v in p.flattening(flatten)])
-            if len(pts) < 2 or np.ptp(pts[:, 2]) > 1e-9 * (1 + np.abs(pts).max()):
-                continue  # off the XY plane
-            xy = pts[:, :2]
-            ends_meet = np.all(xy[0] == xy[-1])
-            is_closed = (
-                kind in ("CIRCLE", "SOLID", "TRACE", "3DFACE", "HATCH")
-                or (kind == "LWPOLYLINE" and entity.closed)
-                or (kind == "POLYLINE" and entity.is_closed)
-                or (kind == "SPLINE" and entity.closed)
-                or (kind == "ELLIPSE" and abs(entity.dxf.end_param - entity.dxf.start_param) % (2 * np.pi) < 1e-9)
-            )
-            (closed if is_closed or (ends_meet and len(xy) > 3) else open_).append(xy)
-    return closed, open_
-
-
-def rings_from_linework(lines: list[np.ndarray], gap: float) -> list[np.ndarray]:
-    """Closed loops of open polylines whose ends meet within ``gap``: ends clustered by brute
-    force, dangling runs pruned, branching components dropped, the rest polygonized by shapely."""
-    lines = [ln for ln in lines if np.ptp(ln, axis=0).any()]
-    if not lines:
-        return []
-    ends = np.array([[ln[0], ln[-1]] for ln in lines]).reshape(-1, 2)
-    label = np.arange(len(ends))
-    close = np.linalg.norm(ends[:, None] - ends[None], axis=2) <= gap
-    for i, j in zip(*np.nonzero(np.triu(close, 1))):  # union-find by relabelling
-        a, b = label[i], label[j]
-        if a != b:
-            label[label == b] = a
-    node = label.reshape(-1, 2)
-    keep, seen = [], {}
-    for k, ln in enumerate(lines):
-        key = tuple(sorted(node[k]))
-        if key[0] != key[1] and any(
-            np.allclose(np.sort(ln, axis=0), m, atol=gap) for m in seen.get(key, []) if m.shape == ln.shape
-        ):
-            continue  # the same run drawn twice
-        seen.setdefault(key, []).append(np.sort(ln, axis=0))
-        keep.append(k)
-    alive = set(keep)
-    changed = True
-    while changed:
-        degree = {}
-        for k in alive:
-            for n in node[k]:
-                degree[n] = degree.get(n, 0) + 1
-        dangling = {k for k in alive if any(degree[n] == 1 for n in node[k])}
-        changed = bool(dangling)
-        alive -= dangling
-    centers = {n: ends[label == n].mean(axis=0) for n in set(label)}
-    rings = []
-    # components of the remaining runs; a node of degree other than 2 means a branch
-    todo = set(alive)
-    while todo:
-        comp, stack = set(), [todo.pop()]
-        while stack:
-            k = stack.pop()
-            comp.add(k)
-            for j in list(todo):
-                if set(node[j]) & set(node[k]):
-                    todo.discard(j)
-                    stack.append(j)
-        degree = {}
-        for k in comp:
-            for n in node[k]:
-                degree[n] = degree.get(n, 0) + 1
-        if any(d != 2 for d in degree.values()):
-            continue
-        snapped = []
-        for k in comp:
-            ln = lines[k].copy()
-            ln[0], ln[-1] = centers[node[k, 0]], centers[node[k, 1]]
-            snapped.append(shapely.LineString(ln))
-        for face in shapely.get_parts(shapely.polygonize(snapped)):
-            rings.append(np.asarray(face.exterior.coords)[:-1])
-    return rings
-
-
-def reference_region(path: Path, gap: float, chord: float) -> shapely.Geometry:
-    """The obstacles as shapely geometry: even-odd nesting (parent = smallest ring holding a
-    ring's representative point), then the union of every outline minus its child holes."""
-    closed, open_ = reference_curves(path, REF_FLATTEN * chord)
-    polys = [shapely.make_valid(shapely.Polygon(r)) for r in closed + rings_from_linework(open_, gap) if len(r) >= 3]
-    polys = [p for p in polys if p.area > 0]
-    order = np.argsort([p.area for p in polys])
-    parent = [-1] * len(polys)
-    for i, p in enumerate(polys):
-        point = p.representative_point()
-        for j in order:
-            if polys[j].area > p.area and polys[j].contains(point):
-                parent[i] = int(j)
-                break
-    depth = []
-    for i in range(len(polys)):
-        d, j = 0, parent[i]
-        while j >= 0:
-            d, j = d + 1, parent[j]
-        depth.append(d)
-    parts = []
-    for i, p in enumerate(polys):
-        if depth[i] % 2 == 0:
-            holes = [polys[h] for h in range(len(polys)) if parent[h] == i]
-            parts.append(p.difference(shapely.union_all(holes)) if holes else p)
-    return shapely.union_all(parts) if parts else shapely.Polygon()
 
 
 def read(path: Path):
@@ -218,32 +62,41 @@ def test_every_file_imports_or_fails_with_input_error(corpus_file):
         assert obstacle.source.startswith(str(corpus_file))
 
 
-def test_obstacles_match_the_independent_reading(corpus_file):
+def test_obstacles_contain_the_reference_material(corpus_file):
     if corpus_file.name in UNREADABLE:
         pytest.skip("unreadable by design")
     drawing, _ = read(corpus_file)
-    ref = reference_region(corpus_file, drawing.gap_tolerance, drawing.chord_tolerance)
-    ours = (
-        shapely.union_all([shapely.Polygon(o.outline, o.holes) for o in drawing.obstacles])
-        if drawing.obstacles
-        else shapely.Polygon()
-    )
-    ref_parts = [g for g in shapely.get_parts(ref) if g.area > 0]
-    # shapes that touch at a point are separate in the reference; ours may join them by a sliver
-    merged = [g for g in shapely.get_parts(ref.buffer(2 * drawing.chord_tolerance)) if g.area > 0]
-    assert len(merged) <= len(drawing.obstacles) <= len(ref_parts)
-    band = ref.length * drawing.chord_tolerance  # what pushing curves out by <= chord can add
-    slack = 1e-9 * max(ref.area, 1.0)
-    assert ours.area >= ref.area - ref.length * REF_FLATTEN * drawing.chord_tolerance - slack
-    assert ours.area <= ref.area + band + slack
-    # conservative: the reference (vertices on the true curves) lies inside our obstacles
-    assert ref.difference(ours).area <= ref.length * REF_FLATTEN * drawing.chord_tolerance + slack
-    holes = sum(len(o.holes) for o in drawing.obstacles)
-    ref_holes = sum(1 for g in ref_parts for h in g.interiors if shapely.Polygon(h).area > 1e-9 * ref.area)
-    if len(merged) == len(ref_parts):
-        assert holes == ref_holes
-    else:  # holes that touch an outline split the reference; ours keeps a sliver and the hole
-        assert holes >= ref_holes
+    items = corpus_items(corpus_file, segments=16)
+    gap, chord = drawing.gap_tolerance, drawing.chord_tolerance  # the corpus has no --units: drawing units
+    ref = reference_material(items, step=chord / 10, reach=1e-7, gap=gap) if items else shapely.Polygon()
+    if ref.is_empty:
+        assert drawing.obstacles == ()
+        return
+    ours = shapely.union_all([shapely.Polygon(o.outline, o.holes) for o in drawing.obstacles] + [shapely.Polygon()])
+    lo, hi = np.array(ref.bounds[:2]), np.array(ref.bounds[2:])
+    size = max(float(np.max(hi - lo)), 1.0)
+    grown = ours.buffer(1e-9 * size)
+    # ends that miss each other by less than the gap may meet anywhere within it: the reference moves
+    # an end onto the nearest point of the other curve, the reader snaps the two ends together
+    core = ref.buffer(-gap - 1e-4 * chord)
+    assert core.difference(grown).area == 0.0
+    grid = np.stack(np.meshgrid(*(np.linspace(a, b, 120) for a, b in zip(lo, hi))), axis=-1).reshape(-1, 2)
+    samples = np.concatenate([grid, shapely.get_coordinates(core.boundary)])
+    inside = shapely.points(samples)[shapely.contains_xy(core, samples[:, 0], samples[:, 1])]
+    assert shapely.covers(grown, inside).all(), "a point of the reference material lies outside the obstacles"
+    assert ours.area - ref.area <= chord * perimeter(ref) + 1e-9 * size**2
+    parts = [g for g in shapely.get_parts(ref) if g.area > 0]
+    assert len(drawing.obstacles) == len(parts)
+    # the same holes: each of ours lies in one of the reference's, and together they fill each of
+    # those but for the chord band (holes shrink; two holes that touch are one ring in shapely)
+    ours_holes = [shapely.Polygon(h) for o in drawing.obstacles for h in o.holes]
+    ref_holes = [shapely.Polygon(h) for g in parts for h in g.interiors]
+    for hole in ours_holes:  # (an end snapped within the gap may move a hole's edge by that much)
+        assert max(hole.intersection(r).area for r in ref_holes) >= hole.area - gap * hole.length - 1e-9 * size**2
+    for hole in ref_holes:
+        filled = sum(hole.intersection(h).area for h in ours_holes)
+        assert filled >= hole.area - (chord + gap) * hole.length - 1e-9 * size**2
+    assert len(ours_holes) >= len(ref_holes)
 
 
 def test_piece_counts_and_import_time(corpus_file, capsys):

@@ -54,10 +54,12 @@ def test_path_layer_and_obstacle_layers(tmp_path):
     picked, _ = read(path, obstacle_layers=("PARTS", "hole*"))
     assert sorted(o.layer for o in picked.obstacles) == ["Parts", "holes_A"]
     assert ("BORDER", "CIRCLE", "other layer", 1) in picked.entities
-    other, _ = read(path, path_layer="border")
+    other, said = read(path, path_layer="border")
     assert other.path is None and len(other.obstacles) == 2  # the open polyline is no obstacle either
     assert any(s.startswith("CIRCLE #") and "not an open polyline" in s for s in other.skipped)
-    assert any(s.startswith("LWPOLYLINE #") and "open runs" in s for s in other.skipped)
+    # it crosses the square (an inner edge there, part of the square's region); the rest is a spur
+    assert any("LWPOLYLINE #" in w and "bounds material but runs on where it bounds nothing (a spur" in w for w in said)
+    assert ("path", "LWPOLYLINE", "outline", 1) in other.entities
 
 
 def test_line_path_and_two_paths(tmp_path):
@@ -114,11 +116,17 @@ def test_gap_tolerance(tmp_path):
     path = save(tmp_path, lambda msp: broken_square(msp, 0.05))
     drawing, said = read(path)
     assert drawing.obstacles == ()
-    assert any("4 LINE skipped: open runs" in w for w in said)
-    joined, _ = read(path, gap_tolerance=0.1)
+    assert any("4 LINE skipped: bounds nothing" in w and "10 long, at (5, 0)" in w for w in said)
+    assert any("NOT USED: 100% of the drawn length" in w for w in said)
+    joined, said = read(path, gap_tolerance=0.1)
     (obstacle,) = joined.obstacles
-    assert obstacle.area == pytest.approx(100.0)  # the gap is bridged, nothing moved
+    # the end (0, 0.05) is snapped onto (0, 0); the edge it moved is pushed out by the move, so the
+    # obstacle still holds every drawn line and exceeds the square by at most gap x that edge
+    assert 100.0 <= obstacle.area <= 100.0 + 0.05 * 10 + 1e-9
+    drawn = shapely.MultiLineString([[(0, 0), (10, 0)], [(10, 0), (10, 10)], [(10, 10), (0, 10)], [(0, 10), (0, 0.05)]])
+    assert shapely.Polygon(obstacle.outline).buffer(1e-9).covers(drawn)
     assert obstacle.source.startswith(f"{path}: LINE #") and obstacle.source.endswith(" + 3 more")
+    assert not any("NOT USED" in w for w in said)
     with pytest.raises(InputError, match="chord tolerance must be > 0"):
         read_drawing(path, chord_tolerance=0)
 
@@ -134,7 +142,7 @@ def test_lines_and_arcs_in_any_order_and_direction(tmp_path):
     drawing, said = read(save(tmp_path, build), chord_tolerance=1e-4)
     (obstacle,) = drawing.obstacles
     assert obstacle.area == pytest.approx(40 + math.pi * 4, rel=1e-4)
-    assert any("repeats another entity exactly" in w for w in said)
+    assert ("0", "LINE", "outline", 3) in drawing.entities and not said  # the repeated line counts once
 
 
 def test_holes_islands_and_unions(tmp_path):

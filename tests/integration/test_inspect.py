@@ -43,9 +43,11 @@ def test_plate_report(capsys):
     assert row.split()[0] == "IZREZ"
     obstacles, holes, pieces = map(int, row.split()[1:4])
     assert (obstacles, holes) == (1, 39) and pieces > 39
-    assert "path: none (no open polyline or LINE on layer PATH)" in out
+    assert "path: none (no open polyline or LINE on layer PATH); the drawing's layers (entities): " in out
+    assert "HOLES (39)" in out and "give --start X,Y --end X,Y" in out  # no open polyline anywhere
 
 
+@pytest.mark.slow
 def test_png(capsys, tmp_path):
     png = tmp_path / "plate.png"
     code, out, _ = run(capsys, corpus("trimesh_1002_tray_bottom.dxf"), "--png", png)
@@ -57,12 +59,13 @@ def test_png(capsys, tmp_path):
     assert np.ptp(image[..., :3]) > 0.5  # something was drawn
 
 
+@pytest.mark.slow
 def test_damaged_file_reports_the_repair_once(capsys):
     code, out, err = run(capsys, corpus("ezdxf_recover01_damaged.dxf"))
     assert code == 0
     assert "ezdxf.recover: 68 fixes" in out
     assert "warning" not in err  # warnings go into the report, not twice
-    assert "branch" in out and "skipped (" in out
+    assert "bounds nothing" in out and "skipped (" in out
 
 
 def test_skips_are_listed_with_reasons(capsys):
@@ -107,6 +110,7 @@ def test_path_is_reported(capsys, tmp_path):
     assert "path layer route" in out
 
 
+@pytest.mark.subprocess
 def test_console_script():
     exe = Path(sys.executable).with_name("splinesynth")
     result = subprocess.run(
@@ -116,3 +120,42 @@ def test_console_script():
     assert (
         "0 / ARC" in result.stdout and "0 / LINE" in result.stdout and "obstacles (after the union): 1" in result.stdout
     )
+
+
+def test_png_shows_what_was_not_used_and_the_layers(capsys, tmp_path):
+    """A part whose stem misses the flange by more than the gap tolerance: the stem's lines are
+    skipped, the report says how much of the drawing that is, and the picture draws them in their
+    own colour (orange) next to the obstacle (grey)."""
+    doc = ezdxf.new("R2010")
+    msp = doc.modelspace()
+    msp.add_lwpolyline([(0, 8), (10, 8), (10, 10), (0, 10)], close=True, dxfattribs={"layer": "FLANGE"})
+    for a, b in [((4, 0), (4, 7.5)), ((6, 0), (6, 7.5)), ((4, 0), (6, 0))]:
+        msp.add_line(a, b, dxfattribs={"layer": "STEM"})
+    msp.add_lwpolyline([(-5, 12), (15, 12)], dxfattribs={"layer": "ROUTE"})
+    doc.saveas(tmp_path / "stem.dxf")
+    png = tmp_path / "stem.png"
+    code, out, _ = run(capsys, tmp_path / "stem.dxf", "--png", png, "--obstacle-layers", "FLANGE,STEM")
+    assert code == 0
+    assert "not used: 41.5% of the drawn length bounds no region" in out  # 17 of 41
+    warned = out.split("warnings (")[1].splitlines()
+    assert "NOT USED: 41% of the drawn length (17 of 41)" in warned[1] and "on layers STEM (17)" in warned[1]
+    assert "3  layer STEM: LINE: bounds nothing" in out and "LINE #30, 7.5 long, at (4, 3.75)" in out
+    assert "1 on ROUTE (e.g. LWPOLYLINE #" in out and "try --path-layer ROUTE" in out
+    import matplotlib.image
+
+    image = matplotlib.image.imread(png)[..., :3]
+    orange = np.all(np.abs(image - np.array([1.0, 0.498, 0.055])) < 0.08, axis=2)
+    grey = np.all(np.abs(image - 0.851) < 0.02, axis=2)
+    assert orange.sum() > 200 and grey.sum() > 2000
+
+
+def test_keep_in_is_reported(capsys, tmp_path):
+    doc = ezdxf.new("R2010")
+    msp = doc.modelspace()
+    msp.add_lwpolyline([(0, 0), (40, 0), (40, 20), (0, 20)], close=True, dxfattribs={"layer": "PANEL"})
+    msp.add_circle((20, 10), 3, dxfattribs={"layer": "PANEL"})
+    doc.saveas(tmp_path / "panel.dxf")
+    code, out, _ = run(capsys, tmp_path / "panel.dxf", "--keep-in-layer", "panel", "--png", tmp_path / "p.png")
+    assert code == 0
+    assert "keep-in: layer PANEL: the curve stays inside its outline; 1 cut-outs are obstacles" in out
+    assert "PANEL / LWPOLYLINE        1  1 keep-in" in out

@@ -21,7 +21,7 @@ import pytest
 import shapely
 
 from splinesynth.geometry.arrangement import Drawn, material_regions
-from splinesynth.geometry.segments import Bezier, EllipticArc, Line
+from splinesynth.geometry.arrangement.segments import Bezier, EllipticArc, Line
 
 CORPUS = Path(__file__).resolve().parents[2] / ".." / "shared" / "corpus" / "dxf"
 
@@ -565,9 +565,10 @@ IGNORED = {"TEXT", "MTEXT", "ATTRIB", "ATTDEF", "DIMENSION", "ARC_DIMENSION", "L
 FILLED = {"HATCH", "SOLID", "TRACE", "3DFACE"}
 
 
-def corpus_items(path: Path) -> list[Drawn]:
+def corpus_items(path: Path, segments: int = 1) -> list[Drawn]:
     """The planar geometry of a drawing as items, by ezdxf's own path conversion: lines and
-    Bézier pieces; HATCH paths and SOLID, TRACE, 3DFACE outlines as fills."""
+    Bézier pieces (at least ``segments`` per full circle or ellipse); HATCH paths and SOLID,
+    TRACE, 3DFACE outlines as fills."""
     import ezdxf
     from ezdxf import disassemble, recover
     from ezdxf import path as ezpath
@@ -584,7 +585,7 @@ def corpus_items(path: Path) -> list[Drawn]:
         if kind in IGNORED or (kind == "POLYLINE" and (e.is_poly_face_mesh or e.is_polygon_mesh)):
             continue
         try:
-            paths = list(ezpath.from_hatch(e)) if kind == "HATCH" else [ezpath.make_path(e)]
+            paths = list(ezpath.from_hatch(e)) if kind == "HATCH" else [ezpath.make_path(e, segments=segments)]
         except (TypeError, ValueError):
             continue
         for p in paths:

@@ -16,8 +16,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import BSpline as ScipyBSpline
 
-from splinesynth.geometry.flatten import FlatRing, conservative_ring
-from splinesynth.geometry.segments import bspline_beziers
+from splinesynth.geometry.arrangement.flatten import FlatRing, conservative_ring
+from splinesynth.geometry.arrangement.segments import bspline_beziers
 from splinesynth.io.dxf.read import read_drawing
 
 SLOW = settings(
@@ -81,6 +81,7 @@ def test_circle_hole_shrinks(tmp_path):
     assert radius.min() >= 4.0 - 0.02 * 1.01
 
 
+@pytest.mark.slow
 @SLOW
 @given(
     center=st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)),
@@ -101,6 +102,7 @@ def test_ellipse(tmp_path, center, major, ratio, angle, tol):
     assert_close(shape, true[:-1], tol)
 
 
+@pytest.mark.slow
 @SLOW
 @given(
     bulges=st.lists(st.floats(-2.5, 2.5).filter(lambda b: abs(b) > 1e-3 or b == 0), min_size=4, max_size=4),
@@ -131,6 +133,7 @@ def test_bulge_polyline(tmp_path, bulges, tol):
     assert_covers(union, true, 20.0)
 
 
+@pytest.mark.slow
 @SLOW
 @given(
     n=st.integers(7, 12),

@@ -1,6 +1,8 @@
 """The planar arrangement of a drawing: everything drawn on the obstacle layers noded into one
 planar graph (``nodes``), its faces by half-edges (``faces``), and the material they show by the
-region rule and the fill rule, conservative for curves (``regions``).
+region rule and the fill rule, conservative for curves (``regions``). The exact curve pieces a
+drawing is read into (lines, elliptic arcs, Bézier pieces of splines) are ``segments``; pushing
+flattened rings away from the material is ``flatten``.
 
     from splinesynth.geometry.arrangement import Drawn, material_regions
     material = material_regions([Drawn(segments, "curve", "LINE #1A on layer BODY", "BODY"), ...],

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from splinesynth.geometry.segments import Line, Segment
+from splinesynth.geometry.arrangement.segments import Line, Segment
 
 MAX_ROUNDS = 16
 _BUDGET = 32  # grid cells per edge on average at most (sets the smallest cell size)

@@ -41,9 +41,9 @@ from splinesynth.geometry.arrangement.faces import (
     ring_area,
     split_pinches,
 )
+from splinesynth.geometry.arrangement.flatten import FlatRing, conservative_ring
 from splinesynth.geometry.arrangement.nodes import Noded, flatten_items, node
-from splinesynth.geometry.flatten import FlatRing, conservative_ring
-from splinesynth.geometry.segments import Segment
+from splinesynth.geometry.arrangement.segments import Segment
 
 FLOOR = 1e-9  # the snapping distance is at least this share of the drawing's diagonal ...
 NOISE = 1e-10  # ... and pushes below this share of it are rounding, not geometry

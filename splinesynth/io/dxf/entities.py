@@ -8,10 +8,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from splinesynth.geometry.segments import EllipticArc, Line, Segment, bspline_beziers
+from splinesynth.geometry.arrangement.segments import EllipticArc, Line, Segment, bspline_beziers
+from splinesynth.io.dxf.wide import band
 
 # Ignored without a word: drawing annotation, never an obstacle.
 ANNOTATION = frozenset(
@@ -80,19 +82,22 @@ class Skip(Exception):
 
 @dataclass(frozen=True)
 class Shape:
-    """What a converter finds: exact pieces in WCS (x, y), a closed contour or an open run;
-    ``loose`` pieces (a hatch edge path) are to be joined among themselves, in any order."""
+    """What a converter finds: exact pieces in WCS (x, y), in any order and direction, closed or
+    open; ``fill``: one closed boundary path of a filled area (HATCH, SOLID, TRACE, 3DFACE, the
+    band of a wide polyline), material inside; ``part``: the fills of one entity with the same
+    part fill together even-odd (a hatch's islands), different parts are unioned."""
 
     segments: tuple[Segment, ...]
     closed: bool
-    loose: bool = False
+    fill: bool = False
+    part: int = 0
 
 
 @dataclass(frozen=True, eq=False)
 class Found:
     """An entity met on the walk: the (virtual) entity, its effective layer, a label for messages."""
 
-    entity: object
+    entity: Any  # an ezdxf entity; which attributes it has depends on its dxftype()
     layer: str
     label: str
 
@@ -292,11 +297,11 @@ def _ellipse(e) -> list[Shape]:
 def _lwpolyline(e) -> list[Shape]:
     m = planar(e)
     pts = np.asarray(list(e.get_points("xyb")), dtype=float).reshape(-1, 3)
-    closed = bool(e.closed) or (len(pts) > 2 and np.all(pts[0, :2] == pts[-1, :2]))
+    closed = bool(e.closed) or bool(len(pts) > 2 and np.all(pts[0, :2] == pts[-1, :2]))
     if closed and len(pts) > 2 and np.all(pts[0, :2] == pts[-1, :2]):
         pts = pts[:-1]
     segs = [to_wcs(s, m) for s in polyline_segments(pts[:, :2], pts[:, 2], closed)]
-    return _shape(segs, closed)
+    return _shape(segs, closed) + _band(e, m)
 
 
 @converter("POLYLINE")
@@ -312,10 +317,16 @@ def _polyline(e) -> list[Shape]:
         m = np.eye(2)
         pts = flat_points([v.dxf.location for v in verts]).reshape(-1, 2)
         bulges = np.zeros(len(pts))
-    closed = bool(e.is_closed) or (len(pts) > 2 and np.all(pts[0] == pts[-1]))
+    closed = bool(e.is_closed) or bool(len(pts) > 2 and np.all(pts[0] == pts[-1]))
     if closed and len(pts) > 2 and np.all(pts[0] == pts[-1]):
         pts, bulges = pts[:-1], bulges[:-1]
-    return _shape([to_wcs(s, m) for s in polyline_segments(pts, bulges, closed)], closed)
+    shapes = _shape([to_wcs(s, m) for s in polyline_segments(pts, bulges, closed)], closed)
+    return shapes + (_band(e, m) if e.is_2d_polyline else [])
+
+
+def _band(e, m: np.ndarray) -> list[Shape]:
+    """The fills of a polyline drawn with a width (``wide``): its band is material."""
+    return [Shape(tuple(to_wcs(s, m) for s in ring), True, fill=True, part=k + 1) for k, ring in enumerate(band(e))]
 
 
 @converter("SPLINE")
@@ -335,7 +346,13 @@ def _spline(e) -> list[Shape]:
 def _solid(e) -> list[Shape]:
     m = planar(e)
     pts = np.asarray([tuple(v)[:2] for v in e.vertices()], dtype=float) @ m.T
-    return _shape(polyline_segments(pts, np.zeros(len(pts)), True), True)
+    return _fill(polyline_segments(pts, np.zeros(len(pts)), True))
+
+
+def _fill(segs: list[Segment]) -> list[Shape]:
+    if not segs:
+        raise Skip("zero size")
+    return [Shape(tuple(segs), True, fill=True)]
 
 
 @converter("3DFACE")
@@ -344,25 +361,24 @@ def _face(e) -> list[Shape]:
     pts = flat_points(verts, "face corners")
     if np.all(pts[3] == pts[2]):
         pts = pts[:3]
-    return _shape(polyline_segments(pts, np.zeros(len(pts)), True), True)
+    return _fill(polyline_segments(pts, np.zeros(len(pts)), True))
 
 
 @converter("HATCH", "MPOLYGON")
 def _hatch(e) -> list[Shape]:
-    """Every boundary path: polyline paths are closed; edge paths come back as open runs per path
-    (their edges are joined by the chain step, whatever the order and orientation of the edges)."""
+    """Every boundary path, a fill: polyline paths with bulges, edge paths of lines, arcs,
+    ellipses and splines in whatever order and orientation the edges come (the arrangement does
+    not need them joined end to end). The paths of one hatch fill together even-odd."""
     m = planar(e)
     shapes: list[Shape] = []
     for path in e.paths:
         if path.type.name == "POLYLINE":
             pts = np.asarray([tuple(v)[:3] for v in path.vertices], dtype=float).reshape(-1, 3)
             segs = [to_wcs(s, m) for s in polyline_segments(pts[:, :2], pts[:, 2], True)]
-            if segs:
-                shapes.append(Shape(tuple(segs), True))
-            continue
-        segs = [to_wcs(s, m) for edge in path.edges for s in _hatch_edge(edge)]
+        else:
+            segs = [to_wcs(s, m) for edge in path.edges for s in _hatch_edge(edge)]
         if segs:
-            shapes.append(Shape(tuple(segs), False, loose=True))
+            shapes.append(Shape(tuple(segs), True, fill=True))
     if not shapes:
         raise Skip("no boundary paths")
     return shapes
@@ -417,41 +433,3 @@ def convert(found: Found) -> list[Shape]:
     if func is None:
         raise Skip(f"{kind} entities are not read")
     return func(found.entity)
-
-
-def path_vertices(found: Found) -> np.ndarray:
-    """The WCS vertices (m, 3) of a path entity: an open LWPOLYLINE / POLYLINE (2D or 3D) or a
-    LINE. x, y of a polyline parallel to XY are those of the planar reading (as for obstacles); a
-    tilted one goes through ezdxf's OCS. Whether z matters is the reader's call (``is_flat``)."""
-    e, kind = found.entity, found.dxftype
-    if kind == "LINE":
-        return _xyz([e.dxf.start, e.dxf.end])
-    if kind == "LWPOLYLINE" and not e.closed:
-        return _ocs_path(e, [p[:2] for p in e.get_points("xy")], float(e.dxf.get("elevation", 0.0)))
-    if kind == "POLYLINE" and not e.is_closed and (e.is_2d_polyline or e.is_3d_polyline):
-        pts = [v.dxf.location for v in e.vertices if not v.dxf.flags & 16]
-        if e.is_2d_polyline:
-            return _ocs_path(e, [tuple(p)[:2] for p in pts], float(e.dxf.get("elevation", (0, 0, 0))[2]))
-        return _xyz(pts)
-    raise Skip("on the path layer but not an open polyline or LINE")
-
-
-def is_flat(points: np.ndarray) -> bool:
-    """Do the points (n, 3) lie in one plane parallel to XY (to the tolerance of ``flat_points``)?"""
-    return not (len(points) and np.ptp(points[:, 2]) > _flat_tolerance(points))
-
-
-def _xyz(points) -> np.ndarray:
-    return np.asarray([(p[0], p[1], p[2] if len(p) > 2 else 0.0) for p in points], dtype=float).reshape(-1, 3)
-
-
-def _ocs_path(e, xy: list, elevation: float) -> np.ndarray:
-    """WCS points of OCS vertices ``xy`` at ``elevation``; x, y computed as the planar reading does
-    when the entity is parallel to XY, so planar drawings read exactly as before."""
-    wcs = _xyz(e.ocs().points_to_wcs([(x, y, elevation) for x, y in xy]))
-    try:
-        m = planar(e)
-    except Skip:
-        return wcs
-    wcs[:, :2] = np.asarray(xy, dtype=float).reshape(-1, 2) @ m.T
-    return wcs

@@ -1,14 +1,20 @@
 """Write the result into a copy of the input drawing: everything in it kept as it was (units
 too), plus the SPLINE exactly as computed (degree, knots, control points; 2D or 3D) on layer
-SYNTH_CURVE and its control polygon on SYNTH_CONTROL.
+SYNTH_CURVE and its control polygon on SYNTH_CONTROL. An infeasible result goes on layer
+SYNTH_INFEASIBLE only (curve, control polygon, and a POINT and TEXT where the clearance is
+smallest), so that a layer filter on SYNTH_CURVE never picks up a curve that misses the tolerance.
 
 SPLINE needs DXF R2000 or later, so an R12 drawing is saved as R2000 and the writer says so in a
 note. Without a DXF behind the problem a new drawing is made in the problem's units: R2000 for a
 planar problem built in memory, R2010 when the problem is 3D or was read from another format (an STL),
 and then every solid obstacle is drawn as a MESH on layer OBSTACLES (there is no drawing to keep).
 A surface result (SurfaceResult) goes in as a MESH of its tessellation (io/tessellation.py) on
-SYNTH_SURFACE with the SPLINESYNTH XDATA, and its control net as 3D POLYLINEs (rows, then
-columns) on SYNTH_CONTROL.
+SYNTH_SURFACE with the SPLINESYNTH XDATA, the same triangles as 3DFACE entities on
+SYNTH_SURFACE_FACES (for readers without MESH: LibreCAD, FreeCAD's legacy importer), and its control
+net as 3D POLYLINEs (rows, then columns) on SYNTH_CONTROL.
+
+Every MESH is moved to the end of the modelspace, the input's own included: FreeCAD's DXF reader
+drops the entity that follows a MESH (a SPLINE written after the obstacle meshes never arrived).
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from splinesynth.errors import ExportError
+from splinesynth.model.result import is_surface_result
 
 if TYPE_CHECKING:
     from splinesynth.model.result import Result, SurfaceResult
@@ -28,8 +35,10 @@ SURFACE_LAYER = "SYNTH_SURFACE"
 CONTROL_LAYER = "SYNTH_CONTROL"
 OBSTACLE_LAYER = "OBSTACLES"
 INFEASIBLE_LAYER = "SYNTH_INFEASIBLE"
+FACES_LAYER = "SYNTH_SURFACE_FACES"
 LAYER_COLORS = {CURVE_LAYER: 1, CONTROL_LAYER: 8}  # red; grey
-SURFACE_LAYER_COLORS = {SURFACE_LAYER: 5, CONTROL_LAYER: 8}  # blue; grey
+SURFACE_LAYER_COLORS = {SURFACE_LAYER: 5, FACES_LAYER: 5, CONTROL_LAYER: 8}  # blue; grey
+INFEASIBLE_COLOR = 6  # magenta
 MIN_VERSION = "AC1015"  # R2000: the first with SPLINE
 MESH_VERSION = "R2010"  # new drawings of 3D problems (MESH entities)
 
@@ -37,24 +46,23 @@ MESH_VERSION = "R2010"  # new drawings of 3D problems (MESH entities)
 def _read_source(source: Path, expected_hash: str | None, notes: list[str]):
     """The input drawing as ezdxf reads it; ExportError when it is gone or changed since the
     problem was read (the output would then not be that drawing plus the curve)."""
-    import ezdxf
-    from ezdxf import recover
-
+    from splinesynth.errors import InputError
+    from splinesynth.io.dxf.document import load_document
     from splinesynth.io.readers import file_hash
 
     try:
         if expected_hash is not None and file_hash(source) != expected_hash:
             raise ExportError(f"the input drawing {source} changed since it was read; not copying it")
-        try:
-            return ezdxf.readfile(source)
-        except ezdxf.DXFStructureError:
-            doc, auditor = recover.readfile(source)
-            notes.append(f"input drawing {source.name} was repaired while copying ({len(auditor.fixes)} fixes)")
-            return doc
+        if not source.is_file():
+            raise FileNotFoundError(source)
+        doc, repaired = load_document(source, accept_damaged=True)  # as the reader read it (decimal commas too)
     except FileNotFoundError:
         raise ExportError(f"the input drawing {source} is gone; cannot copy it") from None
-    except ezdxf.DXFError as exc:
+    except InputError as exc:
         raise ExportError(f"cannot read the input drawing {source} ({exc})") from None
+    if repaired:
+        notes.append(f"input drawing {source.name} was repaired while copying ({'; '.join(repaired)})")
+    return doc
 
 
 def _new_document(units: str, version: str = "R2000"):
@@ -87,6 +95,7 @@ def base_document(result: Result | SurfaceResult, notes: list[str]):
     if is_new_drawing(result):
         return _new_document(result.problem.units, MESH_VERSION if _is_3d(result) else "R2000")
     source = result.problem.source
+    assert source is not None  # not a new drawing: a .dxf file is behind the problem
     doc = _read_source(Path(source), getattr(result.problem, "source_hash", None), notes)
     if doc.dxfversion < MIN_VERSION:
         notes.append(
@@ -97,23 +106,37 @@ def base_document(result: Result | SurfaceResult, notes: list[str]):
     return doc
 
 
-def add_result(doc, result: Result) -> None:
-    """The SPLINE (knots and control points as computed, no fit points) and its control polygon."""
-    for name, color in LAYER_COLORS.items():
+def add_layers(doc, colors: dict[str, int]) -> None:
+    """The layers (with their colours) the drawing does not have yet."""
+    for name, color in colors.items():
         if name not in doc.layers:
             doc.layers.add(name, color=color)
+
+
+def result_layers(result: Result | SurfaceResult, feasible_layers: dict[str, int]) -> dict[str, str]:
+    """Where each part of a result goes: its own layer when feasible, SYNTH_INFEASIBLE for every
+    part otherwise."""
+    return {name: name if result.feasible else INFEASIBLE_LAYER for name in feasible_layers}
+
+
+def add_result(doc, result: Result) -> None:
+    """The SPLINE (knots and control points as computed, no fit points) and its control polygon,
+    on SYNTH_CURVE and SYNTH_CONTROL, or both on SYNTH_INFEASIBLE with the marks of
+    :func:`mark_infeasible` when the curve misses the tolerance."""
+    layers = result_layers(result, LAYER_COLORS)
+    add_layers(doc, LAYER_COLORS if result.feasible else {INFEASIBLE_LAYER: INFEASIBLE_COLOR})
     msp = doc.modelspace()
     curve = result.curve
     scale = drawing_scale(doc, result.problem.units)
     points = [tuple(float(c) * scale for c in p) for p in curve.control_points]
     spline = msp.add_open_spline(
-        points, degree=curve.degree, knots=[float(k) for k in curve.knots], dxfattribs={"layer": CURVE_LAYER}
+        points, degree=curve.degree, knots=[float(k) for k in curve.knots], dxfattribs={"layer": layers[CURVE_LAYER]}
     )
     attach_result_data(doc, spline, result, scale)
     if curve.dim == 2:
-        msp.add_lwpolyline(points, format="xy", dxfattribs={"layer": CONTROL_LAYER})
+        msp.add_lwpolyline(points, format="xy", dxfattribs={"layer": layers[CONTROL_LAYER]})
     else:
-        msp.add_polyline3d(points, dxfattribs={"layer": CONTROL_LAYER})
+        msp.add_polyline3d(points, dxfattribs={"layer": layers[CONTROL_LAYER]})
     if not result.feasible:
         mark_infeasible(doc, result, scale)
 
@@ -132,7 +155,7 @@ def drawing_scale(doc, units: str) -> float:
     code = UNIT_CODES.get(units, 0)
     if own == 0 or code == 0 or own == code:
         return 1.0
-    return float(conversion_factor(code, own))
+    return float(conversion_factor(code, own))  # type: ignore[arg-type]  # ezdxf indexes its table by the int code
 
 
 def _real(value: float) -> tuple[int, float]:
@@ -151,7 +174,7 @@ def _set_verdict(doc, entity, result: Result | SurfaceResult, scale: float, extr
             (1000, "clearance"),
             _real(result.clearance * scale),
             (1000, "tolerance"),
-            _real(result.problem.cost.tolerance * scale),
+            _real(float(result.problem.cost.tolerance) * scale),
             (1000, "feasible"),
             (1070, int(result.feasible)),
             *extra,
@@ -184,10 +207,9 @@ def attach_result_data(doc, spline, result: Result, scale: float = 1.0) -> None:
 def mark_infeasible(doc, result: Result | SurfaceResult, scale: float = 1.0) -> None:
     """Layer SYNTH_INFEASIBLE: a POINT where the clearance is smallest and a TEXT saying by how
     much the tolerance is missed, so the drawing itself tells that the result is not acceptable."""
-    if INFEASIBLE_LAYER not in doc.layers:
-        doc.layers.add(INFEASIBLE_LAYER, color=6)
+    add_layers(doc, {INFEASIBLE_LAYER: INFEASIBLE_COLOR})
     msp = doc.modelspace()
-    if hasattr(result, "surface"):
+    if is_surface_result(result):
         surface = result.surface
         u, v = result.clearance_point
         if not (u == u and v == v):  # nan: no obstacles
@@ -226,26 +248,38 @@ def add_solid_obstacles(doc, result: Result | SurfaceResult, scale: float = 1.0)
         doc.layers.add(OBSTACLE_LAYER, color=9)
     msp = doc.modelspace()
     for obstacle in solids:
+        assert obstacle.faces is not None  # only meshes were kept
         add_mesh(msp, obstacle.outline, obstacle.faces, OBSTACLE_LAYER, scale)
     return len(solids)
 
 
+def add_faces(msp, vertices: np.ndarray, faces: np.ndarray, layer: str, scale: float = 1.0) -> None:
+    """Each triangle (faces (f, 3) int into vertices (m, 3)) as a 3DFACE (its third corner repeated
+    as the fourth, as DXF writes a triangle)."""
+    corners = np.asarray(vertices, dtype=float)[np.asarray(faces)[:, [0, 1, 2, 2]]] * scale
+    for quad in corners.tolist():
+        msp.add_3dface(quad, dxfattribs={"layer": layer})
+
+
 def add_surface(doc, result: SurfaceResult) -> None:
     """The surface's tessellation as a MESH on SYNTH_SURFACE (XDATA SPLINESYNTH with the verdict)
-    and its control net as 3D POLYLINEs on SYNTH_CONTROL: one per row (fixed first index), then one
-    per column."""
+    and as 3DFACEs on SYNTH_SURFACE_FACES, and its control net as 3D POLYLINEs on SYNTH_CONTROL:
+    one per row (fixed first index), then one per column; all on SYNTH_INFEASIBLE when the surface
+    misses the tolerance."""
     from splinesynth.io.tessellation import control_net_lines, surface_mesh
 
-    for name, color in SURFACE_LAYER_COLORS.items():
-        if name not in doc.layers:
-            doc.layers.add(name, color=color)
+    layers = result_layers(result, SURFACE_LAYER_COLORS)
+    add_layers(doc, SURFACE_LAYER_COLORS if result.feasible else {INFEASIBLE_LAYER: INFEASIBLE_COLOR})
     msp = doc.modelspace()
     scale = drawing_scale(doc, result.problem.units)
     vertices, triangles = surface_mesh(result.surface)
-    mesh = add_mesh(msp, vertices, triangles, SURFACE_LAYER, scale)
+    mesh = add_mesh(msp, vertices, triangles, layers[SURFACE_LAYER], scale)
     attach_surface_data(doc, mesh, result, scale)
+    add_faces(msp, vertices, triangles, layers[FACES_LAYER], scale)
     for line in control_net_lines(result.surface.control_points):
-        msp.add_polyline3d([tuple(float(c) * scale for c in p) for p in line], dxfattribs={"layer": CONTROL_LAYER})
+        msp.add_polyline3d(
+            [tuple(float(c) * scale for c in p) for p in line], dxfattribs={"layer": layers[CONTROL_LAYER]}
+        )
     if not result.feasible:
         mark_infeasible(doc, result, scale)
 
@@ -275,6 +309,14 @@ def attach_surface_data(doc, mesh, result: SurfaceResult, scale: float = 1.0) ->
     )
 
 
+def meshes_last(layout) -> None:
+    """Move every MESH of ``layout`` after all its other entities (their order kept): FreeCAD's
+    reader drops the entity that follows a MESH, and after the last one there is none."""
+    for mesh in list(layout.query("MESH")):
+        layout.unlink_entity(mesh)
+        layout.add_entity(mesh)
+
+
 def write_dxf(result: Result | SurfaceResult, path: Path) -> tuple[str, ...]:
     """Save the drawing with the curve (or the surface) at ``path``; returns notes (version
     raised, file repaired)."""
@@ -285,10 +327,11 @@ def write_dxf(result: Result | SurfaceResult, path: Path) -> tuple[str, ...]:
     try:
         if is_new_drawing(result):
             add_solid_obstacles(doc, result, drawing_scale(doc, result.problem.units))
-        if hasattr(result, "surface"):
+        if is_surface_result(result):
             add_surface(doc, result)
         else:
             add_result(doc, result)
+        meshes_last(doc.modelspace())
         doc.saveas(path)
     except ezdxf.DXFError as exc:
         raise ExportError(f"cannot write the DXF ({exc})") from None

@@ -1,7 +1,7 @@
 """Exact planar curve pieces read from drawings: straight lines, elliptic arcs (circles and arcs
 included) and rational Bézier curves (B-splines are split into them). Each piece can be reversed
 and flattened into chords that carry a bound on how far the true curve strays from them, which is
-what conservative flattening (``geometry.flatten``) needs.
+what conservative flattening (``flatten``) needs.
 
 Flattening returns ``(points, left, right)``: ``points`` (k+1, 2) on the true curve, and for each
 chord ``points[i] -> points[i+1]`` the largest distance of the curve from the chord's line on its

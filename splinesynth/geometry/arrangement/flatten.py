@@ -1,6 +1,7 @@
-"""Conservative flattening: a closed contour of exact pieces (lines, arcs, Bézier curves) becomes a
-polygon that contains the true region, so a flattened obstacle is never smaller than the drawn
-one and a reported clearance is never optimistic.
+"""Conservative flattening: a ring of chords flattened from exact pieces (lines, arcs, Bézier
+curves) is pushed away from the material, so that the polygon contains the true region, a
+flattened obstacle is never smaller than the drawn one and a reported clearance is never
+optimistic (``regions`` pushes the boundary rings of the material this way).
 
 Each chord carries the largest distance of its piece of curve on either side (the sagitta bound,
 ``segments``). Knowing which side the material is on, every chord is moved outward by its bound
@@ -11,13 +12,11 @@ outside the ring.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from splinesynth.geometry.polygon import signed_area
-from splinesynth.geometry.segments import Segment
 
 
 @dataclass(frozen=True)
@@ -40,20 +39,6 @@ class FlatRing:
         pts = self.points[::-1]
         order = np.roll(np.arange(len(self.points))[::-1], -1)
         return FlatRing(pts.copy(), self.right[order].copy(), self.left[order].copy())
-
-
-def flatten_ring(segments: Sequence[Segment], tol: float) -> FlatRing:
-    """Flatten a closed chain of pieces (each starting where the previous one ends, the last
-    ending at the first one's start) to chords within ``tol`` of the true curve."""
-    pts, left, right = [], [], []
-    for seg in segments:
-        p, lft, rgt = seg.flatten(tol)
-        pts.append(p[:-1])
-        left.append(lft)
-        right.append(rgt)
-    points, left_a, right_a = np.concatenate(pts), np.concatenate(left), np.concatenate(right)
-    keep = np.linalg.norm(np.roll(points, -1, axis=0) - points, axis=1) > 0  # drop repeated vertices
-    return FlatRing(points[keep], left_a[keep], right_a[keep])
 
 
 def conservative_ring(ring: FlatRing, material_left: bool) -> np.ndarray:

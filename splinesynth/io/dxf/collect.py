@@ -1,0 +1,122 @@
+"""The walk over a drawing's modelspace, sorting what it meets: the shapes of the obstacle layers
+and of the keep-in layer, the pieces on the path layer, solid meshes, and for the messages the
+entities per layer and the open curves on other layers (which could have been the path)."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from splinesynth.errors import InputError
+from splinesynth.io.dxf.entities import Found, Shape, Skip, convert, one_line, walk
+from splinesynth.io.dxf.path import PATH_TYPES, path_vertices
+from splinesynth.io.dxf.solids import is_solid, mesh_arrays
+from splinesynth.io.dxf.tally import Tally
+from splinesynth.model.settings import LimitsSettings, check
+
+LARGEST = 1e12  # coordinates beyond this (or NaN) mark a damaged entity
+
+
+class Collected:
+    """The walk over the modelspace: shapes of the obstacle layers and of the keep-in layer, path
+    pieces (WCS (m, 3)), solid meshes (vertices, triangles, entity), entities per layer, and the
+    open curves on other layers (for the hint when the path is missing)."""
+
+    def __init__(self, path_layer: str, keep_in_layer: str | None, is_obstacle):
+        self.path_key = path_layer.casefold()
+        self.keep_key = keep_in_layer.casefold() if keep_in_layer else None
+        self.keep_in_name = keep_in_layer
+        self.is_obstacle = is_obstacle
+        self.shapes: list[tuple[Shape, Found]] = []
+        self.keep_in: list[tuple[Shape, Found]] = []
+        self.paths: list[tuple[np.ndarray, Found]] = []
+        self.solids: list[tuple[np.ndarray, np.ndarray, Found]] = []
+        self.layers: Counter = Counter()
+        self.open_elsewhere: list[Found] = []
+
+    def walk(self, msp, tally: Tally, limits: LimitsSettings) -> None:
+        meshed = 0  # solid mesh vertices on obstacle layers
+        drawn = 0  # polyline vertices on obstacle layers: the vertex limit before the (slower) conversion
+        keep_seen = False
+        for count, found in enumerate(walk(msp, tally.skip, tally.expanded), 1):
+            check(limits, "entities", count, str(tally.path), "the entities (block references expanded)")
+            key = found.layer.casefold()
+            self.layers[found.layer] += 1
+            if key == self.path_key:
+                self._path_piece(found, tally)
+                continue
+            if _is_open_curve(found):
+                self.open_elsewhere.append(found)
+            keep = key == self.keep_key
+            if keep:
+                keep_seen, self.keep_in_name = True, found.layer
+            elif not self.is_obstacle(found.layer):
+                tally.outcome(found, "other layer")
+                continue
+            if is_solid(found.entity) and not keep:
+                try:
+                    V, F = mesh_arrays(found)
+                except Skip as reason:
+                    tally.skip(found, reason)
+                    continue
+                meshed += len(V)
+                check(limits, "vertices", meshed, str(tally.path), "the obstacle meshes' vertices")
+                self.solids.append((V, F, found))
+                continue
+            if found.dxftype in ("LWPOLYLINE", "POLYLINE"):
+                drawn += len(found.entity)
+                check(limits, "vertices", drawn, str(tally.path), "the obstacle polylines' vertices")
+            for shape in _shapes(found, tally):
+                (self.keep_in if keep else self.shapes).append((shape, found))
+        if self.keep_key is not None and not keep_seen:
+            raise InputError(
+                f"{tally.path}: nothing drawn on the keep-in layer {self.keep_in_name}; the drawing's layers "
+                f"(entities): {', '.join(f'{n} ({c})' for n, c in sorted(self.layers.items())) or 'none'}"
+            )
+
+    def _path_piece(self, found: Found, tally: Tally) -> None:
+        try:
+            vertices = path_vertices(found)
+            if not np.all(np.abs(vertices) < LARGEST):
+                raise Skip(f"coordinates beyond +-{LARGEST:g} or not finite")
+            self.paths.append((vertices, found))
+        except Skip as reason:
+            tally.skip(found, reason)
+        except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError) as exc:
+            tally.skip(found, Skip(f"unreadable ({one_line(exc)})"))
+
+
+def _shapes(found: Found, tally: Tally) -> list[Shape]:
+    """The converted shapes of an entity, or [] (skipped with the reason)."""
+    import ezdxf
+
+    try:
+        shapes = convert(found)
+    except Skip as reason:
+        tally.skip(found, reason)
+        return []
+    except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError, ezdxf.DXFError) as exc:
+        tally.skip(found, Skip(f"unreadable ({one_line(exc)})"))
+        return []
+    extent = np.concatenate([seg.hull() for shape in shapes for seg in shape.segments])
+    if not np.all(np.abs(extent) < LARGEST):
+        tally.skip(found, Skip(f"coordinates beyond +-{LARGEST:g} or not finite"))
+        return []
+    tally.outcome(found, "shape")
+    return shapes
+
+
+def _is_open_curve(found: Found) -> bool:
+    """Could the entity be a path: an open polyline, LINE, ARC or SPLINE?"""
+    e, kind = found.entity, found.dxftype
+    if kind not in PATH_TYPES:
+        return False
+    try:
+        if kind == "LWPOLYLINE":
+            return not e.closed
+        if kind == "POLYLINE":
+            return not e.is_closed and (e.is_2d_polyline or e.is_3d_polyline)
+        return kind != "SPLINE" or not e.closed
+    except Exception:  # noqa: BLE001 -- a damaged entity is no candidate
+        return False
