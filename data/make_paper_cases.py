@@ -38,7 +38,9 @@ CASES = {
         obstacles=[BOX],
         path=[START, END],
         curve=dict(order=4, control_points=4, knots="bezier"),
-        cost=dict(K1=75.0, K2=30.0, K3=1.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant", scale="paper"),
+        cost=dict(
+            K1=75.0, K2=30.0, K3=1.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant", scale="paper"
+        ),
         anneal=dict(eps_max=1.0),
     ),
     "fig06": dict(
@@ -46,7 +48,9 @@ CASES = {
         obstacles=[BOX],
         path=[START, START + (END - START) / 3 - [0, 3], START + 2 * (END - START) / 3 - [0, 3], END],
         curve=dict(order=4, knots="bezier"),
-        cost=dict(K1=75.0, K2=30.0, K3=1.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant", scale="paper"),
+        cost=dict(
+            K1=75.0, K2=30.0, K3=1.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant", scale="paper"
+        ),
         anneal=dict(eps_max=1.0),
     ),
     "fig08": dict(
@@ -54,7 +58,9 @@ CASES = {
         obstacles=[BOX],
         path=[START, END],
         curve=dict(order=4, control_points=4, knots="bezier"),
-        cost=dict(K1=75.0, K2=30.0, K3=1.0, K4=1.0, K5=1.0, tolerance=1.0, samples=31, inside="constant", scale="paper"),
+        cost=dict(
+            K1=75.0, K2=30.0, K3=1.0, K4=1.0, K5=1.0, tolerance=1.0, samples=31, inside="constant", scale="paper"
+        ),
         anneal=dict(eps_max=1.0),
     ),
     "fig09": dict(
@@ -62,7 +68,9 @@ CASES = {
         obstacles=SCENE_9,
         path=[(0.0, 4.0), (34.0, 5.0)],
         curve=dict(order=4, control_points=7, knots="clamped"),
-        cost=dict(K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant", scale="paper"),
+        cost=dict(
+            K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant", scale="paper"
+        ),
         anneal=dict(eps_max=1.0),
     ),
     "fig11": dict(
@@ -70,7 +78,9 @@ CASES = {
         obstacles=SCENE_9,
         path=[(0.0, 4.0), (5.0, 0.0), (11.0, -1.5), (17.0, 1.0), (23.0, -1.5), (29.0, -2.5), (34.0, 5.0)],
         curve=dict(order=4, knots="clamped"),
-        cost=dict(K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant", scale="paper"),
+        cost=dict(
+            K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant", scale="paper"
+        ),
         anneal=dict(eps_max=1.0),
     ),
     "fig12": dict(
@@ -78,7 +88,9 @@ CASES = {
         obstacles=SCENE_12,
         path=[(0.0, 5.0), (33.0, 8.0)],
         curve=dict(order=4, control_points=7, knots="clamped"),
-        cost=dict(K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant", scale="paper"),
+        cost=dict(
+            K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant", scale="paper"
+        ),
         anneal=dict(eps_max=1.0),
     ),
     "fig14": dict(
@@ -86,7 +98,9 @@ CASES = {
         obstacles=SCENE_12,
         path=[(0.0, 5.0), (33.0, 8.0)],
         curve=dict(order=4, control_points=7, knots=[0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 2]),
-        cost=dict(K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant", scale="paper"),
+        cost=dict(
+            K1=200.0, K2=30.0, K3=5.0, K4=1.0, K5=0.0, tolerance=1.0, samples=31, inside="constant", scale="paper"
+        ),
         anneal=dict(eps_max=1.0),
     ),
 }

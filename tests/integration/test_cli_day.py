@@ -28,7 +28,7 @@ from tests.conftest import write_source_dxf
 ROOT = Path(__file__).resolve().parents[2]
 FIG05 = ROOT / "data" / "paper" / "fig05.dxf"  # mm; its sidecar sets tolerance = 1.0
 COVER = ROOT / "data" / "designs" / "solids" / "cover.stl"  # unitless; its sidecar gives start and end
-QUICK = ["--set", "anneal.restarts=1", "--set", "anneal.outer_max=12"]
+QUICK = ["--set", "anneal.restarts=1", "--set", "anneal.routes=0", "--set", "anneal.outer_max=12"]
 
 
 def dense_length(knots, control_points, degree, samples=200_001) -> float:
