@@ -71,7 +71,12 @@ def _is_cached(dispatcher: Any) -> bool:
 def cold_kernels(kind: str) -> list[str]:
     """The cached kernels of a problem kind (see :func:`problem_kind`) that numba would compile
     on their first call, as ``module.function`` names; empty when all load from the cache."""
-    return sorted(f"{d.__module__}.{d.__name__}" for d in _cached_dispatchers(kind) if not _is_cached(d))
+    return sorted(
+        f"{d.__module__}.{d.__name__}"
+        for d in _cached_dispatchers(kind)
+        if not _is_cached(d)
+        and getattr(d, "targetoptions", {}).get("inline") != "always"  # inlined: no cache of its own
+    )
 
 
 def warm_up_problem(kind: str) -> Any:

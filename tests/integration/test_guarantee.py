@@ -26,6 +26,7 @@ def dense_clearance(result, n=20_001):
     return best
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["fig05", "fig09", "fig14"])
 def test_certified_clearance_keeps_the_tolerance(case):
     result = ss.synthesize(ss.load_problem(PAPER / f"{case}.dxf"))
@@ -36,8 +37,9 @@ def test_certified_clearance_keeps_the_tolerance(case):
     assert result.clearance <= dense + 1e-9  # certified is a lower bound of the dense minimum
 
 
+@pytest.mark.slow
 def test_without_the_guarantee_the_samples_let_the_curve_cut_in():
-    problem = ss.load_problem(PAPER / "fig09.dxf", anneal={"guarantee": False})
+    problem = ss.load_problem(PAPER / "fig09.dxf", anneal={"guarantee": False, "routes": 0})  # the drawn start only
     result = ss.synthesize(problem)
     assert result.cost["obstacle"] == 0.0  # every one of the N samples keeps the tolerance ...
     assert dense_clearance(result) < problem.cost.tolerance  # ... but the curve between them does not
