@@ -71,7 +71,7 @@ def read_curve(path) -> BSplineCurve:
     return _read_curve(path)
 
 
-def write(result: Result, path) -> "object":
+def write(result: Result | SurfaceResult, path) -> "object":
     """Write a result in the format its extension names (.dxf, ...), atomically."""
     from splinesynth.io.writers import write as _write
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import queue
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable
 
 from splinesynth.batch.task import Outcome, Task, failed, run_design, warm_up
 from splinesynth.errors import InputError, SynthError
@@ -54,7 +54,7 @@ def _worker_of(client, key: str) -> str | None:
 
 def run_dask(
     tasks: Iterable[Task], client, formats: tuple[str, ...], timeout: float | None = None
-) -> Iterator[Outcome]:
+) -> Generator[Outcome, None, None]:
     """Run ``tasks`` on the cluster of ``client`` (see :func:`connect`; closed at the end); yield
     each outcome as it finishes."""
     pending: dict = {}  # future -> (task, submitted at)

@@ -14,7 +14,7 @@ import multiprocessing
 import os
 import signal
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import suppress
@@ -31,7 +31,7 @@ _events = None  # in a worker: the queue to report (kind, pid, task index, time)
 
 def _init_worker(events, formats: tuple[str, ...], threads: int) -> None:
     global _events
-    from splinesynth.pipeline.curve import THREADS_ENV  # here, not at the top: the client need not load the kernels
+    from splinesynth.pipeline.search import THREADS_ENV  # here, not at the top: the client need not load the kernels
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.environ[THREADS_ENV] = str(threads)  # the restarts' threads: the cores are shared by the workers
@@ -41,6 +41,7 @@ def _init_worker(events, formats: tuple[str, ...], threads: int) -> None:
 
 
 def _run_reporting(task: Task) -> Outcome:
+    assert _events is not None  # set by _init_worker, which every worker runs first
     _events.put(("start", os.getpid(), task.index, time.time()))
     return run_design(task)
 
@@ -161,7 +162,7 @@ def _run_generation(
 
 def run_local(
     tasks: Iterable[Task], jobs: int, formats: tuple[str, ...], timeout: float | None = None
-) -> Iterator[Outcome]:
+) -> Generator[Outcome, None, None]:
     """Run ``tasks`` on ``jobs`` worker processes; yield each outcome as it finishes."""
     backlog = _Backlog(tasks)
     while not backlog.done():

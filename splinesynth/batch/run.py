@@ -15,9 +15,10 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from datetime import UTC, datetime
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 from splinesynth._version import __version__
@@ -57,7 +58,9 @@ def deferred_interrupt() -> Iterator[None]:
         return
     received: list[int] = []
     held = (signal.SIGINT, signal.SIGTERM)
-    previous = {sig: signal.signal(sig, lambda signum, frame: received.append(signum)) for sig in held}
+    previous: dict[int, Callable[[int, FrameType | None], Any] | int | None] = {
+        sig: signal.signal(sig, lambda signum, frame: received.append(signum)) for sig in held
+    }
     try:
         yield
     finally:
@@ -65,9 +68,10 @@ def deferred_interrupt() -> Iterator[None]:
             signal.signal(sig, handler)
         if received:
             first = received[0]
-            if callable(previous[first]):
-                previous[first](first, None)
-            elif previous[first] == signal.SIG_DFL:
+            handler = previous[first]
+            if callable(handler):
+                handler(first, None)
+            elif handler == signal.SIG_DFL:
                 signal.raise_signal(first)
 
 
@@ -142,7 +146,7 @@ def plan(
             rows[design.path] = unreadable(index, design, formats, exc)
             continue
         old = previous.get(design.path)
-        if _resumable(old, task.input_hash, task.settings_hash, outdir):
+        if old is not None and _resumable(old, task.input_hash, task.settings_hash, outdir):
             rows[design.path] = {**old, "resumed": True}
         else:
             todo.append((index, design))

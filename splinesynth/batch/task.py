@@ -112,6 +112,7 @@ def _materialize(task: Task, folder: Path) -> tuple[Path, Path | None]:
     local.write_bytes(task.data)
     config = None
     if task.config_data is not None:
+        assert task.config is not None  # discovery reads a settings file's bytes only with its name
         (folder / "cfg").mkdir()
         config = folder / "cfg" / Path(task.config).name
         config.write_bytes(task.config_data)
@@ -159,7 +160,7 @@ def _run(task: Task, folder: Path) -> Outcome:
         status="ok" if result.feasible else "infeasible",
         error="" if result.feasible else infeasibility(result),
         clearance=_finite(result.clearance),
-        tolerance=_finite(problem.cost.tolerance),
+        tolerance=_finite(float(problem.cost.tolerance)),  # a length: the problem resolved it
         evaluations=int(result.evaluations),
         seconds=float(result.seconds),
         seed=int(result.seed),

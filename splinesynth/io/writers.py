@@ -20,7 +20,7 @@ from splinesynth.errors import ExportError, InputError
 from splinesynth.io.atomic import atomic_path
 
 if TYPE_CHECKING:
-    from splinesynth.model.result import Result
+    from splinesynth.model.result import Result, SurfaceResult
 
 # extension -> "module:function"; modules are imported only when their format is written.
 WRITERS: dict[str, str] = {
@@ -58,7 +58,7 @@ def writer_for(path: str | Path):
     return getattr(importlib.import_module(module), func)
 
 
-def _refuse_inputs(result: Result, path: Path) -> None:
+def _refuse_inputs(result: Result | SurfaceResult, path: Path) -> None:
     """InputError when ``path`` is the drawing or the sidecar the problem was read from."""
     target = path.resolve()
     for what, source in (("input drawing", result.problem.source), ("config file", result.problem.config)):
@@ -66,7 +66,7 @@ def _refuse_inputs(result: Result, path: Path) -> None:
             raise InputError(f"{path}: refusing to overwrite the {what}")
 
 
-def write(result: Result, path: str | Path) -> Written:
+def write(result: Result | SurfaceResult, path: str | Path) -> Written:
     """Write ``result`` to ``path`` in the format its extension names, atomically (the folder is
     created; on failure nothing is left behind)."""
     path = Path(path)

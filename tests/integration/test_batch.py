@@ -27,6 +27,8 @@ from splinesynth.batch.discovery import discover
 from splinesynth.cli.main import main
 from splinesynth.io.writers import WRITERS
 
+pytestmark = [pytest.mark.slow, pytest.mark.subprocess]
+
 ROOT = Path(__file__).resolve().parents[2]
 DESIGNS = ROOT / "data" / "designs"
 GOOD = [
@@ -204,7 +206,7 @@ def test_index_html_offline_failed_first(local_run):
     assert len(statuses) == 15 and statuses == sorted(statuses, key=["failed", "infeasible", "ok"].index)
     assert statuses[:2] == ["failed"] * 2  # no_path, bad_key (end_inside may fail or be infeasible)
     assert not [t for t, _ in report.links if t in ("link", "script")]
-    targets = [ref for _, ref in report.links]
+    targets = [ref for _, ref in report.links if not (ref or "").startswith("#")]  # "#": the enlarged previews
     assert all(ref and "://" not in ref and not ref.startswith("/") for ref in targets)
     assert all((local_run / ref).is_file() for ref in targets)
     text = " ".join(" ".join(row[1:]) for row in report.rows)
@@ -213,7 +215,7 @@ def test_index_html_offline_failed_first(local_run):
         images = [ref for tag, ref in report.links if tag == "img"]
         ran = [path for path, row in rows_by_path(local_run).items() if row["status"] != "failed"]
         assert set(GOOD) <= set(ran)
-        assert sorted(images) == sorted(str(Path(p).with_suffix(".png")) for p in ran)
+        assert sorted(set(images)) == sorted(str(Path(p).with_suffix(".png")) for p in ran)  # thumbnail + enlarged
 
 
 # --- resume, timeout, interrupt -----------------------------------------------------------------

@@ -6,8 +6,12 @@ import os
 import shutil
 from pathlib import Path
 
+import pytest
+
 from splinesynth.cli.main import main
 from splinesynth.cli.view import DEFAULT_BIND, viewer_args
+
+pytestmark = [pytest.mark.slow, pytest.mark.subprocess]
 
 ROOT = Path(__file__).resolve().parents[2]
 FIG05 = ROOT / "data" / "paper" / "fig05.dxf"

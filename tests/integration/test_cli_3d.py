@@ -11,6 +11,8 @@ import trimesh
 
 from splinesynth.cli.main import main
 
+pytestmark = [pytest.mark.slow, pytest.mark.corpus]
+
 ROOT = Path(__file__).resolve().parents[2]
 PART = ROOT.parent / "shared" / "corpus" / "stl" / "openscad_example012_ascii.stl"
 ROUTE = ROOT / "data" / "routes" / "example012.toml"

@@ -88,6 +88,8 @@ def test_output_equal_to_input_is_refused(tmp_path, capsys):
     assert copy.read_bytes() == before
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_second_process_loads_the_compiled_kernels_from_disk(tmp_path):
     """numba cache=True: the second `splinesynth synth` process saves nothing new to the cache."""
     env = dict(os.environ, NUMBA_DEBUG_CACHE="1")

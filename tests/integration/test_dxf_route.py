@@ -15,6 +15,8 @@ from ezdxf import path as ezpath
 
 from splinesynth.cli.main import main
 
+pytestmark = pytest.mark.slow
+
 CORPUS = Path(__file__).resolve().parents[2] / ".." / "shared" / "corpus" / "dxf"
 
 

@@ -3,6 +3,7 @@
 
 from pathlib import Path
 
+import pytest
 from PIL import Image
 
 from splinesynth.cli.main import main
@@ -11,6 +12,7 @@ from tests.integration.test_dxf_3d import two_boxes
 ROOT = Path(__file__).resolve().parents[2]
 
 
+@pytest.mark.slow
 def test_inspect_a_mesh(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("SPLINESYNTH_CACHE", str(tmp_path / "cache"))
     png = tmp_path / "found.png"

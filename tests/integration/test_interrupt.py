@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = [pytest.mark.slow, pytest.mark.subprocess]
+
 ROOT = Path(__file__).resolve().parents[2]
 FIG12 = ROOT / "data" / "paper" / "fig12.dxf"
 SLOW = {"restarts": 64, "outer_max": 3000, "alpha": 0.999, "schedule": "geometric", "stop_loops": 100000}

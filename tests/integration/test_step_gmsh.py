@@ -14,6 +14,8 @@ import pytest
 
 import splinesynth as ss
 
+pytestmark = pytest.mark.slow
+
 gmsh = pytest.importorskip("gmsh")
 
 

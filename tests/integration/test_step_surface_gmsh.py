@@ -15,6 +15,8 @@ import pytest
 import splinesynth as ss
 from splinesynth.model.result import SURFACE_COST_TERMS, SurfaceResult, Trace
 
+pytestmark = pytest.mark.slow
+
 gmsh = pytest.importorskip("gmsh")
 from tests.integration.test_step_gmsh import gmsh_session  # noqa: E402  (after the skip: it imports gmsh too)
 

@@ -19,6 +19,8 @@ from splinesynth.geometry.obstacles import pack_obstacles
 from splinesynth.io.mesh import Solids, read_solids
 from splinesynth.model.settings import LimitsSettings
 
+pytestmark = pytest.mark.corpus
+
 CORPUS = Path(__file__).resolve().parents[3] / "shared" / "corpus" / "stl"
 FILES = sorted(CORPUS.glob("*.stl")) if CORPUS.is_dir() else []
 

@@ -200,6 +200,7 @@ SCENES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed,order,kind", SCENES)
 def test_random_scenes(seed, order, kind):
     curve, obstacles = random_scene(seed, order, kind)
@@ -269,6 +270,7 @@ def corner_spike(curve: BSplineCurve, u_mid: float, depth: float) -> np.ndarray:
     return np.array([base - 0.08 * tangent, base + 0.08 * tangent, tip])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("depth", [0.03, -0.05])
 def test_corner_cut_between_the_31_samples(depth):
     """The paper's 31 samples all keep the tolerance, but the curve cuts a spike's corner
@@ -306,6 +308,7 @@ def test_fig09_like_case():
     assert got.distance > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("order", [2, 7, 10])
 def test_high_and_low_orders_with_c0_spans(order):
     """Orders 2 (a polyline: every knot is C0) and up to 10 with a knot of multiplicity order-1."""
@@ -373,6 +376,7 @@ def test_bezier_segments_match_scipy(order, kind, dim):
     assert np.allclose(segments[1:, 0], segments[:-1, -1], atol=1e-12 * np.abs(points).max())
 
 
+@pytest.mark.slow
 def test_knot_insertion_keeps_the_curve():
     rng = np.random.default_rng(5)
     points = rng.normal(size=(8, 2))

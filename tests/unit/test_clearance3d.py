@@ -177,6 +177,7 @@ CURVES = {
 # --------------------------------------------------------------------------- curves
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(CURVES))
 def test_curve_against_dense_reference(name):
     curve, solids = CURVES[name], three_polytopes()
@@ -192,6 +193,7 @@ def test_curve_against_dense_reference(name):
     assert abs(solids.per_obstacle(point).min() - result.upper_bound) <= 1e-12 * scale
 
 
+@pytest.mark.slow
 def test_coarse_accuracy_and_sampled():
     curve, solids = CURVES["outside"], three_polytopes()
     packed = solids.packed()
@@ -203,6 +205,7 @@ def test_coarse_accuracy_and_sampled():
     assert sampled.upper_bound == sampled.distance
 
 
+@pytest.mark.slow
 def test_right_obstacle_among_several_pieces():
     # obstacle 1 is an L of two boxes; the curve passes closest to its second piece
     solids = Solids(
@@ -270,6 +273,7 @@ def test_bezier_patches_reproduce_the_surface():
         assert np.allclose(point, surface.at(u0 + s * (u1 - u0), v0 + t * (v1 - v0)), atol=1e-13)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lift", [1.2, 0.5])
 def test_bicubic_patch_near_a_box(lift):
     solids = Solids([[box([-1, -1, -0.5], [1, 1, 0.5])]])
@@ -286,6 +290,7 @@ def test_bicubic_patch_near_a_box(lift):
     assert abs(solids.per_obstacle(point).min() - result.upper_bound) <= 1e-12 * scale
 
 
+@pytest.mark.slow
 def test_multi_patch_surface_near_two_obstacles():
     rng = np.random.default_rng(8)
     nu, nv = 6, 5

@@ -122,6 +122,7 @@ def star_polygons(draw):
     return outer, holes
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(star_polygons())
 def test_random_polygons(case):

@@ -94,6 +94,7 @@ def test_convex_bodies_stay_one_piece(no_coacd, tmp_path):
     assert len(convex_pieces_3d(trimesh.creation.box().vertices, trimesh.creation.box().faces)[0]) == 8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["L", "U"])
 def test_nonconvex_pieces_contain_the_mesh(decomposed, name):
     vertices, faces, pieces = decomposed[name]
@@ -140,6 +141,7 @@ def test_uncovered_points_reads_the_hull_planes():
     assert uncovered_points(points, [], 1e-9).all()
 
 
+@pytest.mark.slow
 def test_cache_hit_skips_coacd_and_returns_identical_arrays(tmp_path, counted_coacd):
     vertices, faces = l_shape()
     first = convex_pieces_3d(vertices, faces, cache_dir=tmp_path)
@@ -156,6 +158,7 @@ def test_cache_hit_skips_coacd_and_returns_identical_arrays(tmp_path, counted_co
     assert all(np.array_equal(a, b) for a, b in zip(first, third))  # CoACD is seeded
 
 
+@pytest.mark.slow
 def test_cache_key_and_default_folder(monkeypatch, tmp_path, counted_coacd):
     vertices, faces = l_shape()
     key = decompose3d.cache_key(vertices, faces, 0.05)

@@ -84,6 +84,7 @@ def brute_force_signed_distance(hull, points):
     return np.where(inside, -unsigned, unsigned)
 
 
+@pytest.mark.slow
 def test_against_brute_force():
     rng = np.random.default_rng(10)
     for name, vertices in polytopes(rng):

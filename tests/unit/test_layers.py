@@ -145,6 +145,7 @@ def test_no_import_cycles():
     assert real == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "source, expected",
     [

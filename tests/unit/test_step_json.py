@@ -152,6 +152,7 @@ def curves(draw) -> ss.BSplineCurve:
     return ss.BSplineCurve(points, order, knots)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(curve=curves())
 def test_read_curve_returns_the_identical_curve(plain_result, tmp_path_factory, curve):

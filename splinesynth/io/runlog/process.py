@@ -2,8 +2,13 @@
 (0.3-0.9 s) happens on the other core while this process reads the drawing and anneals; at the
 end only the result crosses over (pickled) and the ~20 ms write remains.
 
-``python -m splinesynth.io.runlog.process PATH`` reads a pickled Result on standard input and
-writes PATH with :func:`splinesynth.io.runlog.curve.write_rrd`."""
+The same process can write other outputs after the log, a PNG preview above all: its
+``import matplotlib`` (0.5-0.7 s) and its first drawing then leave the command's critical path too.
+
+``python -m splinesynth.io.runlog.process PATH [PATH ...]`` imports what the paths' formats need,
+reads a pickled Result on standard input and writes each PATH: ``.rrd`` with
+:func:`splinesynth.io.runlog.curve.write_rrd`, any other extension with
+:func:`splinesynth.io.writers.write` (atomic, the input never overwritten)."""
 
 from __future__ import annotations
 
@@ -29,12 +34,14 @@ def _lower_priority() -> None:
 
 class RunLogWriter:
     """The writer process, started at once; :meth:`send` hands it the result, :meth:`write` waits
-    for the file (and sends the result first if :meth:`send` was not called)."""
+    for the files (and sends the result first if :meth:`send` was not called). ``also``: more
+    outputs the same process writes after ``path`` (e.g. ``part.png``)."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *also: str | Path) -> None:
         self.path = Path(path)
+        self.paths = [self.path, *map(Path, also)]
         self.process = subprocess.Popen(
-            [sys.executable, "-m", __name__, str(self.path)],
+            [sys.executable, "-m", __name__, *map(str, self.paths)],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -43,6 +50,7 @@ class RunLogWriter:
 
     def send(self, result: Result) -> None:
         """Hand the result over; the writer works while this process writes its other outputs."""
+        assert self.process.stdin is not None  # Popen was given PIPE for all three streams
         try:
             self.process.stdin.write(pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL))
             self.process.stdin.close()
@@ -51,11 +59,12 @@ class RunLogWriter:
             raise
 
     def write(self, result: Result | None = None) -> Path:
-        """Send the result (unless :meth:`send` did); return once the .rrd is complete
-        (ExportError if it could not be). The writer says DONE when the file is in place; its own
-        exit (rerun's shutdown, ~0.1 s) is not waited for."""
+        """Send the result (unless :meth:`send` did); return once every file is complete
+        (ExportError if one could not be). The writer says DONE when the files are in place; its
+        own exit (rerun's shutdown, ~0.1 s) is not waited for."""
         if result is not None:
             self.send(result)
+        assert self.process.stdout is not None and self.process.stderr is not None  # PIPEs
         try:
             said = self.process.stdout.readline()
         except BaseException:
@@ -66,7 +75,8 @@ class RunLogWriter:
             self.process.wait()
             message = self.process.stderr.read().decode(errors="replace").strip().splitlines()
             self.process.stderr.close()
-            raise ExportError(f"{self.path}: cannot write the run log ({message[-1] if message else 'writer failed'})")
+            what = "the run log" if self.path.suffix.lower() == ".rrd" else "it"
+            raise ExportError(f"{self.path}: cannot write {what} ({message[-1] if message else 'writer failed'})")
         self.process.stderr.close()
         return self.path
 
@@ -74,6 +84,7 @@ class RunLogWriter:
         """Stop the writer without a log (an error or an interruption before the result): SIGTERM
         lets it remove a half-written temporary file; SIGKILL if it does not stop in 5 s. After a
         completed write the writer is left to exit by itself."""
+        assert self.process.stdin is not None and self.process.stdout is not None  # PIPEs
         if self.process.stdin.closed and self.process.stdout.closed:
             return
         if self.process.poll() is None:
@@ -95,16 +106,45 @@ def _stop(signum, frame) -> None:
     raise KeyboardInterrupt  # unwinds through atomic_path, which removes its temporary file
 
 
+def _warm_up_matplotlib() -> None:
+    """Import matplotlib and draw a small figure with text (fonts loaded, caches filled): the
+    first preview then costs what any later one does."""
+    import io
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    import splinesynth.io.preview  # noqa: F401
+
+    figure = Figure(figsize=(2, 1))
+    FigureCanvasAgg(figure)
+    ax = figure.add_subplot()
+    ax.plot([0, 1], [0, 1], label="warm-up")
+    ax.set_title("warm-up")
+    ax.legend()
+    figure.savefig(io.BytesIO(), format="png", dpi=50)
+
+
 def main(argv: list[str]) -> int:
     import signal
 
     signal.signal(signal.SIGTERM, _stop)
-    import rerun  # noqa: F401  -- the slow import, done before the result arrives
+    paths = [Path(p) for p in argv]
+    suffixes = {p.suffix.lower() for p in paths}
+    if ".rrd" in suffixes:
+        import rerun  # noqa: F401  -- the slow imports, done before the result arrives
+    if ".png" in suffixes:
+        _warm_up_matplotlib()
 
     from splinesynth.io.runlog.curve import write_rrd
+    from splinesynth.io.writers import write
 
     result = pickle.loads(sys.stdin.buffer.read())
-    write_rrd(result, argv[0])
+    for path in paths:
+        if path.suffix.lower() == ".rrd":
+            write_rrd(result, path)
+        else:
+            write(result, path)
     sys.stdout.buffer.write(DONE + b"\n")
     sys.stdout.buffer.flush()
     return 0
