@@ -26,6 +26,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from splinesynth.errors import ExportError
+from splinesynth.io.runlog.band import closed_rings, offset_rings
+from splinesynth.model.result import is_surface_result
 
 if TYPE_CHECKING:
     from splinesynth.geometry.obstacles import Obstacle
@@ -43,29 +45,35 @@ COLORS = {
 OUTLINE_COLOR = "#404040"
 BAND_ALPHA = 0.35
 ARC_STEP = math.radians(2.0)  # chord of a band corner arc: at most 1.5e-4 t inside the true band
+PIXEL_SAGITTA = 0.1  # pixels: how far a drawn band arc may stray from the true one
 CURVE_SAMPLES = 1000
+PNG_COMPRESSION = 1  # zlib level: a busy sheet encodes several times faster than at the default 6, the file ~5 % larger
 DPI = 150
 SIZE = (9.0, 5.5)  # inches
+MARGINS = {"left": 0.075, "right": 0.985, "bottom": 0.085, "top": 0.945}  # of the planar plot, in figure fractions
 
 
 def offset_ring(piece: np.ndarray, distance: float) -> np.ndarray:
     """The boundary of ``piece ⊕ disk(distance)`` for a convex counter-clockwise piece (m, 2):
     edges pushed out along their normals, joined by arcs around the vertices (CCW)."""
-    edges = np.roll(piece, -1, axis=0) - piece
-    normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]
-    out = []
-    for i, vertex in enumerate(piece):
-        a_in = math.atan2(normals[i - 1, 1], normals[i - 1, 0])
-        sweep = (math.atan2(normals[i, 1], normals[i, 0]) - a_in) % (2 * math.pi)
-        angles = a_in + np.linspace(0.0, sweep, max(2, math.ceil(sweep / ARC_STEP) + 1))
-        out.append(vertex + distance * np.column_stack([np.cos(angles), np.sin(angles)]))
-    return np.concatenate(out)
+    return offset_rings([piece], distance, ARC_STEP)[0]
 
 
-def band_rings(obstacles: Sequence[Obstacle], distance: float) -> list[np.ndarray]:
+def band_rings(obstacles: Sequence[Obstacle], distance: float, arc_step: float = ARC_STEP) -> list[np.ndarray]:
     """The tolerance band as rings whose union (nonzero fill) is every point within
-    ``distance`` of an obstacle."""
-    return [offset_ring(piece, distance) for o in obstacles for piece in o.pieces] if distance > 0 else []
+    ``distance`` of an obstacle (one per convex piece, all pieces offset at once)."""
+    pieces = [piece for o in obstacles for piece in o.pieces]
+    return offset_rings(pieces, distance, arc_step) if distance > 0 and pieces else []
+
+
+def drawn_arc_step(extent: float, distance: float) -> float:
+    """The band's corner-arc step for a drawing ``extent`` wide in the picture: arcs whose chords
+    stay within PIXEL_SAGITTA of a pixel of the true arc, never finer than ARC_STEP nor coarser
+    than 30 degrees (a sheet of a thousand pieces need not carry 180 points per round corner)."""
+    pixels = distance * SIZE[0] * DPI / max(extent, 1e-300)  # the band's width in pixels
+    if pixels <= PIXEL_SAGITTA:
+        return math.radians(30.0)
+    return min(max(2.0 * math.acos(1.0 - PIXEL_SAGITTA / pixels), ARC_STEP), math.radians(30.0))
 
 
 def nearest_on_rings(point: np.ndarray, rings: Sequence[np.ndarray]) -> np.ndarray:
@@ -79,58 +87,49 @@ def nearest_on_rings(point: np.ndarray, rings: Sequence[np.ndarray]) -> np.ndarr
 
 
 def _compound_path(rings: Sequence[np.ndarray]):
-    """One matplotlib Path of closed rings (orientation decides holes: nonzero fill)."""
+    """One matplotlib Path of closed rings (orientation decides holes: nonzero fill), built in one
+    gather however many rings there are."""
     from matplotlib.path import Path as MplPath
 
-    vertices, codes = [], []
-    for ring in rings:
-        vertices.extend([*ring, ring[0]])
-        codes.extend([MplPath.MOVETO] + [MplPath.LINETO] * (len(ring) - 1) + [MplPath.CLOSEPOLY])
-    return MplPath(np.asarray(vertices), codes)
+    closed = closed_rings([np.asarray(r)[:, :2] for r in rings])
+    codes = np.full(len(closed.points), MplPath.LINETO, dtype=MplPath.code_type)
+    ends = np.cumsum(closed.lengths)
+    codes[ends - closed.lengths] = MplPath.MOVETO
+    codes[ends - 1] = MplPath.CLOSEPOLY
+    return MplPath(closed.points, codes)
 
 
 def _draw_obstacles(ax, result: Result) -> None:
-    from matplotlib.patches import PathPatch
+    """Band, obstacle fills, convex pieces and outlines: one collection of one compound path each,
+    whatever the number of obstacles (a patch or line per piece costs seconds on a sheet of a
+    thousand)."""
+    from matplotlib.collections import PathCollection
 
     problem = result.problem
-    rings = band_rings(problem.obstacles, problem.cost.tolerance)
+    tolerance = float(problem.cost.tolerance)
+    planar = [o for o in problem.obstacles if o.dim == 2]
+    extent = max((float(np.ptp(np.vstack([o.outline for o in planar]), axis=0).max()) if planar else 0.0), 1e-300)
+    rings = band_rings(problem.obstacles, tolerance, drawn_arc_step(extent + 2 * tolerance, tolerance))
     if rings:
-        ax.add_patch(
-            PathPatch(
-                _compound_path(rings),
-                facecolor=COLORS["band"],
-                alpha=BAND_ALPHA,
-                edgecolor="none",
-                label=f"tolerance band t = {problem.cost.tolerance:.4g}",
-            )
+        band = _compound_path(rings)
+        label = f"tolerance band t = {problem.cost.tolerance:.4g}"
+        ax.add_collection(
+            PathCollection([band], facecolors=COLORS["band"], alpha=BAND_ALPHA, edgecolors="none", label=label)
         )
-    pieces_labelled = False
-    for index, obstacle in enumerate(problem.obstacles):
-        outline = _compound_path([obstacle.outline, *obstacle.holes])
-        ax.add_patch(PathPatch(outline, facecolor=COLORS["obstacle"], edgecolor="none", zorder=1.0))
-        if len(obstacle.pieces) > 1:  # a convex obstacle is its own piece
-            for piece in obstacle.pieces:
-                closed = np.vstack([piece, piece[:1]])
-                ax.plot(
-                    closed[:, 0],
-                    closed[:, 1],
-                    color=COLORS["piece"],
-                    linewidth=0.6,
-                    linestyle=":",
-                    zorder=1.1,
-                    label=None if pieces_labelled else "convex pieces",
-                )
-                pieces_labelled = True
-        ax.add_patch(
-            PathPatch(
-                outline,
-                facecolor="none",
-                edgecolor=OUTLINE_COLOR,
-                linewidth=0.8,
-                zorder=1.2,
-                label="obstacles" if index == 0 else None,
-            )
+    if not planar:
+        return
+    outlines = _compound_path([ring for o in planar for ring in (o.outline, *o.holes)])  # outlines CCW, holes CW
+    ax.add_collection(PathCollection([outlines], facecolors=COLORS["obstacle"], edgecolors="none", zorder=1.0))
+    pieces = [p for o in planar if len(o.pieces) > 1 for p in o.pieces]  # a convex obstacle is its own piece
+    if pieces:
+        edges = PathCollection(
+            [_compound_path(pieces)], facecolors="none", edgecolors=COLORS["piece"], linewidths=0.5, zorder=1.1
         )
+        ax.add_collection(edges, autolim=False)
+        edges.set_label("convex pieces")
+    lines = PathCollection([outlines], facecolors="none", edgecolors=OUTLINE_COLOR, linewidths=0.8, zorder=1.2)
+    ax.add_collection(lines, autolim=False)
+    lines.set_label("obstacles")
 
 
 def _draw_curves(ax, result: Result) -> None:
@@ -187,16 +186,17 @@ def _draw_clearance(ax, result: Result) -> None:
 
 
 def _legend(ax) -> None:
-    """The axes' legend, with patch swatches for obstacles and pieces (their lines draw on grey)."""
+    """The axes' legend, with patch swatches for the band, obstacles and pieces (collections)."""
     from matplotlib.patches import Patch
 
     swatches = {
         "obstacles": Patch(facecolor=COLORS["obstacle"], edgecolor=OUTLINE_COLOR),
-        "convex pieces": Patch(facecolor=COLORS["obstacle"], edgecolor=COLORS["piece"], linestyle=":"),
+        "convex pieces": Patch(facecolor=COLORS["obstacle"], edgecolor=COLORS["piece"]),
+        "tolerance band": Patch(facecolor=COLORS["band"], alpha=BAND_ALPHA, edgecolor="none"),
     }
     handles, labels = ax.get_legend_handles_labels()
     ax.legend(
-        [swatches.get(label, handle) for handle, label in zip(handles, labels)],
+        [swatches.get(label.split(" t = ")[0], handle) for handle, label in zip(handles, labels)],
         labels,
         loc="best",
         fontsize=8,
@@ -210,17 +210,19 @@ def render(result: Result | SurfaceResult):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    spatial = hasattr(result, "surface") or result.curve.dim == 3
-    if not hasattr(result, "surface") and result.curve.dim != result.problem.dim:
+    if not is_surface_result(result) and result.curve.dim != result.problem.dim:
         raise ExportError(
             f"the curve has {result.curve.dim} coordinates but the problem is "
             f"{'planar' if result.problem.dim == 2 else 'spatial'}: nothing consistent to draw"
         )
-    figure = Figure(figsize=SIZE, layout="constrained")
+    spatial = is_surface_result(result) or result.curve.dim == 3
+    figure = Figure(figsize=SIZE, layout="constrained" if spatial else None)
     FigureCanvasAgg(figure)
     if spatial:
         _render_3d(figure, result)
         return figure
+    assert not is_surface_result(result)  # a surface is spatial: from here on a planar curve's Result
+    figure.subplots_adjust(**MARGINS)  # fixed: the constrained layout costs a third of a plain plot
     ax = figure.add_subplot()
     _draw_obstacles(ax, result)
     _draw_curves(ax, result)
@@ -381,7 +383,7 @@ def _render_3d(figure, result: Result | SurfaceResult) -> None:
     ax.computed_zorder = False  # drawn in order: obstacles, surface, then every line and marker on top
     problem = result.problem
     points = draw_solids_3d(ax, problem.obstacles)
-    drawn, where = _draw_surface(ax, result) if hasattr(result, "surface") else _draw_route(ax, result)
+    drawn, where = _draw_surface(ax, result) if is_surface_result(result) else _draw_route(ax, result)
     points.extend(drawn)
     if where is not None and result.clearance_obstacle >= 0:
         foot = _nearest_on_mesh(np.asarray(where, dtype=float), problem.obstacles[result.clearance_obstacle])
@@ -411,7 +413,7 @@ def _render_3d(figure, result: Result | SurfaceResult) -> None:
     ax.set_title(title(result), fontsize=10)
 
 
-def title(result: Result) -> str:
+def title(result: Result | SurfaceResult) -> str:
     """One line: case, cost, feasibility, seed."""
     source = Path(result.problem.source).name if result.problem.source else "splinesynth result"
     status = "feasible" if result.feasible else "INFEASIBLE"
@@ -427,5 +429,9 @@ def write_preview(result: Result, path: Path) -> None:
 
     figure = render(result)
     figure.savefig(
-        path, format="png", dpi=DPI, metadata={"Title": title(result), "Software": f"splinesynth {__version__}"}
+        path,
+        format="png",
+        dpi=DPI,
+        metadata={"Title": title(result), "Software": f"splinesynth {__version__}"},
+        pil_kwargs={"compress_level": PNG_COMPRESSION},
     )

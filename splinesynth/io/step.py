@@ -359,23 +359,25 @@ def surface_step(
 
 
 def write_step(result: Result | SurfaceResult, path: Path) -> tuple[str, ...]:
-    """Write the result's curve or surface as an AP214 STEP file; a note when the drawing had no
-    units."""
+    """Write the result's curve or surface as an AP214 STEP file whose length unit is the
+    problem's (millimetres, inches, ...). STEP has no unitless length: a problem without units (an
+    STL, a DXF without $INSUNITS) is written in millimetres, and the file's description and
+    product say so, as the note returned does."""
     from splinesynth._version import __version__
 
     problem = result.problem
     source = Path(problem.source).stem if problem.source else "splinesynth"
     what = "surface" if is_surface_result(result) else "curve"
+    known = problem.units in SI_LENGTH or problem.units in CONVERTED_LENGTH
+    units = problem.units if known else "mm"
     description = (
         f"B-spline {what} synthesized by splinesynth {__version__} (seed {result.seed}, "
-        f"clearance {result.clearance:.6g} {problem.units})"
+        f"clearance {result.clearance:.6g} {units})"
+        + ("" if known else f"; the input has no units ({problem.units}): its lengths are written as millimetres")
     )
-    if what == "surface":
-        text = surface_step(
-            result.surface, name=f"{source}_{SURFACE_NAME}", units=problem.units, description=description
-        )
+    if is_surface_result(result):
+        text = surface_step(result.surface, name=f"{source}_{SURFACE_NAME}", units=units, description=description)
     else:
-        text = curve_step(result.curve, name=f"{source}_{CURVE_NAME}", units=problem.units, description=description)
+        text = curve_step(result.curve, name=f"{source}_{CURVE_NAME}", units=units, description=description)
     Path(path).write_text(text, encoding="ascii")
-    known = problem.units in SI_LENGTH or problem.units in CONVERTED_LENGTH
     return () if known else (f"drawing units '{problem.units}': STEP written in millimetres",)

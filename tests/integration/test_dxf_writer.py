@@ -145,6 +145,7 @@ def test_changed_input_is_not_copied(exporter_result, tmp_path):
     assert list(tmp_path.glob("curve.dxf*")) == [] and list(tmp_path.glob(".curve.dxf*")) == []
 
 
+@pytest.mark.slow
 def test_cli_writes_all_four_formats(tmp_path, capsys):
     """``splinesynth synth IN -o c.dxf -o c.json -o c.step -o c.png``: each file read back by its
     own reader, all holding the same curve."""

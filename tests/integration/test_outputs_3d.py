@@ -152,6 +152,7 @@ def test_ezdxf_reads_the_stl_drawing_with_recover_too(curve_result, tmp_path):
 # --- preview -------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_png_preview_is_a_3d_view(curve_result, tmp_path):
     from splinesynth.io.preview import COLORS_3D
     from tests.integration.test_preview import pixels_near, rgb

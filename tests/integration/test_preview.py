@@ -37,6 +37,7 @@ def pixels_near(image: np.ndarray, color: np.ndarray, tol: float = 12.0) -> int:
     return int((np.abs(image[:, :, :3].astype(float) - color).max(axis=2) <= tol).sum())
 
 
+@pytest.mark.slow
 def test_png_shows_every_layer(exporter_result, tmp_path):
     out = Path(ss.write(exporter_result, tmp_path / "preview" / "c.png"))
     with Image.open(out) as img:
@@ -72,6 +73,7 @@ def test_nearest_point_on_the_obstacle_matches_shapely():
         assert np.allclose(ours, theirs, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_nonconvex_obstacle_and_infeasible_result(plain_result, tmp_path):
     problem = dataclasses.replace(plain_result.problem, obstacles=(L_OBSTACLE,))
     result = dataclasses.replace(
@@ -82,6 +84,7 @@ def test_nonconvex_obstacle_and_infeasible_result(plain_result, tmp_path):
         assert "INFEASIBLE" in img.text["Title"]
 
 
+@pytest.mark.slow
 def test_no_obstacles_no_clearance_mark(plain_result, tmp_path):
     problem = dataclasses.replace(plain_result.problem, obstacles=())
     result = dataclasses.replace(
@@ -101,6 +104,7 @@ def test_space_curve_is_refused_without_leaving_a_file(plain_result, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.subprocess
 def test_matplotlib_is_imported_only_to_draw():
     code = "import sys, splinesynth, splinesynth.io.writers, splinesynth.io.preview; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

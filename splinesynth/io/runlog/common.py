@@ -49,7 +49,7 @@ def _send_scalars(rec, entity: str, label: str, values: np.ndarray, indexes: lis
     rec.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
 
 
-def phase_messages(result: Result) -> list[tuple[int, str, str]]:
+def phase_messages(result: Result | SurfaceResult) -> list[tuple[int, str, str]]:
     """The text log as ``(step, level, text)``: the melting result, which cost term leads each
     phase of the search (runs of at least 3 outer loops), when the obstacle term reaches 0, why the
     loop stopped and the final summary."""
@@ -91,7 +91,7 @@ def phase_messages(result: Result) -> list[tuple[int, str, str]]:
     return sorted(out, key=lambda m: m[0])
 
 
-def send_text(rec, result: Result, steps: np.ndarray, evaluations: np.ndarray) -> None:
+def send_text(rec, result: Result | SurfaceResult, steps: np.ndarray, evaluations: np.ndarray) -> None:
     import rerun as rr
 
     messages = phase_messages(result)

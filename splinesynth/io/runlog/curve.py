@@ -1,12 +1,13 @@
 """A run as a rerun recording (``.rrd``) for playback of the anneal in the rerun viewer.
 
-This module and its helpers ``runlog_{surface,band,common}`` are the only code that imports
+This module and its helpers ``io/runlog/{surface,band,common}`` are the only code that imports
 rerun, and only inside functions (``import rerun`` costs 0.3-0.9 s). Everything per outer loop is
 sent in columns (one ``send_columns`` per entity), never a ``log`` call per step. Entities of a
 curve run:
 
-- static: ``world/obstacles/{outlines,pieces,band}`` (planar obstacles: a strip per ring,
-  labelled with its obstacle), ``world/obstacles/solids`` (solid obstacles: one Mesh3D),
+- static: ``world/obstacles/{outlines,pieces,band}`` (planar obstacles: one entity per kind,
+  every obstacle's strips in one arrow array, each strip labelled with its obstacle; logged once,
+  so a sheet of 1,000 pieces is three entities), ``world/obstacles/solids`` (solid obstacles: one Mesh3D),
   ``world/initial/{control_polygon,control_points,curve}``
 - timelines ``step`` (outer loop) and ``evaluations``: ``world/current/{curve,control_polygon,
   control_points}``, ``world/best/curve``, ``world/result/{curve,control_polygon}`` (last step),
@@ -16,8 +17,8 @@ curve run:
 
 Here: the entry point :func:`write_rrd`, the recording id, properties and blueprint, and the
 curve-run entities. Surface runs (their entities listed there) and solid obstacles are in
-:mod:`.runlog_surface`, the tolerance band's geometry in :mod:`.runlog_band`, and the
-cost/schedule series and text log that both kinds of run send in :mod:`.runlog_common`: split so
+:mod:`.surface`, the tolerance band's geometry (all obstacles in one vectorized pass) in :mod:`.band`,
+and the cost/schedule series and text log that both kinds of run send in :mod:`.common`: split so
 that each module stays a readable size. The entry points (``write_rrd``, ``recording_id_for``,
 ``phase_messages``, ``band_strips``, ``CURVE_SAMPLES``, ``SURFACE_GRID``) are all importable from
 here. The 3D view is the default blueprint's for 3D curves and surfaces.
@@ -34,12 +35,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from splinesynth.io.atomic import atomic_path
-from splinesynth.io.runlog.band import band_strips, closed_ring
+from splinesynth.io.runlog.band import Strips, band_strips, closed_rings, obstacle_band_strips
 from splinesynth.io.runlog.common import COLORS, SCHEDULE, cost_terms, phase_messages, send_series, send_text
 from splinesynth.io.runlog.surface import SURFACE_GRID, send_solids, send_surface
+from splinesynth.model.result import is_surface_result
 
 if TYPE_CHECKING:
-    from splinesynth.model.result import Result
+    from splinesynth.model.result import Result, SurfaceResult
 
 __all__ = ["APP_ID", "CURVE_SAMPLES", "SURFACE_GRID", "band_strips", "phase_messages", "recording_id_for", "write_rrd"]
 
@@ -47,7 +49,7 @@ APP_ID = "splinesynth"
 CURVE_SAMPLES = 200
 
 
-def recording_id_for(result: Result) -> str:
+def recording_id_for(result: Result | SurfaceResult) -> str:
     """A recording id that is the same for the same design, seed and settings, and differs between
     designs: a UUID-shaped digest of the input file (path and SHA-256, or the geometry when the
     problem was built in memory), the seed and the resolved settings."""
@@ -66,7 +68,7 @@ def recording_id_for(result: Result) -> str:
         ).encode()
     )
     if problem.source_hash is None:
-        initial = problem.initial_surface if hasattr(result, "surface") else problem.initial_curve
+        initial = result.initial_surface if is_surface_result(result) else result.initial_curve
         digest.update(np.ascontiguousarray(initial.control_points).tobytes())
         for obstacle in problem.obstacles:
             digest.update(np.ascontiguousarray(obstacle.outline).tobytes())
@@ -74,7 +76,7 @@ def recording_id_for(result: Result) -> str:
     return f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}"
 
 
-def write_rrd(result: Result, path: str | Path, *, recording_id: str | None = None) -> Path:
+def write_rrd(result: Result | SurfaceResult, path: str | Path, *, recording_id: str | None = None) -> Path:
     """Write the run log of ``result`` (its trace, obstacles and outcome) to ``path`` atomically.
 
     The file carries a default blueprint (the curve in a 2D view, or 3D when ``curve.dim == 3``,
@@ -83,17 +85,17 @@ def write_rrd(result: Result, path: str | Path, *, recording_id: str | None = No
     import rerun as rr
 
     path = Path(path)
-    surface = hasattr(result, "surface")
-    columns = None if surface else _columns(result)
+    columns = None if is_surface_result(result) else _columns(result)
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id or recording_id_for(result), send_properties=True)
     with atomic_path(path) as tmp:
         rec.save(tmp, default_blueprint=_blueprint(result))
         with rec:
             rec.send_recording_name(_design_name(result))
             _send_properties(rec, result)
-            if surface:
+            if is_surface_result(result):
                 send_surface(rec, result)
             else:
+                assert columns is not None  # made above for every curve result
                 _send_static(rec, result, columns["initial"])
                 _send_trace(rec, result, columns)
         rec.disconnect()
@@ -107,11 +109,11 @@ def _settings(problem) -> dict:
     return {
         name: dataclasses.asdict(value)
         for name in ("cost", "anneal")
-        if dataclasses.is_dataclass(value := getattr(problem, name, None))
+        if dataclasses.is_dataclass(value := getattr(problem, name, None)) and not isinstance(value, type)
     }
 
 
-def _design_name(result: Result) -> str:
+def _design_name(result: Result | SurfaceResult) -> str:
     source = result.problem.source
     return f"{Path(source).stem if source else 'design'} seed {result.seed}"
 
@@ -152,37 +154,27 @@ def _lift(points: np.ndarray, dim: int) -> np.ndarray:
 
 
 def _send_static(rec, result: Result, initial_curve: np.ndarray) -> None:
-    """Obstacles (outlines with holes, convex pieces, tolerance band; one entity each, a strip per
-    ring labelled with its obstacle) and the initial curve."""
+    """Obstacles (outlines with holes, convex pieces, tolerance band: one entity each, holding every
+    obstacle's strips in one batch, each strip labelled with its obstacle) and the initial curve."""
     import rerun as rr
 
     dim = result.curve.dim
     lines, points = _archetypes(dim)
     if dim == 2:  # rerun's 2D views put y down (image convention); a drawing's y is up
         rec.log("world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
-    tolerance = float(result.problem.cost.tolerance)
-    groups: dict[str, tuple[list, list]] = {"outlines": ([], []), "pieces": ([], []), "band": ([], [])}
     send_solids(rec, result.problem.obstacles)
-    for i, obstacle in enumerate(result.problem.obstacles):
-        if obstacle.dim == 3:
-            continue
-        label = f"{i}: {obstacle.source}" if obstacle.source else str(i)
-        rings = {
-            "outlines": [closed_ring(r) for r in (obstacle.outline, *obstacle.holes)],
-            "pieces": [closed_ring(p) for p in obstacle.pieces if np.ndim(p) == 2 and len(p) >= 3],
-            "band": band_strips(obstacle.pieces or (obstacle.outline,), tolerance)
-            if tolerance > 0 and np.shape(obstacle.outline)[1] == 2
-            else [],
-        }
-        for name, strips in rings.items():
-            groups[name][0].extend(_lift(r, dim) for r in strips)
-            groups[name][1].extend([label] * len(strips))
-    for name, key, radius in (("outlines", "obstacle", 2.0), ("pieces", "piece", 0.5), ("band", "band", 1.0)):
-        strips, labels = groups[name]
-        if strips:
+    for name, (strips, labels) in _obstacle_strips(result).items():
+        key, radius = {"outlines": ("obstacle", 2.0), "pieces": ("piece", 0.5), "band": ("band", 1.0)}[name]
+        if len(strips.lengths):
             rec.log(
                 f"world/obstacles/{name}",
-                lines(strips, colors=COLORS[key], radii=rr.Radius.ui_points(radius), labels=labels, show_labels=False),
+                lines(
+                    strip_batch(strips, dim),
+                    colors=COLORS[key],
+                    radii=rr.Radius.ui_points(radius),
+                    labels=labels,
+                    show_labels=False,
+                ),
                 static=True,
             )
     initial = result.initial_curve
@@ -201,6 +193,38 @@ def _send_static(rec, result: Result, initial_curve: np.ndarray) -> None:
         lines([initial_curve], colors=COLORS["initial"], radii=rr.Radius.ui_points(1.0)),
         static=True,
     )
+
+
+def strip_batch(strips: Strips, dim: int):
+    """Line strips (points (M, 2) or (M, dim) and lengths) as one arrow list array of float32
+    points in ``dim`` coordinates (planar ones on z = 0), built in one go: rerun converts a Python
+    list of strips one strip at a time (0.2 s for a few thousand)."""
+    import pyarrow as pa
+    import rerun as rr
+    from rerun.encodings import Vec2DBatch, Vec3DBatch
+
+    batch, vectors = (
+        (rr.components.LineStrip3DBatch, Vec3DBatch) if dim == 3 else (rr.components.LineStrip2DBatch, Vec2DBatch)
+    )
+    offsets = np.concatenate([[0], np.cumsum(strips.lengths)]).astype(np.int32)
+    inner = vectors(_lift(strips.points, dim).astype(np.float32)).as_arrow_array()
+    return pa.ListArray.from_arrays(pa.array(offsets), inner, type=batch._ARROW_DATATYPE)
+
+
+def _obstacle_strips(result: Result) -> dict[str, tuple[Strips, list[str]]]:
+    """The planar obstacles' closed rings (outlines and holes; convex pieces) and tolerance-band
+    edges, with the label ``index: source`` of each strip's obstacle."""
+    planar = [(i, o) for i, o in enumerate(result.problem.obstacles) if o.dim == 2]
+    names = [f"{i}: {o.source}" if o.source else str(i) for i, o in planar]
+    rings = [(name, r) for name, (_, o) in zip(names, planar) for r in (o.outline, *o.holes)]
+    pieces = [(name, p) for name, (_, o) in zip(names, planar) for p in o.pieces if np.ndim(p) == 2 and len(p) >= 3]
+    out = {
+        key: (closed_rings([r for _, r in items]), [name for name, _ in items])
+        for key, items in (("outlines", rings), ("pieces", pieces))
+    }
+    band, owners = obstacle_band_strips([o for _, o in planar], float(result.problem.cost.tolerance))
+    out["band"] = (band, [names[k] for k in owners.tolist()])
+    return out
 
 
 def _send_trace(rec, result: Result, columns: dict[str, np.ndarray]) -> None:
@@ -261,7 +285,7 @@ def _send_trace(rec, result: Result, columns: dict[str, np.ndarray]) -> None:
     send_text(rec, result, steps, evaluations)
 
 
-def _send_properties(rec, result: Result) -> None:
+def _send_properties(rec, result: Result | SurfaceResult) -> None:
     """Recording properties: input, seed, version; weights; schedule; outcome."""
     import rerun as rr
 
@@ -290,11 +314,13 @@ def _send_properties(rec, result: Result) -> None:
         curve = result.curve
         run.update(dim=curve.dim, order=curve.order, control_points=curve.n_control, knots=curve.knots.tolist())
     cost = problem.cost
-    weights = {k: v for k, v in vars(cost).items() if k.startswith("K") or k in ("samples", "inside")}
+    weights: dict[str, Any] = {k: v for k, v in vars(cost).items() if k.startswith("K") or k in ("samples", "inside")}
     weights["tolerance"] = float(cost.tolerance)
     schedule = getattr(problem, "anneal", None)
-    anneal = {k: (float(v) if isinstance(v, float) else v) for k, v in vars(schedule).items()} if schedule else {}
-    outcome = {"cost_" + k: float(result.cost[k]) for k in cost_terms(result)}
+    anneal: dict[str, Any] = (
+        {k: (float(v) if isinstance(v, float) else v) for k, v in vars(schedule).items()} if schedule else {}
+    )
+    outcome: dict[str, Any] = {"cost_" + k: float(result.cost[k]) for k in cost_terms(result)}
     outcome.update(
         clearance=float(result.clearance),
         feasible=result.feasible,
@@ -324,11 +350,12 @@ def _axis(*series: np.ndarray):
     return rrb.ScalarAxis(range=(lo - pad, hi + pad))
 
 
-def _blueprint(result: Result):
+def _blueprint(result: Result | SurfaceResult):
     """The curve (2D, or 3D when ``curve.dim == 3``) and the text log beside the time series."""
     import rerun.blueprint as rrb
 
     trace = result.trace
+    world: rrb.Spatial3DView | rrb.Spatial2DView
     if hasattr(result, "surface"):
         world = rrb.Spatial3DView(origin="/world", name="surface")
     elif result.curve.dim == 3:

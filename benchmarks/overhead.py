@@ -1,0 +1,258 @@
+"""What the run log and the PNG preview cost on big drawings, against the synthesis they record.
+
+Two generated drawings of the 1,000-piece sheet class (ezdxf, millimetres, a PATH through a
+corridor): ``plates``, two perforated plates (120 round and square holes, about 1,090 convex
+pieces in 4 obstacles), and ``parts``, a sheet of about 1,000 separate cut-outs (one piece each).
+For each, in this process with everything imported and the kernels compiled: ``synthesize`` (after a
+warm-up run), ``write_rrd`` and ``write_preview``, and what the command waits for after the result
+when the run-log writer process writes the .rrd (as ``synth`` does) or the .rrd and the .png; each
+as a share of the synthesis (target: at most ``--limit`` %). Then end to end in fresh processes,
+``splinesynth synth`` with ``--no-rrd``, with the run log (the default) and with the run log and a
+PNG. With ``--batch``, also ``splinesynth batch data/designs`` with the default formats against
+``--formats dxf,json``. Wall-clock times on a shared machine: the load average is printed.
+
+    .venv/bin/python benchmarks/overhead.py [--repeat 3] [--synth-repeat 1] [--cli-repeat 1] [--batch]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import report  # noqa: E402
+
+import splinesynth as ss
+from splinesynth.io.preview import write_preview
+from splinesynth.io.runlog.curve import write_rrd
+
+ROOT = Path(__file__).resolve().parents[1]
+# the drawn path is the initial control polygon; routes = 0: anneal from it (the route-class search of a
+# plate with 120 holes takes minutes, and what is measured here is the output, not the search)
+SETTINGS = '[cost]\ntolerance = {t}\nsamples = 201\n[anneal]\neps_max = "0.5%"\nseed = 12345678\nroutes = 0\n'
+
+
+def perforated_plates(path: Path) -> None:
+    """Two 400 x 60 plates, each with 2 rows of 30 holes (round and rectangular, alternating), and
+    two round parts in the 20-wide corridor between them that the route weaves around."""
+    import ezdxf
+
+    doc = ezdxf.new(setup=False)
+    doc.header["$INSUNITS"] = 4
+    msp = doc.modelspace()
+    for y0 in (0.0, 80.0):
+        msp.add_lwpolyline([(0, y0), (400, y0), (400, y0 + 60), (0, y0 + 60)], close=True)
+        for i in range(30):
+            for j in range(2):
+                x, y = 5 + i * 13, y0 + 22 + j * 13
+                if (i + j) % 2:
+                    msp.add_circle((x, y), 3.0)
+                else:
+                    msp.add_lwpolyline([(x - 3, y - 2), (x + 3, y - 2), (x + 3, y + 2), (x - 3, y + 2)], close=True)
+    for x, y in ((150, 66), (270, 74)):
+        msp.add_circle((x, y), 3.0)
+    weave = [(-10, 70), (100, 72), (150, 72), (210, 70), (270, 68), (330, 68), (410, 70)]
+    msp.add_lwpolyline(weave, dxfattribs={"layer": "PATH"})
+    doc.saveas(path)
+    path.with_suffix(".toml").write_text(SETTINGS.format(t=1.5))
+
+
+def sheet_of_parts(path: Path) -> None:
+    """A 40 x 25 grid of separate cut-outs (circles and rectangles of random size, 10 apart) with
+    an empty row for the route and three small circles in it, off the centre line."""
+    import ezdxf
+
+    doc = ezdxf.new(setup=False)
+    doc.header["$INSUNITS"] = 4
+    msp = doc.modelspace()
+    rng = np.random.default_rng(1)
+    for i in range(40):
+        for j in range(26):
+            if j == 13:
+                continue
+            x, y = 10 + i * 10, 10 + j * 10
+            if (i + j) % 3 == 0:
+                msp.add_circle((x, y), 2.5 + rng.random())
+            else:
+                w, h = 3 + 2 * rng.random(), 3 + 2 * rng.random()
+                corners = [
+                    (x - w / 2, y - h / 2),
+                    (x + w / 2, y - h / 2),
+                    (x + w / 2, y + h / 2),
+                    (x - w / 2, y + h / 2),
+                ]
+                msp.add_lwpolyline(corners, close=True)
+    for k, x in enumerate((100, 200, 300)):
+        msp.add_circle((x, 137 if k % 2 else 143), 2.5)
+    weave = [
+        (0, 140),
+        (60, 138),
+        (100, 137.5),
+        (150, 139),
+        (200, 142),
+        (250, 139.5),
+        (300, 137.5),
+        (360, 138.5),
+        (415, 140),
+    ]
+    msp.add_lwpolyline(weave, dxfattribs={"layer": "PATH"})
+    doc.saveas(path)
+    path.with_suffix(".toml").write_text(SETTINGS.format(t=1.0))
+
+
+DRAWINGS = {"plates": perforated_plates, "parts": sheet_of_parts}
+
+
+def median_seconds(func: Callable[[], object], repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def handover_seconds(result, paths: list[Path], repeat: int, settle: float = 2.0) -> float:
+    """What the command waits for when the run-log writer process writes ``paths``: from handing it
+    the result to its DONE (its imports finished during ``settle`` seconds, as during a run)."""
+    from splinesynth.io.runlog.process import RunLogWriter
+
+    times = []
+    for _ in range(repeat):
+        with RunLogWriter(*paths) as writer:
+            time.sleep(settle)
+            start = time.perf_counter()
+            writer.write(result)
+            times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def run_seconds(args: list[str], repeat: int) -> float:
+    """Median wall time of a command in a fresh process (exit status 0 or 3, infeasible, allowed)."""
+
+    def once() -> None:
+        done = subprocess.run(args, capture_output=True, text=True)
+        if done.returncode not in (0, 3):
+            raise RuntimeError(f"{' '.join(args)}: exit {done.returncode}\n{done.stderr[-2000:]}")
+
+    return median_seconds(once, repeat)
+
+
+def measure_drawing(name: str, folder: Path, repeat: int, synth_repeat: int, cli_repeat: int) -> dict:
+    """In-process and end-to-end times of one generated drawing."""
+    dxf = folder / f"{name}.dxf"
+    DRAWINGS[name](dxf)
+    problem = ss.load_problem(dxf)
+    result = ss.synthesize(problem)  # compiles or loads the kernels
+    rrd, png = folder / f"{name}.rrd", folder / f"{name}.png"
+    write_rrd(result, rrd)  # imports rerun
+    write_preview(result, png)  # imports matplotlib
+    row = {
+        "pieces": sum(len(o.pieces) for o in problem.obstacles),
+        "obstacles": len(problem.obstacles),
+        "feasible": bool(result.feasible),
+        "synthesize_s": median_seconds(lambda: ss.synthesize(problem), synth_repeat),
+        "write_rrd_s": median_seconds(lambda: write_rrd(result, rrd), repeat),
+        "preview_s": median_seconds(lambda: write_preview(result, png), repeat),
+        "rrd_kib": rrd.stat().st_size / 1024,
+        "writer_rrd_s": handover_seconds(result, [rrd], repeat),
+        "writer_rrd_png_s": handover_seconds(result, [rrd, png], repeat),
+    }
+    if cli_repeat:
+        base = [sys.executable, "-m", "splinesynth", "synth", str(dxf), "-o", str(folder / f"{name}_out.dxf")]
+        row["cli_plain_s"] = run_seconds([*base, "--no-rrd"], cli_repeat)
+        row["cli_rrd_s"] = run_seconds(base, cli_repeat)
+        row["cli_rrd_png_s"] = run_seconds([*base, "-o", str(folder / f"{name}_out.png")], cli_repeat)
+    return row
+
+
+def batch_seconds(folder: Path) -> dict:
+    """``splinesynth batch data/designs`` once with the default formats, once with dxf,json."""
+    out = {}
+    for label, extra in (("default", []), ("dxf_json", ["--formats", "dxf,json"])):
+        target = folder / f"batch_{label}"
+        command = [sys.executable, "-m", "splinesynth", "batch", str(ROOT / "data/designs"), "-o", str(target), *extra]
+        start = time.perf_counter()
+        subprocess.run(command, capture_output=True, text=True)  # the broken designs fail on purpose
+        out[label] = time.perf_counter() - start
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="write_rrd and preview repetitions (median)")
+    parser.add_argument("--synth-repeat", type=int, default=1, help="synthesis repetitions after a warm-up (median)")
+    parser.add_argument("--cli-repeat", type=int, default=1, help="end-to-end repetitions (0: skip)")
+    parser.add_argument("--batch", action="store_true", help="also time a batch of data/designs")
+    parser.add_argument("--limit", type=float, default=10.0, help="allowed cost of log and preview, percent")
+    args = parser.parse_args(argv)
+
+    load = os.getloadavg()[0]
+    rows = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in DRAWINGS:
+            rows[name] = measure_drawing(name, Path(tmp), args.repeat, args.synth_repeat, args.cli_repeat)
+        batch = batch_seconds(Path(tmp)) if args.batch else None
+
+    def share(seconds: float, of: float) -> str:
+        percent = 100.0 * seconds / of
+        return (
+            f"{seconds:.3f} s ({percent:.1f} %{'' if percent <= args.limit else ', over ' + format(args.limit, 'g')})"
+        )
+
+    lines = [
+        f"Run log and preview against the synthesis on 1,000-piece drawings (load average {load:.1f} at the start;",
+        f"in process, rerun and matplotlib imported, kernels compiled: synthesis median of {args.synth_repeat} after a",
+        f"warm-up run, write_rrd and preview median of {args.repeat}; percentages of the synthesis; writer process:",
+        "what the command waits for after the result when the run-log process writes the files, its imports done):",
+        "",
+        "| drawing | pieces (obstacles) | synthesize | write_rrd | PNG preview | writer process: .rrd | "
+        "writer process: .rrd + .png | .rrd |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, r in rows.items():
+        lines.append(
+            f"| {name}{'' if r['feasible'] else ' (infeasible)'} | {r['pieces']} ({r['obstacles']}) "
+            f"| {r['synthesize_s']:.3f} s | {share(r['write_rrd_s'], r['synthesize_s'])} "
+            f"| {share(r['preview_s'], r['synthesize_s'])} | {share(r['writer_rrd_s'], r['synthesize_s'])} "
+            f"| {share(r['writer_rrd_png_s'], r['synthesize_s'])} | {r['rrd_kib']:.0f} KiB |"
+        )
+    if args.cli_repeat:
+        lines += [
+            "",
+            f"End to end, `splinesynth synth` in a fresh process (median of {args.cli_repeat}; the run log is written",
+            "by a second process started with the command):",
+            "",
+            "| drawing | `--no-rrd` | default (+ .rrd) | + .rrd + .png |",
+            "|---|---:|---:|---:|",
+        ]
+        for name, r in rows.items():
+            plain = r["cli_plain_s"]
+            lines.append(
+                f"| {name} | {plain:.2f} s | {r['cli_rrd_s']:.2f} s ({100 * (r['cli_rrd_s'] / plain - 1):+.0f} %) "
+                f"| {r['cli_rrd_png_s']:.2f} s ({100 * (r['cli_rrd_png_s'] / plain - 1):+.0f} %) |"
+            )
+    if batch:
+        lines += [
+            "",
+            "| `splinesynth batch data/designs` | seconds |",
+            "|---|---:|",
+            f"| default formats (dxf, json, png, rrd) | {batch['default']:.1f} |",
+            f"| `--formats dxf,json` | {batch['dxf_json']:.1f} |",
+        ]
+    report.publish("overhead", lines, {"load_average": load, "drawings": rows, "batch": batch})
+    report.update_readme("overhead", "\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

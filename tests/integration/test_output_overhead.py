@@ -1,0 +1,138 @@
+"""The run log and the preview of a drawing of many pieces stay compact: the static obstacles are one
+batch of line strips per kind in the .rrd (read back with rerun's reader), the band of many
+obstacles at once is each obstacle's band (shapely's buffer as the reference), and the preview draws
+the obstacles with a few matplotlib collections, not an artist per piece. Times are measured in
+``benchmarks/overhead.py``, not here."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+
+import splinesynth as ss
+from splinesynth.geometry.obstacles import Obstacle
+from splinesynth.io.preview import render
+from splinesynth.io.runlog.band import band_strips, closed_rings, obstacle_band_strips
+from splinesynth.io.runlog.curve import write_rrd
+from splinesynth.model.problem import make_problem
+from splinesynth.model.result import Result
+from tests.integration.test_outputs_3d import make_trace
+
+TOLERANCE = 0.3
+
+
+def sheet_obstacles(rows: int = 12, columns: int = 25) -> tuple[Obstacle, ...]:
+    """A grid of small squares and triangles above a plate with a row of square holes (the plate
+    split into convex pieces by the decomposer): a sheet of a few hundred pieces."""
+    shapes = []
+    for i in range(columns):
+        for j in range(rows):
+            x, y = 2.0 * i, 3.0 + 2.0 * j
+            ring = [(x, y), (x + 1, y), (x + 1, y + 1), (x, y + 1)] if (i + j) % 2 else [(x, y), (x + 1, y), (x, y + 1)]
+            shapes.append(Obstacle(np.array(ring, dtype=float), (), (np.array(ring, dtype=float),), f"part {i},{j}"))
+    holes = [[(x, -2.0), (x, -1.0), (x + 1.0, -1.0), (x + 1.0, -2.0)] for x in np.arange(1.0, 2.0 * columns - 2, 3.0)]
+    plate = Obstacle.from_polygon([(0, -3), (2.0 * columns, -3), (2.0 * columns, 0), (0, 0)], holes, source="plate")
+    return (*shapes, plate)
+
+
+def sheet_result(obstacles) -> Result:
+    """A hand-made result whose curve runs along the corridor between the plate and the parts."""
+    problem = make_problem(obstacles, np.array([[-1.0, 1.5], [51.0, 1.5]]), {"cost": {"tolerance": TOLERANCE}})
+    start = problem.initial_curve.control_points
+    final = start + np.array([0.0, 0.1])
+    cost = {"total": 1.0, "obstacle": 0.0, "length": 1.0, "parametric": 0.0, "curvature": 0.0}
+    curve = problem.initial_curve.with_control_points(final)
+    return Result(curve, cost, 1.0, 0.5, 0, 100, 0.1, 1, make_trace(start, final), problem)
+
+
+@pytest.fixture(scope="module")
+def sheet() -> Result:
+    return sheet_result(sheet_obstacles())
+
+
+def static_strips(rrd: Path, entity: str) -> tuple[int, list, list]:
+    """(chunks, strips, labels) of a static line-strip entity."""
+    chunks = RrdReader(rrd).stream().filter(content=entity, is_static=True).to_chunks()
+    batch = chunks[0].to_record_batch()
+    return (
+        len(chunks),
+        batch.column("LineStrips2D:strips").to_pylist()[0],
+        batch.column("LineStrips2D:labels").to_pylist()[0],
+    )
+
+
+def test_static_obstacles_are_one_batch_of_strips_per_kind(sheet, tmp_path):
+    obstacles = sheet.problem.obstacles
+    rrd = write_rrd(sheet, tmp_path / "sheet.rrd")
+    pieces = [p for o in obstacles for p in o.pieces]
+    assert len(pieces) > 300
+    chunks, strips, labels = static_strips(rrd, "/world/obstacles/pieces")
+    assert chunks == 1 and len(strips) == len(pieces) == len(labels)
+    for got, want in zip(strips[::37], closed_rings(pieces).as_list()[::37]):
+        np.testing.assert_array_equal(np.asarray(got), want.astype(np.float32))
+    chunks, strips, labels = static_strips(rrd, "/world/obstacles/outlines")
+    rings = [r for o in obstacles for r in (o.outline, *o.holes)]
+    assert chunks == 1 and len(strips) == len(rings) and labels[-1] == f"{len(obstacles) - 1}: plate"
+    chunks, strips, labels = static_strips(rrd, "/world/obstacles/band")
+    band, owners = obstacle_band_strips(obstacles, TOLERANCE)
+    assert chunks == 1 and len(strips) == len(band.lengths) == len(labels)
+    assert labels == [f"{k}: {obstacles[k].source}" for k in owners.tolist()]
+
+
+def test_band_of_many_obstacles_is_each_obstacles_band(sheet):
+    """Obstacles do not cut each other's band; each band is shapely's buffer edge of its obstacle."""
+    shapely = pytest.importorskip("shapely")
+    obstacles = sheet.problem.obstacles
+    packed, owners = obstacle_band_strips(obstacles, TOLERANCE)
+    strips = packed.as_list()
+    for k in (0, 1, 137, len(obstacles) - 1):
+        mine = [s for s, o in zip(strips, owners.tolist()) if o == k]
+        alone = band_strips(obstacles[k], TOLERANCE)
+        assert len(mine) == len(alone) and all(np.array_equal(a, b) for a, b in zip(mine, alone))
+        polygon = shapely.Polygon(obstacles[k].outline, obstacles[k].holes)
+        np.testing.assert_allclose(shapely.distance(polygon, shapely.points(np.vstack(mine))), TOLERANCE, rtol=1e-9)
+        edge = polygon.buffer(TOLERANCE, quad_segs=64).boundary
+        probe = shapely.line_interpolate_point(edge, np.linspace(0.0, 1.0, 2000), normalized=True)
+        assert shapely.distance(shapely.MultiLineString([s.tolist() for s in mine]), probe).max() < 0.01 * TOLERANCE
+
+
+def test_preview_draws_the_obstacles_with_a_few_collections(sheet, tmp_path):
+    figure = render(sheet)
+    (ax,) = figure.axes
+    assert not ax.patches, "a patch per obstacle"
+    assert len(ax.collections) == 4  # band, fills, convex pieces, outlines
+    band, fills, pieces, outlines = ax.collections
+    assert all(len(c.get_paths()) == 1 for c in ax.collections), "one compound path each"
+
+    def rings(collection) -> int:
+        (path,) = collection.get_paths()
+        return int(np.count_nonzero(path.codes == path.MOVETO))
+
+    obstacles = sheet.problem.obstacles
+    assert rings(fills) == rings(outlines) == sum(1 + len(o.holes) for o in obstacles)
+    assert rings(pieces) == len(obstacles[-1].pieces)  # the convex obstacles are their own pieces
+    assert rings(band) == sum(len(o.pieces) for o in obstacles)
+    assert len(ax.lines) <= 6  # control polygons, curve, clearance mark
+    out = Path(ss.write(sheet, tmp_path / "sheet.png"))
+    assert out.stat().st_size > 10_000
+
+
+@pytest.mark.subprocess
+def test_the_writer_process_writes_the_preview_after_the_log(sheet, tmp_path):
+    """The run-log writer can take the PNG too (its matplotlib import then overlaps the run)."""
+    from PIL import Image
+
+    from splinesynth.io.preview import title
+    from splinesynth.io.runlog.process import RunLogWriter
+    from tests.integration.test_runlog import read_scalars
+
+    with RunLogWriter(tmp_path / "sheet.rrd", tmp_path / "sheet.png") as writer:
+        writer.write(sheet)
+    _, total = read_scalars(tmp_path / "sheet.rrd", "/cost/total")
+    np.testing.assert_array_equal(total, sheet.trace.term("total"))
+    with Image.open(tmp_path / "sheet.png") as image:
+        assert image.size == (1350, 825) and image.text["Title"] == title(sheet)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sheet.png", "sheet.rrd"]
