@@ -18,6 +18,8 @@ from splinesynth.pipeline.routes_widest import Passage, widest_passage
 
 ROUTE_MARGIN = 1.25  # routes are searched this x t from the obstacles when the free space allows it
 CANDIDATES = 6  # route classes enumerated: [anneal] routes get anneals first, the rest on escalation
+MAX_PIECES = 400  # route classes are searched in scenes of at most this many convex pieces: the
+# search is not bounded yet on big drawings (a 1,088-piece plate with 120 holes took 120 s)
 SAMPLES_FOR_SIGNATURE = 200  # points of a curve whose polyline is given its class
 
 
@@ -105,7 +107,7 @@ def find_routes(problem: Problem, packed: PackedObstacles, seed: int = 0) -> Rou
     class (CANDIDATES at most, shortest first); with no route at all, the proof instead."""
     drawn = Start(np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), "drawn path")
     t = float(problem.cost.tolerance)
-    if problem.anneal.routes == 0 or not problem.obstacles or t <= 0.0:
+    if problem.anneal.routes == 0 or not problem.obstacles or t <= 0.0 or len(packed.piece_obstacle) > MAX_PIECES:
         return Routes((drawn,))
     P = problem.initial_curve.control_points
     if problem.dim == 3:
