@@ -142,3 +142,18 @@ def test_a_curvature_bound_holds_at_k5_zero_and_min_bend_radius_is_its_alias():
     assert result.feasible and result.max_curvature <= 0.2 * 1.01
     with pytest.raises(ss.InputError, match="disagree"):
         problem([CUP], [(0, 0), (24, 0)], cost={"min_bend_radius": 5, "curvature_max": 0.5})
+
+
+def test_alternatives_go_to_their_own_dxf_layers(tmp_path):
+    import ezdxf
+
+    p = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 7}, cost={"tolerance": 0.5})
+    result = ss.synthesize(p, seed=4)
+    ss.write(result, tmp_path / "routes.dxf")
+    doc = ezdxf.readfile(tmp_path / "routes.dxf")
+    others = [a for a in result.alternatives[1:] if a.feasible]
+    assert others, "the cup has a second valid route class"
+    for i, alt in enumerate(others):
+        (spline,) = doc.modelspace().query(f'SPLINE[layer=="SYNTH_ROUTE_{i + 2}"]')
+        np.testing.assert_allclose(np.array(spline.control_points)[:, :2], alt.curve.control_points, atol=1e-12)
+    assert len(doc.modelspace().query('SPLINE[layer=="SYNTH_CURVE"]')) == 1

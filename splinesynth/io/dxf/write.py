@@ -139,6 +139,30 @@ def add_result(doc, result: Result) -> None:
         msp.add_polyline3d(points, dxfattribs={"layer": layers[CONTROL_LAYER]})
     if not result.feasible:
         mark_infeasible(doc, result, scale)
+    add_alternatives(doc, result, scale)
+
+
+ROUTE_LAYER = "SYNTH_ROUTE_{}"  # the best curve of the 2nd, 3rd, ... route class (Result.alternatives)
+ROUTE_COLOR = 8  # grey: alternatives, not the result
+
+
+def add_alternatives(doc, result: Result, scale: float) -> None:
+    """Every alternative but the result's own curve as a SPLINE on SYNTH_ROUTE_2, SYNTH_ROUTE_3, ...
+    (in the order of Result.alternatives); feasible ones only, so a layer filter never picks up a
+    curve that misses the tolerance."""
+    msp = doc.modelspace()
+    own = result.curve.control_points.tolist()
+    number = 2
+    for alt in getattr(result, "alternatives", ()):
+        if not alt.feasible or alt.curve.control_points.tolist() == own:
+            continue
+        layer = ROUTE_LAYER.format(number)
+        add_layers(doc, {layer: ROUTE_COLOR})
+        points = [tuple(float(c) * scale for c in p) for p in alt.curve.control_points]
+        msp.add_open_spline(
+            points, degree=alt.curve.degree, knots=[float(k) for k in alt.curve.knots], dxfattribs={"layer": layer}
+        )
+        number += 1
 
 
 XDATA_APP = "SPLINESYNTH"
