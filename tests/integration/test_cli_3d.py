@@ -43,7 +43,9 @@ def test_route_a_tube_into_the_groove_of_a_real_part(tmp_path, capsys):
     mesh = trimesh.load(PART)
     dense = -trimesh.proximity.signed_distance(mesh, curve.evaluate(np.linspace(*curve.domain, 2001)))
     assert dense.min() >= 0.5 - 1e-9
-    spline = [e for e in ezdxf.readfile(outs[2]).modelspace() if e.dxftype() == "SPLINE"]
+    spline = [
+        e for e in ezdxf.readfile(outs[2]).modelspace() if e.dxftype() == "SPLINE" and e.dxf.layer == "SYNTH_CURVE"
+    ]
     assert len(spline) == 1 and np.ptp(np.array(spline[0].control_points)[:, 2]) > 1.0
     assert outs[0].read_text().count("B_SPLINE_CURVE_WITH_KNOTS") == 1
 
