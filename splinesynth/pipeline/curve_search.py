@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -31,9 +30,9 @@ from splinesynth.pipeline.search import (
     KernelInputs,
     anneal_restarts,
     final_terms,
+    in_threads,
     polish_state,
     restart_seeds,
-    restart_threads,
 )
 
 ANNEALS_PER_CLASS = 2
@@ -129,23 +128,11 @@ def _round(
     """Refine every (start, seeds) job: in threads (the kernels release the GIL), the first job
     always, later ones only before the deadline."""
 
-    def one(index: int) -> Candidate | None:
-        if index and time.perf_counter() > deadline:
-            return None
+    def one(index: int) -> Candidate:
         start, seeds = jobs[index]
         return refine(problem, replace(k, control_points=start.control_points), start, seeds, deadline)
 
-    threads = min(len(jobs), restart_threads())
-    if threads <= 1:
-        done = [one(i) for i in range(len(jobs))]
-    else:
-        with ThreadPoolExecutor(max_workers=threads) as pool:
-            try:
-                done = list(pool.map(one, range(len(jobs))))
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
-    return [c for c in done if c is not None]
+    return in_threads(one, len(jobs), deadline)
 
 
 @dataclass(frozen=True)

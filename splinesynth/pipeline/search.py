@@ -151,19 +151,30 @@ def anneal_restarts(
     ``restart_threads()``); the first always runs, a later one only before the deadline; on
     Ctrl-C / SIGTERM the ones not started never start."""
 
-    def one(index: int) -> AnnealRun | None:
-        return None if index and time.perf_counter() > deadline else anneal_once(problem, k, seeds[index])
+    return in_threads(lambda i: anneal_once(problem, k, seeds[i]), len(seeds), deadline, threads)
 
-    threads = min(len(seeds), restart_threads() if threads is None else threads)
-    if threads == 1:
-        return [r for r in map(one, range(len(seeds))) if r is not None]
+
+Done = TypeVar("Done")
+
+
+def in_threads(task: Callable[[int], Done], count: int, deadline: float, threads: int | None = None) -> list[Done]:
+    """``task(0) .. task(count - 1)`` in threads (default ``restart_threads()``), results in index
+    order; the first always runs, a later one only before the deadline; on Ctrl-C / SIGTERM the
+    ones not started never start."""
+
+    def one(index: int) -> Done | None:
+        return None if index and time.perf_counter() > deadline else task(index)
+
+    threads = min(count, restart_threads() if threads is None else threads)
+    if threads <= 1:
+        return [r for r in map(one, range(count)) if r is not None]
     with ThreadPoolExecutor(max_workers=threads) as pool:
         try:
-            runs = list(pool.map(one, range(len(seeds))))
+            done = list(pool.map(one, range(count)))
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)
             raise
-    return [r for r in runs if r is not None]
+    return [r for r in done if r is not None]
 
 
 def best_of_restarts(
