@@ -1,5 +1,6 @@
-"""Rings (closed polygons as (m, 2) vertex arrays): area, cleaning and orientation, convexity.
-Shared by the obstacles, their decomposition and the importer's geometry."""
+"""Rings (closed polygons as (m, 2) vertex arrays): area, cleaning and orientation, convexity,
+point membership. Shared by the obstacles, their decomposition, the route scenes and the
+importer's geometry."""
 
 from __future__ import annotations
 
@@ -54,3 +55,17 @@ def is_convex(ring: np.ndarray) -> bool:
     prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
     cross = (ring[:, 0] - prev[:, 0]) * (nxt[:, 1] - ring[:, 1]) - (ring[:, 1] - prev[:, 1]) * (nxt[:, 0] - ring[:, 0])
     return bool(np.all(cross >= 0))
+
+
+def points_inside(points: np.ndarray, rings: Sequence[np.ndarray]) -> np.ndarray:
+    """Even-odd test of points (p, 2) against rings (each (e, 2)) together: (p,) bool."""
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    count = np.zeros(len(points), dtype=np.int64)
+    py = points[:, 1][:, None]
+    for ring in rings:
+        a, b = ring, np.roll(ring, -1, axis=0)
+        straddle = (a[None, :, 1] > py) != (b[None, :, 1] > py)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = a[None, :, 0] + (py - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (b[None, :, 1] - a[None, :, 1])
+        count += np.count_nonzero(straddle & (x > points[:, 0][:, None]), axis=1)
+    return (count % 2).astype(bool)

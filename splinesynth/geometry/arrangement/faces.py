@@ -20,7 +20,6 @@ ring that passes a vertex twice) close the module.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -302,19 +301,6 @@ def split_pinches(ring: np.ndarray, push: np.ndarray) -> list[tuple[np.ndarray, 
         path.append(k)
     out.append((ring[path], push[path]))
     return [(r, p) for r, p in out if len(r) >= 3]
-
-
-def inside(points: np.ndarray, rings: Sequence[np.ndarray]) -> np.ndarray:
-    """Even-odd test of points (p, 2) against rings (each (e, 2)) together: (p,) bool."""
-    count = np.zeros(len(points), dtype=np.int64)
-    py = points[:, 1][:, None]
-    for ring in rings:
-        a, b = ring, np.roll(ring, -1, axis=0)
-        straddle = (a[None, :, 1] > py) != (b[None, :, 1] > py)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = a[None, :, 0] + (py - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (b[None, :, 1] - a[None, :, 1])
-        count += np.count_nonzero(straddle & (x > points[:, 0][:, None]), axis=1)
-    return (count % 2).astype(bool)
 
 
 def interior_point(rings: list[np.ndarray]) -> np.ndarray:

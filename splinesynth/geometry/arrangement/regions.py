@@ -36,7 +36,6 @@ from splinesynth.geometry.arrangement.faces import (
     boundary_cycles,
     build_faces,
     face_parity,
-    inside,
     interior_point,
     ring_area,
     split_pinches,
@@ -44,6 +43,7 @@ from splinesynth.geometry.arrangement.faces import (
 from splinesynth.geometry.arrangement.flatten import FlatRing, conservative_ring
 from splinesynth.geometry.arrangement.nodes import Noded, flatten_items, node
 from splinesynth.geometry.arrangement.segments import Segment
+from splinesynth.geometry.polygon import points_inside as inside
 
 FLOOR = 1e-9  # the snapping distance is at least this share of the drawing's diagonal ...
 NOISE = 1e-10  # ... and pushes below this share of it are rounding, not geometry
