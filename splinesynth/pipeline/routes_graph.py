@@ -24,6 +24,12 @@ from .routes_scene import KEEP_IN, Convex, RouteScene, box_hits, cross2, point_d
 from .routes_widest import END_SLACK
 
 _TANGENT = 1e-9  # angle (and sine) tolerance of the tangency tests
+LOCAL_SCENE = 400  # in scenes of more pieces, only near pairs get common tangents ...
+LOCAL_NEIGHBOURS = 12  # ... each piece with its 12 nearest (by box gap), so the search stays linear
+# in the pieces, not quadratic (a sheet of 1,007 parts: 19 s -> 2 s). Each route found is still a
+# free route of its class, but a class whose shortest route needs a long tangent past many near
+# pieces can be missed or found longer (the sheet: the classes found are 1.5-1.7 % above the exact
+# search's best two, one of which is the drawn path's class, always annealed anyway)
 TWO_PI = 2 * np.pi
 
 
@@ -134,6 +140,14 @@ def _common_tangents(
     return tuple(np.concatenate(c) for c in zip(*out))
 
 
+def _local_pairs(gap: np.ndarray, pa: np.ndarray, pb: np.ndarray, n: int) -> np.ndarray:
+    """(pairs,) bool: b is among a's LOCAL_NEIGHBOURS nearest pieces (by box gap) or a among b's."""
+    full = np.full((n, n), np.inf)
+    full[pa, pb] = full[pb, pa] = gap
+    kth = np.partition(full, LOCAL_NEIGHBOURS - 1, axis=1)[:, LOCAL_NEIGHBOURS - 1]
+    return (gap <= kth[pa]) | (gap <= kth[pb])
+
+
 def build_graph(
     scene: RouteScene, grown: Convex, rays: Rays, s: np.ndarray, e: np.ndarray, bound: float, cap: int
 ) -> TangentGraph:
@@ -166,6 +180,8 @@ def build_graph(
     gap = np.linalg.norm(np.maximum(np.maximum(lo[pa] - hi[pb], lo[pb] - hi[pa]), 0.0), axis=1)
     dsb, deb = _box_dist(grown, s)[sel], _box_dist(grown, e)[sel]
     near = np.minimum(dsb[pa] + deb[pb], dsb[pb] + deb[pa]) + gap <= reach
+    if scene.n_pieces > LOCAL_SCENE:
+        near &= _local_pairs(gap, pa, pb, n_s)
     m, ka, kb, sa, sb = _common_tangents(verts, cnt, win, pa[near], pb[near])
     ei, ej = base[pa[near][m]] + ka, base[pb[near][m]] + kb
     # (2) tangents from the start and to the end, (3) the pieces' own edges, (4) start -> end

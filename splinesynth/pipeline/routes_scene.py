@@ -23,7 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..geometry.obstacles import PackedObstacles, clean_ring
+from ..geometry.decompose import convex_pieces
+from ..geometry.obstacles import Obstacle, PackedObstacles, clean_ring
+from ..geometry.polygon import points_inside
 
 KEEP_IN = -1  # owner index of the keep-in ring's edges
 SIDES = 16  # default side count of the circumscribed polygon
@@ -103,9 +105,16 @@ def grow_pieces(pieces: Sequence[np.ndarray], radius: float, sides: int = SIDES)
     nxt[first + count - 1] = first
     edges = verts[nxt] - verts
     ang = np.mod(np.arctan2(edges[:, 1], edges[:, 0]), 2 * np.pi)
-    # the vertex that starts each piece's smallest-angle edge, plus the polygon's bottom-left vertex
-    order = np.lexsort((ang, pid))
-    start = verts[order[first]]
+    # the vertex that starts each piece's run of smallest-angle edges (a piece of a decomposition
+    # can have collinear vertices there: the first of the run, the one farthest back along the
+    # edges' direction among the vertices extreme across it), plus the polygon's bottom-left vertex
+    low = np.repeat(ang[np.lexsort((ang, pid))[first]], count)
+    along = verts[:, 0] * np.cos(low) + verts[:, 1] * np.sin(low)
+    across = verts[:, 1] * np.cos(low) - verts[:, 0] * np.sin(low)
+    size = np.repeat(np.maximum.reduceat(np.abs(verts).max(axis=1), first), count)
+    base = np.repeat(np.minimum.reduceat(across, first), count)
+    extreme = across <= base + 1e-12 * np.maximum(size, 1e-300)
+    start = verts[np.lexsort((along, ~extreme, pid))[first]]
     big = radius / np.cos(np.pi / m)
     phi = -np.pi / 2 - np.pi / m
     start = start + big * np.array([np.cos(phi), np.sin(phi)])
@@ -212,6 +221,31 @@ class RouteScene:
         with np.errstate(divide="ignore", invalid="ignore"):
             cross_x = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
         return (np.sum(straddle & (x < cross_x), axis=1) % 2) == 1
+
+
+def reachable_scene(obstacles: Sequence[Obstacle], packed: PackedObstacles, ends: np.ndarray) -> RouteScene:
+    """The route scene of planar obstacles with every hole that holds neither end filled, and the
+    obstacles inside such holes left out: a route between the ends never enters a hole whose rim is
+    an obstacle's material, so the route classes and the widest passage are the same, while a plate
+    with 120 holes becomes one piece instead of 1,088. Without such holes: ``from_packed(packed)``."""
+    ends = np.asarray(ends, dtype=float)[:, :2]
+    sealed = [[h for h in o.holes if not points_inside(ends, [h]).any()] for o in obstacles]
+    if not any(sealed):
+        return RouteScene.from_packed(packed)
+    closed = [h for holes in sealed for h in holes]
+    pieces: list[np.ndarray] = []
+    owners: list[int] = []
+    for index, (obstacle, holes) in enumerate(zip(obstacles, sealed)):
+        if any(points_inside(obstacle.outline, [h]).all() for h in closed):
+            continue  # within a sealed hole of another obstacle: out of reach
+        if holes:
+            kept = [h for h in obstacle.holes if not any(h is x for x in holes)]
+            own = convex_pieces(obstacle.outline, kept)
+        else:
+            own = list(obstacle.pieces)
+        pieces += own
+        owners += [index] * len(own)
+    return RouteScene.build(pieces, owners)
 
 
 # ----------------------------------------------------------------------------- predicates

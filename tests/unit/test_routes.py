@@ -81,6 +81,10 @@ def test_growth_is_conservative_and_tight():
     pieces = [
         random_convex(rng, rng.uniform(-5, 5, 2), rng.uniform(0.1, 3), int(rng.integers(3, 12))) for _ in range(30)
     ] + [np.array([[0.0, 0.0], [2.0, 3.0]])]
+    # pieces of a decomposition keep collinear vertices; here the lowest run starts mid-list
+    # (growing from its middle shifted the piece by 2 before: a plate's routes took a false detour)
+    pieces += [np.array([[3.0, 3], [4, 3], [5, 3], [18, 3], [20, 5], [0, 5], [1, 3], [2, 3]])]
+    pieces += [np.array([[2.0, 0], [3, 1], [4, 2], [1, 5], [0, 0], [1, 0]]) @ np.array([[0.6, 0.8], [-0.8, 0.6]])]
     t = 0.37
     for piece, grown in zip(pieces, grow_pieces(pieces, t, SIDES)):
         poly = Polygon(grown)
@@ -254,6 +258,46 @@ def test_the_cap_keeps_large_drawings_exact_below_its_bound(monkeypatch):
     assert [c.length for c in capped] == pytest.approx([c.length for c in full[: len(capped)]], abs=1e-9)
     for c in capped:
         assert_clear(c.path, pieces, t)
+
+
+def test_big_scenes_pair_near_pieces_only_and_every_route_is_free(monkeypatch):
+    import splinesynth.pipeline.routes_graph as routes_graph
+
+    pieces = clutter(450, 7, 60)
+    s, e, t = (0.0, 30.0), (60.0, 30.0), 0.25
+    scene = RouteScene.build(pieces)
+    assert scene.n_pieces > routes_graph.LOCAL_SCENE
+    local = route_classes(scene, s, e, t, k=4)
+    assert len(local) == 4 and len({c.signature for c in local}) == 4
+    for c in local:
+        assert_clear(c.path, pieces, t)
+    monkeypatch.setattr(routes_graph, "LOCAL_SCENE", 10**9)  # the exact (quadratic) search
+    exact = route_classes(RouteScene.build(pieces), s, e, t, k=4)
+    assert exact[0].length <= local[0].length <= 1.05 * exact[0].length
+
+
+def test_sealed_holes_are_filled_for_the_route_search():
+    from splinesynth.pipeline.routes_scene import reachable_scene
+
+    holes = [rect(x, 2, x + 1, 3)[::-1] for x in np.arange(1.0, 19.0, 2.0)]
+    plate = Obstacle.from_polygon(rect(0, 0, 20, 5), holes, source="plate")
+    inner = Obstacle.from_polygon(rect(1.2, 2.2, 1.8, 2.8), source="part in a hole")
+    cavity = Obstacle.from_polygon(rect(0, 10, 6, 16), [rect(2, 12, 4, 14)[::-1]], source="box")
+    obstacles = [plate, inner, cavity]
+    packed = pack_obstacles(obstacles, 0.2)
+    s, e = np.array([3.0, 13.0]), np.array([25.0, 2.5])  # the start inside the box's cavity
+    scene = reachable_scene(obstacles, packed, np.array([s, e]))
+    assert len(plate.pieces) > 10
+    assert [int(o) for o in scene.owners].count(0) == 1  # the plate: one piece, its holes filled
+    assert 1 not in scene.owners  # the part in a sealed hole is out of reach
+    assert Polygon(rect(2, 12, 4, 14)).difference(union_of(list(scene.pieces))).area == pytest.approx(4.0)
+    assert not route_classes(scene, s, e, 0.2)  # the cavity's hole is kept: the start is walled in
+    s = np.array([-3.0, 2.5])
+    scene = reachable_scene(obstacles, packed, np.array([s, e]))
+    full = route_classes(RouteScene.from_packed(packed), s, e, 0.2, k=3)
+    filled = route_classes(scene, s, e, 0.2, k=3)
+    assert [c.length for c in filled] == pytest.approx([c.length for c in full], rel=1e-12)
+    assert filled[0].length == pytest.approx(filled[1].length, rel=1e-12)  # over and under the plate
 
 
 def test_keep_in_ring_bounds_the_routes():
