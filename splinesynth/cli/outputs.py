@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from splinesynth.errors import InputError
-from splinesynth.io.writers import WRITERS
+from splinesynth.io.writers import CURVE_WRITERS, WRITERS
 
 RUN_LOG_SUFFIX = ".rrd"
 
@@ -36,12 +36,30 @@ def _writable_folder(target: Path) -> None:
         raise InputError(f"{target}: the folder {folder} is not writable")
 
 
+def _check_tube(source: Path, config: str | Path | None, target: Path, assignments: Sequence[str]) -> None:
+    """InputError when ``target`` (.stl/.obj) is asked of a curve problem without ``[cost]
+    tube_diameter`` in its settings (the sidecar or ``config``, and ``--set`` ``assignments``)."""
+    from splinesynth.io.tube import HOW_TO_SET
+    from splinesynth.model.settings import merge_settings, parse_assignments, read_settings
+
+    sidecar = Path(config) if config else source.with_suffix(".toml")
+    layers = [read_settings(sidecar)] if config or sidecar.is_file() else []
+    settings = merge_settings(*layers, parse_assignments(assignments))
+    if "surface" not in settings and settings.get("cost", {}).get("tube_diameter") is None:
+        raise InputError(f"{target}: a curve's {target.suffix.lower()} is the tube swept around it: {HOW_TO_SET}")
+
+
 def check_outputs(
-    source: str | Path, config: str | Path | None, outputs: Sequence[str | Path], run_log: str | Path | None = None
+    source: str | Path,
+    config: str | Path | None,
+    outputs: Sequence[str | Path],
+    run_log: str | Path | None = None,
+    assignments: Sequence[str] = (),
 ) -> None:
     """InputError (one line naming the file) for the first output that cannot be written:
     ``outputs`` by extension (io.writers.WRITERS), ``run_log`` an .rrd file; none may be ``source``,
-    its settings file (``config``, else the ``.toml`` beside ``source``) or another output."""
+    its settings file (``config``, else the ``.toml`` beside ``source``) or another output; a curve's
+    .stl/.obj (its tube) needs ``[cost] tube_diameter`` in the settings or the ``--set`` assignments."""
     source = Path(source)
     protected = [("input drawing", source), ("config file", Path(config) if config else source.with_suffix(".toml"))]
     targets = [(Path(out), False) for out in outputs] + ([(Path(run_log), True)] if run_log is not None else [])
@@ -60,4 +78,6 @@ def check_outputs(
         if target.is_dir():
             raise InputError(f"{target}: is a folder, not a file")
         _writable_folder(target)
+        if not is_log and ext in CURVE_WRITERS:
+            _check_tube(source, config, target, assignments)
         seen.append(target)

@@ -15,6 +15,7 @@ nearest point to the centroid of the net.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,7 +34,7 @@ from splinesynth.geometry.clearance import (
     bezier_segments,
 )
 from splinesynth.geometry.distance import polytope_nearest_offset, polytope_signed_distance, signed_distances_3d
-from splinesynth.geometry.obstacles import PackedObstacles
+from splinesynth.geometry.obstacles import Obstacle, PackedObstacles, pack_obstacles
 from splinesynth.geometry.surface import BSplineSurface
 
 
@@ -410,12 +411,59 @@ def _run(
     return float(lower), float(u), float(v), int(packed.piece_obstacle[piece]), float(upper)
 
 
+def _hulls(packed: PackedObstacles) -> tuple[PackedObstacles, np.ndarray] | None:
+    """The convex hull of every obstacle of several pieces, packed, and the index of the obstacle
+    each hull belongs to; None when every obstacle is one piece."""
+    owners = np.flatnonzero(np.diff(packed.obstacle_start) > 1)
+    if not owners.size:
+        return None
+    rows = 3 * packed.piece_start[packed.obstacle_start]
+    hulls = [
+        Obstacle.from_mesh(
+            packed.vertices[rows[o] : rows[o + 1]], np.zeros((0, 3)), [packed.vertices[rows[o] : rows[o + 1]]]
+        )
+        for o in owners
+    ]
+    return pack_obstacles(hulls, 0.0, 3), owners
+
+
+def _deepened(
+    found: tuple[float, float, float, int, float],
+    nets: np.ndarray,
+    params: np.ndarray,
+    packed: PackedObstacles,
+    accuracy: float | None,
+    control: np.ndarray,
+    point_at: Callable[[float, float], np.ndarray],
+) -> tuple[float, float, float, int, float]:
+    """The search over the pieces, made a true lower bound where the curve or patch may be inside
+    an obstacle of several pieces: its depth below the union's boundary is at most its depth in
+    the union's convex hull, so the minimum of the pieces' bound and the hulls' certified bound is
+    a lower bound of the signed distance to whole obstacles (exact for obstacles whose pieces make
+    a convex whole, a box cut in two; deeper than the truth where the hull is much larger than the
+    union). ``upper_bound`` stays the pieces' signed distance at the point, above the truth."""
+    lower = found[0]
+    hulls = _hulls(packed) if lower <= 0.0 else None
+    if hulls is None:
+        return found
+    hull_packed, owners = hulls
+    h_lower, u, v, h_index, _ = _run(nets, params, hull_packed, accuracy, control)
+    if h_lower >= lower:
+        return found
+    point = np.ascontiguousarray(point_at(u, v), dtype=float).reshape(1, 3)
+    upper = float(signed_distances_3d(point, packed.vertices, packed.normals, packed.piece_start).min())
+    return h_lower, u, v, int(owners[h_index]), upper
+
+
 def certified_clearance_3d(curve: BSplineCurve, packed: PackedObstacles, accuracy: float | None = None) -> Clearance:
     """Exact minimum signed distance of the continuous spatial curve to the solid obstacles.
 
     Same contract as :func:`clearance.certified_clearance`: ``distance <= true minimum <=
     upper_bound`` with ``upper_bound - distance <= accuracy`` (default 1e-9 times the scene
-    diagonal); ``upper_bound`` is the signed distance of the curve point at ``parameter`` and
+    diagonal) while the curve stays outside the obstacles. Inside one, ``distance`` is still a
+    lower bound of the signed distance to the whole obstacle (the union of its pieces), via its
+    convex hull (:func:`_deepened`): exact inside single pieces and convex unions, possibly deeper
+    than the truth inside a nonconvex union, and then the interval is wider than ``accuracy``; ``upper_bound`` is the signed distance of the curve point at ``parameter`` and
     ``obstacle`` the obstacle nearest there. Curve of order 2..10, repeated knots allowed; no
     obstacles gives (inf, nan, -1, inf).
     """
@@ -426,8 +474,10 @@ def certified_clearance_3d(curve: BSplineCurve, packed: PackedObstacles, accurac
         return Clearance(float("inf"), float("nan"), -1, float("inf"))
     segments, lo, hi = bezier_segments(curve)
     params = np.column_stack([lo, hi, np.zeros_like(lo), np.zeros_like(lo)])
-    lower, u, _, obstacle, upper = _run(
-        segments, params, packed, accuracy, np.asarray(curve.control_points, dtype=float)
+    control = np.asarray(curve.control_points, dtype=float)
+    found = _run(segments, params, packed, accuracy, control)
+    lower, u, _, obstacle, upper = _deepened(
+        found, segments, params, packed, accuracy, control, lambda u, v: curve.evaluate(u)
     )
     return Clearance(lower, u, obstacle, upper)
 
@@ -475,5 +525,6 @@ def certified_surface_clearance(
         return SurfaceClearance(float("inf"), float("nan"), float("nan"), -1, float("inf"))
     points = np.asarray(surface.control_points, dtype=float)
     nets, params = bezier_patches(points, surface.knots_u, surface.knots_v, surface.order_u, surface.order_v)
-    lower, u, v, obstacle, upper = _run(nets, params, packed, accuracy, points)
+    found = _run(nets, params, packed, accuracy, points)
+    lower, u, v, obstacle, upper = _deepened(found, nets, params, packed, accuracy, points, surface.evaluate)
     return SurfaceClearance(lower, u, v, obstacle, upper)

@@ -32,6 +32,8 @@ WRITERS: dict[str, str] = {
     ".stl": "splinesynth.io.tessellation:write_stl",
     ".obj": "splinesynth.io.tessellation:write_obj",
 }
+# a curve result's .stl / .obj is the tube swept around it ([cost] tube_diameter), a surface's its tessellation
+CURVE_WRITERS: dict[str, str] = {".stl": "splinesynth.io.tube:write_stl", ".obj": "splinesynth.io.tube:write_obj"}
 
 
 @dataclass(frozen=True)
@@ -49,12 +51,14 @@ class Written:
         return str(self.path)
 
 
-def writer_for(path: str | Path):
-    """The write function registered for a path's extension; InputError for an unknown one."""
+def writer_for(path: str | Path, result: Result | SurfaceResult | None = None):
+    """The write function registered for a path's extension (for a curve ``result``, CURVE_WRITERS
+    first); InputError for an unknown one."""
     ext = Path(path).suffix.lower()
     if ext not in WRITERS:
         raise InputError(f"{path}: unknown output format '{ext}'; known: {', '.join(sorted(WRITERS))}")
-    module, func = WRITERS[ext].split(":")
+    curve_spec = CURVE_WRITERS.get(ext) if getattr(result, "curve", None) is not None else None
+    module, func = (curve_spec or WRITERS[ext]).split(":")
     return getattr(importlib.import_module(module), func)
 
 
@@ -71,7 +75,7 @@ def write(result: Result | SurfaceResult, path: str | Path) -> Written:
     created; on failure nothing is left behind)."""
     path = Path(path)
     _refuse_inputs(result, path)
-    func = writer_for(path)
+    func = writer_for(path, result)
     with atomic_path(path) as tmp:
         try:
             notes = func(result, tmp)

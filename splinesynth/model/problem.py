@@ -15,12 +15,14 @@ import numpy as np
 from splinesynth.errors import InputError
 from splinesynth.geometry.bspline import BSplineCurve, make_knots
 from splinesynth.geometry.obstacles import Obstacle
+from splinesynth.geometry.waypoints import fit_through, obstacle_distance, point_text, through_polyline
 from splinesynth.model.settings import (
     AnnealSettings,
     CostSettings,
     CurveSettings,
     LimitsSettings,
     curvature_bound,
+    resolve_clearance,
     resolve_length,
     validate_settings,
 )
@@ -32,7 +34,9 @@ if TYPE_CHECKING:
 @dataclass(frozen=True)
 class Problem:
     """Everything a run needs. ``cost.tolerance`` and ``anneal.eps_max`` are resolved to lengths;
-    start_tangent / end_tangent are unit vectors (the curve's direction at its ends) or None."""
+    start_tangent / end_tangent are unit vectors (the curve's direction at its ends) or None;
+    through (w, dim) the waypoints the curve must pass in order (None: none) within
+    through_tolerance (a length)."""
 
     obstacles: tuple[Obstacle, ...]
     initial_curve: BSplineCurve
@@ -47,6 +51,8 @@ class Problem:
     variable_knots: bool = False
     knot_spacing: float = 0.02
     limits: LimitsSettings = field(default_factory=LimitsSettings)
+    through: np.ndarray | None = None
+    through_tolerance: float = 0.0
 
     @property
     def chord(self) -> float:
@@ -64,6 +70,8 @@ class Problem:
             "control_points": self.initial_curve.n_control,
             "knots": self.initial_curve.knots.tolist(),
         }
+        if self.through is not None:
+            curve.update(through=self.through.tolist(), through_tolerance=float(self.through_tolerance))
         return {"curve": curve, "cost": dataclasses.asdict(self.cost), "anneal": dataclasses.asdict(self.anneal)}
 
 
@@ -103,6 +111,8 @@ def make_problem(
     count = curve_s.control_points
     if count is None:
         count = len(path) if len(path) > 2 else (curve_s.order if curve_s.knots == "bezier" else max(curve_s.order, 4))
+        if curve_s.through and curve_s.knots == "clamped":
+            count += 2 * len(curve_s.through)  # two more degrees of freedom per waypoint to pass it
     if curve_s.order > count:
         raise InputError(f"{where}: [curve] order {curve_s.order} is larger than the control-point count {count}")
     control = path if len(path) == count else _resample_polyline(path, count)
@@ -113,6 +123,9 @@ def make_problem(
         BSplineCurve(np.asarray(control, dtype=float), curve_s.order, knots)  # validates the knots
     except InputError as exc:
         raise InputError(f"{where}: [curve] knots: {exc}") from None
+    through = _through_points(curve_s.through, path.shape[1], where)
+    if through is not None:  # the initial curve passes the waypoints (as far as count control points can)
+        control = fit_through(*through_polyline(path, through), count, curve_s.order, knots)
     tangents = [
         _unit(getattr(curve_s, key), path.shape[1], f"{where}: [curve] {key}")
         for key in ("start_tangent", "end_tangent")
@@ -131,8 +144,11 @@ def make_problem(
     control = onto_tangents(np.array(control, dtype=float), *tangents)
     curve = BSplineCurve(control, curve_s.order, knots)
     cost_s = curvature_bound(cost_s, settings.get("cost", {}), where)
-    cost_s = dataclasses.replace(cost_s, tolerance=resolve_length(cost_s.tolerance, chord))
+    cost_s = resolve_clearance(cost_s, chord)  # t; with [cost] tube_diameter D: D/2 + tolerance
     anneal_s = dataclasses.replace(anneal_s, eps_max=resolve_length(anneal_s.eps_max, chord))
+    through_tolerance = resolve_length(curve_s.through_tolerance, chord)
+    if through is not None:
+        _check_through(obstacles, through, float(cost_s.tolerance), through_tolerance, where)
     return Problem(
         tuple(obstacles),
         curve,
@@ -147,7 +163,39 @@ def make_problem(
         curve_s.variable_knots,
         curve_s.knot_spacing,
         LimitsSettings(**settings.get("limits", {})),
+        through=through,
+        through_tolerance=through_tolerance,
     )
+
+
+def _through_points(points: tuple[tuple[float, ...], ...], dim: int, where: str) -> np.ndarray | None:
+    """The ``[curve] through`` waypoints as a (w, dim) array, None when there are none."""
+    if not points:
+        return None
+    for j, p in enumerate(points, start=1):
+        if len(p) != dim:
+            raise InputError(
+                f"{where}: [curve] through: waypoint {j} {point_text(p)} has {len(p)} coordinates, the path {dim}"
+            )
+    return np.array(points, dtype=float)
+
+
+def _check_through(obstacles: Sequence[Obstacle], through: np.ndarray, t: float, r: float, where: str) -> None:
+    """Refuse a waypoint inside an obstacle, or so near one that no point within ``r`` of it (the
+    through tolerance) keeps the clearance ``t``: the curve could never pass it feasibly."""
+    for j, w in enumerate(through, start=1):
+        distance, index = obstacle_distance(w, obstacles)
+        if distance >= t - r and distance > 0.0:
+            continue
+        o = obstacles[index]
+        label = o.source.removeprefix(f"{where}: ") or o.layer or f"obstacle {index + 1}"
+        head = f"{where}: [curve] through: waypoint {j} {point_text(w)}"
+        if distance <= 0.0:
+            raise InputError(f"{head} lies inside {label}; move it out")
+        raise InputError(
+            f"{head} lies {distance:.6g} from {label}: no curve within {r:.6g} of it keeps the clearance "
+            f"{t:.6g}; move it at least {t - r:.6g} away, or raise [curve] through_tolerance"
+        )
 
 
 def _check_ends(obstacles: Sequence[Obstacle], path: np.ndarray, where: str) -> None:

@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from splinesynth.geometry.bspline import BSplineCurve
+from splinesynth.geometry.corners import Corner
+from splinesynth.geometry.waypoints import WaypointHit
 
 if TYPE_CHECKING:
     from typing_extensions import TypeIs
@@ -93,6 +95,12 @@ class Result:
     route : the start the result was annealed from; infeasibility : why no curve keeps the
         tolerance ("" when one does): a proof (no route exists, the widest passage) or the
         escalation steps tried; search_log : one line per search round (starts, anneals, outcome).
+    through : how the continuous curve passes each ``[curve] through`` waypoint
+        (geometry.waypoints.WaypointHit: point, certified distance, parameter u); feasible needs
+        every distance within problem.through_tolerance too.
+    corners : the C0 joints of the curve (knots of multiplicity >= its degree), each with its
+        parameter and turning angle (``geometry/corners.py``); the curvature is unbounded at
+        every one whose angle is not 0.
     """
 
     curve: BSplineCurve
@@ -115,10 +123,13 @@ class Result:
     route: str = ""
     infeasibility: str = ""
     search_log: tuple[str, ...] = ()
+    through: tuple[WaypointHit, ...] = ()
+    corners: tuple[Corner, ...] = ()
 
     @property
     def feasible(self) -> bool:
-        return bool(self.clearance >= float(self.problem.cost.tolerance))  # a length: make_problem resolved it
+        keeps = bool(self.clearance >= float(self.problem.cost.tolerance))  # a length: make_problem resolved it
+        return keeps and all(h.distance <= self.problem.through_tolerance for h in self.through)
 
     @property
     def initial_curve(self) -> BSplineCurve:

@@ -66,7 +66,10 @@ class CurveSettings:
     variable_knots makes the interior knot values design variables (runs of equal knots move
     together), kept at least knot_spacing x the domain apart. ``start`` and ``end`` (the fixed
     ends) or ``path`` (the initial control polygon) give the path where the input has none (a
-    mesh) and override the drawing's PATH where it has one."""
+    mesh) and override the drawing's PATH where it has one. ``through``: waypoints the curve must
+    pass, in order from start to end, within ``through_tolerance`` (a length, a length with a unit,
+    or ``"p%"`` of the chord; default 0.1 %: on the point at any drawing scale, while the search,
+    which measures the curve by its N samples, still sees the band)."""
 
     order: int = 4
     control_points: int | None = None
@@ -78,6 +81,8 @@ class CurveSettings:
     start: tuple[float, ...] | None = None
     end: tuple[float, ...] | None = None
     path: tuple[tuple[float, ...], ...] | None = None
+    through: tuple[tuple[float, ...], ...] = ()
+    through_tolerance: float | str = "0.1%"
 
 
 @dataclass(frozen=True)
@@ -87,7 +92,9 @@ class CostSettings:
     sample count N, how a sample inside an obstacle is charged, and whether K5 minimizes curvature
     or only curvature above ``curvature_max`` (``"bound"``; ``min_bend_radius`` r is the same bound
     as curvature_max = 1/r). ``scale``: ``"chord"`` measures every length over the chord, so the
-    same drawing in mm or inch gives the same curve; ``"paper"`` takes the paper's raw terms."""
+    same drawing in mm or inch gives the same curve; ``"paper"`` takes the paper's raw terms.
+    ``tube_diameter`` D (a length, or with a unit like ``"6mm"``): the curve is the centreline of a
+    tube, so the clearance kept is t = D/2 + tolerance (``resolve_clearance``)."""
 
     K1: float = 75.0
     K2: float = 30.0
@@ -101,6 +108,7 @@ class CostSettings:
     curvature_max: float | None = None
     min_bend_radius: float | None = None
     scale: str = "chord"
+    tube_diameter: float | str | None = None
 
 
 @dataclass(frozen=True)
@@ -242,6 +250,11 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
             if len(points) < 2:
                 raise InputError(f"{name} needs at least 2 points, got {len(points)}")
             return tuple(points)
+        if key == "through":  # [[x, y], ...]; one point alone [x, y] is taken as a list of one
+            one = isinstance(value, (list, tuple)) and bool(value) and not isinstance(value[0], (list, tuple))
+            return tuple(point_list([value] if one else value, name))
+        if key == "through_tolerance":
+            return length_or_percent(value, positive=True)
     if section == "surface":
         return check_surface_value(key, value, name)
     if section == "cost":
@@ -249,6 +262,10 @@ def _check_value(section: str, key: str, value: Any, where: str) -> Any:
             return number(value)
         if key == "tolerance":
             return length_or_percent(value, positive=False)
+        if key == "tube_diameter":
+            if isinstance(value, str) and value.strip().endswith("%"):
+                raise InputError(f"{name} must be a length (a number, or with a unit like '6mm'), got {value!r}")
+            return length_or_percent(value, positive=True)
         if key == "samples":
             return integer(value, 3)
         if key == "inside":
@@ -360,7 +377,12 @@ class ResolvedLength(float):
     __repr__ = float.__repr__
 
 
-UNIT_LENGTHS = (("cost", "tolerance"), ("anneal", "eps_max"))  # the length settings that may carry a unit
+UNIT_LENGTHS = (  # the length settings that may carry a unit
+    ("cost", "tolerance"),
+    ("cost", "tube_diameter"),
+    ("anneal", "eps_max"),
+    ("curve", "through_tolerance"),
+)
 
 
 def resolve_units(settings: Mapping[str, Mapping[str, Any]], units: str, where: str) -> dict[str, dict[str, Any]]:
@@ -383,6 +405,21 @@ def resolve_length(value: float | str, chord: float) -> float:
             raise InputError(f"a length with a unit ({value!r}) needs the drawing's units: resolve_units first")
         return ResolvedLength(float(value.rstrip("%")) / 100.0 * chord, f"{value} of the chord")
     return value if isinstance(value, ResolvedLength) else float(value)
+
+
+def resolve_clearance(cost: CostSettings, chord: float) -> CostSettings:
+    """``[cost]`` with its lengths resolved: without a tube, tolerance is the clearance t kept from
+    the obstacles; with ``tube_diameter`` D the curve is a tube's centreline, so t = D/2 + tolerance
+    (the tube's wall keeps the tolerance), and tolerance becomes that t, remembering how it was made."""
+    clearance = resolve_length(cost.tolerance, chord)
+    if cost.tube_diameter is None:
+        return dataclasses.replace(cost, tolerance=clearance)
+    diameter = resolve_length(cost.tube_diameter, chord)
+    how = f" ({clearance.given})" if isinstance(clearance, ResolvedLength) else ""
+    given = f"tube_diameter/2 + [cost] tolerance = {diameter / 2:.6g} + {clearance:.6g}{how}"
+    return dataclasses.replace(
+        cost, tolerance=ResolvedLength(diameter / 2 + clearance, given), tube_diameter=float(diameter)
+    )
 
 
 def curvature_bound(cost: CostSettings, given: Mapping[str, Any], where: str) -> CostSettings:

@@ -70,8 +70,10 @@ def curve_record(result: Any) -> dict[str, Any]:
         "clearance_obstacle": int(result.clearance_obstacle),
         **_tolerance(problem),
         "feasible": result.feasible,
+        "tube": _tube(problem, result),
         "max_curvature": tidy(result.max_curvature, 1.0 / chord),
         "max_curvature_parameter": float(result.max_curvature_parameter),
+        "corners": [{"u": float(c.u), "angle_deg": float(c.angle_deg)} for c in getattr(result, "corners", ())],
         "knots": [float(k) for k in curve.knots] if problem.variable_knots else None,
         "search": _search(result),
         "stopped": result.stopped,
@@ -79,6 +81,7 @@ def curve_record(result: Any) -> dict[str, Any]:
         "curvature_bound": _bound(problem, result),
         "route": getattr(result, "route", ""),
         "infeasibility": getattr(result, "infeasibility", ""),
+        **_through(problem, result),
         "alternatives": [
             {
                 "route": a.route,
@@ -89,6 +92,56 @@ def curve_record(result: Any) -> dict[str, Any]:
             for a in getattr(result, "alternatives", ())
         ],
     }
+
+
+def _tube(problem: Any, result: Any) -> dict[str, Any] | None:
+    """The tube of ``[cost] tube_diameter`` D, or None: its wall keeps the certified clearance
+    minus D/2 (wall_clearance) of the wanted ``[cost] tolerance`` (wall_tolerance = t - D/2)."""
+    diameter = getattr(problem.cost, "tube_diameter", None)
+    if diameter is None:
+        return None
+    radius = float(diameter) / 2
+    return {
+        "diameter": float(diameter),
+        "wall_clearance": tidy(result.clearance - radius, problem.chord),
+        "wall_tolerance": tidy(float(problem.cost.tolerance) - radius, problem.chord),
+        "feasible": result.feasible,
+    }
+
+
+def _through(problem: Any, result: Any) -> dict[str, Any]:
+    """The waypoints (``[curve] through``): each one's point, the certified distance of the
+    continuous curve from it and the parameter u there, whether that is within the tolerance."""
+    hits = getattr(result, "through", ())
+    if not hits:
+        return {"through": None, "through_tolerance": None}
+    r = float(problem.through_tolerance)
+    scale = problem.chord
+    return {
+        "through": [
+            {
+                "point": [float(x) for x in h.point],
+                "distance": tidy(h.distance, scale),
+                "u": float(h.parameter),
+                "within": bool(h.distance <= r),
+            }
+            for h in hits
+        ],
+        "through_tolerance": r,
+    }
+
+
+def _through_text(record: dict[str, Any], unit: str) -> str:
+    """``through    waypoint 1 (5, -3) 0.0047 mm at u = 1.5; ... (tolerance 0.01 mm: all passed)``."""
+    hits = record["through"]
+    each = "; ".join(
+        f"waypoint {j} ({', '.join(number(x) for x in h['point'])}) {number(h['distance'])}{unit} at u = "
+        f"{number(h['u'])}{'' if h['within'] else ' MISSED'}"
+        for j, h in enumerate(hits, start=1)
+    )
+    passed = sum(h["within"] for h in hits)
+    verdict = "all passed" if passed == len(hits) else f"{len(hits) - passed} of {len(hits)} MISSED: INFEASIBLE"
+    return f"through   {each} (certified, tolerance {number(record['through_tolerance'])}{unit}: {verdict})"
 
 
 def _bound(problem: Any, result: Any) -> dict[str, Any] | None:
@@ -142,6 +195,37 @@ def _search_text(search: dict[str, Any]) -> str:
     )
 
 
+def _entry_text(record: dict[str, Any], unit: str) -> str:
+    """``: it enters obstacle 2 by 0.77 mm at u = 0`` for a curve with a negative clearance (the
+    certified penetration depth, obstacles counted from 1), else ""."""
+    depth = -record["clearance"]
+    if record["kind"] != "curve" or not depth > 0.0:
+        return ""
+    return (
+        f": it enters obstacle {record['clearance_obstacle'] + 1} by {number(depth)}{unit} "
+        f"at u = {number(record['clearance_parameter'])}"
+    )
+
+
+def _corners_text(corners: list[dict[str, Any]]) -> str:
+    """``corners   u = 0.5 turns 90 deg; u = 1.5 0 deg (G1: the tangents agree)``: the C0 joints."""
+    each = "; ".join(
+        f"u = {number(c['u'])} " + (f"turns {number(c['angle_deg'], digits=4)} deg" if c["angle_deg"] else "0 deg (G1)")
+        for c in corners
+    )
+    return f"corners   {each} (knots of multiplicity >= the degree: the curve is only C0 there)"
+
+
+def _curvature_head(corners: list[dict[str, Any]]) -> str:
+    """``curvature max``, or ``curvature unbounded at the corner u = 0.5; elsewhere max`` when a
+    corner turns (the maximum over the spans alone would hide it)."""
+    turning = [c for c in corners if c["angle_deg"]]
+    if not turning:
+        return "curvature max"
+    at = ", ".join(number(c["u"]) for c in turning)
+    return f"curvature unbounded at the corner{'s' if len(turning) > 1 else ''} u = {at}; elsewhere max"
+
+
 def render(record: dict[str, Any]) -> str:
     """The terminal summary of a record from :func:`curve_record` or :func:`surface_record`."""
     unit, per_unit = _lengths(record["units"])
@@ -165,13 +249,24 @@ def render(record: dict[str, Any]) -> str:
     if record.get("knots") is not None:
         lines.append(f"knots     {' '.join(number(k) for k in record['knots'])} (variable)")
     lines.append(
-        f"clearance {number(record['clearance'])}{unit} (certified, continuous {what}; "
+        f"clearance {number(record['clearance'])}{unit} (certified, continuous {what}{_entry_text(record, unit)}; "
         f"{_tolerance_text(record, unit)}: {status})"
     )
+    if record.get("tube"):
+        tube = record["tube"]
+        lines.append(
+            f"tube      diameter {number(tube['diameter'])}{unit}, wall clearance {number(tube['wall_clearance'])}"
+            f"{unit} (certified clearance - D/2; tolerance {number(tube['wall_tolerance'])}{unit}: "
+            f"{'feasible' if tube['feasible'] else 'INFEASIBLE'})"
+        )
+    if record.get("through"):
+        lines.append(_through_text(record, unit))
     if what == "curve":
         bound = record.get("curvature_bound")
+        if record.get("corners"):
+            lines.append(_corners_text(record["corners"]))
         lines.append(
-            f"curvature max {number(record['max_curvature'])}{per_unit} at u = "
+            f"{_curvature_head(record['corners'])} {number(record['max_curvature'])}{per_unit} at u = "
             f"{number(record['max_curvature_parameter'])}"
             + (
                 f"; the bound {number(bound['curvature_max'])}{per_unit} "

@@ -160,7 +160,7 @@ def surface_cost(P: np.ndarray, basis: Basis, cost: CostInputs, scratch: Scratch
     params[PARAM_SAMPLES] of the grid are guard samples: they count in C_o only (the clearance
     guarantee's)."""
     first, values = basis
-    scene, params = cost
+    scene, params = cost.scene, cost.params
     S = scratch.S
     terms = scratch.terms
     n_net_v = int(params[PARAM_NET_V])

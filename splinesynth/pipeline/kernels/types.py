@@ -41,12 +41,26 @@ class Basis(NamedTuple):
     values: np.ndarray
 
 
+class Waypoints(NamedTuple):
+    """Points a curve must pass in order (``[curve] through``): points (w, dim), the distance from
+    the curve within which a waypoint costs nothing, and the parameter step between the samples
+    (the curve between two samples is measured as their cubic Hermite). No rows: no waypoints."""
+
+    points: np.ndarray
+    tolerance: float
+    spacing: float
+
+
+NO_WAYPOINTS = Waypoints(np.zeros((0, 2)), 0.0, 0.0)
+
+
 class CostInputs(NamedTuple):
-    """What the cost reads besides the state and its basis: scene (PackedObstacles.scene) and
-    params (layout: params.py)."""
+    """What the cost reads besides the state and its basis: scene (PackedObstacles.scene),
+    params (layout: params.py) and a curve's waypoints (a surface has none)."""
 
     scene: tuple
     params: np.ndarray
+    through: Waypoints = NO_WAYPOINTS
 
 
 class Scratch(NamedTuple):
