@@ -11,14 +11,17 @@ import numpy as np
 
 from splinesynth.geometry.bspline import BSplineCurve
 from splinesynth.geometry.clearance import Clearance, certified_clearance
+from splinesynth.geometry.corners import curve_corners
 from splinesynth.geometry.curvature import max_curvature
 from splinesynth.geometry.obstacles import PackedObstacles, pack_obstacles
+from splinesynth.geometry.waypoints import WaypointHit, missed, point_text, waypoint_hits
 from splinesynth.model.problem import Problem
 from splinesynth.model.result import COST_TERMS, Alternative, Result
 from splinesynth.pipeline.curve_search import (
     Candidate,
     SearchOutcome,
     best_per_class,
+    finish_candidate,
     refine_start,
     search_starts,
     with_signatures,
@@ -27,8 +30,8 @@ from splinesynth.pipeline.frame import Frame
 from splinesynth.pipeline.kernels.curve_cost import compact_basis, curve_cost
 from splinesynth.pipeline.kernels.knots import knot_groups
 from splinesynth.pipeline.kernels.state_cost import make_scratch
-from splinesynth.pipeline.kernels.types import Basis, CostInputs, KnotMoves, Moves
-from splinesynth.pipeline.route_starts import Start, proof_sentence
+from splinesynth.pipeline.kernels.types import NO_WAYPOINTS, Basis, CostInputs, KnotMoves, Moves, Waypoints
+from splinesynth.pipeline.route_starts import Start, length_text, proof_sentence
 from splinesynth.pipeline.search import (
     MIN_TANGENT_OFFSET,
     KernelInputs,
@@ -60,6 +63,21 @@ def cost_params(problem: Problem) -> np.ndarray:
             c.curvature_max if c.curvature == "bound" else 0.0,
             float(c.samples),
         ]
+    )
+
+
+THROUGH_AIM = 0.5  # the search charges a waypoint beyond this share of [curve] through_tolerance: the rest
+# is margin for the kernel's estimate (Hermite pieces between its N samples) against the certified distance
+
+
+def waypoints(problem: Problem) -> Waypoints:
+    """The kernel's waypoints of ``problem`` (NO_WAYPOINTS without ``[curve] through``)."""
+    if problem.through is None:
+        return NO_WAYPOINTS
+    a, b = problem.initial_curve.domain
+    spacing = (b - a) / (problem.cost.samples - 1)
+    return Waypoints(
+        np.ascontiguousarray(problem.through, dtype=float), THROUGH_AIM * problem.through_tolerance, spacing
     )
 
 
@@ -112,7 +130,7 @@ def kernel_inputs(problem: Problem) -> KernelInputs:
         moves=moves(problem),
         knot_moves=knot_moves(problem),
         basis=curve_basis(problem, curve),
-        cost=CostInputs(packed.scene, cost_params(problem)),
+        cost=CostInputs(packed.scene, cost_params(problem), waypoints(problem)),
         packed=packed,
     )
 
@@ -164,17 +182,39 @@ def _refine(problem: Problem, k: KernelInputs, start: Start, seeds: list[int], d
     )
 
 
+def _finish(c: Candidate, k: KernelInputs, deadline: float) -> Candidate:
+    return finish_candidate(
+        c, k, deadline, curve_basis, curve_guarantee, lambda curve, kk: curve_clearance(curve, kk.packed)
+    )
+
+
+def through_hits(problem: Problem, curve: BSplineCurve) -> tuple[WaypointHit, ...]:
+    """How the continuous curve passes the problem's waypoints (certified; () without any)."""
+    return () if problem.through is None else waypoint_hits(curve, problem.through)
+
+
+def misses_text(problem: Problem, hits: Sequence[WaypointHit]) -> str:
+    """The waypoints the curve misses, in words ("" when it passes every one)."""
+    r = float(problem.through_tolerance)
+    return "; ".join(
+        f"infeasible: the curve misses waypoint {j} {point_text(h.point)} by {length_text(problem, h.distance - r)} "
+        f"(it passes {length_text(problem, h.distance)} from it at u = {h.parameter:.6g}; [curve] through_tolerance "
+        f"{length_text(problem, r)})"
+        for j, h in missed(hits, r)
+    )
+
+
 def _alternative(
-    frame: Frame, c: Candidate, packed: PackedObstacles, tolerance: float, ends: np.ndarray
+    problem: Problem, frame: Frame, c: Candidate, packed: PackedObstacles, tolerance: float, ends: np.ndarray
 ) -> Alternative:
-    """A candidate in drawing coordinates, its clearance certified there."""
+    """A candidate in drawing coordinates, its clearance (and waypoints) certified there."""
     curve = c.curve.with_control_points(frame.control_points(c.curve.control_points, ends))
     clearance = curve_clearance(curve, packed).distance
     return Alternative(
         curve,
         dict(zip(COST_TERMS, map(float, c.terms))),
         clearance,
-        bool(clearance >= tolerance),
+        bool(clearance >= tolerance) and not misses_text(problem, through_hits(problem, curve)),
         c.start.label,
         c.signature,
     )
@@ -192,10 +232,11 @@ def _infeasibility(problem: Problem, outcome: SearchOutcome, frame: Frame, clear
     if stopped:
         return (
             f"infeasible so far: the {stopped.split(':')[0]} cut the search short (the best keeps "
-            f"{clearance:.6g} of {float(problem.cost.tolerance):.6g}): {steps}"
+            f"{length_text(problem, clearance)} of {length_text(problem, float(problem.cost.tolerance))}): {steps}"
         )
     return (
-        f"infeasible: no curve found keeps {float(problem.cost.tolerance):.6g} (the best keeps {clearance:.6g}) "
+        f"infeasible: no curve found keeps {length_text(problem, float(problem.cost.tolerance))} (the best keeps "
+        f"{length_text(problem, clearance)}) "
         f"after every escalation step: {steps}"
     )
 
@@ -212,7 +253,7 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     inner = frame.problem(problem)
     start = time.perf_counter()
     deadline = start + problem.limits.time  # [limits] time: checked between anneals and guard rounds
-    outcome = search_starts(inner, kernel_inputs, _refine, seed, deadline)
+    outcome = search_starts(inner, kernel_inputs, _refine, seed, deadline, _finish)
     best = outcome.best
     runs = [r for c in outcome.candidates for r in c.runs]
     tolerance = float(problem.cost.tolerance)
@@ -225,8 +266,14 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     kappa, kappa_at = max_curvature(curve)
     candidates = with_signatures(list(outcome.candidates), outcome.routes)
     top = best_per_class(candidates, max(1, problem.anneal.routes))
-    alternatives = tuple(_alternative(frame, c, packed, tolerance, ends) for c in top) if problem.anneal.routes else ()
-    feasible = clearance.distance >= tolerance
+    alternatives = (
+        tuple(_alternative(problem, frame, c, packed, tolerance, ends) for c in top) if problem.anneal.routes else ()
+    )
+    hits = through_hits(problem, curve)  # certified on the continuous curve, in drawing coordinates
+    misses = misses_text(problem, hits)
+    why = (
+        "" if clearance.distance >= tolerance else _infeasibility(problem, outcome, frame, clearance.distance, stopped)
+    )
     return Result(
         curve=curve,
         cost=dict(zip(COST_TERMS, map(float, best.terms))),
@@ -246,6 +293,8 @@ def run(problem: Problem, seed: int | None = None) -> Result:
         stopped=stopped,
         alternatives=alternatives,
         route=best.start.label,
-        infeasibility="" if feasible else _infeasibility(problem, outcome, frame, clearance.distance, stopped),
+        infeasibility="; ".join(text for text in (why, misses) if text),
         search_log=outcome.log,
+        through=hits,
+        corners=curve_corners(curve),
     )

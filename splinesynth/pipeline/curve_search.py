@@ -1,14 +1,17 @@
 """The search over starts for a curve: anneals from the drawn path and from each route class
-(``route_starts.py``), each start's best polished and guaranteed; then, while no candidate keeps
-the tolerance, escalation: the other route classes, then more control points. The best valid
-candidate wins; the best of each route class comes back as an alternative.
+(``route_starts.py``), each start's best polished and guaranteed; a route class's fitted polygon
+is also refined by the dense simplex (``dense.py``), which wins most of the time; then, while no
+candidate keeps the tolerance, escalation: the other route classes, then more control points
+(with more samples where thin pieces would slip between them). The best valid candidate gets the
+dense simplex once more (the finish) and wins; the best of each route class comes back as an
+alternative.
 
 Budget (round 1): the drawn path gets ``max(1, restarts // 2)`` anneals, each of the first
-``[anneal] routes`` classes ANNEALS_PER_CLASS; escalation rounds give every start of the round
-ANNEALS_PER_CLASS. A class's anneals start cold (melting to CLASS_ACCEPTANCE, steps of at most
-CLASS_STEP x the chord): melted to the usual 80 % acceptance they wander out of the class they
-were started in (measured on fig09: 3 of 6 classes kept hot, 6 of 6 cold). Seeds are the one seed's jumped-ahead streams in a fixed order, so a run is
-bit-identical whatever the thread count.
+``[anneal] routes`` classes ANNEALS_PER_CLASS and a simplex; escalation rounds give every start of
+the round ANNEALS_PER_CLASS. A class's anneals start cold (melting to CLASS_ACCEPTANCE, steps of at
+most CLASS_STEP x the chord): melted to the usual 80 % acceptance they wander out of the class they
+were started in (measured on fig09: 3 of 6 classes kept hot, 6 of 6 cold). Seeds are the one
+seed's jumped-ahead streams in a fixed order, so a run is bit-identical whatever the thread count.
 """
 
 from __future__ import annotations
@@ -16,16 +19,22 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
 from splinesynth.geometry.bspline import BSplineCurve, clamped_uniform_knots
 from splinesynth.geometry.clearance import Clearance
+from splinesynth.geometry.obstacles import PackedObstacles
+from splinesynth.geometry.waypoints import waypoint_hits
 from splinesynth.model.problem import Problem, onto_tangents
+from splinesynth.pipeline import progress
+from splinesynth.pipeline.dense import dense_simplex
 from splinesynth.pipeline.kernels.types import Basis
 from splinesynth.pipeline.route_starts import CANDIDATES, Routes, Start, curve_signature, find_routes
 from splinesynth.pipeline.routes import fit_control_polygon
 from splinesynth.pipeline.search import (
+    GUARD_MARGIN,
     AnnealRun,
     KernelInputs,
     anneal_restarts,
@@ -35,12 +44,14 @@ from splinesynth.pipeline.search import (
     restart_seeds,
 )
 
-ANNEALS_PER_CLASS = 2
+ANNEALS_PER_CLASS = 1
 CLASS_ACCEPTANCE = 0.3  # a route class's anneals melt only to this acceptance (the drawn path's: [anneal])
 CLASS_STEP = 0.02  # ... with steps of at most this share of the chord: hot anneals leave the class
-INTENSIFY = 2  # cold anneals from the best candidate at the end (in its route class)
+CLASS_SIMPLEX_MARGIN = 0.01  # the simplex from a class's polygon aims at t (1 + this): it keeps t, mostly
 MORE_CONTROL_POINTS = (1.5, 2.0)  # escalation: the control-point count times these (uniform knots only)
 MAX_CONTROL_POINTS = 40  # ... never beyond this many
+MAX_SAMPLES = 401  # escalation raises the samples until no thin piece fits between two, up to this many:
+SAMPLES_PER_BAND = 4.0  # samples per (the thinnest piece's width + 2 t) along the route
 
 
 @dataclass(frozen=True)
@@ -59,10 +70,17 @@ class Candidate:
     evaluations: int
     signature: tuple[int, ...] | None
     pending: Callable[[], Candidate] | None = field(default=None, compare=False, repr=False)
+    simplex: bool = False  # its curve is the dense simplex's (nothing left for the finish to do)
 
-    @property
+    @cached_property
     def feasible(self) -> bool:
-        return bool(self.clearance.distance >= float(self.problem.cost.tolerance))
+        """Keeps the tolerance, and passes every waypoint (``[curve] through``) within its tolerance."""
+        if not self.clearance.distance >= float(self.problem.cost.tolerance):
+            return False
+        if self.problem.through is None:
+            return True
+        reach = float(self.problem.through_tolerance)
+        return all(h.distance <= reach for h in waypoint_hits(self.curve, self.problem.through))
 
     @property
     def total(self) -> float:
@@ -70,6 +88,7 @@ class Candidate:
 
 
 Refine = Callable[[Problem, KernelInputs, Start, list[int], float], Candidate]
+Finish = Callable[[Candidate, KernelInputs, float], Candidate]
 
 
 def _rank(c: Candidate) -> tuple[bool, float]:
@@ -95,13 +114,45 @@ def _more_control_points(problem: Problem, factor: float) -> Problem | None:
     return replace(problem, initial_curve=BSplineCurve(control, order, clamped_uniform_knots(count, order)))
 
 
+def _thin_piece_samples(problem: Problem, packed: PackedObstacles, starts: list[Start]) -> Problem:
+    """The problem with enough samples (MAX_SAMPLES at most) that two consecutive ones, along a
+    curve as long as the longest start, are closer than a quarter of the thinnest piece's width plus 2 t:
+    with fewer, the samples step over a thin wall and the anneal sees nothing of it (escalation
+    only; round 1 keeps ``[cost] samples``)."""
+    if packed.dim != 2 or not len(packed.piece_obstacle):
+        return problem
+    width = float(piece_widths(packed).min())
+    length = max(float(np.linalg.norm(np.diff(_route(s), axis=0), axis=1).sum()) for s in starts)
+    need = min(MAX_SAMPLES, int(np.ceil(SAMPLES_PER_BAND * length / (width + 2.0 * float(problem.cost.tolerance)))) + 1)
+    if need <= problem.cost.samples:
+        return problem
+    return replace(problem, cost=replace(problem.cost, samples=need))
+
+
+def piece_widths(packed: PackedObstacles) -> np.ndarray:
+    """(pieces,) the width of each planar convex piece: its least extent across an edge's normal."""
+    s, v = packed.piece_start, packed.vertices
+    widths = np.empty(len(s) - 1)
+    for j in range(len(s) - 1):
+        piece = v[s[j] : s[j + 1]]
+        edge = np.roll(piece, -1, axis=0) - piece
+        normal = np.column_stack([-edge[:, 1], edge[:, 0]]) / np.maximum(np.linalg.norm(edge, axis=1), 1e-300)[:, None]
+        extent = np.abs(np.einsum("ek,vk->ev", normal, piece) - np.einsum("ek,ek->e", normal, piece)[:, None])
+        widths[j] = extent.max(axis=1).min()
+    return widths
+
+
+def _route(start: Start) -> np.ndarray:
+    return start.control_points if start.path is None else start.path
+
+
 def _refit(problem: Problem, start: Start) -> Start:
     """A start of another problem refitted to this problem's control-point count."""
     old = start.control_points
     if len(old) == problem.initial_curve.n_control:
         return start
     curve = problem.initial_curve
-    control = fit_control_polygon(old, curve.n_control, curve.order, np.asarray(curve.knots))
+    control = fit_control_polygon(_route(start), curve.n_control, curve.order, np.asarray(curve.knots))
     return replace(start, control_points=onto_tangents(control, problem.start_tangent, problem.end_tangent))
 
 
@@ -148,7 +199,12 @@ class SearchOutcome:
 
 
 def search_starts(
-    problem: Problem, build: Callable[[Problem], KernelInputs], refine: Refine, seed: int, deadline: float
+    problem: Problem,
+    build: Callable[[Problem], KernelInputs],
+    refine: Refine,
+    seed: int,
+    deadline: float,
+    finish: Finish | None = None,
 ) -> SearchOutcome:
     """Round 1 over the drawn path and the first ``[anneal] routes`` classes; escalation rounds
     while no candidate keeps the tolerance (the other classes, then more control points), each
@@ -167,6 +223,7 @@ def search_starts(
         return [(s, [next(stream) for _ in range(n)]) for s, n in zip(starts, per)]
 
     asked = sum(counts)
+    progress.planned(asked)
     candidates = _settle(_round(problem, k, refine, jobs(first, counts), deadline), deadline)
     log = [f"round 1: {len(first)} starts ({', '.join(s.label for s in first)}), {asked} anneals"]
     rounds: list[tuple[str, Problem, list[Start]]] = []
@@ -176,27 +233,57 @@ def search_starts(
             more = _more_control_points(problem, factor)
             if more is not None:
                 starts = [_refit(more, s) for s in routes.starts[: 1 + min(CANDIDATES, max(a.routes, 1))]]
-                rounds.append((f"{more.initial_curve.n_control} control points", more, starts))
+                more = _thin_piece_samples(more, k.packed, starts)
+                what = f"{more.initial_curve.n_control} control points"
+                if more.cost.samples > problem.cost.samples:
+                    what += f", {more.cost.samples} samples"
+                rounds.append((what, more, starts))
     for what, p, starts in rounds:
-        if any(c.feasible for c in candidates) or not starts or time.perf_counter() > deadline:
+        if any(c.feasible for c in candidates) or time.perf_counter() > deadline:
             break
+        if not starts:  # (no other route classes: on to more control points)
+            continue
         per = [ANNEALS_PER_CLASS] * len(starts)
         asked += sum(per)
+        progress.planned(sum(per))
         kk = k if p is problem else build(p)
         candidates = _settle(candidates + _round(p, kk, refine, jobs(starts, per), deadline), deadline)
         log.append(f"escalation: {what}: {len(starts)} starts, {sum(per)} anneals")
     best = min(candidates, key=_rank)
-    if (
-        INTENSIFY and a.routes and best.feasible and time.perf_counter() <= deadline
-    ):  # the winner's class, annealed cold again
-        again = Start(best.curve.control_points, best.start.label, best.signature or ())
-        kk = k if best.problem is problem else build(best.problem)  # the initial knots: their basis is kk's
-        again_jobs = jobs([again] * INTENSIFY, [1] * INTENSIFY)
-        candidates = _settle(candidates + _round(best.problem, kk, refine, again_jobs, deadline), deadline)
-        asked += INTENSIFY
-        log.append(f"refined: {INTENSIFY} cold anneals from the best ({best.start.label})")
-        best = min(candidates, key=_rank)
+    if finish is not None and a.polish and best.feasible and time.perf_counter() <= deadline:
+        i = next(j for j, c in enumerate(candidates) if c is best)
+        candidates[i] = finish(best, k if best.problem is problem else build(best.problem), deadline)
+        log.append(f"finished: the simplex on dense samples from the best ({best.start.label})")
+        best = candidates[i]
     return SearchOutcome(best, tuple(candidates), routes, asked, tuple(log))
+
+
+def finish_candidate(
+    c: Candidate,
+    k: KernelInputs,
+    deadline: float,
+    basis_for: Callable[..., Basis],
+    guarantee_for: Callable[..., tuple[np.ndarray, Clearance, list[float], int]],
+    clearance_for: Callable[[BSplineCurve, KernelInputs], Clearance],
+) -> Candidate:
+    """A valid candidate refined by the dense simplex (``dense.py``) aimed at t (1 + GUARD_MARGIN);
+    certified, guaranteed when it falls short, and kept only when it is valid and cheaper at the
+    problem's samples."""
+    problem = c.problem
+    tol = float(problem.cost.tolerance)
+    P, n = dense_simplex(problem, k, c.curve, c.guards, basis_for, tol * (1.0 + GUARD_MARGIN))
+    plain = replace(k, basis=basis_for(problem, c.curve))
+    terms = final_terms(plain, P)
+    if not terms[0] < c.total:
+        return c
+    clearance = clearance_for(c.curve.with_control_points(P), plain)
+    evaluations = int(n)
+    if clearance.distance < tol:
+        P, clearance, _, m = guarantee_for(problem, plain, c.curve, P, deadline)
+        terms, evaluations = final_terms(plain, P), evaluations + m
+    done = replace(c, curve=c.curve.with_control_points(P), clearance=clearance, terms=terms, simplex=True)
+    done = replace(done, evaluations=c.evaluations + evaluations)
+    return done if done.feasible and done.total < c.total else c
 
 
 def with_signatures(outcome_candidates: list[Candidate], routes: Routes) -> list[Candidate]:
@@ -230,7 +317,8 @@ def refine_start(
     """A start's anneals (one thread: the round runs starts in parallel) and the best polished; a
     polished curve that does not keep the tolerance comes back with its guarantee pending
     (``_settle`` runs it when the candidate can still win)."""
-    if start.signature is not None and start.label != "drawn path":  # a route class: anneal cold, stay in it
+    is_class = start.signature is not None and start.label != "drawn path"
+    if is_class:  # a route class: anneal cold, stay in it
         cold = replace(
             problem.anneal,
             acceptance=min(problem.anneal.acceptance, CLASS_ACCEPTANCE),
@@ -252,6 +340,22 @@ def refine_start(
     polished = Candidate(
         start, problem, curve, clearance_for(curve, k), terms, tuple(runs), best, (), evaluations, start.signature
     )
+    if is_class and problem.anneal.polish:  # the simplex from the class's fitted polygon, when it ranks first
+        fitted = problem.initial_curve.with_control_points(start.control_points)
+        plain = replace(k, basis=basis_for(problem, fitted))
+        aim = float(problem.cost.tolerance) * (1.0 + CLASS_SIMPLEX_MARGIN)
+        Q, n = dense_simplex(problem, plain, fitted, (), basis_for, aim)
+        evaluations += n
+        simplex = replace(
+            polished,
+            curve=fitted.with_control_points(Q),
+            clearance=clearance_for(fitted.with_control_points(Q), plain),
+            terms=final_terms(plain, Q),
+            simplex=True,
+        )
+        if _rank(simplex) < _rank(polished):
+            found, k, P, polished = fitted, plain, Q, simplex
+    polished = replace(polished, evaluations=evaluations)
     if polished.feasible:
         return polished
 

@@ -14,6 +14,8 @@ from splinesynth.geometry.obstacles import Obstacle
 from splinesynth.model.problem import Problem
 from splinesynth.model.result import Trace
 
+SNAP_DIGITS = 12  # the frame keeps this many decimals of the chord (a scale-free 1e-12 grid)
+
 
 @dataclass(frozen=True)
 class Frame:
@@ -49,35 +51,44 @@ class Frame:
         out[[0, -1]] = ends[[0, -1]]
         return out
 
+    def snapped(self, points: np.ndarray) -> np.ndarray:
+        """Drawing coordinates into the frame, rounded to SNAP_DIGITS decimals of the chord: copies
+        of a drawing at other scales land on the same numbers (not merely within an ulp), so the
+        search, whose simplex amplifies an ulp into another end point on a flat valley, runs the
+        same."""
+        return np.round(self.inward(points), SNAP_DIGITS)
+
     def obstacle(self, o: Obstacle) -> Obstacle:
         """An obstacle in the frame (planar: outline, holes, pieces; solid: vertices, pieces)."""
         return replace(
             o,
-            outline=self.inward(o.outline),
-            holes=tuple(self.inward(h) for h in o.holes),
-            pieces=tuple(self.inward(p) for p in o.pieces),
+            outline=self.snapped(o.outline),
+            holes=tuple(self.snapped(h) for h in o.holes),
+            pieces=tuple(self.snapped(p) for p in o.pieces),
         )
 
     def problem(self, problem: Problem) -> Problem:
-        """The problem in the frame: obstacles, the initial curve and every length setting
-        (tolerance, eps_max) divided by the scale, a curvature bound multiplied by it."""
+        """The problem in the frame: obstacles, the initial curve, the waypoints and every length
+        setting (tolerance, eps_max, through_tolerance) divided by the scale, a curvature bound multiplied by it."""
         if self.identity:
             return problem
         s = self.scale
         cost = replace(
             problem.cost,
-            tolerance=float(problem.cost.tolerance) / s,
-            curvature_max=None if problem.cost.curvature_max is None else problem.cost.curvature_max * s,
+            tolerance=_snap(float(problem.cost.tolerance) / s),
+            curvature_max=None if problem.cost.curvature_max is None else _snap(problem.cost.curvature_max * s),
             min_bend_radius=None,
         )
-        anneal = replace(problem.anneal, eps_max=float(problem.anneal.eps_max) / s)
-        curve = problem.initial_curve.with_control_points(self.inward(problem.initial_curve.control_points))
+        anneal = replace(problem.anneal, eps_max=_snap(float(problem.anneal.eps_max) / s))
+        curve = problem.initial_curve.with_control_points(self.snapped(problem.initial_curve.control_points))
         return replace(
             problem,
             obstacles=tuple(self.obstacle(o) for o in problem.obstacles),
             initial_curve=curve,
             cost=cost,
             anneal=anneal,
+            through=None if problem.through is None else self.snapped(problem.through),
+            through_tolerance=_snap(problem.through_tolerance / s),
         )
 
     def trace(self, trace: Trace) -> Trace:
@@ -91,3 +102,8 @@ class Frame:
             control_points=self.outward(trace.control_points),
             best_control_points=self.outward(trace.best_control_points),
         )
+
+
+def _snap(value: float) -> float:
+    """A length or bound in the frame to SNAP_DIGITS significant digits (see Frame.snapped)."""
+    return float(f"{value:.{SNAP_DIGITS}g}")

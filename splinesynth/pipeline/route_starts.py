@@ -1,36 +1,46 @@
 """Starts for the restarts from the route classes between the ends (``routes.py`` in the plane,
 ``routes3d.py`` in space), and the proof that no route exists when the grown free space does not
 connect the ends (the widest passage). The drawn path (or the chord) is always the first start,
-so the user's route class is always tried."""
+so the user's route class is always tried. With waypoints (``[curve] through``) the route is a
+chain of legs start -> w1 -> ... -> end: each leg's classes are found on their own and the
+CANDIDATES shortest concatenations (one class per leg) become the starts, fitted to pass the
+waypoints; no proof is claimed then (a leg blocked at the waypoint's own clearance may still be
+passable within the through tolerance)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from splinesynth.geometry.obstacles import PackedObstacles
+from splinesynth.geometry.waypoints import fit_through
 from splinesynth.model.problem import Problem, onto_tangents
 from splinesynth.pipeline.routes import RouteClass, fit_control_polygon, route_classes, route_signature
 from splinesynth.pipeline.routes3d import SolidScene, end_clearance_3d, route_classes_3d
-from splinesynth.pipeline.routes_scene import KEEP_IN, RouteScene
+from splinesynth.pipeline.routes_scene import KEEP_IN, RouteScene, reachable_scene
 from splinesynth.pipeline.routes_widest import Passage, widest_passage
 
 ROUTE_MARGIN = 1.25  # routes are searched this x t from the obstacles when the free space allows it
 CANDIDATES = 6  # route classes enumerated: [anneal] routes get anneals first, the rest on escalation
-MAX_PIECES = 400  # route classes are searched in scenes of at most this many convex pieces: the
-# search is not bounded yet on big drawings (a 1,088-piece plate with 120 holes took 120 s)
+MAX_PIECES = 400  # route classes in space are searched among at most this many convex pieces (the
+# 3D roadmap is not bounded yet); in the plane, sealed holes are filled (routes_scene.reachable_scene)
+# and bigger scenes pair only near pieces (routes_graph.LOCAL_SCENE)
 SAMPLES_FOR_SIGNATURE = 200  # points of a curve whose polyline is given its class
 
 
 @dataclass(frozen=True)
 class Start:
     """An initial control polygon (n+1, dim), where it came from ("drawn path", "route class 2
-    of 6": the classes by length) and its route class (None when unknown)."""
+    of 6": the classes by length), its route class (None when unknown) and the route's polyline
+    it was fitted to (None: the polygon itself), which a start with more control points is refitted
+    to (the fitted polygon has lost the route's turns)."""
 
     control_points: np.ndarray
     label: str
     signature: tuple[int, ...] | None = None
+    path: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -60,6 +70,12 @@ def _point(p: np.ndarray) -> str:
     return "(" + ", ".join(f"{0.0 if abs(x) <= 1e-12 * size else x:.6g}" for x in p) + ")"
 
 
+def length_text(problem: Problem, value: float) -> str:
+    """A length for a message, with the drawing's unit when it has one: ``2.5 mm``, ``2.5``."""
+    units = problem.units
+    return f"{value:.6g}" + ("" if not units or units == "unitless" else f" {units}")
+
+
 def proof_sentence(
     problem: Problem, passage: Passage, t: float, frame_scale: float = 1.0, frame_origin: np.ndarray | None = None
 ) -> str:
@@ -68,12 +84,13 @@ def proof_sentence(
     origin = np.zeros(problem.dim) if frame_origin is None else frame_origin
     allows = passage.tolerance * frame_scale
     where = _point(origin + frame_scale * np.asarray(passage.point))
-    keep = f"infeasible: no route keeps {t * frame_scale:.6g} from the obstacles"
+    keep = f"infeasible: no route keeps {length_text(problem, t * frame_scale)} from the obstacles"
     if passage.kind == "end":
         which = "start" if passage.end == 0 else "end"
         return (
-            f"{keep}: the {which} {where} lies {allows:.6g} from {_obstacle_name(problem, passage.obstacles[0])}"
-            f" (a route can keep at most {allows:.6g}); move it or lower the tolerance"
+            f"{keep}: the {which} {where} lies {length_text(problem, allows)} from "
+            f"{_obstacle_name(problem, passage.obstacles[0])} (a route can keep at most {length_text(problem, allows)});"
+            " move it or lower the tolerance"
         )
     if passage.kind == "enclosed":
         return f"{keep}: an end is walled in by obstacles that touch ({_obstacle_name(problem, passage.obstacles[0])})"
@@ -83,13 +100,88 @@ def proof_sentence(
         if a == b
         else f"between {_obstacle_name(problem, a)} and {_obstacle_name(problem, b)}"
     )
-    return f"{keep}; the widest passage allows {allows:.6g}, {between} near {where}"
+    return f"{keep}; the widest passage allows {length_text(problem, allows)}, {between} near {where}"
 
 
-def _fit(problem: Problem, route: RouteClass) -> np.ndarray:
+def _fit(problem: Problem, route: RouteClass, through: np.ndarray | None = None) -> np.ndarray:
+    """The start's control polygon fitted to a route (passing its vertices ``through``, the
+    waypoints of a chained route)."""
     curve = problem.initial_curve
-    control = fit_control_polygon(route.path, curve.n_control, curve.order, np.asarray(curve.knots))
+    if through is None:
+        control = fit_control_polygon(route.path, curve.n_control, curve.order, np.asarray(curve.knots))
+    else:
+        control = fit_through(route.path, through, curve.n_control, curve.order, np.asarray(curve.knots))
     return onto_tangents(control, problem.start_tangent, problem.end_tangent)
+
+
+def chain_legs(legs: list[list[RouteClass]], count: int) -> list[tuple[RouteClass, np.ndarray]]:
+    """The ``count`` shortest routes made of one class per leg (each leg's classes from its
+    waypoint to the next), shortest first, as (route, index of each joint in its path). Pruning
+    to the ``count`` shortest prefixes after each leg is exact: a prefix outside them has
+    ``count`` shorter ones, each completed by the same rest."""
+    chains: list[tuple[float, tuple[int, ...]]] = [(0.0, ())]
+    for leg in legs:
+        grown = [(length + c.length, picks + (i,)) for length, picks in chains for i, c in enumerate(leg)]
+        chains = sorted(grown)[:count]
+    out = []
+    for length, picks in chains:
+        parts = [legs[0][picks[0]].path] + [legs[j][i].path[1:] for j, i in enumerate(picks) if j]
+        joints = np.cumsum([len(p) for p in parts])[:-1] - 1
+        out.append((RouteClass(np.vstack(parts), length, ()), joints.astype(np.int64)))
+    return out
+
+
+def _chained_starts(
+    problem: Problem, classes_between: Callable[[np.ndarray, np.ndarray, float], list[RouteClass]], at: float
+) -> list[tuple[RouteClass, np.ndarray]]:
+    """The chained routes through the waypoints at tolerance ``at`` ([] when a leg has no class)."""
+    P = problem.initial_curve.control_points
+    stops = [P[0], *np.asarray(problem.through), P[-1]]
+    legs = []
+    for a, b in zip(stops[:-1], stops[1:]):
+        leg = classes_between(np.asarray(a), np.asarray(b), at)
+        if not leg:
+            return []
+        legs.append(leg)
+    return chain_legs(legs, CANDIDATES)
+
+
+def _through_routes(problem: Problem, packed: PackedObstacles, drawn: Start, seed: int) -> Routes:
+    """The starts with waypoints: the drawn path (through them already), then the chained routes,
+    at ROUTE_MARGIN x t if every leg is open there, else at t; never a proof."""
+    t = float(problem.cost.tolerance)
+    scene = None if problem.dim == 3 else RouteScene.from_packed(packed)
+    solids = SolidScene.from_packed(packed) if scene is None else None
+
+    def between(a: np.ndarray, b: np.ndarray, at: float) -> list[RouteClass]:
+        if solids is not None:
+            return route_classes_3d(solids, a, b, at, seed=seed)
+        assert scene is not None
+        return route_classes(scene, a, b, at, k=CANDIDATES)
+
+    for at in (ROUTE_MARGIN * t, t):
+        chains = _chained_starts(problem, between, at)
+        if chains:
+            break
+    if not chains:
+        return Routes((drawn,), scene, t)
+    if scene is not None:
+        drawn = Start(drawn.control_points, drawn.label, curve_signature(scene, problem, drawn.control_points, at))
+    starts = []
+    for i, (route, joints) in enumerate(chains):
+        label = f"route class {i + 1} of {len(chains)} through {len(joints)} waypoint{'s' * (len(joints) > 1)}"
+        starts.append(Start(_fit(problem, route, joints), label, _signature(scene, route.path, at, i), route.path))
+    return Routes((drawn, *starts), scene, at)
+
+
+def _signature(scene: RouteScene | None, path: np.ndarray, at: float, rank: int) -> tuple[int, ...] | None:
+    """A chained route's class: its ray-crossing word in the plane, its rank in space (as routes3d)."""
+    if scene is None:
+        return (rank,)
+    try:
+        return route_signature(scene, path, at)
+    except ValueError:
+        return None
 
 
 def _classes_2d(problem: Problem, scene: RouteScene, t: float) -> tuple[list[RouteClass], float]:
@@ -107,8 +199,11 @@ def find_routes(problem: Problem, packed: PackedObstacles, seed: int = 0) -> Rou
     class (CANDIDATES at most, shortest first); with no route at all, the proof instead."""
     drawn = Start(np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), "drawn path")
     t = float(problem.cost.tolerance)
-    if problem.anneal.routes == 0 or not problem.obstacles or t <= 0.0 or len(packed.piece_obstacle) > MAX_PIECES:
+    big = problem.dim == 3 and len(packed.piece_obstacle) > MAX_PIECES  # (in the plane: the scene's count)
+    if problem.anneal.routes == 0 or not problem.obstacles or t <= 0.0 or big:
         return Routes((drawn,))
+    if problem.through is not None:
+        return _through_routes(problem, packed, drawn, seed)
     P = problem.initial_curve.control_points
     if problem.dim == 3:
         solids = SolidScene.from_packed(packed)
@@ -116,7 +211,7 @@ def find_routes(problem: Problem, packed: PackedObstacles, seed: int = 0) -> Rou
             solids, P[0], P[-1], t, seed=seed
         )
         starts = [
-            Start(_fit(problem, c), f"route class {i + 1} of {len(classes3)}", c.signature)
+            Start(_fit(problem, c), f"route class {i + 1} of {len(classes3)}", c.signature, c.path)
             for i, c in enumerate(classes3)
         ]
         for which, end in enumerate((P[0], P[-1])):
@@ -125,7 +220,7 @@ def find_routes(problem: Problem, packed: PackedObstacles, seed: int = 0) -> Rou
                 passage = Passage(max(distance, 0.0), "end", (owner,), np.asarray(end, dtype=float), which)
                 return Routes((drawn,), None, t, passage, proof_sentence(problem, passage, t))
         return Routes((drawn, *starts))
-    scene = RouteScene.from_packed(packed)
+    scene = reachable_scene(problem.obstacles, packed, P[[0, -1]])
     classes, at = _classes_2d(problem, scene, t)
     if not classes:
         passage = widest_passage(scene, P[0], P[-1])
@@ -134,7 +229,8 @@ def find_routes(problem: Problem, packed: PackedObstacles, seed: int = 0) -> Rou
         return Routes((drawn,), scene, t)
     drawn = Start(drawn.control_points, drawn.label, curve_signature(scene, problem, drawn.control_points, at))
     starts = [
-        Start(_fit(problem, c), f"route class {i + 1} of {len(classes)}", c.signature) for i, c in enumerate(classes)
+        Start(_fit(problem, c), f"route class {i + 1} of {len(classes)}", c.signature, c.path)
+        for i, c in enumerate(classes)
     ]
     return Routes((drawn, *starts), scene, at)
 

@@ -18,7 +18,7 @@ ring are dropped by the callers).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -75,6 +75,14 @@ class Convex:
             verts.min(axis=1),
             verts.max(axis=1),
             centers / np.maximum(count, 1)[:, None],
+        )
+
+    def narrowed(self, width: int) -> Convex:
+        """The same pieces padded to ``width`` >= their counts only (views, no copies)."""
+        if width >= self.verts.shape[1]:
+            return self
+        return replace(
+            self, verts=self.verts[:, :width], normals=self.normals[:, :width], offsets=self.offsets[:, :width]
         )
 
     def __len__(self) -> int:

@@ -80,9 +80,12 @@ def convex_contacts(
     vertex of one inside the other, else a crossing of two edges). Otherwise the distance is the
     smallest vertex-to-edge distance either way (exact for disjoint convex polygons)."""
     dist, pa, pb = np.empty(len(i)), np.empty((len(i), 2)), np.empty((len(i), 2))
-    for s in range(0, len(i), chunk):
-        sl = slice(s, s + chunk)
-        dist[sl], pa[sl], pb[sl] = _contacts(conv, i[sl], j[sl])
+    width = np.maximum(conv.count[i], conv.count[j])
+    order = np.argsort(width, kind="stable")  # chunks of pairs of like vertex counts: the padding
+    for s in range(0, len(i), chunk):  # to the scene's largest piece (a curved keep-in's, say) is cut
+        sl = order[s : s + chunk]
+        narrow = conv.narrowed(int(width[sl].max()))
+        dist[sl], pa[sl], pb[sl] = _contacts(narrow, i[sl], j[sl])
     return dist, pa, pb
 
 
@@ -110,6 +113,22 @@ def _contacts(conv: Convex, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, n
         pa[over] = pb[over] = common
         dist[over] = 0.0
     return dist, pa, pb
+
+
+def separation(conv: Convex, i: np.ndarray, j: np.ndarray, chunk: int = 4096) -> np.ndarray:
+    """(M,) the largest gap between pieces i and j along an edge normal of either: a lower bound on
+    their distance (<= 0 when no edge line separates them: they overlap or touch)."""
+    out = np.empty(len(i))
+    width = np.maximum(conv.count[i], conv.count[j])
+    order = np.argsort(width, kind="stable")
+    for s in range(0, len(i), chunk):
+        sl = order[s : s + chunk]
+        c = conv.narrowed(int(width[sl].max()))
+        a, b = i[sl], j[sl]
+        sep_a = np.max(np.min(pair_dots(c.normals[a], c.verts[b]), axis=2) - c.offsets[a], axis=1)
+        sep_b = np.max(np.min(pair_dots(c.normals[b], c.verts[a]), axis=2) - c.offsets[b], axis=1)
+        out[sl] = np.maximum(sep_a, sep_b)
+    return out
 
 
 def _common_points(conv: Convex, i: np.ndarray, j: np.ndarray) -> np.ndarray:
@@ -142,9 +161,16 @@ def overlap_pairs(scene: RouteScene, t: float, sides: int = SIDES) -> tuple[np.n
     if key not in scene._cache:
         grown = scene.grown(t, sides)
         i, j = box_pairs(grown.lo, grown.hi, scene.eps)
-        dist, pa, pb = convex_contacts(grown, i, j)
+        gap = separation(grown, i, j)  # an edge line farther apart than eps: no contact
+        over, near = gap < 0, (gap >= 0) & (gap <= scene.eps)  # overlapping; touching, perhaps
+        dist, pa, pb = convex_contacts(grown, i[near], j[near])
         ok = dist <= scene.eps
-        scene._cache[key] = (i[ok], j[ok], 0.5 * (pa[ok] + pb[ok]))
+        common = _common_points(grown, i[over], j[over]) if over.any() else np.zeros((0, 2))
+        scene._cache[key] = (
+            np.r_[i[over], i[near][ok]],
+            np.r_[j[over], j[near][ok]],
+            np.concatenate([common, 0.5 * (pa[ok] + pb[ok])]),
+        )
     return scene._cache[key]
 
 

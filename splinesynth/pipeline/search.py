@@ -18,6 +18,7 @@ from splinesynth.geometry.obstacles import PackedObstacles, pack_obstacles
 from splinesynth.model.problem import Problem
 from splinesynth.model.result import Trace
 from splinesynth.model.surface_problem import SurfaceProblem
+from splinesynth.pipeline import progress
 from splinesynth.pipeline.kernels.anneal import anneal
 from splinesynth.pipeline.kernels.params import PARAM_TOL
 from splinesynth.pipeline.kernels.polish import polish
@@ -141,6 +142,7 @@ def anneal_once(problem: SearchProblem, k: KernelInputs, seed: int) -> AnnealRun
         knots=rows.knots,
         best_knots=rows.best_knots,
     )
+    progress.anneal_done()
     return AnnealRun(out.best_P, out.best_K, out.best_terms, int(out.evaluations), trace, seed)
 
 
@@ -183,6 +185,7 @@ def best_of_restarts(
     """The ``[anneal] restarts`` anneals from ``seed`` (threads; a later one only before the
     deadline): (the runs done, the best of them (lowest total, first on ties), how many were asked)."""
     seeds = restart_seeds(seed, problem.anneal.restarts)
+    progress.planned(len(seeds))
     runs = anneal_restarts(problem, k, seeds, deadline)
     return runs, min(runs, key=lambda r: r.terms[0]), len(seeds)
 
@@ -245,7 +248,7 @@ def guarantee(
             scene = pack_obstacles(problem.obstacles, tol * (1.0 + GUARD_MARGIN), k.packed.dim).scene
         params = k.cost.params.copy()
         params[PARAM_TOL] = tol * (1.0 + GUARD_MARGIN)  # aim past t, or it is only approached
-        guarded = replace(k, basis=guard_basis(guards), cost=CostInputs(scene, params))
+        guarded = replace(k, basis=guard_basis(guards), cost=k.cost._replace(scene=scene, params=params))
         P, _, n = polish_state(problem, guarded, P, 2.0 * max(tol - distance, 1e-3 * tol), min_step, max_evaluations)
         evaluations += n
         clearance = clearance_of(P)

@@ -1,0 +1,54 @@
+"""The simplex (kernels/simplex.py) on a curve's cost with the tolerance band also charged at
+DENSE_GUARDS more samples, evenly spaced in u, so it cannot cut a corner between the problem's
+samples: the refinement of a route class's fitted start and of the best candidates (measured on
+the slalom of benchmarks/route_scenes.py: from class 1's fitted polygon it reaches 0.276 in 6000
+evaluations, 0.04-0.1 s, where 20 seeds of anneals reached 0.285 at best)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from splinesynth.geometry.bspline import BSplineCurve
+from splinesynth.geometry.obstacles import pack_obstacles
+from splinesynth.model.problem import Problem
+from splinesynth.pipeline.kernels.params import PARAM_TOL
+from splinesynth.pipeline.kernels.simplex import simplex_polish
+from splinesynth.pipeline.kernels.types import Basis
+from splinesynth.pipeline.search import KernelInputs
+
+DENSE_GUARDS = 256  # the band is charged at this many more samples, evenly spaced in u
+SIMPLEX_STEP = 0.01  # the first simplex's edge, a share of the chord
+SIMPLEX_SIZE = 1e-7  # it stops when the simplex is smaller than this share of the chord (twice) ...
+SIMPLEX_EVALUATIONS = 6000  # ... or after this many evaluations
+
+
+def dense_simplex(
+    problem: Problem,
+    k: KernelInputs,
+    curve: BSplineCurve,
+    guards: tuple[float, ...],
+    basis_for: Callable[..., Basis],
+    aim: float,
+) -> tuple[np.ndarray, int]:
+    """The simplex from ``curve``'s control points (its knots kept) on the cost whose band is ``aim``
+    (a little above t, so the certified clearance ends at t or above) at the samples, at
+    DENSE_GUARDS more and at ``guards``: (the control points, the evaluations)."""
+    a, b = curve.domain
+    params = k.cost.params.copy()
+    params[PARAM_TOL] = aim
+    scene = pack_obstacles(problem.obstacles, aim, k.packed.dim).scene
+    dense_u = [*np.linspace(a, b, DENSE_GUARDS).tolist(), *guards]
+    basis = basis_for(problem, curve, dense_u)
+    cost = k.cost._replace(scene=scene, params=params)
+    P, _, n = simplex_polish(
+        np.ascontiguousarray(curve.control_points, dtype=float),
+        k.moves,
+        basis,
+        cost,
+        SIMPLEX_STEP * problem.chord,
+        SIMPLEX_SIZE * problem.chord,
+        SIMPLEX_EVALUATIONS,
+    )
+    return P, int(n)
