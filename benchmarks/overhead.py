@@ -4,14 +4,16 @@ Two generated drawings of the 1,000-piece sheet class (ezdxf, millimetres, a PAT
 corridor): ``plates``, two perforated plates (120 round and square holes, about 1,090 convex
 pieces in 4 obstacles), and ``parts``, a sheet of about 1,000 separate cut-outs (one piece each).
 For each, in this process with everything imported and the kernels compiled: ``synthesize`` (after a
-warm-up run), ``write_rrd`` and ``write_preview``, and what the command waits for after the result
-when the run-log writer process writes the .rrd (as ``synth`` does) or the .rrd and the .png; each
-as a share of the synthesis (target: at most ``--limit`` %). Then end to end in fresh processes,
+warm-up run), ``write_rrd`` and ``write_preview`` drawn whole (as ``batch`` and the API do) and drawn
+ahead (``prepare`` from the problem, then only the result painted: what remains after the result),
+and what the command waits for after the result when the writer process writes the .rrd or the
+.rrd and the .png (as ``synth`` does: handed the problem first, the result at the end); each as a
+share of the synthesis (target: at most ``--limit`` %). Then end to end in fresh processes,
 ``splinesynth synth`` with ``--no-rrd``, with the run log (the default) and with the run log and a
 PNG. With ``--batch``, also ``splinesynth batch data/designs`` with the default formats against
-``--formats dxf,json``. Wall-clock times on a shared machine: the load average is printed.
+``--formats dxf,json,rrd`` (the previews' share) and ``--formats dxf,json``. Wall-clock times on a shared machine: the load average is printed.
 
-    .venv/bin/python benchmarks/overhead.py [--repeat 3] [--synth-repeat 1] [--cli-repeat 1] [--batch]
+    .venv/bin/python benchmarks/overhead.py [--repeat 3] [--synth-repeat 1] [--cli-repeat 1] [--batch] [--no-save]
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import report  # noqa: E402
 
 import splinesynth as ss
-from splinesynth.io.preview import write_preview
+from splinesynth.io.preview import prepare, write_preview
 from splinesynth.io.runlog.curve import write_rrd
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -112,23 +114,28 @@ def sheet_of_parts(path: Path) -> None:
 DRAWINGS = {"plates": perforated_plates, "parts": sheet_of_parts}
 
 
-def median_seconds(func: Callable[[], object], repeat: int) -> float:
+def median_seconds(func: Callable[[], object], repeat: int, setup: Callable[[], object] | None = None) -> float:
+    """Median wall time of ``func`` (``setup`` runs before each call, untimed)."""
     times = []
     for _ in range(repeat):
+        if setup is not None:
+            setup()
         start = time.perf_counter()
         func()
         times.append(time.perf_counter() - start)
     return statistics.median(times)
 
 
-def handover_seconds(result, paths: list[Path], repeat: int, settle: float = 2.0) -> float:
-    """What the command waits for when the run-log writer process writes ``paths``: from handing it
-    the result to its DONE (its imports finished during ``settle`` seconds, as during a run)."""
+def handover_seconds(result, paths: list[Path], repeat: int, settle: float = 4.0) -> float:
+    """What the command waits for when the writer process writes ``paths``: from handing it the
+    result to its DONE (handed the problem at once; its imports and the preview's static layer done
+    during ``settle`` seconds, as during a run)."""
     from splinesynth.io.runlog.process import RunLogWriter
 
     times = []
     for _ in range(repeat):
         with RunLogWriter(*paths) as writer:
+            writer.prepare(result.problem)
             time.sleep(settle)
             start = time.perf_counter()
             writer.write(result)
@@ -163,6 +170,7 @@ def measure_drawing(name: str, folder: Path, repeat: int, synth_repeat: int, cli
         "synthesize_s": median_seconds(lambda: ss.synthesize(problem), synth_repeat),
         "write_rrd_s": median_seconds(lambda: write_rrd(result, rrd), repeat),
         "preview_s": median_seconds(lambda: write_preview(result, png), repeat),
+        "preview_ahead_s": median_seconds(lambda: write_preview(result, png), repeat, lambda: prepare(result.problem)),
         "rrd_kib": rrd.stat().st_size / 1024,
         "writer_rrd_s": handover_seconds(result, [rrd], repeat),
         "writer_rrd_png_s": handover_seconds(result, [rrd, png], repeat),
@@ -176,9 +184,13 @@ def measure_drawing(name: str, folder: Path, repeat: int, synth_repeat: int, cli
 
 
 def batch_seconds(folder: Path) -> dict:
-    """``splinesynth batch data/designs`` once with the default formats, once with dxf,json."""
+    """``splinesynth batch data/designs`` with the default formats, without the previews, and with dxf,json."""
     out = {}
-    for label, extra in (("default", []), ("dxf_json", ["--formats", "dxf,json"])):
+    for label, extra in (
+        ("default", []),
+        ("no_png", ["--formats", "dxf,json,rrd"]),
+        ("dxf_json", ["--formats", "dxf,json"]),
+    ):
         target = folder / f"batch_{label}"
         command = [sys.executable, "-m", "splinesynth", "batch", str(ROOT / "data/designs"), "-o", str(target), *extra]
         start = time.perf_counter()
@@ -194,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cli-repeat", type=int, default=1, help="end-to-end repetitions (0: skip)")
     parser.add_argument("--batch", action="store_true", help="also time a batch of data/designs")
     parser.add_argument("--limit", type=float, default=10.0, help="allowed cost of log and preview, percent")
+    parser.add_argument("--no-save", action="store_true", help="print the tables only (no results.json, no README)")
     args = parser.parse_args(argv)
 
     load = os.getloadavg()[0]
@@ -215,15 +228,16 @@ def main(argv: list[str] | None = None) -> int:
         f"warm-up run, write_rrd and preview median of {args.repeat}; percentages of the synthesis; writer process:",
         "what the command waits for after the result when the run-log process writes the files, its imports done):",
         "",
-        "| drawing | pieces (obstacles) | synthesize | write_rrd | PNG preview | writer process: .rrd | "
-        "writer process: .rrd + .png | .rrd |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| drawing | pieces (obstacles) | synthesize | write_rrd | PNG preview, drawn whole | PNG preview, drawn "
+        "ahead | writer process: .rrd | writer process: .rrd + .png | .rrd |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for name, r in rows.items():
         lines.append(
             f"| {name}{'' if r['feasible'] else ' (infeasible)'} | {r['pieces']} ({r['obstacles']}) "
             f"| {r['synthesize_s']:.3f} s | {share(r['write_rrd_s'], r['synthesize_s'])} "
-            f"| {share(r['preview_s'], r['synthesize_s'])} | {share(r['writer_rrd_s'], r['synthesize_s'])} "
+            f"| {share(r['preview_s'], r['synthesize_s'])} | {share(r['preview_ahead_s'], r['synthesize_s'])} "
+            f"| {share(r['writer_rrd_s'], r['synthesize_s'])} "
             f"| {share(r['writer_rrd_png_s'], r['synthesize_s'])} | {r['rrd_kib']:.0f} KiB |"
         )
     if args.cli_repeat:
@@ -247,8 +261,13 @@ def main(argv: list[str] | None = None) -> int:
             "| `splinesynth batch data/designs` | seconds |",
             "|---|---:|",
             f"| default formats (dxf, json, png, rrd) | {batch['default']:.1f} |",
+            f"| `--formats dxf,json,rrd` (no previews) | {batch['no_png']:.1f} "
+            f"(the previews: {100 * (batch['default'] / batch['no_png'] - 1):+.0f} %) |",
             f"| `--formats dxf,json` | {batch['dxf_json']:.1f} |",
         ]
+    if args.no_save:
+        print(f"Machine: {report.machine()}\n\n" + "\n".join(lines))
+        return 0
     report.publish("overhead", lines, {"load_average": load, "drawings": rows, "batch": batch})
     report.update_readme("overhead", "\n".join(lines))
     return 0

@@ -35,6 +35,7 @@ from splinesynth.cli.view import add_view_parser
 from splinesynth.errors import InputError, SynthError
 
 EXIT_OK, EXIT_INPUT, EXIT_INFEASIBLE, EXIT_NO_VIEWER, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 2, 3, 4, 130, 143
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE: the reader of stdout went away
 
 SYNTH_EPILOG = """\
 routes:
@@ -133,18 +134,23 @@ def _run_synth(args: argparse.Namespace) -> int:
 
     outputs = [Path(o) for o in args.output]
     rrd = None if args.no_rrd else (Path(args.rrd) if args.rrd else outputs[0].with_suffix(".rrd"))
-    check_outputs(args.input, args.config, outputs, rrd)  # before any work: a refusal must not cost a run
+    check_outputs(args.input, args.config, outputs, rrd, args.set)  # before any work: a refusal must not cost a run
     stdout = sys.stdout
     with contextlib.ExitStack() as stack:
         if args.json:
             stdout = stack.enter_context(_stdout_to_stderr())
-        if rrd is not None:  # start the run-log writer now: it imports rerun while we work
+        previews = [out for out in outputs if out.suffix.lower() == ".png"]
+        writer = None
+        if rrd is not None or previews:  # the writer process starts now: it imports rerun and matplotlib while we work
             from splinesynth.io.runlog.process import RunLogWriter
 
-            logger = stack.enter_context(RunLogWriter(rrd))
-        status = _synth(args, outputs, logger.send if rrd is not None else None)
+            writer = stack.enter_context(RunLogWriter(*([rrd] if rrd is not None else []), *previews))
+        status = _synth(args, outputs, writer)
+        if writer is not None:
+            writer.write()
+            for out in previews:
+                print(f"wrote {out}")
         if rrd is not None:
-            logger.write()
             print(f"wrote {rrd}  (open with: splinesynth view {rrd})")
             if args.view:
                 from splinesynth.cli.view import view
@@ -198,9 +204,12 @@ class _SynthStatus:
         if not result.feasible:
             what = "surface" if hasattr(result, "surface") else "curve"
             reason = getattr(result, "infeasibility", "")
+            units = result.problem.units
+            unit = "" if not units or units == "unitless" else f" {units}"
             print(
                 f"splinesynth: {self.args.input}: {reason or 'infeasible'}; the best {what} found keeps "
-                f"{result.clearance:.6g} of the tolerance {float(result.problem.cost.tolerance):.6g}; written anyway",
+                f"{result.clearance:.6g}{unit} of the tolerance {float(result.problem.cost.tolerance):.6g}{unit}; "
+                "written anyway",
                 file=sys.stderr,
             )
             return EXIT_INFEASIBLE
@@ -210,9 +219,11 @@ class _SynthStatus:
         return EXIT_OK
 
 
-def _synth(args: argparse.Namespace, outputs: list[Path], send_log=None) -> _SynthStatus:
+def _synth(args: argparse.Namespace, outputs: list[Path], writer=None) -> _SynthStatus:
+    """Load, synthesize, print the summary and write the outputs; ``writer`` (a RunLogWriter) is
+    handed the problem at once and the result at the end, and writes its own paths (.rrd, .png)."""
     from splinesynth import load_problem, synthesize, write
-    from splinesynth.cli.progress import problem_kind, restart_progress, warm_up
+    from splinesynth.cli.progress import problem_kind, synthesis_progress, warm_up
 
     problem = load_problem(
         args.input,
@@ -225,11 +236,13 @@ def _synth(args: argparse.Namespace, outputs: list[Path], send_log=None) -> _Syn
         ],
         import_options=import_options(args),
     )
+    if writer is not None:  # the preview's static layer is drawn while the kernels load and the search runs
+        writer.prepare(problem)
     kernels = warm_up(problem_kind(problem))  # timed apart: compiling (or loading) them is not searching
-    with restart_progress(problem.anneal.restarts):
+    with synthesis_progress():
         result = synthesize(problem, seed=args.seed)
-    if send_log is not None:  # the run log is written while the other outputs are
-        send_log(result)
+    if writer is not None:  # the run log and the previews are written while the other outputs are
+        writer.send(result)
     pieces = sum(len(o.pieces) for o in problem.obstacles)
     print(f"{args.input}: {_describe(problem)}, {len(problem.obstacles)} obstacles ({pieces} convex pieces)")
     record = result.summary_record()
@@ -243,8 +256,9 @@ def _synth(args: argparse.Namespace, outputs: list[Path], send_log=None) -> _Syn
             f"splinesynth: warning: {args.input}: {result.stopped}; the best result so far is written", file=sys.stderr
         )
     for out in outputs:
-        write(result, out)
-        print(f"wrote {out}")
+        if writer is None or out not in writer.paths:
+            write(result, out)
+            print(f"wrote {out}")
     record = {
         "input": str(args.input),
         "problem": _describe(problem),
@@ -308,6 +322,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _failed(
             args, "terminated" if terminated else "interrupted", EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
         )
+    except BrokenPipeError:  # stdout closed by its reader (`| head`): quiet, as a Unix tool dies of SIGPIPE
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
     except (SynthError, OSError) as exc:
         if args.debug:
             raise

@@ -57,15 +57,31 @@ def add_route_options(parser: argparse.ArgumentParser) -> None:
         group.add_argument(
             f"--{end}", type=point, metavar="X,Y[,Z]", help=f"the {end} point (same as --set 'curve.{end}=[X, Y]')"
         )
+    group.add_argument(
+        "--tolerance",
+        metavar="LENGTH",
+        help="the clearance the curve keeps from every obstacle: a length in drawing units, with a unit "
+        "(2.5mm, 0.1in) or a share of the chord (2.5%%); same as --set cost.tolerance=LENGTH",
+    )
+    group.add_argument(
+        "--tube-diameter",
+        metavar="LENGTH",
+        help="the curve is a tube's centreline: it keeps D/2 + the tolerance (same as --set cost.tube_diameter=LENGTH)",
+    )
 
 
 def route_assignments(args: argparse.Namespace) -> list[str]:
-    """--start / --end as ``curve.start=[x, y]`` settings (they override --set and the sidecar)."""
+    """--start / --end / --tolerance / --tube-diameter as settings (``curve.start=[x, y]``,
+    ``cost.tolerance=2.5mm``; they override --set and the sidecar)."""
     out = []
     for end in ("start", "end"):
         value = getattr(args, end, None)
         if value is not None:
             out.append(f"curve.{end}=[{', '.join(repr(v) for v in value)}]")
+    for flag, key in (("tolerance", "tolerance"), ("tube_diameter", "tube_diameter")):
+        value = getattr(args, flag, None)
+        if value is not None:
+            out.append(f"cost.{key}={value}")
     return out
 
 

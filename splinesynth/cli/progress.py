@@ -132,55 +132,23 @@ def warm_up(kind: str, notice: TextIO | None = None) -> WarmUp:
     return WarmUp(time.perf_counter() - start, compiled)
 
 
-class RestartCounter:
-    """Counts the anneals a synthesis has finished by wrapping, while it runs, the function the
-    search calls once per restart (``pipeline.search.anneal_once``; ``pipeline.curve._anneal``
-    before the search moved there). Without either the count stays 0 and the bar shows time only."""
-
-    HOOKS = (("splinesynth.pipeline.search", "anneal_once"), ("splinesynth.pipeline.curve", "_anneal"))
-
-    def __init__(self) -> None:
-        self.done = 0
-        self._lock = threading.Lock()
-
-    @contextlib.contextmanager
-    def counting(self) -> Iterator[RestartCounter]:
-        patched = []
-        for module_name, attribute in self.HOOKS:
-            try:
-                module = importlib.import_module(module_name)
-            except ImportError:
-                continue
-            original = getattr(module, attribute, None)
-            if callable(original):
-                setattr(module, attribute, self._wrap(original))
-                patched.append((module, attribute, original))
-                break
-        try:
-            yield self
-        finally:
-            for module, attribute, original in patched:
-                setattr(module, attribute, original)
-
-    def _wrap(self, function: Any) -> Any:
-        def counted(*args: Any, **kwargs: Any) -> Any:
-            out = function(*args, **kwargs)
-            with self._lock:
-                self.done += 1
-            return out
-
-        return counted
-
-
 @contextlib.contextmanager
-def restart_progress(restarts: int, stream: TextIO | None = None) -> Iterator[None]:
-    """A tqdm bar over the ``restarts`` anneals on ``stream`` (default stderr), shown once the
-    run has taken PROGRESS_AFTER seconds and only when the stream is a terminal; silent otherwise."""
+def synthesis_progress(stream: TextIO | None = None) -> Iterator[None]:
+    """A tqdm bar over the anneals of the synthesis run inside the block (``pipeline.progress``
+    counts them; the total grows as the search plans route classes and escalation rounds), on
+    ``stream`` (default stderr), shown once the run has taken PROGRESS_AFTER seconds and only when
+    the stream is a terminal; silent otherwise."""
+    from splinesynth.pipeline import progress
+
     stream = sys.stderr if stream is None else stream
     if not _is_terminal(stream):
         yield
         return
-    counter = RestartCounter()
+    counts = [0, 0]  # done, planned: written by the search's threads, read by the bar's
+
+    def seen(done: int, planned: int) -> None:
+        counts[:] = [done, planned]
+
     finished = threading.Event()
 
     def show() -> None:
@@ -188,14 +156,17 @@ def restart_progress(restarts: int, stream: TextIO | None = None) -> Iterator[No
             return
         from tqdm import tqdm
 
-        with tqdm(total=restarts, desc="synthesis", unit="anneal", file=stream, leave=False) as bar:
+        with tqdm(total=max(counts[1], 1), desc="synthesis", unit="anneal", file=stream, leave=False) as bar:
             while not finished.wait(PROGRESS_REFRESH):
-                bar.update(min(counter.done, restarts) - bar.n)
-                if counter.done >= restarts:
+                done, planned = counts
+                if planned != bar.total:
+                    bar.total = planned
+                bar.update(done - bar.n)
+                if planned and done >= planned:
                     bar.set_postfix_str("polish and clearance guarantee", refresh=True)
 
     thread = threading.Thread(target=show, name="splinesynth-progress", daemon=True)
-    with counter.counting():
+    with progress.observe(seen):
         thread.start()
         try:
             yield

@@ -10,7 +10,6 @@ import subprocess
 import sys
 import threading
 import time
-import types
 from pathlib import Path
 
 import ezdxf
@@ -91,6 +90,19 @@ def test_json_reports_an_error_as_one_object(tmp_path, capsys):
     }
 
 
+@pytest.mark.subprocess
+def test_a_reader_that_closes_stdout_early_gets_no_traceback(tmp_path):
+    """`synth ... --json | broken-reader`: the write to the closed pipe ends the command quietly."""
+    command = [sys.executable, "-m", "splinesynth", "synth", str(FIG05), "-o", str(tmp_path / "x.dxf"), "--no-rrd"]
+    reader = subprocess.Popen([*command, "--json", *QUICK], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert reader.stdout is not None
+    reader.stdout.close()  # the reader goes away before a byte is read
+    _, stderr = reader.communicate(timeout=300)
+    assert reader.returncode == 141, stderr
+    assert b"Traceback" not in stderr and b"Broken pipe" not in stderr
+    assert (tmp_path / "x.dxf").is_file()  # the files were written before the summary
+
+
 @pytest.mark.slow
 def test_a_unitless_mesh_says_so_once_and_prints_no_unit(tmp_path, capsys):
     status, printed, _ = run(capsys, "synth", str(COVER), "-o", str(tmp_path / "c.json"), "--no-rrd", *QUICK)
@@ -149,29 +161,39 @@ class FakeTerminal(io.StringIO):
         return True
 
 
-def test_restart_progress_on_a_terminal_and_silence_elsewhere(monkeypatch):
-    search = types.ModuleType("fake_search")
-    search.anneal_once = lambda seed: time.sleep(0.05) or seed
-    monkeypatch.setitem(sys.modules, "fake_search", search)
-    monkeypatch.setattr(progress.RestartCounter, "HOOKS", (("fake_search", "anneal_once"),))
+def test_synthesis_progress_on_a_terminal_and_silence_elsewhere(monkeypatch):
+    from splinesynth.pipeline import progress as search_progress
+
     monkeypatch.setattr(progress, "PROGRESS_AFTER", 0.0)
     monkeypatch.setattr(progress, "PROGRESS_REFRESH", 0.01)
     terminal, pipe = FakeTerminal(), io.StringIO()
-    with progress.restart_progress(4, terminal):
-        assert [sys.modules["fake_search"].anneal_once(s) for s in range(4)] == [0, 1, 2, 3]
+    with progress.synthesis_progress(terminal):
+        search_progress.planned(3)
+        for _ in range(3):
+            search_progress.anneal_done()
         time.sleep(0.1)
-    assert "synthesis" in terminal.getvalue() and "4/4" in terminal.getvalue()
-    assert search.anneal_once(7) == 7 and search.anneal_once.__name__ == "<lambda>"  # unwrapped again
-    with progress.restart_progress(4, pipe):
-        search.anneal_once(1)
+        search_progress.planned(2)  # an escalation round: the total grows
+        for _ in range(2):
+            search_progress.anneal_done()
+        time.sleep(0.1)
+    assert "synthesis" in terminal.getvalue() and "3/3" in terminal.getvalue() and "5/5" in terminal.getvalue()
+    with progress.synthesis_progress(pipe):
+        search_progress.planned(1)
+        search_progress.anneal_done()
     assert pipe.getvalue() == ""
 
 
-def test_the_restart_hook_exists_in_the_pipeline():
-    """The progress bar counts restarts through this name: a refactor that renames it must say so here."""
-    import importlib
+def test_a_synthesis_reports_every_anneal_it_plans():
+    """The search's own counts (pipeline.progress), on a run with route classes and refinement."""
+    from splinesynth.pipeline import progress as search_progress
 
-    assert any(callable(getattr(importlib.import_module(m), f, None)) for m, f in progress.RestartCounter.HOOKS)
+    seen: list[tuple[int, int]] = []
+    problem = splinesynth.load_problem(FIG05)
+    with search_progress.observe(lambda done, planned: seen.append((done, planned))):
+        splinesynth.synthesize(problem, seed=3)
+    done, planned = seen[-1]
+    assert done == planned and done >= problem.anneal.restarts // 2
+    assert [d for d, _ in seen] == sorted(d for d, _ in seen)
 
 
 def test_a_coacd_decomposition_is_announced_and_a_cached_one_is_not(tmp_path, capsys, monkeypatch):
@@ -390,8 +412,8 @@ def test_the_rerun_cli_serves_the_web_viewer_on_loopback(tmp_path, exporter_resu
 class FakeRunLogWriter:
     """Stands in for the run-log process (its own tests are test_runlog.py): writes a placeholder."""
 
-    def __init__(self, path):
-        self.path = Path(path)
+    def __init__(self, *paths):
+        self.paths = [Path(p) for p in paths]
 
     def __enter__(self):
         return self
@@ -399,12 +421,16 @@ class FakeRunLogWriter:
     def __exit__(self, *exc):
         return False
 
+    def prepare(self, problem):
+        self.problem = problem
+
     def send(self, result):
         self.result = result
 
     def write(self, result=None):
-        self.path.write_bytes(b"placeholder")
-        return self.path
+        for path in self.paths:
+            path.write_bytes(b"placeholder")
+        return self.paths
 
 
 @pytest.mark.slow

@@ -6,6 +6,7 @@ the obstacles with a few matplotlib collections, not an artist per piece. Times 
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -136,3 +137,59 @@ def test_the_writer_process_writes_the_preview_after_the_log(sheet, tmp_path):
     with Image.open(tmp_path / "sheet.png") as image:
         assert image.size == (1350, 825) and image.text["Title"] == title(sheet)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sheet.png", "sheet.rrd"]
+
+
+@pytest.mark.subprocess
+def test_the_writer_process_draws_the_preview_ahead_from_the_problem(sheet, tmp_path):
+    """Handed the problem first, the writer draws the static layer before the result arrives; the
+    PNG is the picture drawn whole in this process."""
+    from PIL import Image
+
+    from splinesynth.io.runlog.process import RunLogWriter
+
+    with RunLogWriter(tmp_path / "ahead.png") as writer:
+        writer.prepare(sheet.problem)
+        writer.write(sheet)
+    ss.write(sheet, tmp_path / "whole.png")
+    with Image.open(tmp_path / "ahead.png") as ahead, Image.open(tmp_path / "whole.png") as whole:
+        assert np.array_equal(np.asarray(ahead), np.asarray(whole))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ahead.png", "whole.png"]
+
+
+@pytest.mark.subprocess
+def test_a_preview_the_writer_cannot_draw_is_one_line_and_no_file(sheet, tmp_path):
+    from splinesynth.io.runlog.process import RunLogWriter
+
+    space_curve = ss.BSplineCurve(np.random.default_rng(1).uniform(0, 1, (5, 3)), 4)
+    broken = dataclasses.replace(sheet, curve=space_curve)
+    with RunLogWriter(tmp_path / "c.png") as writer:
+        writer.prepare(sheet.problem)
+        with pytest.raises(ss.ExportError) as caught:
+            writer.write(broken)
+    message = str(caught.value)
+    assert "\n" not in message and message.startswith(f"{tmp_path / 'c.png'}: the curve has 3 coordinates")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.subprocess
+def test_synth_draws_its_preview_in_the_writer_process(tmp_path):
+    """``synth -o c.png`` leaves matplotlib out of the command's own process; the PNG is complete
+    when the command returns."""
+    import subprocess
+    import sys
+
+    drawing = Path(__file__).resolve().parents[2] / "data" / "paper" / "fig09.dxf"
+    code = (
+        "import sys; from splinesynth.cli.main import main; "
+        f"status = main(['synth', {str(drawing)!r}, '-o', {str(tmp_path / 'c.png')!r}, '--no-rrd']); "
+        "print('matplotlib' in sys.modules, status)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip().splitlines()[-1] == "False 0"
+    assert f"wrote {tmp_path / 'c.png'}" in done.stdout
+    from PIL import Image
+
+    with Image.open(tmp_path / "c.png") as image:
+        image.load()
+        assert image.size == (1350, 825) and "fig09.dxf" in image.text["Title"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.png"]

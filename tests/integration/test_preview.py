@@ -1,5 +1,7 @@
 """PNG preview: opened with Pillow (size, metadata, the colours of every layer present), the
-tolerance band compared with shapely's buffer, and matplotlib imported only when drawing."""
+tolerance band compared with shapely's buffer, the other route classes drawn faded, a preview
+drawn ahead (static layer first) pixel for pixel the one drawn whole, and matplotlib imported
+only when drawing (in the command, only in the writer process)."""
 
 from __future__ import annotations
 
@@ -14,7 +16,15 @@ import shapely
 from PIL import Image
 
 import splinesynth as ss
-from splinesynth.io.preview import BAND_ALPHA, COLORS, band_rings, nearest_on_rings
+from splinesynth.io.preview import (
+    ALTERNATIVE_ALPHA,
+    ALTERNATIVE_COLORS,
+    BAND_ALPHA,
+    COLORS,
+    band_rings,
+    nearest_on_rings,
+    render,
+)
 
 # an L-shaped obstacle with a square hole, split by hand into convex pieces (no decomposer needed)
 L_OUTLINE = np.array([(0, 0), (6, 0), (6, 2), (2, 2), (2, 5), (0, 5)], dtype=float)
@@ -109,3 +119,78 @@ def test_matplotlib_is_imported_only_to_draw():
     code = "import sys, splinesynth, splinesynth.io.writers, splinesynth.io.preview; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+# the cup of tests/integration/test_route_search.py: one route class above it, one below
+CUP = [(8, -5), (14, -5), (14, 5), (8, 5), (8, 4), (11, 4), (11, -4), (8, -4)]
+
+
+@pytest.fixture(scope="module")
+def cup_result() -> ss.Result:
+    obstacles = [ss.Obstacle.from_polygon(np.asarray(CUP, dtype=float), source="cup")]
+    settings = {"curve": {"control_points": 7}, "cost": {"tolerance": 0.5}}
+    result = ss.synthesize(ss.make_problem(obstacles, [(0, 0), (24, 0)], settings), seed=4)
+    assert len(result.alternatives) >= 2
+    return result
+
+
+def png_pixels(result: ss.Result, path: Path) -> np.ndarray:
+    with Image.open(ss.write(result, path)) as img:
+        return np.asarray(img.convert("RGB")).astype(int)
+
+
+def curve_pixels(result: ss.Result, curve: ss.BSplineCurve) -> np.ndarray:
+    """(n, 2) row and column of the curve's samples in the preview of ``result``."""
+    figure = render(result)
+    figure.canvas.draw()
+    xy = figure.axes[0].transData.transform(curve.evaluate(curve.sample_parameters(400)))
+    return np.column_stack([figure.canvas.get_width_height()[1] - xy[:, 1], xy[:, 0]]).astype(int)
+
+
+@pytest.mark.slow
+def test_alternatives_are_drawn_faded_with_route_and_cost(cup_result, tmp_path):
+    mine_points = cup_result.curve.control_points.tolist()
+    other = next(a for a in cup_result.alternatives if a.curve.control_points.tolist() != mine_points)
+    bare = dataclasses.replace(cup_result, alternatives=())
+    with_others, without = png_pixels(cup_result, tmp_path / "with.png"), png_pixels(bare, tmp_path / "bare.png")
+    mine, theirs = curve_pixels(cup_result, cup_result.curve), curve_pixels(cup_result, other.curve)
+    apart = np.min(np.linalg.norm(theirs[:, None] - mine[None], axis=2), axis=1) > 12  # off the result's curve
+    assert apart.sum() > 100
+    faded = ALTERNATIVE_ALPHA * rgb(ALTERNATIVE_COLORS[0]) + (1 - ALTERNATIVE_ALPHA) * 255.0  # over white paper
+    rows, columns = theirs[apart].T
+    assert pixels_near(with_others[rows, columns][None], faded, 10) > 0.5 * apart.sum(), "drawn faded where it runs"
+    rows, columns = curve_pixels(bare, other.curve)[apart].T  # the same places in the preview without it
+    assert pixels_near(without[rows, columns][None], faded, 10) == 0
+    rows, columns = mine.T  # the result itself is drawn on top, at full strength
+    assert pixels_near(with_others[rows, columns][None], rgb(COLORS["curve"]), 12) > 0.9 * len(mine)
+    (ax,) = render(cup_result).axes
+    (small,) = [a for a in ax.artists if a is not ax.get_legend()]
+    texts = [t.get_text() for t in small.get_texts()]
+    assert f"{other.route}: cost {other.cost['total']:.4g}" in texts[0] and small.get_title().get_text()
+    assert not render(bare).axes[0].artists
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", ["cup", "cup without alternatives", "sheet"])
+def test_a_preview_drawn_ahead_is_the_same_picture(scene, cup_result, tmp_path):
+    """The static layer drawn from the problem before the result, then the result painted over it,
+    gives the picture of a preview drawn whole: over the kept pixels when the result stays inside
+    the static limits and away from the legend (the sheet), drawn again when not (the cup's routes
+    leave the limits of the obstacles and the drawn path)."""
+    from splinesynth.io.preview import PlanarSketch, prepare
+    from tests.integration.test_output_overhead import sheet_obstacles, sheet_result
+
+    result = {
+        "cup": cup_result,
+        "cup without alternatives": dataclasses.replace(cup_result, alternatives=()),
+        "sheet": sheet_result(sheet_obstacles(6, 10)) if scene == "sheet" else None,
+    }[scene]
+    assert result is not None
+    sketch = PlanarSketch(result.problem, result.curve.order, result.curve.n_control)
+    sketch.draw_static()
+    sketch.add_result(result)
+    assert sketch.keeps_background() == (scene == "sheet")
+    whole = png_pixels(result, tmp_path / "whole.png")
+    prepare(result.problem)
+    ahead = png_pixels(result, tmp_path / "ahead.png")
+    assert np.array_equal(whole, ahead)

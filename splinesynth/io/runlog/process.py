@@ -3,27 +3,37 @@
 end only the result crosses over (pickled) and the ~20 ms write remains.
 
 The same process can write other outputs after the log, a PNG preview above all: its
-``import matplotlib`` (0.5-0.7 s) and its first drawing then leave the command's critical path too.
+``import matplotlib`` (0.5-0.7 s) leaves the command's critical path, and when it is handed the
+problem first (:meth:`RunLogWriter.prepare`) it draws the preview's static layer (obstacles,
+band, axes, legend) while the search runs, so only the result is painted at the end.
 
 ``python -m splinesynth.io.runlog.process PATH [PATH ...]`` imports what the paths' formats need,
-reads a pickled Result on standard input and writes each PATH: ``.rrd`` with
+reads messages on standard input (each an 8-byte length and a pickled ``(kind, object)``: an
+optional ``("problem", Problem)``, then ``("result", Result)``) and writes each PATH: ``.rrd`` with
 :func:`splinesynth.io.runlog.curve.write_rrd`, any other extension with
-:func:`splinesynth.io.writers.write` (atomic, the input never overwritten)."""
+:func:`splinesynth.io.writers.write` (atomic, the input never overwritten). It answers DONE, or
+ERROR and the one-line message of a SynthError (a file that could not be written)."""
 
 from __future__ import annotations
 
 import os
 import pickle
+import queue
+import struct
 import subprocess
 import sys
+import threading
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from splinesynth.errors import ExportError
 
 DONE = b"DONE"
+ERROR = b"ERROR "
+LENGTH = struct.Struct("<Q")  # the length before each pickled message
 
 if TYPE_CHECKING:
+    from splinesynth.model.problem import Problem
     from splinesynth.model.result import Result
 
 
@@ -48,12 +58,24 @@ class RunLogWriter:
             preexec_fn=_lower_priority,
         )
 
+    def prepare(self, problem: Problem) -> None:
+        """Hand the problem over before the search: the writer draws what does not depend on the
+        result (the preview's static layer) while this process searches."""
+        if any(p.suffix.lower() == ".png" for p in self.paths):
+            self._message("problem", problem, last=False)
+
     def send(self, result: Result) -> None:
         """Hand the result over; the writer works while this process writes its other outputs."""
+        self._message("result", result, last=True)
+
+    def _message(self, kind: str, value: object, last: bool) -> None:
         assert self.process.stdin is not None  # Popen was given PIPE for all three streams
         try:
-            self.process.stdin.write(pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL))
-            self.process.stdin.close()
+            data = pickle.dumps((kind, value), protocol=pickle.HIGHEST_PROTOCOL)
+            self.process.stdin.write(LENGTH.pack(len(data)) + data)
+            self.process.stdin.flush()
+            if last:
+                self.process.stdin.close()
         except BaseException:
             self.close()
             raise
@@ -71,6 +93,9 @@ class RunLogWriter:
             self.close()
             raise
         self.process.stdout.close()
+        if said.startswith(ERROR):  # a SynthError of the writer: its one line, as if written here
+            self.process.stderr.close()
+            raise ExportError(said[len(ERROR) :].decode(errors="replace").strip())
         if said.strip() != DONE:
             self.process.wait()
             message = self.process.stderr.read().decode(errors="replace").strip().splitlines()
@@ -125,10 +150,27 @@ def _warm_up_matplotlib() -> None:
     figure.savefig(io.BytesIO(), format="png", dpi=50)
 
 
+def _read_messages(stream, into: queue.Queue) -> None:
+    """Put each length-prefixed message of ``stream`` on ``into`` as bytes, then None at the end
+    (a thread: the sender never waits for the writer's drawing to read its pipe)."""
+    while len(head := stream.read(LENGTH.size)) == LENGTH.size:
+        into.put(stream.read(LENGTH.unpack(head)[0]))
+    into.put(None)
+
+
+def _receive(messages: queue.Queue) -> tuple[str, Any]:
+    data = messages.get()
+    if data is None:
+        raise EOFError("the command ended before it sent the result")
+    return pickle.loads(data)
+
+
 def main(argv: list[str]) -> int:
     import signal
 
     signal.signal(signal.SIGTERM, _stop)
+    messages: queue.Queue = queue.Queue()
+    threading.Thread(target=_read_messages, args=(sys.stdin.buffer, messages), daemon=True).start()
     paths = [Path(p) for p in argv]
     suffixes = {p.suffix.lower() for p in paths}
     if ".rrd" in suffixes:
@@ -136,15 +178,29 @@ def main(argv: list[str]) -> int:
     if ".png" in suffixes:
         _warm_up_matplotlib()
 
+    from splinesynth.errors import SynthError
     from splinesynth.io.runlog.curve import write_rrd
     from splinesynth.io.writers import write
 
-    result = pickle.loads(sys.stdin.buffer.read())
-    for path in paths:
-        if path.suffix.lower() == ".rrd":
-            write_rrd(result, path)
-        else:
-            write(result, path)
+    kind, result = _receive(messages)
+    if kind == "problem":
+        from splinesynth.io.preview import prepare
+
+        try:
+            prepare(result)  # the static layer, while the search runs
+        except Exception:  # noqa: BLE001  -- drawing ahead is an optimization: the preview is then drawn whole
+            pass
+        kind, result = _receive(messages)
+    try:
+        for path in paths:
+            if path.suffix.lower() == ".rrd":
+                write_rrd(result, path)
+            else:
+                write(result, path)
+    except SynthError as exc:
+        sys.stdout.buffer.write(ERROR + " ".join(str(exc).split()).encode() + b"\n")
+        sys.stdout.buffer.flush()
+        return 1
     sys.stdout.buffer.write(DONE + b"\n")
     sys.stdout.buffer.flush()
     return 0
