@@ -4,6 +4,7 @@ curvature bound. References: shapely distances to the obstacles, the scene's kno
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -102,6 +103,34 @@ def test_more_control_points_for_escalation():
     assert _more_control_points(p, 100.0).initial_curve.n_control == MAX_CONTROL_POINTS
     bezier = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 4, "knots": "bezier"})
     assert _more_control_points(bezier, 2.0) is None  # other knots than uniform: the count is theirs
+
+
+def alternating_walls(count: int) -> list[list[tuple[float, float]]]:
+    """Thin walls at x = 3, 6, ..., from below up to y = 1 and from above down to y = -1 in turn:
+    the one route weaves, with one turn more than a cubic of 5 control points can make."""
+    walls = []
+    for i in range(count):
+        x, (lo, hi) = 3.0 * (i + 1), ((-50.0, 1.0) if i % 2 == 0 else (-1.0, 50.0))
+        walls.append([(x - 0.2, lo), (x + 0.2, lo), (x + 0.2, hi), (x - 0.2, hi)])
+    return walls
+
+
+def test_escalation_reaches_more_control_points_and_says_so():
+    walls = alternating_walls(4)
+    settings = {
+        "curve": {"control_points": 5},
+        "cost": {"tolerance": 0.3},
+        "anneal": {"restarts": 2, "routes": 1},
+    }
+    result = ss.synthesize(problem(walls, [(0, 0), (15, 0)], **settings), seed=1)  # (6 of seeds 1-8 succeed)
+    assert result.feasible, result.search_log
+    # 1.5 or 2 x 5, refitted to the route (not to the 5-point polygon), with samples closer than
+    # the 0.4-wide walls' band (31 samples along the weave step over them)
+    assert result.curve.n_control in (8, 10)
+    assert result.problem.cost.samples == 31
+    rounds = [re.match(r"escalation: 8 control points, (\d+) samples", line) for line in result.search_log]
+    assert any(m and int(m.group(1)) > 31 for m in rounds), result.search_log
+    assert dense_clearance(result, walls) >= 0.3 - 1e-9
 
 
 @pytest.mark.parametrize("factor", [25.4, 1000.0])
