@@ -81,6 +81,8 @@ bench: $(BENCH_STAMP) ## run the benchmarks and print their tables
 	$(BIN)/python benchmarks/batch_throughput.py
 	$(BIN)/python benchmarks/solids.py
 	$(BIN)/python benchmarks/route_quality.py
+	$(BIN)/python benchmarks/peers_routes.py --peer-seeds 3 --budget-cap 8
+	$(BIN)/python benchmarks/scale_table.py
 
 clean: ## remove the virtual environment, outputs and caches
 	rm -rf $(VENV) out .pytest_cache .hypothesis build *.egg-info
