@@ -47,6 +47,7 @@ from splinesynth.pipeline.search import (
 ANNEALS_PER_CLASS = 1
 CLASS_ACCEPTANCE = 0.3  # a route class's anneals melt only to this acceptance (the drawn path's: [anneal])
 CLASS_STEP = 0.02  # ... with steps of at most this share of the chord: hot anneals leave the class
+CLASS_SIMPLEX_EVALUATIONS = 2000  # ... for this many evaluations (converged to 0.1 % on fig12 and the wall)
 CLASS_SIMPLEX_MARGIN = 0.01  # the simplex from a class's polygon aims at t (1 + this): it keeps t, mostly
 MORE_CONTROL_POINTS = (1.5, 2.0)  # escalation: the control-point count times these (uniform knots only)
 MAX_CONTROL_POINTS = 40  # ... never beyond this many
@@ -344,7 +345,7 @@ def refine_start(
         fitted = problem.initial_curve.with_control_points(start.control_points)
         plain = replace(k, basis=basis_for(problem, fitted))
         aim = float(problem.cost.tolerance) * (1.0 + CLASS_SIMPLEX_MARGIN)
-        Q, n = dense_simplex(problem, plain, fitted, (), basis_for, aim)
+        Q, n = dense_simplex(problem, plain, fitted, (), basis_for, aim, CLASS_SIMPLEX_EVALUATIONS)
         evaluations += n
         simplex = replace(
             polished,

@@ -31,10 +31,12 @@ def dense_simplex(
     guards: tuple[float, ...],
     basis_for: Callable[..., Basis],
     aim: float,
+    evaluations: int = SIMPLEX_EVALUATIONS,
 ) -> tuple[np.ndarray, int]:
     """The simplex from ``curve``'s control points (its knots kept) on the cost whose band is ``aim``
     (a little above t, so the certified clearance ends at t or above) at the samples, at
-    DENSE_GUARDS more and at ``guards``: (the control points, the evaluations)."""
+    DENSE_GUARDS more and at ``guards``, for at most ``evaluations``: (the control points, the
+    evaluations)."""
     a, b = curve.domain
     params = k.cost.params.copy()
     params[PARAM_TOL] = aim
@@ -49,6 +51,6 @@ def dense_simplex(
         cost,
         SIMPLEX_STEP * problem.chord,
         SIMPLEX_SIZE * problem.chord,
-        SIMPLEX_EVALUATIONS,
+        evaluations,
     )
     return P, int(n)
