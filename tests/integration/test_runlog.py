@@ -413,3 +413,26 @@ def test_view_subcommand_opens_the_file_on_localhost(rrd: Path, spawned: list) -
     (command,) = spawned
     assert command[-1] == str(rrd) and command[command.index("--bind") + 1] == "127.0.0.1"
     assert main(["view", str(rrd.with_name("missing.rrd"))]) == 2
+
+
+def test_static_strips_made_ahead_are_the_ones_written(result: Result, tmp_path: Path) -> None:
+    """The writer process prepares the obstacle strips from the problem while the search runs; the
+    result arrives as a copy (pickled): the file gets the same strips, and a changed tolerance does
+    not pick up the prepared ones."""
+    import dataclasses
+    import pickle
+
+    from splinesynth.io.runlog import curve as runlog_curve
+
+    def band(path: Path) -> list:
+        (chunk,) = RrdReader(path).stream().filter(content="/world/obstacles/band", is_static=True).to_chunks()
+        return chunk.to_record_batch().column("LineStrips2D:strips").to_pylist()[0]
+
+    whole = band(write_rrd(result, tmp_path / "whole.rrd"))
+    runlog_curve.prepare_static(pickle.loads(pickle.dumps(result.problem)))
+    assert len(runlog_curve._STRIPS) == 1
+    assert band(write_rrd(pickle.loads(pickle.dumps(result)), tmp_path / "ahead.rrd")) == whole
+    assert not runlog_curve._STRIPS  # used once
+    wider = dataclasses.replace(result.problem.cost, tolerance=2 * float(result.problem.cost.tolerance))
+    other = dataclasses.replace(result.problem, cost=wider)
+    assert runlog_curve.problem_digest(other) != runlog_curve.problem_digest(result.problem)

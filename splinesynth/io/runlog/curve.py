@@ -211,10 +211,41 @@ def strip_batch(strips: Strips, dim: int):
     return pa.ListArray.from_arrays(pa.array(offsets), inner, type=batch._ARROW_DATATYPE)
 
 
+_STRIPS: dict[str, dict[str, tuple[Strips, list[str]]]] = {}  # by problem_digest: made ahead, used once
+
+
+def problem_digest(problem: Any) -> str:
+    """A digest of what the static obstacle strips are made of (every obstacle's rings, pieces and
+    source, and the tolerance): the same for a problem and its copy sent to another process."""
+    h = hashlib.blake2b(digest_size=16)
+    h.update(repr(float(problem.cost.tolerance)).encode())
+    for o in problem.obstacles:
+        h.update(o.source.encode())
+        for ring in (o.outline, *o.holes, *o.pieces):
+            h.update(np.ascontiguousarray(ring, dtype=float).tobytes())
+    return h.hexdigest()
+
+
+def prepare_static(problem: Any) -> None:
+    """Make the obstacle strips of ``problem`` now, for the next :func:`write_rrd` of its result (the
+    run-log writer calls it while the search runs: the tolerance band is half of a big drawing's log)."""
+    if getattr(problem, "initial_curve", None) is not None and problem.dim == 2:
+        _STRIPS.clear()
+        _STRIPS[problem_digest(problem)] = _strips_of(problem)
+
+
 def _obstacle_strips(result: Result) -> dict[str, tuple[Strips, list[str]]]:
     """The planar obstacles' closed rings (outlines and holes; convex pieces) and tolerance-band
-    edges, with the label ``index: source`` of each strip's obstacle."""
-    planar = [(i, o) for i, o in enumerate(result.problem.obstacles) if o.dim == 2]
+    edges, with the label ``index: source`` of each strip's obstacle (made ahead when they were)."""
+    if _STRIPS:
+        ready = _STRIPS.pop(problem_digest(result.problem), None)
+        if ready is not None:
+            return ready
+    return _strips_of(result.problem)
+
+
+def _strips_of(problem: Any) -> dict[str, tuple[Strips, list[str]]]:
+    planar = [(i, o) for i, o in enumerate(problem.obstacles) if o.dim == 2]
     names = [f"{i}: {o.source}" if o.source else str(i) for i, o in planar]
     rings = [(name, r) for name, (_, o) in zip(names, planar) for r in (o.outline, *o.holes)]
     pieces = [(name, p) for name, (_, o) in zip(names, planar) for p in o.pieces if np.ndim(p) == 2 and len(p) >= 3]
@@ -222,7 +253,7 @@ def _obstacle_strips(result: Result) -> dict[str, tuple[Strips, list[str]]]:
         key: (closed_rings([r for _, r in items]), [name for name, _ in items])
         for key, items in (("outlines", rings), ("pieces", pieces))
     }
-    band, owners = obstacle_band_strips([o for _, o in planar], float(result.problem.cost.tolerance))
+    band, owners = obstacle_band_strips([o for _, o in planar], float(problem.cost.tolerance))
     out["band"] = (band, [names[k] for k in owners.tolist()])
     return out
 

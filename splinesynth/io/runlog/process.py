@@ -59,10 +59,9 @@ class RunLogWriter:
         )
 
     def prepare(self, problem: Problem) -> None:
-        """Hand the problem over before the search: the writer draws what does not depend on the
-        result (the preview's static layer) while this process searches."""
-        if any(p.suffix.lower() == ".png" for p in self.paths):
-            self._message("problem", problem, last=False)
+        """Hand the problem over before the search: the writer makes what does not depend on the
+        result (the preview's static layer, the run log's obstacle strips) while this process searches."""
+        self._message("problem", problem, last=False)
 
     def send(self, result: Result) -> None:
         """Hand the result over; the writer works while this process writes its other outputs."""
@@ -185,10 +184,14 @@ def main(argv: list[str]) -> int:
     kind, result = _receive(messages)
     if kind == "problem":
         from splinesynth.io.preview import prepare
+        from splinesynth.io.runlog.curve import prepare_static
 
-        try:
-            prepare(result)  # the static layer, while the search runs
-        except Exception:  # noqa: BLE001  -- drawing ahead is an optimization: the preview is then drawn whole
+        try:  # the static layers, while the search runs
+            if ".png" in suffixes:
+                prepare(result)
+            if ".rrd" in suffixes:
+                prepare_static(result)
+        except Exception:  # noqa: BLE001  -- drawing ahead is an optimization: the files are then made whole
             pass
         kind, result = _receive(messages)
     try:
