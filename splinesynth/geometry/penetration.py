@@ -155,6 +155,32 @@ def _obstacle_lower_bound(
 
 
 @njit(cache=True)
+def _scene_lower_bound(
+    control: np.ndarray,
+    vertices: np.ndarray,
+    normals: np.ndarray,
+    support: np.ndarray,
+    piece_start: np.ndarray,
+    obstacle_start: np.ndarray,
+    boxes: np.ndarray,
+    bounds: np.ndarray,
+    bound_start: np.ndarray,
+    threshold: float,
+) -> float:
+    """The least of the obstacles' lower bounds over the hull of ``control``."""
+    lb = math.inf
+    for o in range(obstacle_start.size - 1):
+        lb = min(
+            lb,
+            _obstacle_lower_bound(
+                control, o, vertices, normals, support, piece_start, obstacle_start, boxes, bounds, bound_start,
+                threshold,
+            ),
+        )  # fmt: skip
+    return lb
+
+
+@njit(cache=True)
 def _obstacle_distance(
     px: float,
     py: float,
@@ -216,9 +242,9 @@ def _certify_obstacles(
     """Depth-first branch and bound over the Bezier segments against whole obstacles; returns
     (lower bound, parameter, obstacle, signed distance at that parameter)."""
     n_seg, k = segments.shape[0], segments.shape[1]
-    n_obstacles = obstacle_start.size - 1
     support, boxes = _piece_tables(vertices, normals, piece_start)
     tables = (vertices, normals, piece_start, obstacle_start, bounds, bound_start)
+    bound_tables = (vertices, normals, support, piece_start, obstacle_start, boxes, bounds, bound_start)
     ub, ub_u, ub_x, ub_y = math.inf, math.nan, 0.0, 0.0
     for s in range(n_seg):
         for i in range(SEED_SAMPLES):
@@ -244,15 +270,7 @@ def _certify_obstacles(
         a, b, lb = st_real[top, 0], st_real[top, 1], st_real[top, 2]
         depth = st_depth[top]
         if lb == -math.inf:  # a segment not bounded yet
-            lb = math.inf
-            for o in range(n_obstacles):
-                lb = min(
-                    lb,
-                    _obstacle_lower_bound(
-                        st_ctrl[top], o, vertices, normals, support, piece_start, obstacle_start, boxes,
-                        bounds, bound_start, ub - accuracy,
-                    ),
-                )  # fmt: skip
+            lb = _scene_lower_bound(st_ctrl[top], *bound_tables, ub - accuracy)
         if lb >= ub - accuracy or depth >= max_depth:
             lower = min(lower, lb)
             continue
@@ -261,22 +279,8 @@ def _certify_obstacles(
         d, _ = _scene_distance(left[k - 1, 0], left[k - 1, 1], *tables)
         if d < ub:
             ub, ub_u, ub_x, ub_y = d, mid, left[k - 1, 0], left[k - 1, 1]
-        lb_l = lb_r = math.inf
-        for o in range(n_obstacles):
-            lb_l = min(
-                lb_l,
-                _obstacle_lower_bound(
-                    left, o, vertices, normals, support, piece_start, obstacle_start, boxes, bounds, bound_start,
-                    ub - accuracy,
-                ),
-            )  # fmt: skip
-            lb_r = min(
-                lb_r,
-                _obstacle_lower_bound(
-                    right, o, vertices, normals, support, piece_start, obstacle_start, boxes, bounds, bound_start,
-                    ub - accuracy,
-                ),
-            )  # fmt: skip
+        lb_l = _scene_lower_bound(left, *bound_tables, ub - accuracy)
+        lb_r = _scene_lower_bound(right, *bound_tables, ub - accuracy)
         # the child with the smaller bound goes on top: it is searched next
         order = (
             ((right, mid, b, lb_r), (left, a, mid, lb_l))
