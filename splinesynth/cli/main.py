@@ -33,6 +33,7 @@ from splinesynth.cli.options import (
 )
 from splinesynth.cli.view import add_view_parser
 from splinesynth.errors import InputError, SynthError
+from splinesynth.model.units import unit_suffix
 
 EXIT_OK, EXIT_INPUT, EXIT_INFEASIBLE, EXIT_NO_VIEWER, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 2, 3, 4, 130, 143
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE: the reader of stdout went away
@@ -204,8 +205,7 @@ class _SynthStatus:
         if not result.feasible:
             what = "surface" if hasattr(result, "surface") else "curve"
             reason = getattr(result, "infeasibility", "")
-            units = result.problem.units
-            unit = "" if not units or units == "unitless" else f" {units}"
+            unit = unit_suffix(result.problem.units)
             print(
                 f"splinesynth: {self.args.input}: {reason or 'infeasible'}; the best {what} found keeps "
                 f"{result.clearance:.6g}{unit} of the tolerance {float(result.problem.cost.tolerance):.6g}{unit}; "

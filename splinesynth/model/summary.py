@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from splinesynth.model.units import unit_suffix
+
 NOISE = 1e-12  # a value below this share of the quantities it is computed from is rounding noise
 
 
@@ -176,7 +178,8 @@ def surface_record(result: Any) -> dict[str, Any]:
 
 def _lengths(units: str) -> tuple[str, str]:
     """The suffixes of a length and of a curvature (" mm", " 1/mm"); none for a unitless drawing."""
-    return ("", "") if units == "unitless" else (f" {units}", f" 1/{units}")
+    unit = unit_suffix(units)
+    return unit, unit and f" 1/{units}"
 
 
 def _tolerance_text(record: dict[str, Any], unit: str) -> str:

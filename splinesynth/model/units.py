@@ -49,6 +49,11 @@ ALIASES = {alias.casefold(): name for name, others in _SPELLINGS.items() for ali
 _LENGTH = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\d\s%][^%]*?)\s*$")
 
 
+def unit_suffix(units: str | None) -> str:
+    """What follows a length in a message: `` mm``, or nothing for a unitless drawing."""
+    return "" if not units or units == UNITLESS else f" {units}"
+
+
 def canonical_unit(text: str) -> str | None:
     """The canonical name of a unit spelling (``"Inches"`` -> ``"in"``), None if unknown."""
     return ALIASES.get(text.strip().casefold())

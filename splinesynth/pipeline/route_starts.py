@@ -17,6 +17,7 @@ import numpy as np
 from splinesynth.geometry.obstacles import PackedObstacles
 from splinesynth.geometry.waypoints import fit_through
 from splinesynth.model.problem import Problem, onto_tangents
+from splinesynth.model.units import unit_suffix
 from splinesynth.pipeline.routes import RouteClass, fit_control_polygon, route_classes, route_signature
 from splinesynth.pipeline.routes3d import SolidScene, end_clearance_3d, route_classes_3d
 from splinesynth.pipeline.routes_scene import KEEP_IN, RouteScene, reachable_scene
@@ -72,8 +73,7 @@ def _point(p: np.ndarray) -> str:
 
 def length_text(problem: Problem, value: float) -> str:
     """A length for a message, with the drawing's unit when it has one: ``2.5 mm``, ``2.5``."""
-    units = problem.units
-    return f"{value:.6g}" + ("" if not units or units == "unitless" else f" {units}")
+    return f"{value:.6g}{unit_suffix(problem.units)}"
 
 
 def proof_sentence(
@@ -150,7 +150,9 @@ def _through_routes(problem: Problem, packed: PackedObstacles, drawn: Start, see
     """The starts with waypoints: the drawn path (through them already), then the chained routes,
     at ROUTE_MARGIN x t if every leg is open there, else at t; never a proof."""
     t = float(problem.cost.tolerance)
-    scene = None if problem.dim == 3 else RouteScene.from_packed(packed)
+    P = problem.initial_curve.control_points
+    stops = np.vstack([P[:1], np.asarray(problem.through), P[-1:]])
+    scene = None if problem.dim == 3 else reachable_scene(problem.obstacles, packed, stops)
     solids = SolidScene.from_packed(packed) if scene is None else None
 
     def between(a: np.ndarray, b: np.ndarray, at: float) -> list[RouteClass]:
