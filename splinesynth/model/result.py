@@ -9,7 +9,7 @@ import numpy as np
 
 from splinesynth.geometry.bspline import BSplineCurve
 from splinesynth.geometry.corners import Corner
-from splinesynth.geometry.waypoints import WaypointHit
+from splinesynth.geometry.waypoints import WaypointHit, missed
 
 if TYPE_CHECKING:
     from typing_extensions import TypeIs
@@ -129,7 +129,7 @@ class Result:
     @property
     def feasible(self) -> bool:
         keeps = bool(self.clearance >= float(self.problem.cost.tolerance))  # a length: make_problem resolved it
-        return keeps and all(h.distance <= self.problem.through_tolerance for h in self.through)
+        return keeps and not missed(self.through, self.problem.through_tolerance)
 
     @property
     def initial_curve(self) -> BSplineCurve:

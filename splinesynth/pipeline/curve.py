@@ -176,16 +176,16 @@ def curve_guarantee(
     )
 
 
+def _clearance_for(curve: BSplineCurve, k: KernelInputs) -> Clearance:
+    return curve_clearance(curve, k.packed)
+
+
 def _refine(problem: Problem, k: KernelInputs, start: Start, seeds: list[int], deadline: float) -> Candidate:
-    return refine_start(
-        problem, k, start, seeds, deadline, curve_basis, curve_guarantee, lambda c, kk: curve_clearance(c, kk.packed)
-    )
+    return refine_start(problem, k, start, seeds, deadline, curve_basis, curve_guarantee, _clearance_for)
 
 
 def _finish(c: Candidate, k: KernelInputs, deadline: float) -> Candidate:
-    return finish_candidate(
-        c, k, deadline, curve_basis, curve_guarantee, lambda curve, kk: curve_clearance(curve, kk.packed)
-    )
+    return finish_candidate(c, k, deadline, curve_basis, curve_guarantee, _clearance_for)
 
 
 def through_hits(problem: Problem, curve: BSplineCurve) -> tuple[WaypointHit, ...]:

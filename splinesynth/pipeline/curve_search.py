@@ -26,7 +26,7 @@ import numpy as np
 from splinesynth.geometry.bspline import BSplineCurve, clamped_uniform_knots
 from splinesynth.geometry.clearance import Clearance
 from splinesynth.geometry.obstacles import PackedObstacles
-from splinesynth.geometry.waypoints import waypoint_hits
+from splinesynth.geometry.waypoints import missed, waypoint_hits
 from splinesynth.model.problem import Problem, onto_tangents
 from splinesynth.pipeline import progress
 from splinesynth.pipeline.dense import dense_simplex
@@ -71,7 +71,6 @@ class Candidate:
     evaluations: int
     signature: tuple[int, ...] | None
     pending: Callable[[], Candidate] | None = field(default=None, compare=False, repr=False)
-    simplex: bool = False  # its curve is the dense simplex's (nothing left for the finish to do)
 
     @cached_property
     def feasible(self) -> bool:
@@ -80,8 +79,7 @@ class Candidate:
             return False
         if self.problem.through is None:
             return True
-        reach = float(self.problem.through_tolerance)
-        return all(h.distance <= reach for h in waypoint_hits(self.curve, self.problem.through))
+        return not missed(waypoint_hits(self.curve, self.problem.through), float(self.problem.through_tolerance))
 
     @property
     def total(self) -> float:
@@ -282,7 +280,7 @@ def finish_candidate(
     if clearance.distance < tol:
         P, clearance, _, m = guarantee_for(problem, plain, c.curve, P, deadline)
         terms, evaluations = final_terms(plain, P), evaluations + m
-    done = replace(c, curve=c.curve.with_control_points(P), clearance=clearance, terms=terms, simplex=True)
+    done = replace(c, curve=c.curve.with_control_points(P), clearance=clearance, terms=terms)
     done = replace(done, evaluations=c.evaluations + evaluations)
     return done if done.feasible and done.total < c.total else c
 
@@ -326,6 +324,7 @@ def refine_start(
             eps_max=min(float(problem.anneal.eps_max), CLASS_STEP * problem.chord),
         )
         problem = replace(problem, anneal=cold)
+    initial = k  # its basis is the initial knots'
     runs = anneal_restarts(problem, k, seeds, deadline, threads=1)
     best = min(runs, key=lambda r: r.terms[0])
     trace, P = best.trace, best.control_points
@@ -343,19 +342,17 @@ def refine_start(
     )
     if is_class and problem.anneal.polish:  # the simplex from the class's fitted polygon, when it ranks first
         fitted = problem.initial_curve.with_control_points(start.control_points)
-        plain = replace(k, basis=basis_for(problem, fitted))
         aim = float(problem.cost.tolerance) * (1.0 + CLASS_SIMPLEX_MARGIN)
-        Q, n = dense_simplex(problem, plain, fitted, (), basis_for, aim, CLASS_SIMPLEX_EVALUATIONS)
+        Q, n = dense_simplex(problem, initial, fitted, (), basis_for, aim, CLASS_SIMPLEX_EVALUATIONS)
         evaluations += n
         simplex = replace(
             polished,
             curve=fitted.with_control_points(Q),
-            clearance=clearance_for(fitted.with_control_points(Q), plain),
-            terms=final_terms(plain, Q),
-            simplex=True,
+            clearance=clearance_for(fitted.with_control_points(Q), initial),
+            terms=final_terms(initial, Q),
         )
         if _rank(simplex) < _rank(polished):
-            found, k, P, polished = fitted, plain, Q, simplex
+            found, k, P, polished = fitted, initial, Q, simplex
     polished = replace(polished, evaluations=evaluations)
     if polished.feasible:
         return polished
