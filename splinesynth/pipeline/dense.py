@@ -11,12 +11,10 @@ from collections.abc import Callable
 import numpy as np
 
 from splinesynth.geometry.bspline import BSplineCurve
-from splinesynth.geometry.obstacles import pack_obstacles
 from splinesynth.model.problem import Problem
-from splinesynth.pipeline.kernels.params import PARAM_TOL
 from splinesynth.pipeline.kernels.simplex import simplex_polish
 from splinesynth.pipeline.kernels.types import Basis
-from splinesynth.pipeline.search import KernelInputs
+from splinesynth.pipeline.search import KernelInputs, aimed_cost
 
 DENSE_GUARDS = 256  # the band is charged at this many more samples, evenly spaced in u
 SIMPLEX_STEP = 0.01  # the first simplex's edge, a share of the chord
@@ -38,17 +36,12 @@ def dense_simplex(
     DENSE_GUARDS more and at ``guards``, for at most ``evaluations``: (the control points, the
     evaluations)."""
     a, b = curve.domain
-    params = k.cost.params.copy()
-    params[PARAM_TOL] = aim
-    scene = pack_obstacles(problem.obstacles, aim, k.packed.dim).scene
-    dense_u = [*np.linspace(a, b, DENSE_GUARDS).tolist(), *guards]
-    basis = basis_for(problem, curve, dense_u)
-    cost = k.cost._replace(scene=scene, params=params)
+    basis = basis_for(problem, curve, [*np.linspace(a, b, DENSE_GUARDS).tolist(), *guards])
     P, _, n = simplex_polish(
         np.ascontiguousarray(curve.control_points, dtype=float),
         k.moves,
         basis,
-        cost,
+        aimed_cost(problem, k, aim),
         SIMPLEX_STEP * problem.chord,
         SIMPLEX_SIZE * problem.chord,
         evaluations,

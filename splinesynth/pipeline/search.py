@@ -215,6 +215,14 @@ ClearanceT = TypeVar("ClearanceT", bound=HasDistance)
 GuardT = TypeVar("GuardT")  # one guard sample: a curve parameter, or a surface's (u, v)
 
 
+def aimed_cost(problem: SearchProblem, k: KernelInputs, aim: float) -> CostInputs:
+    """k's cost with the tolerance band at ``aim`` instead of t: the parameter and the obstacles'
+    boxes grown by ``aim`` too (or the cull would hide the margin)."""
+    params = k.cost.params.copy()
+    params[PARAM_TOL] = aim
+    return k.cost._replace(scene=pack_obstacles(problem.obstacles, aim, k.packed.dim).scene, params=params)
+
+
 def guarantee(
     problem: SearchProblem,
     k: KernelInputs,
@@ -238,17 +246,15 @@ def guarantee(
     clearance = clearance_of(P)
     guards: list[GuardT] = []
     evaluations = 0
-    scene = None  # the boxes grown by the raised tolerance too, or the cull would hide the margin
+    aimed = None  # the cost aimed past t (made once, when a round is needed)
     for _ in range(GUARD_ROUNDS if problem.anneal.guarantee else 0):
         distance = clearance.distance
         if not distance < tol or time.perf_counter() > deadline:
             break
         guards.extend(new_guards(clearance))
-        if scene is None:
-            scene = pack_obstacles(problem.obstacles, tol * (1.0 + GUARD_MARGIN), k.packed.dim).scene
-        params = k.cost.params.copy()
-        params[PARAM_TOL] = tol * (1.0 + GUARD_MARGIN)  # aim past t, or it is only approached
-        guarded = replace(k, basis=guard_basis(guards), cost=k.cost._replace(scene=scene, params=params))
+        if aimed is None:  # aim past t, or it is only approached
+            aimed = aimed_cost(problem, k, tol * (1.0 + GUARD_MARGIN))
+        guarded = replace(k, basis=guard_basis(guards), cost=aimed)
         P, _, n = polish_state(problem, guarded, P, 2.0 * max(tol - distance, 1e-3 * tol), min_step, max_evaluations)
         evaluations += n
         clearance = clearance_of(P)
