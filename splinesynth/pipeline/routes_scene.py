@@ -237,20 +237,19 @@ def reachable_scene(obstacles: Sequence[Obstacle], packed: PackedObstacles, ends
     an obstacle's material, so the route classes and the widest passage are the same, while a plate
     with 120 holes becomes one piece instead of 1,088. Without such holes: ``from_packed(packed)``."""
     ends = np.asarray(ends, dtype=float)[:, :2]
-    sealed = [[h for h in o.holes if not points_inside(ends, [h]).any()] for o in obstacles]
-    if not any(sealed):
+    holds = [[bool(points_inside(ends, [h]).any()) for h in o.holes] for o in obstacles]  # an end, per hole
+    closed = [h for o, held in zip(obstacles, holds) for h, has_end in zip(o.holes, held) if not has_end]
+    if not closed:
         return RouteScene.from_packed(packed)
-    closed = [h for holes in sealed for h in holes]
     pieces: list[np.ndarray] = []
     owners: list[int] = []
-    for index, (obstacle, holes) in enumerate(zip(obstacles, sealed)):
+    for index, (obstacle, held) in enumerate(zip(obstacles, holds)):
         if any(points_inside(obstacle.outline, [h]).all() for h in closed):
             continue  # within a sealed hole of another obstacle: out of reach
-        if holes:
-            kept = [h for h in obstacle.holes if not any(h is x for x in holes)]
-            own = convex_pieces(obstacle.outline, kept)
-        else:
+        if all(held):
             own = list(obstacle.pieces)
+        else:
+            own = convex_pieces(obstacle.outline, [h for h, has_end in zip(obstacle.holes, held) if has_end])
         pieces += own
         owners += [index] * len(own)
     return RouteScene.build(pieces, owners)

@@ -29,6 +29,7 @@ without a slot) gives t* = 0, kind "enclosed".
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,13 +81,19 @@ def convex_contacts(
     vertex of one inside the other, else a crossing of two edges). Otherwise the distance is the
     smallest vertex-to-edge distance either way (exact for disjoint convex polygons)."""
     dist, pa, pb = np.empty(len(i)), np.empty((len(i), 2)), np.empty((len(i), 2))
-    width = np.maximum(conv.count[i], conv.count[j])
-    order = np.argsort(width, kind="stable")  # chunks of pairs of like vertex counts: the padding
-    for s in range(0, len(i), chunk):  # to the scene's largest piece (a curved keep-in's, say) is cut
-        sl = order[s : s + chunk]
-        narrow = conv.narrowed(int(width[sl].max()))
+    for sl, narrow in _like_chunks(conv, i, j, chunk):
         dist[sl], pa[sl], pb[sl] = _contacts(narrow, i[sl], j[sl])
     return dist, pa, pb
+
+
+def _like_chunks(conv: Convex, i: np.ndarray, j: np.ndarray, chunk: int) -> Iterator[tuple[np.ndarray, Convex]]:
+    """The pairs (i, j) in chunks of like vertex counts, each with ``conv`` padded only to its
+    widest piece: the padding to the scene's largest piece (a curved keep-in's, say) is cut."""
+    width = np.maximum(conv.count[i], conv.count[j])
+    order = np.argsort(width, kind="stable")
+    for s in range(0, len(i), chunk):
+        sl = order[s : s + chunk]
+        yield sl, conv.narrowed(int(width[sl].max()))
 
 
 def _contacts(conv: Convex, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -104,10 +111,7 @@ def _contacts(conv: Convex, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, n
     pa = np.where(use_ba[:, None], n_ba.reshape(len(i), -1, 2)[m, k_ba], va[m, k_ab // vb.shape[1]])
     pb = np.where(use_ba[:, None], vb[m, k_ba // nb], n_ab.reshape(len(i), -1, 2)[m, k_ab])
     dist = np.minimum(best_ba, best_ab)
-    # separating axes: overlap when no edge normal of either separates them
-    sep_a = np.max(np.min(pair_dots(conv.normals[i], vb), axis=2) - conv.offsets[i], axis=1)
-    sep_b = np.max(np.min(pair_dots(conv.normals[j], va), axis=2) - conv.offsets[j], axis=1)
-    over = np.maximum(sep_a, sep_b) < 0
+    over = _gaps(conv, i, j) < 0  # separating axes: overlap when no edge normal of either separates them
     if over.any():
         common = _common_points(conv, i[over], j[over])
         pa[over] = pb[over] = common
@@ -119,16 +123,16 @@ def separation(conv: Convex, i: np.ndarray, j: np.ndarray, chunk: int = 4096) ->
     """(M,) the largest gap between pieces i and j along an edge normal of either: a lower bound on
     their distance (<= 0 when no edge line separates them: they overlap or touch)."""
     out = np.empty(len(i))
-    width = np.maximum(conv.count[i], conv.count[j])
-    order = np.argsort(width, kind="stable")
-    for s in range(0, len(i), chunk):
-        sl = order[s : s + chunk]
-        c = conv.narrowed(int(width[sl].max()))
-        a, b = i[sl], j[sl]
-        sep_a = np.max(np.min(pair_dots(c.normals[a], c.verts[b]), axis=2) - c.offsets[a], axis=1)
-        sep_b = np.max(np.min(pair_dots(c.normals[b], c.verts[a]), axis=2) - c.offsets[b], axis=1)
-        out[sl] = np.maximum(sep_a, sep_b)
+    for sl, narrow in _like_chunks(conv, i, j, chunk):
+        out[sl] = _gaps(narrow, i[sl], j[sl])
     return out
+
+
+def _gaps(conv: Convex, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(M,) the largest gap between pieces i and j along an edge normal of either (one chunk)."""
+    sep_a = np.max(np.min(pair_dots(conv.normals[i], conv.verts[j]), axis=2) - conv.offsets[i], axis=1)
+    sep_b = np.max(np.min(pair_dots(conv.normals[j], conv.verts[i]), axis=2) - conv.offsets[j], axis=1)
+    return np.maximum(sep_a, sep_b)
 
 
 def _common_points(conv: Convex, i: np.ndarray, j: np.ndarray) -> np.ndarray:
