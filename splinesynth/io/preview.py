@@ -49,7 +49,6 @@ if TYPE_CHECKING:
     from splinesynth.model.problem import Problem
     from splinesynth.model.result import Result, SurfaceResult
 
-PNG_COMPRESSION = 1  # zlib level: a busy sheet encodes several times faster than at the default 6, the file ~5 % larger
 _PREPARED: list[PlanarSketch] = []  # the static layer drawn ahead by prepare(), for the next matching result
 
 
@@ -104,24 +103,18 @@ def _figure(result: Result | SurfaceResult, prepared: bool):
 
 
 def write_preview(result: Result, path: Path) -> None:
-    """Render and save as PNG (format given explicitly: ``path`` may be a temporary name): the
-    canvas's pixels encoded by Pillow, with title and software in the PNG's text."""
-    from PIL import Image
-    from PIL.PngImagePlugin import PngInfo
-
+    """Render and save as PNG (``path`` may be a temporary name, whatever its extension): the
+    canvas's pixels encoded by :mod:`splinesynth.io.png`, with title and software in its text."""
     from splinesynth._version import __version__
+    from splinesynth.io.png import write_png
 
     figure, sketch = _figure(result, prepared=True)
     if sketch is not None:
         sketch.draw()
     else:
         figure.canvas.draw()
-    width, height = figure.canvas.get_width_height(physical=True)
-    image = Image.frombuffer("RGBA", (width, height), figure.canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
-    info = PngInfo()
-    info.add_text("Title", title(result))
-    info.add_text("Software", f"splinesynth {__version__}")
-    image.save(path, format="png", pnginfo=info, dpi=(DPI, DPI), compress_level=PNG_COMPRESSION)
+    text = {"Title": title(result), "Software": f"splinesynth {__version__}"}
+    write_png(path, np.asarray(figure.canvas.buffer_rgba()), text, dpi=DPI)
 
 
 ELEVATION, AZIMUTH = 28.0, -52.0  # degrees: the fixed 3D camera

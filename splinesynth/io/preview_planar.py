@@ -225,7 +225,7 @@ class PlanarSketch:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        self.problem, self.key = problem, static_key(problem, order, n_control)
+        self.problem, self.key, self.shape = problem, static_key(problem, order, n_control), (order, n_control)
         self.figure = Figure(figsize=SIZE, dpi=DPI)
         self.canvas = FigureCanvasAgg(self.figure)
         self.figure.subplots_adjust(**MARGINS)  # fixed: the constrained layout costs a third of a plain plot
@@ -265,6 +265,8 @@ class PlanarSketch:
 
     def fits(self, result: Result) -> bool:
         """Whether ``result`` belongs to this sketch's problem (the static layer shows it right)."""
+        if result.problem is self.problem:  # the problem drawn (not a copy): only the legend's curve entry can differ
+            return (result.curve.order, result.curve.n_control) == self.shape
         return static_key(result.problem, result.curve.order, result.curve.n_control) == self.key
 
     def add_result(self, result: Result) -> None:

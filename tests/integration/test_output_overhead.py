@@ -122,8 +122,9 @@ def test_preview_draws_the_obstacles_with_a_few_collections(sheet, tmp_path):
 
 
 @pytest.mark.subprocess
-def test_the_writer_process_writes_the_preview_after_the_log(sheet, tmp_path):
-    """The run-log writer can take the PNG too (its matplotlib import then overlaps the run)."""
+def test_the_writers_write_the_log_and_the_preview_at_once(sheet, tmp_path):
+    """The run-log writer takes the PNG too, in a second process (both written at the same time,
+    each import overlapping the run)."""
     from PIL import Image
 
     from splinesynth.io.preview import title
@@ -131,6 +132,8 @@ def test_the_writer_process_writes_the_preview_after_the_log(sheet, tmp_path):
     from tests.integration.test_runlog import read_scalars
 
     with RunLogWriter(tmp_path / "sheet.rrd", tmp_path / "sheet.png") as writer:
+        assert [w.paths for w in writer.workers] == [[tmp_path / "sheet.rrd"], [tmp_path / "sheet.png"]]
+        assert len({w.process.pid for w in writer.workers}) == 2
         writer.write(sheet)
     _, total = read_scalars(tmp_path / "sheet.rrd", "/cost/total")
     np.testing.assert_array_equal(total, sheet.trace.term("total"))

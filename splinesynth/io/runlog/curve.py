@@ -211,7 +211,9 @@ def strip_batch(strips: Strips, dim: int):
     return pa.ListArray.from_arrays(pa.array(offsets), inner, type=batch._ARROW_DATATYPE)
 
 
-_STRIPS: dict[str, dict[str, tuple[Strips, list[str]]]] = {}  # by problem_digest: made ahead, used once
+_STRIPS: dict[
+    str, tuple[Any, dict[str, tuple[Strips, list[str]]]]
+] = {}  # by problem_digest: (problem, strips) made ahead, used once
 
 
 def problem_digest(problem: Any) -> str:
@@ -231,16 +233,16 @@ def prepare_static(problem: Any) -> None:
     run-log writer calls it while the search runs: the tolerance band is half of a big drawing's log)."""
     if getattr(problem, "initial_curve", None) is not None and problem.dim == 2:
         _STRIPS.clear()
-        _STRIPS[problem_digest(problem)] = _strips_of(problem)
+        _STRIPS[problem_digest(problem)] = (problem, _strips_of(problem))
 
 
 def _obstacle_strips(result: Result) -> dict[str, tuple[Strips, list[str]]]:
     """The planar obstacles' closed rings (outlines and holes; convex pieces) and tolerance-band
     edges, with the label ``index: source`` of each strip's obstacle (made ahead when they were)."""
     if _STRIPS:
-        ready = _STRIPS.pop(problem_digest(result.problem), None)
-        if ready is not None:
-            return ready
+        (digest, (problem, strips)) = _STRIPS.popitem()
+        if problem is result.problem or digest == problem_digest(result.problem):  # the very problem, or a copy
+            return strips
     return _strips_of(result.problem)
 
 

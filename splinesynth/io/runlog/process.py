@@ -2,20 +2,22 @@
 (0.3-0.9 s) happens on the other core while this process reads the drawing and anneals; at the
 end only the result crosses over (pickled) and the ~20 ms write remains.
 
-The same process can write other outputs after the log, a PNG preview above all: its
-``import matplotlib`` (0.5-0.7 s) leaves the command's critical path, and when it is handed the
-problem first (:meth:`RunLogWriter.prepare`) it draws the preview's static layer (obstacles,
-band, axes, legend) while the search runs, so only the result is painted at the end.
+A second such process writes the other outputs, a PNG preview above all, at the same time as the
+log: its ``import matplotlib`` (0.5-0.7 s) leaves the command's critical path, and when it is
+handed the problem first (:meth:`RunLogWriter.prepare`) it draws the preview's static layer
+(obstacles, band, axes, legend) while the search runs, so only the result is painted at the end.
 
 ``python -m splinesynth.io.runlog.process PATH [PATH ...]`` imports what the paths' formats need,
 reads messages on standard input (each an 8-byte length and a pickled ``(kind, object)``: an
-optional ``("problem", Problem)``, then ``("result", Result)``) and writes each PATH: ``.rrd`` with
+optional ``("problem", Problem)``, then ``("result", Result)`` or, after the problem,
+``("result of the problem", Result)`` with ``problem=None``) and writes each PATH: ``.rrd`` with
 :func:`splinesynth.io.runlog.curve.write_rrd`, any other extension with
 :func:`splinesynth.io.writers.write` (atomic, the input never overwritten). It answers DONE, or
 ERROR and the one-line message of a SynthError (a file that could not be written)."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import pickle
 import queue
@@ -42,55 +44,31 @@ def _lower_priority() -> None:
     os.nice(10)
 
 
-class RunLogWriter:
-    """The writer process, started at once; :meth:`send` hands it the result, :meth:`write` waits
-    for the files (and sends the result first if :meth:`send` was not called). ``also``: more
-    outputs the same process writes after ``path`` (e.g. ``part.png``)."""
+class _WriterProcess:
+    """One writer process for ``paths``, started at once; messages are pickled by the caller."""
 
-    def __init__(self, path: str | Path, *also: str | Path) -> None:
-        self.path = Path(path)
-        self.paths = [self.path, *map(Path, also)]
+    def __init__(self, paths: list[Path]) -> None:
+        self.paths = paths
         self.process = subprocess.Popen(
-            [sys.executable, "-m", __name__, *map(str, self.paths)],
+            [sys.executable, "-m", __name__, *map(str, paths)],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             preexec_fn=_lower_priority,
         )
 
-    def prepare(self, problem: Problem) -> None:
-        """Hand the problem over before the search: the writer makes what does not depend on the
-        result (the preview's static layer, the run log's obstacle strips) while this process searches."""
-        self._message("problem", problem, last=False)
-
-    def send(self, result: Result) -> None:
-        """Hand the result over; the writer works while this process writes its other outputs."""
-        self._message("result", result, last=True)
-
-    def _message(self, kind: str, value: object, last: bool) -> None:
+    def message(self, data: bytes, last: bool) -> None:
         assert self.process.stdin is not None  # Popen was given PIPE for all three streams
-        try:
-            data = pickle.dumps((kind, value), protocol=pickle.HIGHEST_PROTOCOL)
-            self.process.stdin.write(LENGTH.pack(len(data)) + data)
-            self.process.stdin.flush()
-            if last:
-                self.process.stdin.close()
-        except BaseException:
-            self.close()
-            raise
+        self.process.stdin.write(LENGTH.pack(len(data)) + data)
+        self.process.stdin.flush()
+        if last:
+            self.process.stdin.close()
 
-    def write(self, result: Result | None = None) -> Path:
-        """Send the result (unless :meth:`send` did); return once every file is complete
-        (ExportError if one could not be). The writer says DONE when the files are in place; its
-        own exit (rerun's shutdown, ~0.1 s) is not waited for."""
-        if result is not None:
-            self.send(result)
+    def wait_done(self) -> None:
+        """Return once the writer says DONE (its own exit, rerun's shutdown ~0.1 s, not waited
+        for); ExportError with its message otherwise."""
         assert self.process.stdout is not None and self.process.stderr is not None  # PIPEs
-        try:
-            said = self.process.stdout.readline()
-        except BaseException:
-            self.close()
-            raise
+        said = self.process.stdout.readline()
         self.process.stdout.close()
         if said.startswith(ERROR):  # a SynthError of the writer: its one line, as if written here
             self.process.stderr.close()
@@ -99,15 +77,14 @@ class RunLogWriter:
             self.process.wait()
             message = self.process.stderr.read().decode(errors="replace").strip().splitlines()
             self.process.stderr.close()
-            what = "the run log" if self.path.suffix.lower() == ".rrd" else "it"
-            raise ExportError(f"{self.path}: cannot write {what} ({message[-1] if message else 'writer failed'})")
+            first = self.paths[0]
+            what = "the run log" if first.suffix.lower() == ".rrd" else "it"
+            raise ExportError(f"{first}: cannot write {what} ({message[-1] if message else 'writer failed'})")
         self.process.stderr.close()
-        return self.path
 
     def close(self) -> None:
-        """Stop the writer without a log (an error or an interruption before the result): SIGTERM
-        lets it remove a half-written temporary file; SIGKILL if it does not stop in 5 s. After a
-        completed write the writer is left to exit by itself."""
+        """Stop it unless its write completed: SIGTERM lets it remove a half-written temporary
+        file; SIGKILL if it does not stop in 5 s."""
         assert self.process.stdin is not None and self.process.stdout is not None  # PIPEs
         if self.process.stdin.closed and self.process.stdout.closed:
             return
@@ -118,6 +95,72 @@ class RunLogWriter:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait()
+
+
+class RunLogWriter:
+    """The writer processes, started at once: the run log in one, the previews (and any other
+    ``also`` output, e.g. ``part.png``) in another, so on two cores both are written at the same
+    time. :meth:`send` hands them the result, :meth:`write` waits for the files (and sends the
+    result first if :meth:`send` was not called)."""
+
+    def __init__(self, path: str | Path, *also: str | Path) -> None:
+        self.path = Path(path)
+        self.paths = [self.path, *map(Path, also)]
+        logs = [p for p in self.paths if p.suffix.lower() == ".rrd"]
+        others = [p for p in self.paths if p.suffix.lower() != ".rrd"]
+        self.workers: list[_WriterProcess] = []
+        self.problem: Problem | None = None  # what prepare() sent: a result of it is sent without it
+        try:
+            for group in (logs, others):
+                if group:
+                    self.workers.append(_WriterProcess(group))
+        except BaseException:
+            self.close()
+            raise
+
+    def prepare(self, problem: Problem) -> None:
+        """Hand the problem over before the search: the writers make what does not depend on the
+        result (the preview's static layer, the run log's obstacle strips) while this process searches."""
+        self._message("problem", problem, last=False)
+        self.problem = problem
+
+    def send(self, result: Result) -> None:
+        """Hand the result over; the writers work while this process writes its other outputs. A
+        result of the prepared problem goes without it (the writers put theirs back): less to
+        pickle here, and the writers know the problem is the one they prepared for."""
+        if self.problem is not None and result.problem is self.problem:
+            bare = dataclasses.replace(result, problem=None)  # type: ignore[arg-type]  # put back by the writer
+            self._message("result of the problem", bare, last=True)
+        else:
+            self._message("result", result, last=True)
+
+    def _message(self, kind: str, value: object, last: bool) -> None:
+        try:
+            data = pickle.dumps((kind, value), protocol=pickle.HIGHEST_PROTOCOL)  # once, for every writer
+            for worker in self.workers:
+                worker.message(data, last)
+        except BaseException:
+            self.close()
+            raise
+
+    def write(self, result: Result | None = None) -> Path:
+        """Send the result (unless :meth:`send` did); return once every file is complete
+        (ExportError for the first that could not be)."""
+        if result is not None:
+            self.send(result)
+        try:
+            for worker in self.workers:
+                worker.wait_done()
+        except BaseException:
+            self.close()
+            raise
+        return self.path
+
+    def close(self) -> None:
+        """Stop the writers without their files (an error or an interruption before the result);
+        after a completed write each is left to exit by itself."""
+        for worker in self.workers:
+            worker.close()
 
     def __enter__(self) -> RunLogWriter:
         return self
@@ -182,7 +225,9 @@ def main(argv: list[str]) -> int:
     from splinesynth.io.writers import write
 
     kind, result = _receive(messages)
+    problem = None
     if kind == "problem":
+        problem = result
         from splinesynth.io.preview import prepare
         from splinesynth.io.runlog.curve import prepare_static
 
@@ -194,6 +239,8 @@ def main(argv: list[str]) -> int:
         except Exception:  # noqa: BLE001  -- drawing ahead is an optimization: the files are then made whole
             pass
         kind, result = _receive(messages)
+    if kind == "result of the problem":  # the very object prepared for: its static layers fit as they are
+        result = dataclasses.replace(result, problem=problem)
     try:
         for path in paths:
             if path.suffix.lower() == ".rrd":
