@@ -39,7 +39,8 @@ if TYPE_CHECKING:
 class Scene:
     """What a reader found in a file: the obstacles, the path drawn (None if none), the units
     (None if unknown), the path layer (None for a mesh), notes the user should read, and what the
-    file has instead of a path / of obstacles (appended to the refusal when either is missing)."""
+    file has instead of a path / of obstacles (appended to the refusal when either is missing);
+    the waypoints drawn (``through``, in drawing order, None if none) and where they come from."""
 
     obstacles: tuple[Obstacle, ...]
     path: np.ndarray | None = None
@@ -48,6 +49,8 @@ class Scene:
     notes: tuple[str, ...] = field(default=())
     path_hint: str = ""
     obstacle_hint: str = ""
+    through: np.ndarray | None = None
+    through_source: str = ""
 
 
 # extension -> "module:function"
@@ -147,6 +150,10 @@ def load_problem(
     settings = resolve_units(settings, units or "unitless", str(path))  # "2.5mm" -> drawing units
     if "surface" not in settings:
         drawn_path = route_polyline(drawn_path, settings.get("curve", {}), str(path), path_layer)
+    if scene.through is not None:  # the drawing's waypoints, in route order, unless [curve] through is set
+        from splinesynth.io.dxf.waypoints import with_drawn
+
+        settings = with_drawn(settings, scene.through, scene.through_source, drawn_path, str(path))
     if drawn_path is None and "surface" not in settings:
         raise InputError(
             f"{path}: no path found ("

@@ -1,5 +1,5 @@
 """The walk over a drawing's modelspace, sorting what it meets: the shapes of the obstacle layers
-and of the keep-in layer, the pieces on the path layer, solid meshes, and for the messages the
+and of the keep-in layer, the pieces on the path layer, the waypoints (POINTs on PATH_THROUGH), solid meshes, and for the messages the
 entities per layer and the open curves on other layers (which could have been the path)."""
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from splinesynth.io.dxf.entities import Found, Shape, Skip, convert, one_line, w
 from splinesynth.io.dxf.path import PATH_TYPES, path_vertices
 from splinesynth.io.dxf.solids import is_solid, mesh_arrays
 from splinesynth.io.dxf.tally import Tally
+from splinesynth.io.dxf.waypoints import THROUGH_LAYER, waypoint_location
 from splinesynth.model.settings import LimitsSettings, check
 
 LARGEST = 1e12  # coordinates beyond this (or NaN) mark a damaged entity
@@ -31,6 +32,7 @@ class Collected:
         self.shapes: list[tuple[Shape, Found]] = []
         self.keep_in: list[tuple[Shape, Found]] = []
         self.paths: list[tuple[np.ndarray, Found]] = []
+        self.waypoints: list[tuple[np.ndarray, Found]] = []  # POINTs on PATH_THROUGH, WCS (3,)
         self.solids: list[tuple[np.ndarray, np.ndarray, Found]] = []
         self.layers: Counter = Counter()
         self.open_elsewhere: list[Found] = []
@@ -46,9 +48,12 @@ class Collected:
             if key == self.path_key:
                 self._path_piece(found, tally)
                 continue
+            keep = key == self.keep_key
+            if key == THROUGH_LAYER.casefold() and not keep:
+                self._waypoint(found, tally)
+                continue
             if _is_open_curve(found):
                 self.open_elsewhere.append(found)
-            keep = key == self.keep_key
             if keep:
                 keep_seen, self.keep_in_name = True, found.layer
             elif not self.is_obstacle(found.layer):
@@ -81,6 +86,18 @@ class Collected:
             if not np.all(np.abs(vertices) < LARGEST):
                 raise Skip(f"coordinates beyond +-{LARGEST:g} or not finite")
             self.paths.append((vertices, found))
+        except Skip as reason:
+            tally.skip(found, reason)
+        except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError) as exc:
+            tally.skip(found, Skip(f"unreadable ({one_line(exc)})"))
+
+    def _waypoint(self, found: Found, tally: Tally) -> None:
+        try:
+            location = waypoint_location(found)
+            if not np.all(np.abs(location) < LARGEST):
+                raise Skip(f"coordinates beyond +-{LARGEST:g} or not finite")
+            self.waypoints.append((location, found))
+            tally.outcome(found, "waypoint")
         except Skip as reason:
             tally.skip(found, reason)
         except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError) as exc:

@@ -1,7 +1,8 @@
 """Read a drawing: obstacles (the material everything drawn off the path layer shows, by the
 planar arrangement of ``io.dxf.material``: regions enclosed by linework, T-junctions included,
 fills as material, holes by nesting, flattened conservatively, split into convex pieces), an
-optional keep-in region, and the path (``io.dxf.path``). Opening the file and the damaged-file
+optional keep-in region, the path (``io.dxf.path``) and the waypoints drawn as POINTs on
+PATH_THROUGH (``io.dxf.waypoints``). Opening the file and the damaged-file
 rule live in ``io.dxf.document``, the entity converters in ``io.dxf.entities``.
 
 3D drawings: MESH entities and polyface POLYLINEs on the obstacle layers are solid obstacles
@@ -30,6 +31,7 @@ from splinesynth.io.dxf.material import ContourInfo, read_material
 from splinesynth.io.dxf.path import is_flat, one_path, path_hint
 from splinesynth.io.dxf.solids import mesh_obstacles, not_planar
 from splinesynth.io.dxf.tally import Tally
+from splinesynth.io.dxf.waypoints import drawn_waypoints
 from splinesynth.io.readers import Scene
 from splinesynth.model.settings import LimitsSettings, check
 
@@ -70,7 +72,9 @@ class Drawing:
     ``entities`` counts (layer, DXF type, outcome) for the inspect report, ``layers`` the
     entities per layer; ``unused`` is the geometry that bounds nothing (polylines) and
     ``unused_share`` its share of the drawn length; ``keep_in`` describes the keep-in region;
-    ``path_hint`` and ``obstacle_hint`` say what the drawing has, for a refusal without them."""
+    ``path_hint`` and ``obstacle_hint`` say what the drawing has, for a refusal without them;
+    ``through`` the waypoints drawn (POINTs on PATH_THROUGH, in drawing order, like ``path`` in
+    dimension and units; None: none) and ``through_source`` where they come from, for messages."""
 
     obstacles: tuple[Obstacle, ...]
     path: np.ndarray | None
@@ -96,6 +100,8 @@ class Drawing:
     keep_in: str = ""
     path_hint: str = ""
     obstacle_hint: str = ""
+    through: np.ndarray | None = None
+    through_source: str = ""
 
 
 def _units(doc, path: Path, units: str | None) -> tuple[str, str, float, list[str]]:
@@ -232,9 +238,9 @@ def _read_drawing(
             notes=solid_notes,
         )
     check(limits, "pieces", sum(len(o.pieces) for o in obstacles), str(path), "the obstacles' convex pieces")
-    route, path_source = _path(
-        found.paths, path, path_layer, tally, gap, solid=bool(obstacles) and obstacles[0].dim == 3
-    )
+    solid = bool(obstacles) and obstacles[0].dim == 3
+    route, path_source = _path(found.paths, path, path_layer, tally, gap, solid=solid)
+    through, through_source = drawn_waypoints(found.waypoints, solid=solid, scale=scale)
     said = tally.headline + notes + unit_notes + layer_notes + tally.warnings() + solid_notes
     for message in said:
         warnings.warn(message, DrawingWarning, stacklevel=2)
@@ -263,6 +269,8 @@ def _read_drawing(
         keep_in=read.keep_in,
         path_hint=path_hint(dict(found.layers), _unused_open_curves(found, tally), path_layer),
         obstacle_hint=obstacle_hint,
+        through=through,
+        through_source=through_source,
     )
 
 
@@ -341,4 +349,6 @@ def read_scene(path: Path, options: dict, limits: LimitsSettings) -> Scene:
         drawing.path_layer,
         path_hint=drawing.path_hint,
         obstacle_hint=drawing.obstacle_hint,
+        through=drawing.through,
+        through_source=drawing.through_source,
     )
