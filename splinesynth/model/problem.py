@@ -83,6 +83,16 @@ def _resample_polyline(points: np.ndarray, count: int) -> np.ndarray:
     return np.column_stack([np.interp(targets, s, points[:, d]) for d in range(points.shape[1])])
 
 
+def _split_longest_edges(points: np.ndarray, count: int) -> np.ndarray:
+    """The polyline with midpoints added, each on the then longest edge, until it has ``count``
+    vertices: every drawn vertex (a bend the user drew) stays a control point."""
+    points = np.asarray(points, dtype=float)
+    while len(points) < count:
+        i = int(np.argmax(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+        points = np.insert(points, i + 1, 0.5 * (points[i] + points[i + 1]), axis=0)
+    return points
+
+
 def make_problem(
     obstacles: Sequence[Obstacle],
     path: np.ndarray | Sequence,
@@ -95,7 +105,8 @@ def make_problem(
     where: str = "problem",
 ) -> Problem:
     """Build a Problem from obstacles and a path polyline (its ends are fixed; with more than two
-    vertices and no control-point count it is the initial control polygon)."""
+    vertices and no control-point count it is the initial control polygon, with midpoints added on
+    its longest edges when it has fewer vertices than the curve's order needs)."""
     settings = validate_settings(settings or {}, where)
     curve_s = CurveSettings(**settings.get("curve", {}))
     cost_s = CostSettings(**settings.get("cost", {}))
@@ -109,13 +120,21 @@ def make_problem(
     if chord == 0.0:
         raise InputError(f"{where}: the path's first and last vertices coincide")
     count = curve_s.control_points
+    drawn = None  # the drawn polygon as the initial control polygon, its longest edges split if too short
     if count is None:
-        count = len(path) if len(path) > 2 else (curve_s.order if curve_s.knots == "bezier" else max(curve_s.order, 4))
+        if len(path) > 2:
+            count = max(len(path), curve_s.order)
+            drawn = _split_longest_edges(path, count)
+        else:
+            count = curve_s.order if curve_s.knots == "bezier" else max(curve_s.order, 4)
         if curve_s.through and curve_s.knots == "clamped":
             count += 2 * len(curve_s.through)  # two more degrees of freedom per waypoint to pass it
     if curve_s.order > count:
         raise InputError(f"{where}: [curve] order {curve_s.order} is larger than the control-point count {count}")
-    control = path if len(path) == count else _resample_polyline(path, count)
+    if drawn is not None and len(drawn) == count:
+        control = drawn
+    else:
+        control = path if len(path) == count else _resample_polyline(path, count)
     try:
         knots = make_knots(
             list(curve_s.knots) if isinstance(curve_s.knots, tuple) else curve_s.knots, count, curve_s.order

@@ -91,3 +91,20 @@ def test_path_checks():
         make_problem([], [[1, 1], [1, 1]])
     with pytest.raises(InputError, match="NaN"):
         make_problem([], [[0, 0], [np.nan, 1]])
+
+
+def test_a_drawn_path_with_fewer_vertices_than_the_order_keeps_its_bends():
+    """A PATH drawn with one bend (3 vertices) under order 4: its longest edge is split, so every
+    drawn vertex stays a control point (it was refused: order 4 > 3 control points)."""
+    path = np.array([[0.0, 0.0], [3.0, 4.0], [10.0, 0.0]])  # edges 5 and ~8.06: the second is split
+    problem = make_problem([], path)
+    control = problem.initial_curve.control_points
+    assert problem.initial_curve.order == 4 and control.shape == (4, 2)
+    np.testing.assert_array_equal(control, [[0, 0], [3, 4], [6.5, 2], [10, 0]])
+    five = make_problem([], path, {"curve": {"order": 6}}).initial_curve.control_points
+    assert len(five) == 6 and all(any(np.array_equal(v, c) for c in five) for v in path)
+
+
+def test_a_drawn_path_with_enough_vertices_is_the_control_polygon_as_drawn():
+    path = np.array([[0.0, 0.0], [2.0, 3.0], [5.0, 3.0], [8.0, 0.0]])
+    np.testing.assert_array_equal(make_problem([], path).initial_curve.control_points, path)
