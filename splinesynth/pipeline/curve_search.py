@@ -17,7 +17,7 @@ seed's jumped-ahead streams in a fixed order, so a run is bit-identical whatever
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -225,9 +225,12 @@ def search_starts(
     progress.planned(asked)
     candidates = _settle(_round(problem, k, refine, jobs(first, counts), deadline), deadline)
     log = [f"round 1: {len(first)} starts ({', '.join(s.label for s in first)}), {asked} anneals"]
-    rounds: list[tuple[str, Problem, list[Start]]] = []
-    if not routes.proof:
-        rounds.append(("the other route classes", problem, rest))
+
+    def escalation() -> Iterator[tuple[str, Problem, list[Start]]]:
+        """The escalation rounds, each made only when it is reached (the refits cost ~10 ms)."""
+        if routes.proof:
+            return
+        yield "the other route classes", problem, rest
         for factor in MORE_CONTROL_POINTS:
             more = _more_control_points(problem, factor)
             if more is not None:
@@ -236,10 +239,14 @@ def search_starts(
                 what = f"{more.initial_curve.n_control} control points"
                 if more.cost.samples > problem.cost.samples:
                     what += f", {more.cost.samples} samples"
-                rounds.append((what, more, starts))
-    for what, p, starts in rounds:
-        if any(c.feasible for c in candidates) or time.perf_counter() > deadline:
+                yield what, more, starts
+
+    rounds = escalation()
+    while not any(c.feasible for c in candidates) and time.perf_counter() <= deadline:
+        step = next(rounds, None)
+        if step is None:
             break
+        what, p, starts = step
         if not starts:  # (no other route classes: on to more control points)
             continue
         per = [ANNEALS_PER_CLASS] * len(starts)

@@ -165,3 +165,28 @@ def test_the_rules_catch_a_bad_import(tmp_path, monkeypatch, source, expected):
 
     monkeypatch.setattr(Path, "read_text", read_text)
     assert any(expected in v for v in violations())
+
+
+def test_the_readme_layout_names_every_module():
+    """The README's Layout table names every module of each layer (and every subpackage as
+    ``name/``), so a reader finds a new file where it lives; ``routes*.py`` style globs count."""
+    import fnmatch
+    import re
+
+    readme = (PACKAGE.parent / "README.md").read_text(encoding="utf-8")
+    table = readme[readme.index("## Layout") : readme.index("## Developing")]
+    named = set(re.findall(r"[\w*]+(?:\.py|/)", table)) | {f"{n}.py" for n in re.findall(r"`([\w*]+)`", table)}
+    missing = []
+    for layer in ("cli", "batch", "io", "pipeline", "model", "geometry"):
+        for entry in sorted((PACKAGE / layer).iterdir()):
+            if entry.name.startswith("_") or entry.name == "__pycache__":
+                continue
+            if entry.is_dir():
+                wanted = f"{entry.name}/"
+            elif entry.suffix == ".py":
+                wanted = entry.name
+            else:
+                continue
+            if not any(fnmatch.fnmatch(wanted, n) for n in named):
+                missing.append(f"{layer}/{wanted}")
+    assert not missing, f"README's Layout table does not name: {', '.join(missing)}"
