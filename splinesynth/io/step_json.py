@@ -152,6 +152,18 @@ def run_block(result: Result) -> dict[str, Any]:
         "infeasibility": result.infeasibility or None,
         "route": result.route or None,
         "alternatives": [_alternative(alt) for alt in result.alternatives],
+        "corners": [{"u": float(c.u), "angle_deg": float(c.angle_deg)} for c in result.corners],
+        "through": [
+            {
+                "point": [float(x) for x in hit.point],
+                "distance": float(hit.distance),
+                "u": float(hit.parameter),
+                "within": bool(hit.distance <= float(problem.through_tolerance)),
+            }
+            for hit in result.through
+        ]
+        or None,
+        "through_tolerance": float(problem.through_tolerance) if result.through else None,
         "evaluations": int(result.evaluations),
         "seconds": float(result.seconds),
         "outer_loops": len(result.trace),

@@ -236,3 +236,26 @@ def test_writer_creates_folders_and_refuses_the_input(exporter_result, tmp_path)
     assert source.read_bytes() == before
     with pytest.raises(ss.InputError, match="unknown output format '.txt'"):
         ss.write(exporter_result, tmp_path / "c.txt")
+
+
+def test_corners_and_waypoints_are_in_the_run_block(plain_result, tmp_path):
+    """A C0 corner (a knot of multiplicity 3 in a cubic) and the waypoint hits are written in the
+    run block, valid against the schema, with the numbers the result holds."""
+    from splinesynth.geometry.corners import curve_corners
+    from splinesynth.geometry.waypoints import WaypointHit
+
+    curve = plain_result.curve
+    cornered = ss.BSplineCurve(curve.control_points, 4, [0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 2][: curve.n_control + 4])
+    corners = tuple(curve_corners(cornered))
+    assert corners, "the test curve must have a corner"
+    hit = WaypointHit(np.array(cornered.evaluate(1.0), dtype=float), 0.0, 1.0)
+    problem = dataclasses.replace(plain_result.problem, through=hit.point[None], through_tolerance=0.01)
+    result = dataclasses.replace(plain_result, curve=cornered, corners=corners, through=(hit,), problem=problem)
+    doc = load(Path(ss.write(result, tmp_path / "c.json")))
+    validate(doc)
+    run = doc["splinesynth"]
+    assert run["corners"] == [{"u": c.u, "angle_deg": c.angle_deg} for c in corners]
+    assert run["through"] == [{"point": hit.point.tolist(), "distance": 0.0, "u": 1.0, "within": True}]
+    assert run["through_tolerance"] == 0.01
+    plain = load(Path(ss.write(plain_result, tmp_path / "p.json")))["splinesynth"]
+    assert plain["corners"] == [] and plain["through"] is None and plain["through_tolerance"] is None
