@@ -45,6 +45,34 @@ def parse_formats(text: str | None) -> tuple[str, ...]:
     return formats
 
 
+def may_have_a_tube(design) -> bool:
+    """Whether a design's settings file can give its .stl/.obj: a ``[cost] tube_diameter`` (a curve's
+    tube) or a ``[surface]`` (a patch's tessellation). A settings file that cannot be read cannot."""
+    from splinesynth.model.settings import read_settings
+
+    if design.config is None:
+        return False
+    try:
+        settings = read_settings(design.config)
+    except InputError:
+        return False
+    return "surface" in settings or settings.get("cost", {}).get("tube_diameter") is not None
+
+
+def refuse_tubeless(designs: list, formats: tuple[str, ...], root: Path) -> None:
+    """InputError before any design runs when the formats ask for a tube (stl, obj) that no design
+    can have; the designs without one among others get a failed row each (``batch.task``)."""
+    from splinesynth.batch.task import tube_formats
+
+    wanted = tube_formats(formats)
+    if wanted and not any(may_have_a_tube(design) for design in designs):
+        raise InputError(
+            f"--formats {','.join(formats)}: no design under {root} sets [cost] tube_diameter (a curve's "
+            f"{'/'.join(wanted)} is the tube swept around it) or has a [surface]; set it in their settings, e.g. "
+            f"tube_diameter = 6 under [cost] in {root / 'splinesynth.toml'}, or leave {','.join(wanted)} out"
+        )
+
+
 def default_jobs() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
@@ -192,6 +220,7 @@ def run_batch(
         from splinesynth.batch.discovery import DESIGN_SUFFIXES
 
         raise InputError(f"{root}: no designs ({', '.join('*' + s for s in DESIGN_SUFFIXES)}) found")
+    refuse_tubeless(designs, formats, root)
     options = {"formats": list(formats), "version": __version__, "import": dict(import_options or {})}
     rows, todo = plan(designs, root, outdir, formats, options, resume)
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import tempfile
 import time
 import warnings
@@ -19,11 +20,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from splinesynth.errors import InputError, SynthError
+from splinesynth.errors import ExportError, InputError, SynthError
+from splinesynth.io.writers import CURVE_WRITERS
 from splinesynth.model.result import ALL_COST_TERMS
 
 STATUSES = ("ok", "infeasible", "failed")
 RRD = "rrd"  # the run log is a format name in --formats, written by io.runlog, not io.writers
+TUBE_FORMATS = tuple(ext.lstrip(".") for ext in CURVE_WRITERS)  # a curve's stl/obj: the tube of [cost] tube_diameter
 
 
 @dataclass(frozen=True)
@@ -146,11 +149,30 @@ def _render(task: Task, local_result, result, folder: Path) -> dict[str, bytes]:
     return files
 
 
+def tube_formats(formats: tuple[str, ...]) -> list[str]:
+    """The formats among ``formats`` that are a curve's swept tube (stl, obj)."""
+    return [fmt for fmt in formats if fmt in TUBE_FORMATS]
+
+
+def _refuse_tubeless(task: Task, problem) -> None:
+    """InputError, before the synthesis, when the formats ask for a curve's tube (.stl/.obj) and the
+    design's settings set no ``[cost] tube_diameter`` (a surface's .stl is its tessellation)."""
+    wanted = tube_formats(task.formats)
+    if not wanted or hasattr(problem, "initial_surface") or problem.cost.tube_diameter is not None:
+        return
+    where = task.config or f"its sidecar {Path(task.source).with_suffix('.toml').name} or a splinesynth.toml above it"
+    raise InputError(
+        f"{task.source}: no tube_diameter: --formats {','.join(wanted)} asks for the tube swept around the curve; "
+        f"set [cost] tube_diameter in {where}"
+    )
+
+
 def _run(task: Task, folder: Path) -> Outcome:
     from splinesynth import load_problem, synthesize
 
     local, local_config = _materialize(task, folder)
     problem = load_problem(local, config=local_config, import_options=dict(task.import_options))
+    _refuse_tubeless(task, problem)
     local_result = synthesize(problem)
     result = dataclasses.replace(local_result, problem=_relabel(problem, local, local_config, task))
     files = _render(task, local_result, result, folder)
@@ -170,10 +192,11 @@ def _run(task: Task, folder: Path) -> Outcome:
 
 def run_design(task: Task) -> Outcome:
     """Run one design; never raises for a bad design: the row says why it failed (an InputError's
-    message, else the exception's type and message). Writer notes land in the row's notes."""
+    message or a writer's ExportError, which names the file by its own name, else the exception's
+    type and message). Writer notes land in the row's notes."""
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="splinesynth-batch-") as tmp:
-        names = {str(Path(tmp) / "in" / Path(task.source).name): task.source}
+        names = {str(Path(tmp) / "in" / Path(task.source).name): task.source, os.path.join(tmp, "out", ""): ""}
         if task.config is not None:
             names[str(Path(tmp) / "cfg" / Path(task.config).name)] = task.config
 
@@ -186,7 +209,7 @@ def run_design(task: Task) -> Outcome:
             warnings.simplefilter("always")
             try:
                 outcome = _run(task, Path(tmp))
-            except InputError as exc:
+            except (InputError, ExportError) as exc:
                 outcome = failed(task, clean(str(exc)))
             except Exception as exc:  # noqa: BLE001 -- a failing design must not stop the batch
                 outcome = failed(task, clean(f"{type(exc).__name__}: {exc}"))
@@ -215,7 +238,7 @@ def warm_up(formats: tuple[str, ...]) -> None:
         "warm-up.dxf",
         stream.getvalue().encode(),
         "warm-up.toml",
-        b"[anneal]\nouter_max = 2\n",
+        b"[anneal]\nouter_max = 2\n" + (b"[cost]\ntube_diameter = 0.1\n" if tube_formats(formats) else b""),
         formats,
         "",
         "",

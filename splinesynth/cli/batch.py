@@ -33,7 +33,10 @@ def add_batch_parser(subparsers) -> None:
         help="skip designs whose input, settings and options are unchanged and whose outputs exist",
     )
     p.add_argument(
-        "--formats", metavar="LIST", help="comma-separated output formats (default: dxf,json,png,rrd, png if available)"
+        "--formats",
+        metavar="LIST",
+        help="comma-separated output formats (default: dxf,json,png,rrd, png if available); stl/obj: a curve's tube, "
+        "for the designs whose settings set [cost] tube_diameter (the others fail; none: refused), a surface's mesh",
     )
     p.add_argument("--timeout", type=float, metavar="S", help="seconds per design before it is stopped and failed")
     add_import_options(p)  # applied to every design, and part of its settings hash (--resume)

@@ -135,7 +135,8 @@ def _run_synth(args: argparse.Namespace) -> int:
 
     outputs = [Path(o) for o in args.output]
     rrd = None if args.no_rrd else (Path(args.rrd) if args.rrd else outputs[0].with_suffix(".rrd"))
-    check_outputs(args.input, args.config, outputs, rrd, args.set)  # before any work: a refusal must not cost a run
+    # before any work: a refusal must not cost a run (--tube-diameter counts as its --set)
+    check_outputs(args.input, args.config, outputs, rrd, [*args.set, *route_assignments(args)])
     stdout = sys.stdout
     with contextlib.ExitStack() as stack:
         if args.json:
@@ -245,8 +246,11 @@ def _synth(args: argparse.Namespace, outputs: list[Path], writer=None) -> _Synth
         writer.send(result)
     pieces = sum(len(o.pieces) for o in problem.obstacles)
     print(f"{args.input}: {_describe(problem)}, {len(problem.obstacles)} obstacles ({pieces} convex pieces)")
-    record = result.summary_record()
-    print(result.summary())
+    from splinesynth.cli.outputs import with_tube_check
+    from splinesynth.model.summary import render
+
+    record = with_tube_check(result.summary_record(), result, outputs)  # the tube mesh's writers reuse its check
+    print(render(record))
     if kernels.compiled:
         print(f"compile   {kernels.seconds:.1f} s (numba, once in this environment; not in the search time)")
     else:

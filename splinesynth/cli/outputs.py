@@ -1,14 +1,16 @@
 """The output paths of a command checked before any work starts (a refusal after a long synthesis
 wastes the run): a known format, not the input drawing nor its settings file, not given twice,
-not a folder, and in a folder that exists and is writable or can be created."""
+not a folder, and in a folder that exists and is writable or can be created. And, once the run is
+done, what the summary says of the tube mesh a curve's .stl/.obj outputs hold."""
 
 from __future__ import annotations
 
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
-from splinesynth.errors import InputError
+from splinesynth.errors import ExportError, InputError
 from splinesynth.io.writers import CURVE_WRITERS, WRITERS
 
 RUN_LOG_SUFFIX = ".rrd"
@@ -81,3 +83,21 @@ def check_outputs(
         if not is_log and ext in CURVE_WRITERS:
             _check_tube(source, config, target, assignments)
         seen.append(target)
+
+
+def with_tube_check(record: dict[str, Any], result: Any, outputs: Sequence[Path]) -> dict[str, Any]:
+    """The summary record with the tube mesh of a curve result written to .stl/.obj ``outputs``:
+    its triangles and its common volume with the obstacles (``io.tube.check_tube``, made once and
+    reused by the writers). Unchanged without such an output, or when the mesh cannot be made
+    (the writer then says why, naming the file)."""
+    tubes = [str(out) for out in outputs if Path(out).suffix.lower() in CURVE_WRITERS]
+    if not tubes or getattr(result, "curve", None) is None or record.get("tube") is None:
+        return record
+    from splinesynth.io.tube import check_tube
+    from splinesynth.model.summary import with_tube_mesh
+
+    try:
+        check = check_tube(result)
+    except ExportError:
+        return record
+    return with_tube_mesh(record, tubes, len(check.mesh.faces), check.common_volume, check.mesh.excess)

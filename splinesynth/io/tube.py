@@ -13,11 +13,16 @@ step's chord by at most MAX_SAGITTA = 0.2 % of r. The sections follow rotation-m
 at a corner of the curve (an interior knot of multiplicity order - 1) the section is the mitre of
 the two straight tubes that meet there. The ends are flat caps (triangle fans around the ends).
 A planar (2D) curve's tube lies in the plane z = 0, its frames' first axis along +z.
+
+:func:`check_tube` builds a result's mesh and measures its common volume once (remembered per
+result while it lives): the CLI's summary and the STL/OBJ writers share that one measurement.
 """
 
 from __future__ import annotations
 
 import math
+import time
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -26,6 +31,7 @@ import numpy as np
 
 from splinesynth.errors import ExportError
 from splinesynth.io.tessellation import STL_RECORD, facet_normals
+from splinesynth.model.summary import volume_suffix
 
 if TYPE_CHECKING:
     from splinesynth.geometry.bspline import BSplineCurve
@@ -58,6 +64,12 @@ class TubeMesh:
     def section_area(self) -> float:
         """The section polygon's area: m r_in^2 tan(pi/m), >= pi radius^2."""
         return self.segments * self.inscribed_radius**2 * math.tan(math.pi / self.segments)
+
+    @property
+    def excess(self) -> float:
+        """How far the mesh reaches beyond the tube of radius D/2 at most: its polygon's
+        circumradius minus D/2 (about 0.7 % of D/2)."""
+        return self.inscribed_radius / math.cos(math.pi / self.segments) - self.radius
 
     @property
     def length(self) -> float:
@@ -230,13 +242,66 @@ def tube_mesh(curve: BSplineCurve, diameter: float) -> TubeMesh:
     return TubeMesh(vertices, faces, centres, radius, inscribed, m, tuple(notes))
 
 
+@dataclass(frozen=True)
+class TubeCheck:
+    """A result's tube mesh, the volume it shares with the obstacles (manifold3d; in the drawing's
+    units cubed, 0 when the tube is clear of them), and the seconds both took to make."""
+
+    mesh: TubeMesh
+    common_volume: float
+    seconds: float
+
+    @property
+    def clear(self) -> bool:
+        return self.common_volume == 0.0
+
+
+# id(result) -> (weak reference to it, diameter, check); dict operations are atomic, so threads may share it
+_CHECKED: dict[int, tuple[weakref.ref, float, TubeCheck]] = {}
+
+
+def check_tube(result: Result, diameter: float | None = None, what: str = "tube") -> TubeCheck:
+    """The tube mesh of ``diameter`` (default the problem's ``[cost] tube_diameter``; ExportError
+    naming ``what`` without one) around the result's curve and its common volume with the
+    obstacles, made once per result and diameter while the result lives (about 40 + 15 ms for
+    fig09 or a 3D route: the summary and every tube writer of one run share it)."""
+    diameter = tube_diameter_of(result, what) if diameter is None else float(diameter)
+    known = _CHECKED.get(id(result))
+    if known is not None and known[0]() is result and known[1] == diameter:
+        return known[2]
+    start = time.perf_counter()
+    mesh = tube_mesh(result.curve, diameter)
+    check = TubeCheck(mesh, _common_volume(mesh, result.problem.obstacles), time.perf_counter() - start)
+    key = id(result)
+    try:
+        ref = weakref.ref(result, lambda _: _forget(key))
+    except TypeError:  # an object without weak references: measured every time
+        return check
+    _CHECKED[key] = (ref, diameter, check)
+    return check
+
+
+def _forget(key: int) -> None:
+    """Drop the check of a result that is gone (unless a new result already took its id)."""
+    known = _CHECKED.get(key)
+    if known is not None and known[0]() is None:
+        _CHECKED.pop(key, None)
+
+
+def overlap_note(common_volume: float, units: str | None) -> str:
+    """The writer's note for a tube that is not clear of the obstacles."""
+    return (
+        f"the tube is not clear of the obstacles: common volume {common_volume:.6g}{volume_suffix(units)} "
+        "with them (manifold3d)"
+    )
+
+
 def _mesh_of(result: Result, what: str) -> tuple[TubeMesh, tuple[str, ...]]:
     """The result's tube mesh and the notes for its writer: the mesh's own, and the volume it
-    shares with the obstacles when that is not 0 (manifold3d; a fraction of a second)."""
-    mesh = tube_mesh(result.curve, tube_diameter_of(result, what))
-    common = _common_volume(mesh, result.problem.obstacles)
-    overlap = (f"the tube overlaps the obstacles: common volume {common:.6g} (manifold3d)",) if common > 0 else ()
-    return mesh, mesh.notes + overlap
+    shares with the obstacles when that is not 0 (:func:`check_tube`, shared with the summary)."""
+    check = check_tube(result, what=what)
+    overlap = () if check.clear else (overlap_note(check.common_volume, result.problem.units),)
+    return check.mesh, check.mesh.notes + overlap
 
 
 def write_stl(result: Result, path: Path) -> tuple[str, ...]:
@@ -318,8 +383,7 @@ def obstacle_solids(obstacles: Any, diameter: float) -> Any:
 def common_volume(result: Result, diameter: float | None = None) -> float:
     """The volume the tube mesh (of ``diameter``, default the problem's ``[cost] tube_diameter``)
     shares with the obstacles, by manifold3d's exact booleans: 0 when the tube is clear of them."""
-    diameter = tube_diameter_of(result, "tube") if diameter is None else float(diameter)
-    return _common_volume(tube_mesh(result.curve, diameter), result.problem.obstacles)
+    return check_tube(result, diameter).common_volume
 
 
 def _common_volume(mesh: TubeMesh, obstacles: Any) -> float:

@@ -98,7 +98,8 @@ def curve_record(result: Any) -> dict[str, Any]:
 
 def _tube(problem: Any, result: Any) -> dict[str, Any] | None:
     """The tube of ``[cost] tube_diameter`` D, or None: its wall keeps the certified clearance
-    minus D/2 (wall_clearance) of the wanted ``[cost] tolerance`` (wall_tolerance = t - D/2)."""
+    minus D/2 (wall_clearance) of the wanted ``[cost] tolerance`` (wall_tolerance = t - D/2).
+    The mesh's entries stay empty until :func:`with_tube_mesh` fills them (a run that writes it)."""
     diameter = getattr(problem.cost, "tube_diameter", None)
     if diameter is None:
         return None
@@ -108,7 +109,54 @@ def _tube(problem: Any, result: Any) -> dict[str, Any] | None:
         "wall_clearance": tidy(result.clearance - radius, problem.chord),
         "wall_tolerance": tidy(float(problem.cost.tolerance) - radius, problem.chord),
         "feasible": result.feasible,
+        "meshes": [],
+        "triangles": None,
+        "mesh_excess": None,
+        "common_volume": None,
+        "clear": None,
     }
+
+
+def volume_suffix(units: str | None) -> str:
+    """What follows a volume: `` mm³``, or nothing for a unitless drawing."""
+    unit = unit_suffix(units)
+    return unit and f"{unit}³"
+
+
+def with_tube_mesh(
+    record: dict[str, Any], meshes: list[str], triangles: int, common_volume: float, excess: float
+) -> dict[str, Any]:
+    """A curve record whose ``tube`` tells of the mesh written to ``meshes`` (.stl/.obj): its
+    triangles, how far it reaches beyond D/2 at most (``excess``: it holds the round tube), and
+    the volume it shares with the obstacles (manifold3d, in units cubed; clear when 0)."""
+    tube = dict(record["tube"])
+    volume = tidy(common_volume)
+    tube.update(
+        meshes=list(meshes),
+        triangles=int(triangles),
+        mesh_excess=float(excess),
+        common_volume=volume,
+        clear=volume == 0.0,
+    )
+    return {**record, "tube": tube}
+
+
+def _tube_mesh_text(tube: dict[str, Any], units: str) -> str:
+    """``tube mesh t.stl (8640 triangles): common volume with the obstacles 0 mm³ (manifold3d: clear)``."""
+    unit = unit_suffix(units)
+    text = (
+        f"tube mesh {', '.join(tube['meshes'])} ({tube['triangles']} triangles): common volume with the obstacles "
+        f"{number(tube['common_volume'])}{volume_suffix(units)} "
+    )
+    if tube["clear"]:
+        return text + "(manifold3d: clear)"
+    text += "(manifold3d): NOT CLEAR, the mesh enters the obstacles"
+    if 0.0 <= tube["wall_clearance"] < tube["mesh_excess"]:  # the round tube is clear, its polygon mesh is not
+        text += (
+            f"; its section reaches {number(tube['mesh_excess'])}{unit} beyond D/2, more than the wall clearance: "
+            "raise [cost] tolerance above that"
+        )
+    return text
 
 
 def _through(problem: Any, result: Any) -> dict[str, Any]:
@@ -262,6 +310,8 @@ def render(record: dict[str, Any]) -> str:
             f"{unit} (certified clearance - D/2; tolerance {number(tube['wall_tolerance'])}{unit}: "
             f"{'feasible' if tube['feasible'] else 'INFEASIBLE'})"
         )
+        if tube.get("common_volume") is not None:
+            lines.append(_tube_mesh_text(tube, record["units"]))
     if record.get("through"):
         lines.append(_through_text(record, unit))
     if what == "curve":

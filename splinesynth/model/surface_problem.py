@@ -146,8 +146,14 @@ def make_surface_problem(
     units: str = "unitless",
     where: str = "problem",
 ) -> SurfaceProblem:
-    """Build a SurfaceProblem from solid obstacles and the settings (``[surface]`` required)."""
+    """Build a SurfaceProblem from solid obstacles and the settings (``[surface]`` required);
+    InputError naming the settings file for a ``[cost] tube_diameter`` (a curve's tube only)."""
     settings = validate_settings(settings, where)
+    if settings.get("cost", {}).get("tube_diameter") is not None:
+        raise InputError(
+            f"{config or where}: [cost] tube_diameter applies to curves (a tube's centreline); this is a surface "
+            "problem ([surface] is set): remove tube_diameter or the [surface] section"
+        )
     s = SurfaceSettings(**settings.get("surface", {}))
     if obstacles and any(o.dim != 3 for o in obstacles):
         raise InputError(f"{where}: a surface needs solid obstacles (an STL/OBJ/PLY/OFF mesh), not a planar drawing")
