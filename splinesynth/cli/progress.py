@@ -25,14 +25,14 @@ PROGRESS_REFRESH = 0.25  # seconds between updates of the bar
 # by kind of problem: the module that runs it and the clearance module that certifies it
 KIND_MODULES = {
     "curve2d": ("splinesynth.pipeline.curve", "splinesynth.geometry.clearance"),
-    "curve3d": ("splinesynth.pipeline.curve", "splinesynth.geometry.clearance3d"),
+    "curve3d": ("splinesynth.pipeline.curve", "splinesynth.geometry.clearance3d", "splinesynth.pipeline.routes3d_grid"),
     "surface": ("splinesynth.pipeline.surface", "splinesynth.geometry.clearance3d"),
 }
 # the warm-up problems that compile every kernel a kind's check looks at (a patch's clearance
 # module also certifies 3D curves)
 WARM_UPS = {"curve2d": ("curve2d",), "curve3d": ("curve3d",), "surface": ("curve3d", "surface")}
 _KERNELS = "splinesynth.pipeline.kernels."
-_CHECKED = (_KERNELS, "splinesynth.geometry.clearance")  # where the checked kernels are defined
+_CHECKED = (_KERNELS, "splinesynth.geometry.clearance", "splinesynth.pipeline.routes3d_grid")  # checked kernels' homes
 
 
 def problem_kind(problem: Any) -> str:

@@ -25,9 +25,11 @@ from splinesynth.pipeline.routes_widest import Passage, widest_passage
 
 ROUTE_MARGIN = 1.25  # routes are searched this x t from the obstacles when the free space allows it
 CANDIDATES = 6  # route classes enumerated: [anneal] routes get anneals first, the rest on escalation
-MAX_PIECES = 400  # route classes in space are searched among at most this many convex pieces (the
-# 3D roadmap is not bounded yet); in the plane, sealed holes are filled (routes_scene.reachable_scene)
-# and bigger scenes pair only near pieces (routes_graph.LOCAL_SCENE)
+MAX_PIECES = 20_000  # route classes in space are searched among at most this many convex pieces: the
+# roadmap's tests go through a grid of the grown pieces' boxes (routes3d_grid), so its cost grows about
+# linearly (measured in find_routes: 3,000 boxes 1.3-2.2 s, 20,000 boxes 7 s and 600 MB, most of it hulls);
+# in the plane, sealed holes are filled (routes_scene.reachable_scene) and bigger scenes pair only near
+# pieces (routes_graph.LOCAL_SCENE)
 SAMPLES_FOR_SIGNATURE = 200  # points of a curve whose polyline is given its class
 
 

@@ -9,7 +9,9 @@ lattice). Every such half-space holds the true t-offset, so a point outside the 
 farther than t from the piece. Boxes are exact on their faces; the bulge over the true offset is
 up to 9 % of t at a box's edges (1 / cos 22.5 deg). So that the bulge never swallows an end that
 keeps t, each piece also gets the plane facing each end. Collision of a segment with a grown
-piece is Cyrus-Beck clipping against those planes, vectorized over segments x pieces.
+piece is Cyrus-Beck clipping against those planes; the pieces a test can meet are found through
+a uniform grid of their grown boxes (routes3d_grid), so a test costs the pieces near it, not the
+scene's count, with the verdicts of testing every piece (``cull=False``, the reference).
 
 The roadmap (deterministic: numpy Generator with ``seed``): samples in the box around the chord
 (``margin`` x chord wider on every side) are classified against the guards so far (the ends
@@ -32,9 +34,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError
-from ..geometry.obstacles import PackedObstacles, hull_triangles
-from .routes import RouteClass
+from splinesynth.errors import InputError
+from splinesynth.geometry.obstacles import PackedObstacles, hull_triangles
+from splinesynth.pipeline.routes import RouteClass
+from splinesynth.pipeline.routes3d_grid import Free
 
 
 def _directions() -> np.ndarray:
@@ -93,10 +96,15 @@ class SolidScene:
 
     @classmethod
     def from_packed(cls, packed: PackedObstacles) -> SolidScene:
-        """A solid PackedObstacles: piece j's vertices are the corners of its triangles."""
-        s = packed.piece_start
-        pieces = [np.unique(packed.vertices[3 * s[j] : 3 * s[j + 1]], axis=0) for j in range(s.size - 1)]
-        return cls.build(pieces, packed.piece_obstacle)
+        """A solid PackedObstacles: piece j's vertices are the distinct corners of its triangles,
+        in lexicographic order (as np.unique(axis=0) gives them; sorted for all pieces at once)."""
+        v = packed.vertices.reshape(-1, 3)
+        piece = np.repeat(np.arange(packed.piece_start.size - 1), 3 * np.diff(packed.piece_start))
+        order = np.lexsort((v[:, 2], v[:, 1], v[:, 0], piece))
+        v, piece = v[order], piece[order]
+        new = np.r_[True, (piece[1:] != piece[:-1]) | np.any(v[1:] != v[:-1], axis=1)]
+        cut = np.searchsorted(piece[new], np.arange(1, packed.piece_start.size - 1))
+        return cls.build(np.split(v[new], cut), packed.piece_obstacle)
 
     @property
     def eps(self) -> float:
@@ -104,19 +112,19 @@ class SolidScene:
 
     def grown(self, t: float, directions: np.ndarray = DIRECTIONS) -> np.ndarray:
         """Half-spaces (P, F, 4) (n, h: n . x <= h inside; padded with 0 . x <= 1) of the pieces
-        grown by t + 2 eps: their face normals and ``directions``. Cached per t."""
+        grown by t + 2 eps: their face normals and ``directions``. Cached per t; the normals per
+        set of face normals (a scene of boxes has one)."""
         key = (float(t), len(directions))
         if key not in self._cache:
             if not t > 0:
                 raise InputError(f"tolerance must be > 0, got {t}")
-            sets = []
+            sets: list[np.ndarray] = []
+            normals: dict[bytes, np.ndarray] = {}
             for j, p in enumerate(self.pieces):
-                n = np.unique(
-                    np.round(
-                        np.vstack([self.planes[self.piece_start[j] : self.piece_start[j + 1], :3], directions]), 12
-                    ),
-                    axis=0,
-                )
+                faces = np.round(self.planes[self.piece_start[j] : self.piece_start[j + 1], :3], 12)
+                n = normals.get(faces.tobytes())
+                if n is None:
+                    n = normals[faces.tobytes()] = np.unique(np.vstack([faces, np.round(directions, 12)]), axis=0)
                 sets.append(np.column_stack([n, (p @ n.T).max(axis=0) + t + 2 * self.eps]))
             planes = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), (len(sets), max((len(x) for x in sets), default=1), 1))
             for j, x in enumerate(sets):
@@ -140,13 +148,13 @@ def _nearest(scene: SolidScene, point: np.ndarray) -> tuple[np.ndarray, np.ndarr
     k = np.linalg.norm(point - on_edge, axis=2).argmin(axis=1)
     near = np.where(inside[:, None], foot, on_edge[np.arange(len(tri)), k])
     dist = np.linalg.norm(point - near, axis=1)
-    signed, out = np.empty(len(scene.pieces)), np.empty((len(scene.pieces), 3))
-    for j in range(len(scene.pieces)):
-        sl = slice(scene.piece_start[j], scene.piece_start[j + 1])
-        best = sl.start + int(np.argmin(dist[sl]))
-        worst = float(gap[sl].max())
-        signed[j], out[j] = (worst, point) if worst <= 0 else (dist[best], near[best])
-    return signed, out
+    first = scene.piece_start[:-1]
+    least = np.minimum.reduceat(dist, first)
+    at = np.flatnonzero(dist == np.repeat(least, np.diff(scene.piece_start)))
+    best = at[np.searchsorted(at, first)]  # each piece's first triangle at its least distance
+    worst = np.maximum.reduceat(gap, first)
+    inside = worst <= 0
+    return np.where(inside, worst, dist[best]), np.where(inside[:, None], point, near[best])
 
 
 def end_clearance_3d(scene: SolidScene, point) -> tuple[float, int]:
@@ -159,64 +167,25 @@ def end_clearance_3d(scene: SolidScene, point) -> tuple[float, int]:
     return float(signed[j]), int(scene.owners[j])
 
 
-class _Free:
-    """Collision tests against the grown pieces (one tolerance). A segment is tested against a
-    piece's box, then its coarse polytope (face normals and the 26 cube directions: a superset,
-    so missing it settles the case), and only then against all its planes. Each piece also gets
-    the plane facing each end (normal from its nearest point to the end, offset t past it, or
-    the end's own distance if less -- never less than t), so an end that keeps t from every piece
-    is outside every grown piece, whatever the bulge of the other planes."""
-
-    def __init__(self, scene: SolidScene, t: float, ends: tuple[np.ndarray, ...]):
-        facing = []
-        for end in ends:
-            dist, near = _nearest(scene, end)
-            n = (end - near) / np.maximum(dist, 1e-300)[:, None]
-            facing.append(np.column_stack([n, np.einsum("pk,pk->p", n, near) + np.minimum(t + 2 * scene.eps, dist)]))
-        extra = np.stack(facing, axis=1)  # (P, len(ends), 4)
-        self.fine = np.concatenate([scene.grown(t), extra], axis=1)
-        self.coarse = np.concatenate([scene.grown(t, DIRECTIONS[:26]), extra], axis=1)
-        grow = t + 2 * scene.eps
-        self.lo = np.array([p.min(axis=0) - grow for p in scene.pieces]).reshape(-1, 3)
-        self.hi = np.array([p.max(axis=0) + grow for p in scene.pieces]).reshape(-1, 3)
-        self.eps = scene.eps
-
-    def points(self, x: np.ndarray) -> np.ndarray:
-        """(M,) bool: the points (M, 3) lie in no grown piece (deeper than eps)."""
-        f = np.einsum("pfk,mk->mpf", self.fine[..., :3], x) - self.fine[None, ..., 3]
-        return ~np.any(f.max(axis=2) < -self.eps, axis=1)
-
-    def segments(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """(E,) bool: the segments a -> b (E, 3) enter no grown piece deeper than eps."""
-        free = np.ones(len(a), dtype=bool)
-        lo, hi = np.minimum(a, b), np.maximum(a, b)
-        e, p = np.nonzero(np.all((lo[:, None] <= self.hi[None]) & (self.lo[None] <= hi[:, None]), axis=2))
-        d = b - a
-        for planes in (self.coarse, self.fine):
-            hit = _clipped(a[e], d[e], planes[p], self.eps)
-            e, p = e[hit], p[hit]
-        free[e] = False
-        return free
-
-
-def _clipped(a: np.ndarray, d: np.ndarray, planes: np.ndarray, eps: float) -> np.ndarray:
-    """(M,) bool: Cyrus-Beck -- the segment a + lam d (M, 3), 0 <= lam <= 1, keeps a stretch
-    inside every plane n . x <= h - eps of its piece (planes (M, F, 4))."""
-    n = planes[..., :3]
-    f0 = np.einsum("mfk,mk->mf", n, a) - (planes[..., 3] - eps)
-    df = np.einsum("mfk,mk->mf", n, d)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cut = -f0 / df
-    enter = np.maximum(np.where(df < 0, cut, -np.inf).max(axis=1, initial=-np.inf), 0.0)
-    leave = np.minimum(np.where(df > 0, cut, np.inf).min(axis=1, initial=np.inf), 1.0)
-    return (enter < leave) & ~np.any((df == 0) & (f0 >= 0), axis=1)
-
-
-def _resample(path: np.ndarray, count: int) -> np.ndarray:
-    """``count`` points at equal arc-length fractions of a polyline (m, 3), ends kept."""
-    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
-    u = np.linspace(0.0, arc[-1], count)
-    return np.column_stack([np.interp(u, arc, path[:, d]) for d in range(path.shape[1])])
+def _free_space(scene: SolidScene, t: float, ends: tuple[np.ndarray, ...], cull: bool = True) -> Free:
+    """The collision tests against the pieces grown by t (routes3d_grid.Free): their boxes, the
+    coarse planes (face normals and the 26 cube directions: a superset, so missing it settles the
+    case), the fine planes (all directions), and per piece the plane facing each end (normal from
+    its nearest point to the end, offset t past it, or the end's own distance if less -- never
+    less than t), so an end that keeps t from every piece is outside every grown piece, whatever
+    the bulge of the other planes."""
+    facing = []
+    for end in ends:
+        dist, near = _nearest(scene, end)
+        n = (end - near) / np.maximum(dist, 1e-300)[:, None]
+        facing.append(np.column_stack([n, np.einsum("pk,pk->p", n, near) + np.minimum(t + 2 * scene.eps, dist)]))
+    extra = np.stack(facing, axis=1)  # (P, len(ends), 4)
+    fine = np.concatenate([scene.grown(t), extra], axis=1)
+    coarse = np.concatenate([scene.grown(t, DIRECTIONS[:26]), extra], axis=1)
+    grow = t + 2 * scene.eps
+    lo = np.array([p.min(axis=0) - grow for p in scene.pieces]).reshape(-1, 3)
+    hi = np.array([p.max(axis=0) + grow for p in scene.pieces]).reshape(-1, 3)
+    return Free(lo, hi, coarse, fine, scene.eps, cull)
 
 
 def _length(path: np.ndarray) -> float:
@@ -224,34 +193,26 @@ def _length(path: np.ndarray) -> float:
 
 
 def _densify(path: np.ndarray, step: float) -> np.ndarray:
-    out = [path[:1]]
-    for a, b in zip(path[:-1], path[1:]):
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
-        out.append(a + np.outer(np.arange(1, n + 1) / n, b - a))
-    return np.vstack(out)
+    """The polyline with each segment split into ceil(length / step) equal parts."""
+    d = np.diff(path, axis=0)
+    n = np.maximum(np.ceil(np.linalg.norm(d, axis=1) / step).astype(np.int64), 1)
+    seg = np.repeat(np.arange(len(n)), n)
+    k = np.arange(1, len(seg) + 1) - np.repeat(np.cumsum(n) - n, n)
+    return np.vstack([path[:1], path[:-1][seg] + (k / n[seg])[:, None] * d[seg]])
 
 
-def _shortcut(path: np.ndarray, free: _Free, step: float, passes: int = 3) -> np.ndarray:
+def _shortcut(path: np.ndarray, free: Free, step: float, passes: int = 3) -> np.ndarray:
     """String pulling: from each kept point, jump to the last point of the dense resampling
     before the first one it cannot see; repeated on the result."""
     for _ in range(passes):
-        pts = _densify(path, step)
-        out, i = [pts[0]], 0
-        while i < len(pts) - 1:
-            ok = free.segments(np.repeat(pts[i][None], len(pts) - i - 1, axis=0), pts[i + 1 :])
-            blocked = np.nonzero(~ok)[0]
-            j = i + 1 + (blocked[0] - 1 if len(blocked) else len(ok) - 1)
-            j = max(j, i + 1)
-            out.append(pts[j])
-            i = j
-        new = np.array(out)
+        new = free.pull(_densify(path, step))
         if _length(new) >= _length(path) - 1e-12 * max(_length(path), 1.0):
             break
         path = new
     return path
 
 
-def _relax(path: np.ndarray, free: _Free, step: float, sweeps: int = 20) -> np.ndarray:
+def _relax(path: np.ndarray, free: Free, step: float, sweeps: int = 20) -> np.ndarray:
     """Tighten a route: subdivide it, then move the interior points (odd ones, then even ones,
     all at once) toward their neighbours' midpoint by the largest of 1, 1/2, 1/4, 1/8 of the way
     that keeps both adjacent segments free; string-pull the result. Kept only when shorter and
@@ -282,11 +243,10 @@ def _relax(path: np.ndarray, free: _Free, step: float, sweeps: int = 20) -> np.n
     return path
 
 
-def _same_class(p: np.ndarray, q: np.ndarray, free: _Free, step: float) -> bool:
+def _same_class(p: np.ndarray, q: np.ndarray, free: Free, step: float) -> bool:
     """Uniform visibility deformation: the segments between points at equal arc-length
     fractions of p and q are all collision-free."""
-    n = max(10, int(np.ceil(max(_length(p), _length(q)) / step)))
-    return bool(free.segments(_resample(p, n), _resample(q, n)).all())
+    return free.deformable(p, q, max(10, int(np.ceil(max(_length(p), _length(q)) / step))))
 
 
 def _raw_paths(adj: list[list[int]], start: int, end: int, max_raw: int, max_depth: int) -> list[list[int]]:
@@ -318,6 +278,7 @@ def route_classes_3d(
     max_raw: int = 300,
     patience: int = 250,
     resolution: float | None = None,
+    cull: bool = True,
 ) -> list[RouteClass]:
     """Up to k shortest pairwise non-deformable routes (RouteClass with path (m, 3) and
     signature (i,), i the rank) from start to end in the free space of the pieces grown by t;
@@ -327,7 +288,9 @@ def route_classes_3d(
         every side; seed : the Generator's seed (same inputs, same routes); patience : sampling
         stops after this many samples in a row added no guard or connector; max_raw : paths
         enumerated in the roadmap; resolution : the step of resampling and deformation checks
-        (default chord / 60)."""
+        (default chord / 60); cull : find the pieces a test can meet through a grid of their
+        boxes (the same routes as testing every piece, ``cull=False``, at a cost bounded for big
+        scenes)."""
     s, e = (np.asarray(p, dtype=float).reshape(3) for p in (start, end))
     for p in (s, e):
         if end_clearance_3d(scene, p)[0] < t:
@@ -337,7 +300,7 @@ def route_classes_3d(
         return [RouteClass(np.array([s, e]), 0.0, (0,))]
     if not scene.pieces:
         return [RouteClass(np.array([s, e]), chord, (0,))]
-    free = _Free(scene, t, (s, e))
+    free = _free_space(scene, t, (s, e), cull)
     step = resolution or chord / 60
     u = (e - s) / chord
     v = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])

@@ -1,7 +1,8 @@
 """Spatial route classes (pipeline/routes3d.py) against independent references: exact distances
 of segments to axis-aligned boxes (closed-form point distance, golden-section search along the
 segment: the signed distance to a convex set is convex), closed-form shortest lengths, and the
-deformation criterion re-checked with those exact distances."""
+deformation criterion re-checked with those exact distances; the grid that culls the pieces of each
+collision test against the exhaustive search (every piece tested: the same routes, bit for bit)."""
 
 from __future__ import annotations
 
@@ -147,3 +148,125 @@ def test_solid_scene_from_packed_obstacles():
     assert scene.owners.tolist() == [0]
     assert end_clearance_3d(scene, (0.0, 0.0, 0.0))[0] == pytest.approx(4.0)
     assert route_classes_3d(scene, (0.0, 0.0, 0.0), (10.0, 0.0, 0.0), 0.2, k=2, seed=3)
+
+
+def rack_scene():
+    """2 x 16 x 16 cells of 0.9 boxes (gaps of 0.1 < 2t: sealed) with two corridors of 2 x 2
+    removed columns along x, at y in [-3, -1] and [1, 3], z in [-1, 1]: 496 pieces; the ends
+    3 before and after the rack, in line with the first corridor."""
+    holes = {(j, k) for j in (5, 6, 9, 10) for k in (7, 8)}
+    boxes = [
+        ((i, j - 8, k - 8), (i + 0.9, j - 8 + 0.9, k - 8 + 0.9))
+        for i in range(2)
+        for j in range(16)
+        for k in range(16)
+        if (j, k) not in holes
+    ]
+    return boxes, np.array([-3.0, -2.05, -0.05]), np.array([4.9, -2.05, -0.05])
+
+
+def crossing(path, x):
+    """The first point where a polyline crosses the plane of that x."""
+    i = int(np.argmax(path[:, 0] >= x))
+    u = (x - path[i - 1, 0]) / (path[i, 0] - path[i - 1, 0])
+    return path[i - 1] + u * (path[i] - path[i - 1])
+
+
+def test_a_rack_of_more_than_400_pieces_has_both_corridors():
+    boxes, s, e = rack_scene()
+    assert len(boxes) == 496
+    t = 0.2
+    scene = scene_of(boxes)
+    classes = route_classes_3d(scene, s, e, t, samples=3000, patience=3000, seed=0)
+    corridors = []
+    for c in classes:
+        y, z = crossing(c.path, 0.95)[1:]  # between the two layers
+        assert -1 <= z <= 1
+        corridors.append(1 if -3 <= y <= -1 else 2 if 1 <= y <= 3 else 0)
+    assert corridors[:2] == [1, 2]
+    assert classes[0].length == pytest.approx(np.linalg.norm(e - s))  # straight through the first
+    # every route keeps t from every box, measured exactly (not by the grown planes it was found with),
+    # all segments x all boxes at once
+    lo, hi = (np.array([b[i] for b in boxes], dtype=float) for i in (0, 1))
+    for c in classes:
+        assert np.allclose(c.path[[0, -1]], [s, e], rtol=0, atol=1e-12)
+        a, b = (np.broadcast_to(x[:, None], (len(x), len(lo), 3)) for x in (c.path[:-1], c.path[1:]))
+        assert segment_box_distance(a, b, lo, hi).min() >= t - 1e-9
+    again = route_classes_3d(scene, s, e, t, samples=3000, patience=3000, seed=0)
+    assert len(again) == len(classes)
+    assert all(np.array_equal(a.path, b.path) for a, b in zip(classes, again))
+
+
+def test_find_routes_searches_scenes_of_more_than_400_pieces():
+    from splinesynth.model.problem import make_problem
+    from splinesynth.pipeline.route_starts import find_routes
+
+    boxes, s, e = rack_scene()
+    faces = ConvexHull(cube((0, 0, 0), (1, 1, 1))).simplices
+    obstacles = [Obstacle.from_mesh(v, faces, [v]) for v in (cube(lo, hi) for lo, hi in boxes)]
+    problem = make_problem(obstacles, np.array([s, e]), {"cost": {"tolerance": 0.2}})
+    packed = pack_obstacles(problem.obstacles, 0.2)
+    assert len(packed.piece_obstacle) == 496
+    routes = find_routes(problem, packed, seed=0)
+    assert routes.starts[0].label == "drawn path"
+    assert len(routes.starts) >= 2 and routes.starts[1].label.startswith("route class 1 of")
+    assert np.abs(routes.starts[1].path[:, 1:] - s[1:]).max() < 1e-9  # the straight corridor
+
+
+def random_boxes(count, seed):
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform([1, -3, -3], [9, 3, 3], size=(count, 3))
+    return [(tuple(a), tuple(a + d)) for a, d in zip(lo, rng.uniform(0.3, 1.5, size=(count, 3)))]
+
+
+def test_culling_gives_the_routes_of_the_exhaustive_search():
+    s, e = np.array([0.0, 0.0, 0.0]), np.array([10.0, 0.0, 0.0])
+    boxes = [b for b in random_boxes(25, 3) if box_distance(s, *map(np.array, b)) > 0.3]
+    boxes = [b for b in boxes if box_distance(e, *map(np.array, b)) > 0.3]
+    for scene, a, b, t in ((scene_of(WALL_BOXES), np.array([0.0, 2.0, 0.0]), e, 0.2), (scene_of(boxes), s, e, 0.2)):
+        culled = route_classes_3d(scene, a, b, t, seed=5)
+        exhaustive = route_classes_3d(scene, a, b, t, seed=5, cull=False)
+        assert len(culled) >= 2 and len(culled) == len(exhaustive)
+        for p, q in zip(culled, exhaustive):
+            assert np.array_equal(p.path, q.path) and p.length == q.length
+
+
+def test_culled_collision_tests_give_the_exhaustive_verdicts():
+    """Random segments and points, and ones on the grown boxes' faces and corners (where a cell
+    border or the box test could cut a corner): the grid's verdicts are the exhaustive ones."""
+    from splinesynth.pipeline.routes3d import _free_space
+
+    s, e = np.array([0.0, 0.0, 0.0]), np.array([10.0, 0.0, 0.0])
+    scene = scene_of(random_boxes(60, 8))
+    culled, exhaustive = _free_space(scene, 0.2, (s, e)), _free_space(scene, 0.2, (s, e), cull=False)
+    rng = np.random.default_rng(9)
+    a = rng.uniform([-1, -5, -5], [12, 5, 5], size=(4000, 3))
+    b = a + rng.normal(size=a.shape) * rng.choice([0.05, 1.0, 6.0], size=(len(a), 1))
+    corners = np.stack([culled.lo, culled.hi])  # (2, P, 3): every corner of every grown box
+    pick = rng.integers(0, 2, size=(3000, 3))
+    piece = rng.integers(0, len(culled.lo), size=3000)
+    on = corners[pick, piece[:, None], np.arange(3)]
+    a = np.vstack([a, on, on[:1500]])
+    b = np.vstack([b, on[::-1], on[1500:] + rng.choice([-1.0, 0.0, 1.0], size=(1500, 3)) * 0.5])
+    free = exhaustive.segments(a, b)
+    assert 0.2 < free.mean() < 0.95  # both verdicts are common
+    assert np.array_equal(culled.segments(a, b), free)
+    x = np.vstack([a, on])
+    assert np.array_equal(culled.points(x), exhaustive.points(x))
+
+
+def test_solid_scene_from_many_packed_pieces():
+    """Each piece's vertices are the distinct corners of its triangles, as np.unique gives them."""
+    rng = np.random.default_rng(2)
+    obstacles = []
+    for _ in range(30):
+        pieces = [rng.normal(size=(int(rng.integers(5, 20)), 3)) + rng.normal(size=3) * 6 for _ in range(3)]
+        verts = np.vstack(pieces)
+        obstacles.append(Obstacle.from_mesh(verts, ConvexHull(verts).simplices, pieces))
+    packed = pack_obstacles(obstacles, 0.1)
+    scene = SolidScene.from_packed(packed)
+    s = packed.piece_start
+    assert len(scene.pieces) == 90
+    for j, p in enumerate(scene.pieces):
+        assert np.array_equal(p, np.unique(packed.vertices[3 * s[j] : 3 * s[j + 1]], axis=0))
+    assert scene.owners.tolist() == np.repeat(np.arange(30), 3).tolist()
