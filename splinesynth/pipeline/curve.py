@@ -23,6 +23,7 @@ from splinesynth.pipeline.curve_search import (
     best_per_class,
     finish_candidate,
     refine_start,
+    rescue_candidate,
     search_starts,
     with_signatures,
 )
@@ -159,10 +160,16 @@ def curve_clearance(curve: BSplineCurve, packed: PackedObstacles) -> Clearance:
 
 
 def curve_guarantee(
-    problem: Problem, k: KernelInputs, curve: BSplineCurve, P: np.ndarray, deadline: float = float("inf")
+    problem: Problem,
+    k: KernelInputs,
+    curve: BSplineCurve,
+    P: np.ndarray,
+    deadline: float = float("inf"),
+    guards: Sequence[float] = (),
 ) -> tuple[np.ndarray, Clearance, list[float], int]:
     """The guarantee (search.guarantee) for ``curve`` (the knots found) with control points P:
-    guard parameters at the clearance's u and a quarter sample spacing to either side."""
+    guard parameters at the clearance's u and a quarter sample spacing to either side (after
+    ``guards``, charged from the first round on)."""
     a, b = curve.domain
     spacing = (b - a) / (problem.cost.samples - 1)
     return guarantee(
@@ -170,9 +177,10 @@ def curve_guarantee(
         k,
         P,
         lambda Q: curve_clearance(curve.with_control_points(Q), k.packed),
-        lambda guards: curve_basis(problem, curve, guards),
+        lambda more: curve_basis(problem, curve, more),
         lambda c: [float(np.clip(c.parameter + d * spacing, a, b)) for d in (0.0, -0.25, 0.25)],
         deadline,
+        initial_guards=guards,
     )
 
 
@@ -186,6 +194,10 @@ def _refine(problem: Problem, k: KernelInputs, start: Start, seeds: list[int], d
 
 def _finish(c: Candidate, k: KernelInputs, deadline: float) -> Candidate:
     return finish_candidate(c, k, deadline, curve_basis, curve_guarantee, _clearance_for)
+
+
+def _rescue(c: Candidate, k: KernelInputs, deadline: float) -> Candidate:
+    return rescue_candidate(c, k, deadline, curve_basis, curve_guarantee, _clearance_for)
 
 
 def through_hits(problem: Problem, curve: BSplineCurve) -> tuple[WaypointHit, ...]:
@@ -253,7 +265,7 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     inner = frame.problem(problem)
     start = time.perf_counter()
     deadline = start + problem.limits.time  # [limits] time: checked between anneals and guard rounds
-    outcome = search_starts(inner, kernel_inputs, _refine, seed, deadline, _finish)
+    outcome = search_starts(inner, kernel_inputs, _refine, seed, deadline, _finish, _rescue)
     best = outcome.best
     runs = [r for c in outcome.candidates for r in c.runs]
     tolerance = float(problem.cost.tolerance)

@@ -2,9 +2,10 @@
 (``route_starts.py``), each start's best polished and guaranteed; a route class's fitted polygon
 is also refined by the dense simplex (``dense.py``), which wins most of the time; then, while no
 candidate keeps the tolerance, escalation: the other route classes, then more control points
-(with more samples where thin pieces would slip between them). The best valid candidate gets the
-dense simplex once more (the finish) and wins; the best of each route class comes back as an
-alternative.
+(``escalation.py``: the starts refitted, with more samples where thin pieces would slip between
+them), and last the rescue (the guarantee on dense samples for the nearest candidates). The best
+valid candidate gets the dense simplex once more (the finish) and wins; the best of each route
+class comes back as an alternative.
 
 Budget (round 1): the drawn path gets ``max(1, restarts // 2)`` anneals, each of the first
 ``[anneal] routes`` classes ANNEALS_PER_CLASS and a simplex; escalation rounds give every start of
@@ -23,16 +24,15 @@ from functools import cached_property
 
 import numpy as np
 
-from splinesynth.geometry.bspline import BSplineCurve, clamped_uniform_knots
+from splinesynth.geometry.bspline import BSplineCurve
 from splinesynth.geometry.clearance import Clearance
-from splinesynth.geometry.obstacles import PackedObstacles
 from splinesynth.geometry.waypoints import missed, waypoint_hits
-from splinesynth.model.problem import Problem, onto_tangents
+from splinesynth.model.problem import Problem
 from splinesynth.pipeline import progress
-from splinesynth.pipeline.dense import dense_simplex
+from splinesynth.pipeline.dense import DENSE_GUARDS, dense_simplex
+from splinesynth.pipeline.escalation import MORE_CONTROL_POINTS, more_control_points, refitted, thin_piece_samples
 from splinesynth.pipeline.kernels.types import Basis
 from splinesynth.pipeline.route_starts import CANDIDATES, Routes, Start, curve_signature, find_routes
-from splinesynth.pipeline.routes import fit_control_polygon
 from splinesynth.pipeline.search import (
     GUARD_MARGIN,
     AnnealRun,
@@ -49,10 +49,7 @@ CLASS_ACCEPTANCE = 0.3  # a route class's anneals melt only to this acceptance (
 CLASS_STEP = 0.02  # ... with steps of at most this share of the chord: hot anneals leave the class
 CLASS_SIMPLEX_EVALUATIONS = 2000  # ... for this many evaluations (converged to 0.1 % on fig12 and the wall)
 CLASS_SIMPLEX_MARGIN = 0.01  # the simplex from a class's polygon aims at t (1 + this): it keeps t, mostly
-MORE_CONTROL_POINTS = (1.5, 2.0)  # escalation: the control-point count times these (uniform knots only)
-MAX_CONTROL_POINTS = 40  # ... never beyond this many
-MAX_SAMPLES = 401  # escalation raises the samples until no thin piece fits between two, up to this many:
-SAMPLES_PER_BAND = 4.0  # samples per (the thinnest piece's width + 2 t) along the route
+RESCUE_CANDIDATES = 2  # when no candidate keeps t after escalation: this many nearest get the dense guarantee
 
 
 @dataclass(frozen=True)
@@ -93,66 +90,6 @@ Finish = Callable[[Candidate, KernelInputs, float], Candidate]
 def _rank(c: Candidate) -> tuple[bool, float]:
     """Valid first, then the lowest cost; an invalid one by how far it falls short."""
     return (not c.feasible, c.total if c.feasible else -c.clearance.distance)
-
-
-def _more_control_points(problem: Problem, factor: float) -> Problem | None:
-    """The problem with ``factor`` x the control points (uniform clamped knots only; None when its
-    knots are another kind, or the count would not grow or pass MAX_CONTROL_POINTS)."""
-    curve = problem.initial_curve
-    n, order = curve.n_control, curve.order
-    if not np.array_equal(curve.knots, clamped_uniform_knots(n, order)) or n == order:
-        return None
-    count = min(MAX_CONTROL_POINTS, int(round(n * factor)))
-    if count <= n:
-        return None
-    a, b = curve.domain
-    polyline = curve.evaluate(np.linspace(a, b, 400))
-    control = onto_tangents(
-        fit_control_polygon(polyline, count, order, "clamped"), problem.start_tangent, problem.end_tangent
-    )
-    return replace(problem, initial_curve=BSplineCurve(control, order, clamped_uniform_knots(count, order)))
-
-
-def _thin_piece_samples(problem: Problem, packed: PackedObstacles, starts: list[Start]) -> Problem:
-    """The problem with enough samples (MAX_SAMPLES at most) that two consecutive ones, along a
-    curve as long as the longest start, are closer than a quarter of the thinnest piece's width plus 2 t:
-    with fewer, the samples step over a thin wall and the anneal sees nothing of it (escalation
-    only; round 1 keeps ``[cost] samples``)."""
-    if packed.dim != 2 or not len(packed.piece_obstacle):
-        return problem
-    width = float(piece_widths(packed).min())
-    length = max(float(np.linalg.norm(np.diff(_route(s), axis=0), axis=1).sum()) for s in starts)
-    need = min(MAX_SAMPLES, int(np.ceil(SAMPLES_PER_BAND * length / (width + 2.0 * float(problem.cost.tolerance)))) + 1)
-    if need <= problem.cost.samples:
-        return problem
-    return replace(problem, cost=replace(problem.cost, samples=need))
-
-
-def piece_widths(packed: PackedObstacles) -> np.ndarray:
-    """(pieces,) the width of each planar convex piece: its least extent across an edge's normal."""
-    s, v = packed.piece_start, packed.vertices
-    widths = np.empty(len(s) - 1)
-    for j in range(len(s) - 1):
-        piece = v[s[j] : s[j + 1]]
-        edge = np.roll(piece, -1, axis=0) - piece
-        normal = np.column_stack([-edge[:, 1], edge[:, 0]]) / np.maximum(np.linalg.norm(edge, axis=1), 1e-300)[:, None]
-        extent = np.abs(np.einsum("ek,vk->ev", normal, piece) - np.einsum("ek,ek->e", normal, piece)[:, None])
-        widths[j] = extent.max(axis=1).min()
-    return widths
-
-
-def _route(start: Start) -> np.ndarray:
-    return start.control_points if start.path is None else start.path
-
-
-def _refit(problem: Problem, start: Start) -> Start:
-    """A start of another problem refitted to this problem's control-point count."""
-    old = start.control_points
-    if len(old) == problem.initial_curve.n_control:
-        return start
-    curve = problem.initial_curve
-    control = fit_control_polygon(_route(start), curve.n_control, curve.order, np.asarray(curve.knots))
-    return replace(start, control_points=onto_tangents(control, problem.start_tangent, problem.end_tangent))
 
 
 def _settle(candidates: list[Candidate], deadline: float) -> list[Candidate]:
@@ -204,10 +141,12 @@ def search_starts(
     seed: int,
     deadline: float,
     finish: Finish | None = None,
+    rescue: Finish | None = None,
 ) -> SearchOutcome:
     """Round 1 over the drawn path and the first ``[anneal] routes`` classes; escalation rounds
     while no candidate keeps the tolerance (the other classes, then more control points), each
-    only before the deadline. A proof that no route exists skips escalation."""
+    only before the deadline; when none keeps it after all of them, the rescue (``_rescued``).
+    A proof that no route exists skips escalation and rescue."""
     a = problem.anneal
     k = build(problem)
     routes = find_routes(problem, k.packed, seed)
@@ -232,10 +171,10 @@ def search_starts(
             return
         yield "the other route classes", problem, rest
         for factor in MORE_CONTROL_POINTS:
-            more = _more_control_points(problem, factor)
+            more = more_control_points(problem, factor)
             if more is not None:
-                starts = [_refit(more, s) for s in routes.starts[: 1 + min(CANDIDATES, max(a.routes, 1))]]
-                more = _thin_piece_samples(more, k.packed, starts)
+                starts = [refitted(more, s, k.packed) for s in routes.starts[: 1 + min(CANDIDATES, max(a.routes, 1))]]
+                more = thin_piece_samples(more, k.packed, starts)
                 what = f"{more.initial_curve.n_control} control points"
                 if more.cost.samples > problem.cost.samples:
                     what += f", {more.cost.samples} samples"
@@ -255,6 +194,11 @@ def search_starts(
         kk = k if p is problem else build(p)
         candidates = _settle(candidates + _round(p, kk, refine, jobs(starts, per), deadline), deadline)
         log.append(f"escalation: {what}: {len(starts)} starts, {sum(per)} anneals")
+    if rescue is not None and a.guarantee and not routes.proof and not any(c.feasible for c in candidates):
+        candidates, line = _rescued(
+            candidates, lambda c: rescue(c, k if c.problem is problem else build(c.problem), deadline), deadline
+        )
+        log.extend(line)
     best = min(candidates, key=_rank)
     if finish is not None and a.polish and best.feasible and time.perf_counter() <= deadline:
         i = next(j for j, c in enumerate(candidates) if c is best)
@@ -262,6 +206,62 @@ def search_starts(
         log.append(f"finished: the simplex on dense samples from the best ({best.start.label})")
         best = candidates[i]
     return SearchOutcome(best, tuple(candidates), routes, asked, tuple(log))
+
+
+def _rescued(
+    candidates: list[Candidate], rescue: Callable[[Candidate], Candidate], deadline: float
+) -> tuple[list[Candidate], list[str]]:
+    """The RESCUE_CANDIDATES nearest candidates short of t but outside the obstacles (0 < clearance
+    < t: a curve inside one is pushed through it, not out), nearest first, each given the
+    guarantee on dense samples (``rescue_candidate``) until one keeps the tolerance, each only
+    before the deadline: (the candidates, the log line, if any was tried). Measured on 8
+    alternating walls at 10 control points (refits pushed to t / 4 only): the escalation's
+    simplex ended at 0.9955 t and the guarantee at 0.9989 t (12 rounds, each cutting the band
+    between the samples somewhere else); with the dense samples it keeps t after 5 rounds."""
+    short = [i for i, c in enumerate(candidates) if 0.0 < c.clearance.distance < float(c.problem.cost.tolerance)]
+    near = sorted(short, key=lambda i: -candidates[i].clearance.distance)[:RESCUE_CANDIDATES]
+    out, tried = list(candidates), []
+    for i in near:
+        if time.perf_counter() > deadline:
+            break
+        tried.append(out[i].start.label)
+        out[i] = rescue(out[i])
+        if out[i].feasible:
+            break
+    if not tried:
+        return out, []
+    kept = any(out[i].feasible for i in near)
+    return out, [
+        f"rescue: the guarantee on {DENSE_GUARDS} more samples from the {len(tried)} nearest ({', '.join(tried)}): "
+        + ("keeps the tolerance" if kept else "none keeps the tolerance")
+    ]
+
+
+def rescue_candidate(
+    c: Candidate,
+    k: KernelInputs,
+    deadline: float,
+    basis_for: Callable[..., Basis],
+    guarantee_for: Callable[..., tuple[np.ndarray, Clearance, list[float], int]],
+    clearance_for: Callable[[BSplineCurve, KernelInputs], Clearance],
+) -> Candidate:
+    """An invalid candidate given the guarantee again, its band charged from the first round on
+    at DENSE_GUARDS more samples evenly spaced in u (and at its own guards); certified. Only
+    when no candidate keeps the tolerance, so no valid result changes."""
+    problem = c.problem
+    plain = replace(k, basis=basis_for(problem, c.curve))
+    a, b = c.curve.domain
+    dense = [*np.linspace(a, b, DENSE_GUARDS).tolist(), *c.guards]
+    P, clearance, guards, n = guarantee_for(problem, plain, c.curve, c.curve.control_points, deadline, dense)
+    done = replace(
+        c,
+        curve=c.curve.with_control_points(P),
+        clearance=clearance,
+        terms=final_terms(plain, P),
+        guards=tuple(guards),
+        evaluations=c.evaluations + n,
+    )
+    return done if _rank(done) < _rank(c) else c
 
 
 def finish_candidate(

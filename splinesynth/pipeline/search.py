@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Protocol, TypeVar
@@ -233,18 +233,21 @@ def guarantee(
     deadline: float = float("inf"),
     min_step: float = POLISH_MIN_STEP,
     max_evaluations: int = POLISH_MAX_EVALUATIONS,
+    initial_guards: Sequence[GuardT] = (),
 ) -> tuple[np.ndarray, ClearanceT, list[GuardT], int]:
     """Keep the tolerance along the whole curve or surface, not only at the samples: while the
     certified clearance (``clearance_of(P)``, with a ``distance``) is below the tolerance, add
     guard samples (counted in C_o only; ``new_guards(clearance)`` places them where it is smallest
     and beside it, ``guard_basis(guards)`` gives the kernel's basis with them) and polish again,
     aiming at t (1 + GUARD_MARGIN). Gives up after GUARD_ROUNDS rounds; the result then says
-    infeasible. No new round starts after ``deadline`` (perf_counter).
+    infeasible. No new round starts after ``deadline`` (perf_counter). ``initial_guards`` are
+    guard samples from the first round on (the rescue's dense ones: with only the problem's
+    samples, each round's polish may cut into the band between them somewhere else).
 
     Returns (the state, its clearance, the guard samples, the evaluations)."""
     tol = float(problem.cost.tolerance)
     clearance = clearance_of(P)
-    guards: list[GuardT] = []
+    guards: list[GuardT] = list(initial_guards)
     evaluations = 0
     aimed = None  # the cost aimed past t (made once, when a round is needed)
     for _ in range(GUARD_ROUNDS if problem.anneal.guarantee else 0):

@@ -12,7 +12,11 @@ import pytest
 import shapely
 
 import splinesynth as ss
-from splinesynth.pipeline.curve_search import MAX_CONTROL_POINTS, _more_control_points
+import splinesynth.pipeline.escalation as escalation
+from splinesynth.pipeline.curve import kernel_inputs
+from splinesynth.pipeline.escalation import MAX_CONTROL_POINTS, more_control_points, pushed_fit
+from splinesynth.pipeline.route_starts import find_routes
+from splinesynth.pipeline.routes import fit_control_polygon
 
 pytestmark = pytest.mark.slow
 
@@ -41,11 +45,12 @@ def problem(outlines, path, **settings) -> ss.Problem:
     return ss.make_problem(obstacles, path, settings)
 
 
-def dense_clearance(result: ss.Result, outlines) -> float:
-    """The curve's distance to the drawn material at 4001 points (shapely), negative inside."""
+def dense_clearance(result: ss.Result | ss.BSplineCurve, outlines) -> float:
+    """The curve's (a result's) distance to the drawn material at 4001 points (shapely), negative inside."""
+    curve = result if isinstance(result, ss.BSplineCurve) else result.curve
     material = shapely.union_all([shapely.Polygon(o) for o in outlines])
-    a, b = result.curve.domain
-    points = shapely.points(result.curve.evaluate(np.linspace(a, b, 4001)))
+    a, b = curve.domain
+    points = shapely.points(curve.evaluate(np.linspace(a, b, 4001)))
     d = shapely.distance(points, material.boundary)
     return float(np.min(np.where(shapely.contains(material, points), -d, d)))
 
@@ -97,32 +102,47 @@ def test_an_end_too_close_is_a_proof_naming_it():
 
 def test_more_control_points_for_escalation():
     p = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 7})
-    more = _more_control_points(p, 1.5)
+    more = more_control_points(p, 1.5)
     assert more is not None and more.initial_curve.n_control == 10
     assert np.array_equal(more.initial_curve.control_points[[0, -1]], p.initial_curve.control_points[[0, -1]])
-    assert _more_control_points(p, 100.0).initial_curve.n_control == MAX_CONTROL_POINTS
+    assert more_control_points(p, 100.0).initial_curve.n_control == MAX_CONTROL_POINTS
     bezier = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 4, "knots": "bezier"})
-    assert _more_control_points(bezier, 2.0) is None  # other knots than uniform: the count is theirs
+    assert more_control_points(bezier, 2.0) is None  # other knots than uniform: the count is theirs
 
 
-def alternating_walls(count: int) -> list[list[tuple[float, float]]]:
+def alternating_walls(count: int, width: float = 0.4) -> list[list[tuple[float, float]]]:
     """Thin walls at x = 3, 6, ..., from below up to y = 1 and from above down to y = -1 in turn:
-    the one route weaves, with one turn more than a cubic of 5 control points can make."""
+    the one route weaves, with one turn more than a cubic of 5 control points can make (4 walls)."""
     walls = []
     for i in range(count):
         x, (lo, hi) = 3.0 * (i + 1), ((-50.0, 1.0) if i % 2 == 0 else (-1.0, 50.0))
-        walls.append([(x - 0.2, lo), (x + 0.2, lo), (x + 0.2, hi), (x - 0.2, hi)])
+        walls.append([(x - width / 2, lo), (x + width / 2, lo), (x + width / 2, hi), (x - width / 2, hi)])
     return walls
 
 
-def test_escalation_reaches_more_control_points_and_says_so():
+WALL_SETTINGS = {"curve": {"control_points": 5}, "cost": {"tolerance": 0.3}, "anneal": {"restarts": 2, "routes": 1}}
+# an 8-point cubic that weaves 6 walls 0.4 wide keeping 0.306 (scipy's L-BFGS-B on length plus a penalty
+# at 4000 samples, rounded): so 1.5 x 5 control points suffice there, and escalation must stop at 8
+SIX_WALLS_AT_8 = [
+    (0, 0),
+    (4.07, 3.52),
+    (5.5, -5.06),
+    (9.05, 4.41),
+    (11.95, -4.41),
+    (15.5, 5.06),
+    (16.93, -3.52),
+    (21, 0),
+]
+
+
+def walls_problem(count: int, width: float = 0.4) -> ss.Problem:
+    return problem(alternating_walls(count, width), [(0, 0), (3.0 * (count + 1), 0)], **WALL_SETTINGS)
+
+
+@pytest.mark.parametrize("seed", range(1, 9))
+def test_escalation_reaches_more_control_points_and_says_so(seed):
     walls = alternating_walls(4)
-    settings = {
-        "curve": {"control_points": 5},
-        "cost": {"tolerance": 0.3},
-        "anneal": {"restarts": 2, "routes": 1},
-    }
-    result = ss.synthesize(problem(walls, [(0, 0), (15, 0)], **settings), seed=1)  # (6 of seeds 1-8 succeed)
+    result = ss.synthesize(walls_problem(4), seed=seed)
     assert result.feasible, result.search_log
     # 1.5 or 2 x 5, refitted to the route (not to the 5-point polygon), with samples closer than
     # the 0.4-wide walls' band (31 samples along the weave step over them)
@@ -130,6 +150,50 @@ def test_escalation_reaches_more_control_points_and_says_so():
     assert result.problem.cost.samples == 31
     rounds = [re.match(r"escalation: 8 control points, (\d+) samples", line) for line in result.search_log]
     assert any(m and int(m.group(1)) > 31 for m in rounds), result.search_log
+    assert dense_clearance(result, walls) >= 0.3 - 1e-9
+
+
+def test_six_walls_take_8_control_points_as_an_8_point_curve_exists():
+    walls = alternating_walls(6)
+    assert dense_clearance(ss.BSplineCurve(SIX_WALLS_AT_8, 4), walls) >= 0.3  # the reference keeps t (shapely)
+    for seed in (1, 2, 3):
+        result = ss.synthesize(walls_problem(6), seed=seed)
+        assert result.feasible and result.curve.n_control == 8, result.search_log
+        assert dense_clearance(result, walls) >= 0.3 - 1e-9
+
+
+@pytest.mark.parametrize(("count", "width", "control_points"), [(4, 0.2, 8), (6, 0.2, 8), (8, 0.4, 10)])
+def test_escalation_weaves_more_and_thinner_walls(count, width, control_points):
+    """8 walls need 2 x 5: a plain least-squares refit crossed them and the result was "infeasible"."""
+    walls = alternating_walls(count, width)
+    for seed in (1, 2):
+        result = ss.synthesize(walls_problem(count, width), seed=seed)
+        assert result.feasible and result.curve.n_control == control_points, result.search_log
+        assert dense_clearance(result, walls) >= 0.3 - 1e-9
+
+
+def test_the_pushed_refit_clears_walls_the_plain_fit_crosses():
+    p = walls_problem(6)
+    routes = find_routes(p, kernel_inputs(p).packed)
+    route = routes.starts[1].path  # the weave (the only class)
+    more = more_control_points(p, 1.5)
+    assert route is not None and more is not None
+    curve = more.initial_curve
+    plain = curve.with_control_points(fit_control_polygon(route, 8, 4, np.asarray(curve.knots)))
+    pushed = curve.with_control_points(pushed_fit(route, curve, kernel_inputs(more).packed, 0.3))
+    walls = alternating_walls(6)
+    assert dense_clearance(plain, walls) < 0  # it cuts the turns: through the walls
+    assert dense_clearance(pushed, walls) > 0
+
+
+def test_the_rescue_guarantees_a_near_miss_on_dense_samples(monkeypatch):
+    """Refits pushed only to t / 4 leave 8 walls' escalation a candidate a hair short of t (the
+    guarantee at the problem's samples ends at 0.9989 t): the rescue's dense guarantee keeps t."""
+    monkeypatch.setattr(escalation, "PUSH_CLEARANCE", 0.25)
+    walls = alternating_walls(8)
+    result = ss.synthesize(walls_problem(8), seed=1)
+    assert result.feasible, result.search_log
+    assert any(line.startswith("rescue:") and line.endswith(": keeps the tolerance") for line in result.search_log)
     assert dense_clearance(result, walls) >= 0.3 - 1e-9
 
 

@@ -489,7 +489,10 @@ def test_route_modules_import_only_the_allowed_layers():
         "__future__",
         "math",
         "functools",
+        "numba",
     )
+    # within the package: the route modules themselves, geometry and errors (relative or absolute)
+    ours = ("splinesynth.pipeline.routes", "splinesynth.geometry", "splinesynth.errors")
     root = Path(__file__).resolve().parents[2] / "splinesynth" / "pipeline"
     files = sorted(root.glob("routes*.py"))
     assert len(files) >= 2
@@ -500,7 +503,7 @@ def test_route_modules_import_only_the_allowed_layers():
             elif isinstance(node, ast.ImportFrom):
                 mod = node.module or ""
                 if node.level == 0:
-                    assert mod.split(".")[0] in allowed, (path, mod)
+                    assert mod.split(".")[0] in allowed or mod.startswith(ours), (path, mod)
                 elif node.level == 1:
                     assert mod.startswith("routes"), (path, mod)
                 else:
