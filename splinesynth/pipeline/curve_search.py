@@ -47,7 +47,8 @@ from splinesynth.pipeline.search import (
 ANNEALS_PER_CLASS = 1
 CLASS_ACCEPTANCE = 0.3  # a route class's anneals melt only to this acceptance (the drawn path's: [anneal])
 CLASS_STEP = 0.02  # ... with steps of at most this share of the chord: hot anneals leave the class
-CLASS_SIMPLEX_EVALUATIONS = 2000  # ... for this many evaluations (converged to 0.1 % on fig12 and the wall)
+CLASS_SIMPLEX_EVALUATIONS = 1000  # ... for this many evaluations: enough to rank the classes (20/20
+# within 1 % on the 7 route scenes, as at 2000, at 10-30 % less time); the finish refines the winner
 CLASS_SIMPLEX_MARGIN = 0.01  # the simplex from a class's polygon aims at t (1 + this): it keeps t, mostly
 RESCUE_CANDIDATES = 2  # when no candidate keeps t after escalation: this many nearest get the dense guarantee
 

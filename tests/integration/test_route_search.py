@@ -12,6 +12,7 @@ import pytest
 import shapely
 
 import splinesynth as ss
+import splinesynth.pipeline.curve_search as curve_search
 import splinesynth.pipeline.escalation as escalation
 from splinesynth.pipeline.curve import kernel_inputs
 from splinesynth.pipeline.escalation import MAX_CONTROL_POINTS, more_control_points, pushed_fit
@@ -190,6 +191,7 @@ def test_the_rescue_guarantees_a_near_miss_on_dense_samples(monkeypatch):
     """Refits pushed only to t / 4 leave 8 walls' escalation a candidate a hair short of t (the
     guarantee at the problem's samples ends at 0.9989 t): the rescue's dense guarantee keeps t."""
     monkeypatch.setattr(escalation, "PUSH_CLEARANCE", 0.25)
+    monkeypatch.setattr(curve_search, "CLASS_SIMPLEX_EVALUATIONS", 2000)  # the near miss measured at 2000
     walls = alternating_walls(8)
     result = ss.synthesize(walls_problem(8), seed=1)
     assert result.feasible, result.search_log
