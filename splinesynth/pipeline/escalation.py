@@ -24,7 +24,8 @@ from splinesynth.model.problem import Problem, onto_tangents
 from splinesynth.pipeline.route_starts import Start
 from splinesynth.pipeline.routes import fit_control_polygon
 
-MORE_CONTROL_POINTS = (1.5, 2.0)  # escalation: the control-point count times these (uniform knots only)
+MORE_CONTROL_POINTS = (1.5, 2.0, 3.0)  # escalation: the control-point count times these (uniform knots only;
+# 3 x: 7 and 9 alternating walls from 5 control points need 15, 10 cannot make the turns)
 MAX_CONTROL_POINTS = 40  # ... never beyond this many
 MAX_SAMPLES = 401  # escalation raises the samples until no thin piece fits between two, up to this many:
 SAMPLES_PER_BAND = 4.0  # samples per (the thinnest piece's width + 2 t) along the route

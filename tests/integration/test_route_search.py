@@ -163,9 +163,12 @@ def test_six_walls_take_8_control_points_as_an_8_point_curve_exists():
         assert dense_clearance(result, walls) >= 0.3 - 1e-9
 
 
-@pytest.mark.parametrize(("count", "width", "control_points"), [(4, 0.2, 8), (6, 0.2, 8), (8, 0.4, 10)])
+@pytest.mark.parametrize(
+    ("count", "width", "control_points"), [(4, 0.2, 8), (6, 0.2, 8), (8, 0.4, 10), (7, 0.4, 15), (9, 0.4, 15)]
+)
 def test_escalation_weaves_more_and_thinner_walls(count, width, control_points):
-    """8 walls need 2 x 5: a plain least-squares refit crossed them and the result was "infeasible"."""
+    """8 walls need 2 x 5: a plain least-squares refit crossed them and the result was "infeasible";
+    7 and 9 need 3 x 5 (10 control points cannot make their turns: they were "infeasible")."""
     walls = alternating_walls(count, width)
     for seed in (1, 2):
         result = ss.synthesize(walls_problem(count, width), seed=seed)
@@ -191,7 +194,8 @@ def test_the_rescue_guarantees_a_near_miss_on_dense_samples(monkeypatch):
     """Refits pushed only to t / 4 leave 8 walls' escalation a candidate a hair short of t (the
     guarantee at the problem's samples ends at 0.9989 t): the rescue's dense guarantee keeps t."""
     monkeypatch.setattr(escalation, "PUSH_CLEARANCE", 0.25)
-    monkeypatch.setattr(curve_search, "CLASS_SIMPLEX_EVALUATIONS", 2000)  # the near miss measured at 2000
+    monkeypatch.setattr(curve_search, "CLASS_SIMPLEX_EVALUATIONS", 2000)  # the near miss measured at 2000 ...
+    monkeypatch.setattr(curve_search, "MORE_CONTROL_POINTS", (1.5, 2.0))  # ... and without the 3 x round
     walls = alternating_walls(8)
     result = ss.synthesize(walls_problem(8), seed=1)
     assert result.feasible, result.search_log
