@@ -153,7 +153,10 @@ def load_problem(
     if scene.through is not None:  # the drawing's waypoints, in route order, unless [curve] through is set
         from splinesynth.io.dxf.waypoints import with_drawn
 
+        given = settings
         settings = with_drawn(settings, scene.through, scene.through_source, drawn_path, str(path))
+        if settings is not given:  # the drawn ones are used: messages name them as drawn
+            common["through_label"] = f"the {scene.through_source} (in route order)"
     if drawn_path is None and "surface" not in settings:
         raise InputError(
             f"{path}: no path found ("

@@ -103,10 +103,12 @@ def make_problem(
     config: str | None = None,
     units: str = "unitless",
     where: str = "problem",
+    through_label: str = "[curve] through",
 ) -> Problem:
     """Build a Problem from obstacles and a path polyline (its ends are fixed; with more than two
     vertices and no control-point count it is the initial control polygon, with midpoints added on
-    its longest edges when it has fewer vertices than the curve's order needs)."""
+    its longest edges when it has fewer vertices than the curve's order needs). ``through_label``
+    names the waypoints in messages (the drawing's layer when they were drawn)."""
     settings = validate_settings(settings or {}, where)
     curve_s = CurveSettings(**settings.get("curve", {}))
     cost_s = CostSettings(**settings.get("cost", {}))
@@ -142,7 +144,7 @@ def make_problem(
         BSplineCurve(np.asarray(control, dtype=float), curve_s.order, knots)  # validates the knots
     except InputError as exc:
         raise InputError(f"{where}: [curve] knots: {exc}") from None
-    through = _through_points(curve_s.through, path.shape[1], where)
+    through = _through_points(curve_s.through, path.shape[1], where, through_label)
     if through is not None:  # the initial curve passes the waypoints (as far as count control points can)
         control = fit_through(*through_polyline(path, through), count, curve_s.order, knots)
     tangents = [
@@ -167,7 +169,7 @@ def make_problem(
     anneal_s = dataclasses.replace(anneal_s, eps_max=resolve_length(anneal_s.eps_max, chord))
     through_tolerance = resolve_length(curve_s.through_tolerance, chord)
     if through is not None:
-        _check_through(obstacles, through, float(cost_s.tolerance), through_tolerance, where)
+        _check_through(obstacles, through, float(cost_s.tolerance), through_tolerance, where, through_label)
     return Problem(
         tuple(obstacles),
         curve,
@@ -187,19 +189,21 @@ def make_problem(
     )
 
 
-def _through_points(points: tuple[tuple[float, ...], ...], dim: int, where: str) -> np.ndarray | None:
+def _through_points(
+    points: tuple[tuple[float, ...], ...], dim: int, where: str, label: str = "[curve] through"
+) -> np.ndarray | None:
     """The ``[curve] through`` waypoints as a (w, dim) array, None when there are none."""
     if not points:
         return None
     for j, p in enumerate(points, start=1):
         if len(p) != dim:
-            raise InputError(
-                f"{where}: [curve] through: waypoint {j} {point_text(p)} has {len(p)} coordinates, the path {dim}"
-            )
+            raise InputError(f"{where}: {label}: waypoint {j} {point_text(p)} has {len(p)} coordinates, the path {dim}")
     return np.array(points, dtype=float)
 
 
-def _check_through(obstacles: Sequence[Obstacle], through: np.ndarray, t: float, r: float, where: str) -> None:
+def _check_through(
+    obstacles: Sequence[Obstacle], through: np.ndarray, t: float, r: float, where: str, label: str = "[curve] through"
+) -> None:
     """Refuse a waypoint inside an obstacle, or so near one that no point within ``r`` of it (the
     through tolerance) keeps the clearance ``t``: the curve could never pass it feasibly."""
     for j, w in enumerate(through, start=1):
@@ -207,12 +211,12 @@ def _check_through(obstacles: Sequence[Obstacle], through: np.ndarray, t: float,
         if distance >= t - r and distance > 0.0:
             continue
         o = obstacles[index]
-        label = o.source.removeprefix(f"{where}: ") or o.layer or f"obstacle {index + 1}"
-        head = f"{where}: [curve] through: waypoint {j} {point_text(w)}"
+        name = o.source.removeprefix(f"{where}: ") or o.layer or f"obstacle {index + 1}"
+        head = f"{where}: {label}: waypoint {j} {point_text(w)}"
         if distance <= 0.0:
-            raise InputError(f"{head} lies inside {label}; move it out")
+            raise InputError(f"{head} lies inside {name}; move it out")
         raise InputError(
-            f"{head} lies {distance:.6g} from {label}: no curve within {r:.6g} of it keeps the clearance "
+            f"{head} lies {distance:.6g} from {name}: no curve within {r:.6g} of it keeps the clearance "
             f"{t:.6g}; move it at least {t - r:.6g} away, or raise [curve] through_tolerance"
         )
 

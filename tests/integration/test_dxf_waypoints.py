@@ -147,6 +147,7 @@ def test_a_drawn_waypoint_inside_an_obstacle_is_refused_in_one_line(tmp_path, ca
     assert main(["synth", str(source), "-o", str(out), "--no-rrd"]) == 2
     errors = [x for x in capsys.readouterr().err.splitlines() if x.startswith("splinesynth: error:")]
     assert len(errors) == 1 and str(source) in errors[0] and "waypoint 2 (5, 0) lies inside" in errors[0], errors
+    assert "on layer PATH_THROUGH (in route order): waypoint 2" in errors[0] and "[curve] through" not in errors[0]
     assert not out.exists()
 
 
