@@ -51,6 +51,9 @@ CLASS_SIMPLEX_EVALUATIONS = 1000  # ... for this many evaluations: enough to ran
 # within 1 % on the 7 route scenes, as at 2000, at 10-30 % less time); the finish refines the winner
 CLASS_SIMPLEX_MARGIN = 0.01  # the simplex from a class's polygon aims at t (1 + this): it keeps t, mostly
 RESCUE_CANDIDATES = 2  # when no candidate keeps t after escalation: this many nearest get the dense guarantee
+# the curve pipeline's certification and guarantee, handed to the candidates' refinements
+GuaranteeFor = Callable[..., tuple[np.ndarray, Clearance, list[float], int]]
+ClearanceFor = Callable[[BSplineCurve, KernelInputs], Clearance]
 
 
 @dataclass(frozen=True)
@@ -243,8 +246,8 @@ def rescue_candidate(
     k: KernelInputs,
     deadline: float,
     basis_for: Callable[..., Basis],
-    guarantee_for: Callable[..., tuple[np.ndarray, Clearance, list[float], int]],
-    clearance_for: Callable[[BSplineCurve, KernelInputs], Clearance],
+    guarantee_for: GuaranteeFor,
+    clearance_for: ClearanceFor,
 ) -> Candidate:
     """An invalid candidate given the guarantee again, its band charged from the first round on
     at DENSE_GUARDS more samples evenly spaced in u (and at its own guards); certified. Only
@@ -270,8 +273,8 @@ def finish_candidate(
     k: KernelInputs,
     deadline: float,
     basis_for: Callable[..., Basis],
-    guarantee_for: Callable[..., tuple[np.ndarray, Clearance, list[float], int]],
-    clearance_for: Callable[[BSplineCurve, KernelInputs], Clearance],
+    guarantee_for: GuaranteeFor,
+    clearance_for: ClearanceFor,
 ) -> Candidate:
     """A valid candidate refined by the dense simplex (``dense.py``) aimed at t (1 + GUARD_MARGIN);
     certified, guaranteed when it falls short, and kept only when it is valid and cheaper at the
@@ -318,8 +321,8 @@ def refine_start(
     seeds: list[int],
     deadline: float,
     basis_for: Callable[[Problem, BSplineCurve], Basis],
-    guarantee_for: Callable[..., tuple[np.ndarray, Clearance, list[float], int]],
-    clearance_for: Callable[[BSplineCurve, KernelInputs], Clearance],
+    guarantee_for: GuaranteeFor,
+    clearance_for: ClearanceFor,
 ) -> Candidate:
     """A start's anneals (one thread: the round runs starts in parallel) and the best polished; a
     polished curve that does not keep the tolerance comes back with its guarantee pending
