@@ -22,7 +22,7 @@ from splinesynth.geometry.distance import signed_distances, signed_distances_3d
 from splinesynth.geometry.obstacles import PackedObstacles
 from splinesynth.model.problem import Problem, onto_tangents
 from splinesynth.pipeline.route_starts import Start
-from splinesynth.pipeline.routes import fit_control_polygon
+from splinesynth.pipeline.routes import fit_control_polygon, fit_system, solve_fit
 
 MORE_CONTROL_POINTS = (1.5, 2.0, 3.0)  # escalation: the control-point count times these (uniform knots only;
 # 3 x: 7 and 9 alternating walls from 5 control points need 15, 10 cannot make the turns)
@@ -97,28 +97,20 @@ def refitted(problem: Problem, start: Start, packed: PackedObstacles) -> Start:
 
 def pushed_fit(route: np.ndarray, curve: BSplineCurve, packed: PackedObstacles, tolerance: float) -> np.ndarray:
     """Control points (n+1, dim) of ``curve``'s order and knots fitted to the polyline ``route``
-    (m, dim) in least squares (round 0 is ``routes.fit_control_polygon``'s fit: arc-length
-    parameters, ends fixed), then, while the fitted curve comes closer than PUSH_CLEARANCE x
-    ``tolerance`` to an obstacle at some samples (PUSH_ROUNDS at most), those samples' targets
-    moved on by the route's point minus the curve's and the fit solved again: the curve swings
-    out as far as the route does. The round whose curve keeps the most clearance at the samples
+    (m, dim) in least squares (round 0 is ``routes.fit_control_polygon``'s fit, on its system
+    ``routes.fit_system``: arc-length parameters, ends fixed), then, while the fitted curve comes
+    closer than PUSH_CLEARANCE x ``tolerance`` to an obstacle at some samples (PUSH_ROUNDS at
+    most), those samples' targets moved on by the route's point minus the curve's and the fit
+    solved again: the curve swings out as far as the route does. The round whose curve keeps the most clearance at the samples
     (the first on ties) is returned."""
-    route = np.asarray(route, dtype=float)
-    route = np.vstack([route[:1], route[1:][np.linalg.norm(np.diff(route, axis=0), axis=1) > 0]])
-    n, knots = curve.n_control, np.asarray(curve.knots)
-    if n == 2 or len(route) < 2:
-        return fit_control_polygon(route, n, curve.order, knots)
-    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))]
-    frac = np.unique(np.r_[np.linspace(0.0, 1.0, max(200, 20 * n)), arc / arc[-1]])
-    points = np.column_stack([np.interp(frac * arc[-1], arc, route[:, d]) for d in range(route.shape[1])])
-    lo, hi = float(knots[0]), float(knots[-1])
-    basis = curve.basis_matrix(np.clip(lo + frac * (hi - lo), lo, hi))
-    ends = route[[0, -1]]
+    system = fit_system(route, curve.n_control, curve.order, np.asarray(curve.knots))
+    if isinstance(system, np.ndarray):  # nothing to fit: the straight polygon
+        return system
+    points, basis, ends = system
     targets = points.copy()
     best, best_clearance = None, -np.inf
     for _ in range(PUSH_ROUNDS + 1):
-        rhs = targets - basis[:, :1] @ ends[:1] - basis[:, -1:] @ ends[1:]
-        control = np.vstack([ends[:1], np.linalg.lstsq(basis[:, 1:-1], rhs, rcond=None)[0], ends[1:]])
+        control = solve_fit(basis, targets, ends)
         fitted = basis @ control
         distance = _distances(fitted, packed)
         if best is None or distance.min() > best_clearance:

@@ -212,6 +212,19 @@ def fit_control_polygon(
     which for uniform knots spreads the control points along the route like the anneal's evenness
     term wants. The interior control points solve the least-squares problem with the ends'
     contributions moved to the right-hand side (exact constrained solution)."""
+    system = fit_system(path, n_control, order, knots, samples)
+    if isinstance(system, np.ndarray):
+        return system
+    points, basis, ends = system
+    return solve_fit(basis, points, ends)
+
+
+def fit_system(
+    path: np.ndarray, n_control: int, order: int, knots: str | np.ndarray = "clamped", samples: int | None = None
+) -> np.ndarray | tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`fit_control_polygon`'s least-squares system: the path's samples (s, dim), the basis
+    at their parameters (s, n_control) and the two ends (2, dim); or, when there is nothing to fit
+    (2 control points, a one-point path), the straight control polygon itself."""
     path = np.asarray(path, dtype=float)
     step = np.linalg.norm(np.diff(path, axis=0), axis=1)
     path = np.vstack([path[:1], path[1:][step > 0]]) if len(path) > 1 else path
@@ -226,6 +239,12 @@ def fit_control_polygon(
     basis = BSplineCurve(np.zeros((n_control, path.shape[1])), order, knots).basis_matrix(
         np.clip(lo + frac * (hi - lo), lo, hi)
     )
-    rhs = points - basis[:, :1] @ ends[:1] - basis[:, -1:] @ ends[1:]
+    return points, basis, ends
+
+
+def solve_fit(basis: np.ndarray, targets: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """The control points, ends fixed, whose curve at the basis's parameters is nearest ``targets``
+    in least squares (the ends' contributions moved to the right-hand side)."""
+    rhs = targets - basis[:, :1] @ ends[:1] - basis[:, -1:] @ ends[1:]
     inner = np.linalg.lstsq(basis[:, 1:-1], rhs, rcond=None)[0]
     return np.vstack([ends[:1], inner, ends[1:]])
