@@ -48,6 +48,7 @@ def parse_formats(text: str | None) -> tuple[str, ...]:
 def may_have_a_tube(design) -> bool:
     """Whether a design's settings file can give its .stl/.obj: a ``[cost] tube_diameter`` (a curve's
     tube) or a ``[surface]`` (a patch's tessellation). A settings file that cannot be read cannot."""
+    from splinesynth.io.tube import settings_give_a_tube
     from splinesynth.model.settings import read_settings
 
     if design.config is None:
@@ -56,7 +57,7 @@ def may_have_a_tube(design) -> bool:
         settings = read_settings(design.config)
     except InputError:
         return False
-    return "surface" in settings or settings.get("cost", {}).get("tube_diameter") is not None
+    return settings_give_a_tube(settings)
 
 
 def refuse_tubeless(designs: list, formats: tuple[str, ...], root: Path) -> None:

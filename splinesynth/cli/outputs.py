@@ -41,13 +41,13 @@ def _writable_folder(target: Path) -> None:
 def _check_tube(source: Path, config: str | Path | None, target: Path, assignments: Sequence[str]) -> None:
     """InputError when ``target`` (.stl/.obj) is asked of a curve problem without ``[cost]
     tube_diameter`` in its settings (the sidecar or ``config``, and ``--set`` ``assignments``)."""
-    from splinesynth.io.tube import HOW_TO_SET
+    from splinesynth.io.tube import HOW_TO_SET, settings_give_a_tube
     from splinesynth.model.settings import merge_settings, parse_assignments, read_settings
 
     sidecar = Path(config) if config else source.with_suffix(".toml")
     layers = [read_settings(sidecar)] if config or sidecar.is_file() else []
     settings = merge_settings(*layers, parse_assignments(assignments))
-    if "surface" not in settings and settings.get("cost", {}).get("tube_diameter") is None:
+    if not settings_give_a_tube(settings):
         raise InputError(f"{target}: a curve's {target.suffix.lower()} is the tube swept around it: {HOW_TO_SET}")
 
 

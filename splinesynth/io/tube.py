@@ -45,6 +45,12 @@ MAX_ROUNDS = 40
 HOW_TO_SET = "set [cost] tube_diameter, e.g. --set cost.tube_diameter=6mm or tube_diameter = 6 in the sidecar"
 
 
+def settings_give_a_tube(settings: dict[str, Any]) -> bool:
+    """Whether merged settings make a .stl/.obj: a curve's ``[cost] tube_diameter`` (its swept
+    tube) or a ``[surface]`` (a patch's tessellation)."""
+    return "surface" in settings or settings.get("cost", {}).get("tube_diameter") is not None
+
+
 @dataclass(frozen=True)
 class TubeMesh:
     """A closed, outward-wound triangle mesh of a tube: vertices (V, 3) float (the rings of
