@@ -193,7 +193,7 @@ def _refine(problem: Problem, k: KernelInputs, start: Start, seeds: list[int], d
 
 
 def _finish(c: Candidate, k: KernelInputs, deadline: float) -> Candidate:
-    return finish_candidate(c, k, deadline, curve_basis, curve_guarantee, _clearance_for)
+    return finish_candidate(c, k, deadline, curve_basis, _clearance_for)
 
 
 def _rescue(c: Candidate, k: KernelInputs, deadline: float) -> Candidate:

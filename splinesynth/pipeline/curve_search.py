@@ -3,9 +3,9 @@
 is also refined by the dense simplex (``dense.py``), which wins most of the time; then, while no
 candidate keeps the tolerance, escalation: the other route classes, then more control points
 (``escalation.py``: the starts refitted, with more samples where thin pieces would slip between
-them), and last the rescue (the guarantee on dense samples for the nearest candidates). The best
-valid candidate gets the dense simplex once more (the finish) and wins; the best of each route
-class comes back as an alternative.
+them), and last the rescue (the guarantee on dense samples for the nearest candidates). The two
+best valid candidates get the dense simplex once more (the finish, in threads) and the best wins;
+the best of each route class comes back as an alternative.
 
 Budget (round 1): the drawn path gets ``max(1, restarts // 2)`` anneals, each of the first
 ``[anneal] routes`` classes ANNEALS_PER_CLASS and a simplex; escalation rounds give every start of
@@ -50,6 +50,11 @@ CLASS_STEP = 0.02  # ... with steps of at most this share of the chord: hot anne
 CLASS_SIMPLEX_EVALUATIONS = 1000  # ... for this many evaluations: enough to rank the classes (20/20
 # within 1 % on the 7 route scenes, as at 2000, at 10-30 % less time); the finish refines the winner
 CLASS_SIMPLEX_MARGIN = 0.01  # the simplex from a class's polygon aims at t (1 + this): it keeps t, mostly
+FINISH_EVALUATIONS = 3000  # the finish: the dense simplex from the best valid candidate, this many
+FINISH_ROUNDS = 3  # ... evaluations in this many runs (fig09 within 1 %: 20/20; at 2 x 1000, 23.44 > 23.43)
+FINISH_CANDIDATES = 2  # the finish refines this many best valid candidates (in threads), the best wins:
+# the cheapest before it is not always the cheapest after (fig09: the drawn path at 23.48, class 1 23.39)
+FINISH_BLEND_STEPS = 8  # bisections back toward the candidate when the finish falls short of t
 RESCUE_CANDIDATES = 2  # when no candidate keeps t after escalation: this many nearest get the dense guarantee
 # the curve pipeline's certification and guarantee, handed to the candidates' refinements
 GuaranteeFor = Callable[..., tuple[np.ndarray, Clearance, list[float], int]]
@@ -100,12 +105,15 @@ def _settle(candidates: list[Candidate], deadline: float) -> list[Candidate]:
     """Run the guarantee of the candidates that need one, cheapest first, and only while it can
     still win: the guarantee never makes a curve cheaper than its polished self, so a candidate
     whose polished cost is no lower than the best valid one's is left as it is (infeasible, not
-    guaranteed). Saves most guarantees on scenes with several classes."""
+    guaranteed). Saves most guarantees on scenes with several classes. Once one keeps t, a
+    candidate inside an obstacle (clearance <= 0) is left too: its guarantee pushes it through the
+    obstacle, rarely out (the slalom's drawn path: 1 of 10 seeds kept t, after 10 rounds, 0.23 s;
+    never the winner)."""
     best = min((c.total for c in candidates if c.feasible), default=float("inf"))
     out = list(candidates)
     for i in sorted(range(len(out)), key=lambda j: out[j].total):
         c = out[i]
-        if c.pending is None or c.total >= best:
+        if c.pending is None or c.total >= best or (best < float("inf") and c.clearance.distance <= 0.0):
             continue
         out[i] = c.pending() if (i == 0 or time.perf_counter() <= deadline) else c
         if out[i].feasible:
@@ -205,10 +213,18 @@ def search_starts(
         log.extend(line)
     best = min(candidates, key=_rank)
     if finish is not None and a.polish and best.feasible and time.perf_counter() <= deadline:
-        i = next(j for j, c in enumerate(candidates) if c is best)
-        candidates[i] = finish(best, k if best.problem is problem else build(best.problem), deadline)
-        log.append(f"finished: the simplex on dense samples from the best ({best.start.label})")
-        best = candidates[i]
+        top = sorted((j for j, c in enumerate(candidates) if c.feasible), key=lambda j: _rank(candidates[j]))
+        top = top[:FINISH_CANDIDATES]
+
+        def finished(i: int) -> Candidate:
+            c = candidates[top[i]]
+            return finish(c, k if c.problem is problem else build(c.problem), deadline)
+
+        for j, c in zip(top, in_threads(finished, len(top), deadline)):
+            candidates[j] = c
+        labels = ", ".join(candidates[j].start.label for j in top)
+        log.append(f"finished: the simplex on dense samples from the {len(top)} best ({labels})")
+        best = min(candidates, key=_rank)
     return SearchOutcome(best, tuple(candidates), routes, asked, tuple(log))
 
 
@@ -269,30 +285,38 @@ def rescue_candidate(
 
 
 def finish_candidate(
-    c: Candidate,
-    k: KernelInputs,
-    deadline: float,
-    basis_for: Callable[..., Basis],
-    guarantee_for: GuaranteeFor,
-    clearance_for: ClearanceFor,
+    c: Candidate, k: KernelInputs, deadline: float, basis_for: Callable[..., Basis], clearance_for: ClearanceFor
 ) -> Candidate:
-    """A valid candidate refined by the dense simplex (``dense.py``) aimed at t (1 + GUARD_MARGIN);
-    certified, guaranteed when it falls short, and kept only when it is valid and cheaper at the
-    problem's samples."""
+    """A valid candidate refined by the dense simplex (``dense.py``: FINISH_EVALUATIONS in
+    FINISH_ROUNDS runs) aimed at t (1 + GUARD_MARGIN); certified, and kept only when it is valid
+    and cheaper at the problem's samples. When the simplex's curve falls short of t, the way back
+    is along the line to the candidate (valid at its end): the largest share of the step that
+    stays valid, by FINISH_BLEND_STEPS bisections of the certified clearance. Measured against the
+    guarantee there (the 7 route scenes, seeds 1-2): as cheap or cheaper on each, at a tenth of
+    the time; the guarantee's polish often ended dearer than the candidate (slalom, cup, grid,
+    fig12, clutter: the finish was lost)."""
     problem = c.problem
     tol = float(problem.cost.tolerance)
-    P, n = dense_simplex(problem, k, c.curve, c.guards, basis_for, tol * (1.0 + GUARD_MARGIN))
+    P, n = dense_simplex(
+        problem, k, c.curve, c.guards, basis_for, tol * (1.0 + GUARD_MARGIN), FINISH_EVALUATIONS, FINISH_ROUNDS
+    )
     plain = replace(k, basis=basis_for(problem, c.curve))
-    terms = final_terms(plain, P)
-    if not terms[0] < c.total:
-        return c
-    clearance = clearance_for(c.curve.with_control_points(P), plain)
-    evaluations = int(n)
-    if clearance.distance < tol:
-        P, clearance, _, m = guarantee_for(problem, plain, c.curve, P, deadline)
-        terms, evaluations = final_terms(plain, P), evaluations + m
-    done = replace(c, curve=c.curve.with_control_points(P), clearance=clearance, terms=terms)
-    done = replace(done, evaluations=c.evaluations + evaluations)
+
+    def at(share: float) -> Candidate:
+        Q = c.curve.control_points + share * (P - c.curve.control_points) if share < 1.0 else P
+        curve = c.curve.with_control_points(Q)
+        return replace(c, curve=curve, clearance=clearance_for(curve, plain), terms=final_terms(plain, Q))
+
+    done = at(1.0)
+    if not done.feasible and done.total < c.total:
+        low, high, done = 0.0, 1.0, c
+        for _ in range(FINISH_BLEND_STEPS):
+            trial = at(0.5 * (low + high))
+            if trial.feasible:
+                low, done = 0.5 * (low + high), trial
+            else:
+                high = 0.5 * (low + high)
+    done = replace(done, evaluations=c.evaluations + int(n))
     return done if done.feasible and done.total < c.total else c
 
 

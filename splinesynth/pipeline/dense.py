@@ -18,8 +18,7 @@ from splinesynth.pipeline.search import KernelInputs, aimed_cost
 
 DENSE_GUARDS = 256  # the band is charged at this many more samples, evenly spaced in u
 SIMPLEX_STEP = 0.01  # the first simplex's edge, a share of the chord
-SIMPLEX_SIZE = 1e-7  # it stops when the simplex is smaller than this share of the chord (twice) ...
-SIMPLEX_EVALUATIONS = 6000  # ... or after this many evaluations
+SIMPLEX_SIZE = 1e-7  # it stops when the simplex is smaller than this share of the chord (twice), or at its budget
 
 
 def dense_simplex(
@@ -29,21 +28,22 @@ def dense_simplex(
     guards: tuple[float, ...],
     basis_for: Callable[..., Basis],
     aim: float,
-    evaluations: int = SIMPLEX_EVALUATIONS,
+    evaluations: int,
+    rounds: int = 1,
 ) -> tuple[np.ndarray, int]:
     """The simplex from ``curve``'s control points (its knots kept) on the cost whose band is ``aim``
     (a little above t, so the certified clearance ends at t or above) at the samples, at
-    DENSE_GUARDS more and at ``guards``, for at most ``evaluations``: (the control points, the
-    evaluations)."""
+    DENSE_GUARDS more and at ``guards``, for about ``evaluations`` in all: in ``rounds`` runs of an
+    equal share, each from the last one's best with a fresh simplex of half the edge (a
+    Nelder-Mead simplex stalls in the route's curved valleys; measured on the finish, 3 runs of
+    1000 reach what one run reached in 6000: fig09 23.39 against 23.38). Returns (the control
+    points, the evaluations)."""
     a, b = curve.domain
     basis = basis_for(problem, curve, [*np.linspace(a, b, DENSE_GUARDS).tolist(), *guards])
-    P, _, n = simplex_polish(
-        np.ascontiguousarray(curve.control_points, dtype=float),
-        k.moves,
-        basis,
-        aimed_cost(problem, k, aim),
-        SIMPLEX_STEP * problem.chord,
-        SIMPLEX_SIZE * problem.chord,
-        evaluations,
-    )
-    return P, int(n)
+    cost = aimed_cost(problem, k, aim)
+    P = np.ascontiguousarray(curve.control_points, dtype=float)
+    step, used = SIMPLEX_STEP * problem.chord, 0
+    for _ in range(rounds):
+        P, _, n = simplex_polish(P, k.moves, basis, cost, step, SIMPLEX_SIZE * problem.chord, evaluations // rounds)
+        step, used = 0.5 * step, used + int(n)
+    return P, used
