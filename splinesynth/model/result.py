@@ -84,7 +84,9 @@ class Result:
     clearance_parameter : the curve parameter where it occurs (nan without obstacles);
     clearance_obstacle : index into problem.obstacles (-1 without obstacles);
     feasible : clearance >= the problem's tolerance.
-    trace : the outer loops of the winning anneal; anneal_cost : its best total before the polish;
+    trace : the outer loops of the winning anneal (when the winner is a route class's simplex that
+        needed none: the run's best anneal at its control points; empty, stop_reason "no anneal",
+        when there is none); anneal_cost : its best total before the polish;
     restarts : (seed, best total) of every anneal run; guard_samples : parameters the clearance
     guarantee added to C_o where the continuous curve broke the tolerance between samples;
     max_curvature, max_curvature_parameter : the largest curvature of the continuous curve and

@@ -119,8 +119,9 @@ class AnnealSettings:
     to stop_rtol for stop_loops outer loops); polish (a local search after the anneal that never
     raises the cost), restarts (independent anneals from derived seeds, the best kept) and
     guarantee (guard samples until the continuous curve keeps the tolerance, or infeasible);
-    routes: how many route classes between the ends (pipeline/routes.py) get their own anneals
-    and come back as alternatives (0: anneal from the drawn path or the chord only)."""
+    routes: how many route classes between the ends (pipeline/routes.py) get their own refinement
+    (a simplex, an anneal where it falls short) and come back as alternatives (0: anneal from the
+    drawn path or the chord only)."""
 
     seed: int = 12345678
     alpha: float = 0.9

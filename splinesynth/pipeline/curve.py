@@ -35,7 +35,9 @@ from splinesynth.pipeline.kernels.types import NO_WAYPOINTS, Basis, CostInputs, 
 from splinesynth.pipeline.route_starts import Start, length_text, proof_sentence
 from splinesynth.pipeline.search import (
     MIN_TANGENT_OFFSET,
+    AnnealRun,
     KernelInputs,
+    empty_trace,
     guarantee,
     stop_note,
 )
@@ -200,6 +202,17 @@ def _rescue(c: Candidate, k: KernelInputs, deadline: float) -> Candidate:
     return rescue_candidate(c, k, deadline, curve_basis, curve_guarantee, _clearance_for)
 
 
+def _shown_anneal(outcome: SearchOutcome) -> AnnealRun | None:
+    """The anneal the result shows (its trace, its cost before the polish): the winner's own, or
+    when the winner is a route class's simplex that needed none, the run's best anneal at the
+    same control points (the drawn path's, in round 1); None when there is none."""
+    if outcome.best.best is not None:
+        return outcome.best.best
+    n = outcome.best.curve.n_control
+    runs = [r for c in outcome.candidates if c.curve.n_control == n for r in c.runs]
+    return min(runs, key=lambda r: r.total) if runs else None
+
+
 def through_hits(problem: Problem, curve: BSplineCurve) -> tuple[WaypointHit, ...]:
     """How the continuous curve passes the problem's waypoints (certified; () without any)."""
     return () if problem.through is None else waypoint_hits(curve, problem.through)
@@ -268,6 +281,7 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     outcome = search_starts(inner, kernel_inputs, _refine, seed, deadline, _finish, _rescue)
     best = outcome.best
     runs = [r for c in outcome.candidates for r in c.runs]
+    shown = _shown_anneal(outcome)
     tolerance = float(problem.cost.tolerance)
     packed = pack_obstacles(problem.obstacles, tolerance, problem.dim)  # in drawing coordinates
     ends = problem.initial_curve.control_points
@@ -295,9 +309,9 @@ def run(problem: Problem, seed: int | None = None) -> Result:
         evaluations=sum(c.evaluations for c in outcome.candidates),
         seconds=seconds,
         seed=seed,
-        trace=frame.trace(best.best.trace),
+        trace=frame.trace(shown.trace if shown else empty_trace(best.curve.control_points, best.curve.knots)),
         problem=problem,
-        anneal_cost=best.best.total,
+        anneal_cost=shown.total if shown else float("nan"),
         restarts=tuple((r.seed, r.total) for r in runs),
         guard_samples=best.guards,
         max_curvature=float(kappa),

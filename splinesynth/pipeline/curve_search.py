@@ -8,8 +8,8 @@ best valid candidates get the dense simplex once more (the finish, in threads) a
 the best of each route class comes back as an alternative.
 
 Budget (round 1): the drawn path gets ``max(1, restarts // 2)`` anneals, each of the first
-``[anneal] routes`` classes ANNEALS_PER_CLASS and a simplex; escalation rounds give every start of
-the round ANNEALS_PER_CLASS. A class's anneals start cold (melting to CLASS_ACCEPTANCE, steps of at
+``[anneal] routes`` classes a simplex, and ANNEALS_PER_CLASS anneals when the simplex's curve does
+not keep t; escalation rounds give every start of the round the same. A class's anneals start cold (melting to CLASS_ACCEPTANCE, steps of at
 most CLASS_STEP x the chord): melted to the usual 80 % acceptance they wander out of the class they
 were started in (measured on fig09: 3 of 6 classes kept hot, 6 of 6 cold). Seeds are the one
 seed's jumped-ahead streams in a fixed order, so a run is bit-identical whatever the thread count.
@@ -63,8 +63,9 @@ ClearanceFor = Callable[[BSplineCurve, KernelInputs], Clearance]
 
 @dataclass(frozen=True)
 class Candidate:
-    """One start refined: its best anneal polished and guaranteed. ``problem`` is the problem it
-    was solved for (escalation may have added control points); clearance is certified."""
+    """One start refined: its best anneal polished and guaranteed, or a route class's simplex
+    (``best`` None: no anneal was needed). ``problem`` is the problem it was solved for
+    (escalation may have added control points); clearance is certified."""
 
     start: Start
     problem: Problem
@@ -72,11 +73,12 @@ class Candidate:
     clearance: Clearance
     terms: np.ndarray
     runs: tuple[AnnealRun, ...]
-    best: AnnealRun
+    best: AnnealRun | None
     guards: tuple[float, ...]
     evaluations: int
     signature: tuple[int, ...] | None
     pending: Callable[[], Candidate] | None = field(default=None, compare=False, repr=False)
+    skipped: int = 0  # anneals planned for its start but not run: its class's simplex kept t
 
     @cached_property
     def feasible(self) -> bool:
@@ -137,7 +139,8 @@ def _round(
 @dataclass(frozen=True)
 class SearchOutcome:
     """The winner, every candidate (for the alternatives), the routes found, the anneals asked for
-    and run, and one line per round for the log (and for the infeasibility message)."""
+    (less those a class's simplex made unneeded), and one line per round for the log (and for the
+    infeasibility message)."""
 
     best: Candidate
     candidates: tuple[Candidate, ...]
@@ -172,10 +175,10 @@ def search_starts(
     def jobs(starts: list[Start], per: list[int]) -> list[tuple[Start, list[int]]]:
         return [(s, [next(stream) for _ in range(n)]) for s, n in zip(starts, per)]
 
-    asked = sum(counts)
-    progress.planned(asked)
+    progress.planned(sum(counts))
     candidates = _settle(_round(problem, k, refine, jobs(first, counts), deadline), deadline)
-    log = [f"round 1: {len(first)} starts ({', '.join(s.label for s in first)}), {asked} anneals"]
+    asked = sum(counts) - sum(c.skipped for c in candidates)
+    log = [f"round 1: {len(first)} starts ({', '.join(s.label for s in first)}), {_anneals(counts, candidates)}"]
 
     def escalation() -> Iterator[tuple[str, Problem, list[Start]]]:
         """The escalation rounds, each made only when it is reached (the refits cost ~10 ms)."""
@@ -201,11 +204,12 @@ def search_starts(
         if not starts:  # (no other route classes: on to more control points)
             continue
         per = [ANNEALS_PER_CLASS] * len(starts)
-        asked += sum(per)
         progress.planned(sum(per))
         kk = k if p is problem else build(p)
-        candidates = _settle(candidates + _round(p, kk, refine, jobs(starts, per), deadline), deadline)
-        log.append(f"escalation: {what}: {len(starts)} starts, {sum(per)} anneals")
+        more = _round(p, kk, refine, jobs(starts, per), deadline)
+        asked += sum(per) - sum(c.skipped for c in more)
+        candidates = _settle(candidates + more, deadline)
+        log.append(f"escalation: {what}: {len(starts)} starts, {_anneals(per, more)}")
     if rescue is not None and a.guarantee and not routes.proof and not any(c.feasible for c in candidates):
         candidates, line = _rescued(
             candidates, lambda c: rescue(c, k if c.problem is problem else build(c.problem), deadline), deadline
@@ -226,6 +230,13 @@ def search_starts(
         log.append(f"finished: the simplex on dense samples from the {len(top)} best ({labels})")
         best = min(candidates, key=_rank)
     return SearchOutcome(best, tuple(candidates), routes, asked, tuple(log))
+
+
+def _anneals(planned: list[int], done: list[Candidate]) -> str:
+    """The anneals of a round in words: "5 anneals", or "2 anneals (3 not needed: ...)"."""
+    skipped = sum(c.skipped for c in done)
+    text = f"{sum(planned) - skipped} anneals"
+    return text + (f" ({skipped} not needed: the classes' simplexes kept the tolerance)" if skipped else "")
 
 
 def _rescued(
@@ -338,6 +349,22 @@ def best_per_class(candidates: list[Candidate], count: int) -> list[Candidate]:
     return sorted(best.values(), key=_rank)[:count]
 
 
+def _class_simplex(
+    problem: Problem, k: KernelInputs, start: Start, basis_for: Callable[..., Basis], clearance_for: ClearanceFor
+) -> Candidate | None:
+    """The dense simplex from a route class's fitted polygon (CLASS_SIMPLEX_EVALUATIONS, aimed at
+    t (1 + CLASS_SIMPLEX_MARGIN)), certified; None without ``[anneal] polish``."""
+    if not problem.anneal.polish:
+        return None
+    fitted = problem.initial_curve.with_control_points(start.control_points)
+    aim = float(problem.cost.tolerance) * (1.0 + CLASS_SIMPLEX_MARGIN)
+    Q, n = dense_simplex(problem, k, fitted, (), basis_for, aim, CLASS_SIMPLEX_EVALUATIONS)
+    curve = fitted.with_control_points(Q)
+    return Candidate(
+        start, problem, curve, clearance_for(curve, k), final_terms(k, Q), (), None, (), n, start.signature
+    )
+
+
 def refine_start(
     problem: Problem,
     k: KernelInputs,
@@ -350,7 +377,10 @@ def refine_start(
 ) -> Candidate:
     """A start's anneals (one thread: the round runs starts in parallel) and the best polished; a
     polished curve that does not keep the tolerance comes back with its guarantee pending
-    (``_settle`` runs it when the candidate can still win)."""
+    (``_settle`` runs it when the candidate can still win). A route class is first refined by the
+    simplex from its fitted polygon; its anneals run only when that curve does not keep t, and the
+    better of the two is kept (measured on the 7 route scenes, 10 seeds: the simplex ranked first
+    in 200 of 200 classes, and skipping the anneals took 25-40 % off the wall time)."""
     is_class = start.signature is not None and start.label != "drawn path"
     if is_class:  # a route class: anneal cold, stay in it
         cold = replace(
@@ -360,6 +390,10 @@ def refine_start(
         )
         problem = replace(problem, anneal=cold)
     initial = k  # its basis is the initial knots'
+    simplex = _class_simplex(problem, k, start, basis_for, clearance_for) if is_class else None
+    if simplex is not None and simplex.feasible:
+        progress.planned(-len(seeds))
+        return replace(simplex, skipped=len(seeds))
     runs = anneal_restarts(problem, k, seeds, deadline, threads=1)
     best = min(runs, key=lambda r: r.terms[0])
     trace, P = best.trace, best.control_points
@@ -375,19 +409,11 @@ def refine_start(
     polished = Candidate(
         start, problem, curve, clearance_for(curve, k), terms, tuple(runs), best, (), evaluations, start.signature
     )
-    if is_class and problem.anneal.polish:  # the simplex from the class's fitted polygon, when it ranks first
-        fitted = problem.initial_curve.with_control_points(start.control_points)
-        aim = float(problem.cost.tolerance) * (1.0 + CLASS_SIMPLEX_MARGIN)
-        Q, n = dense_simplex(problem, initial, fitted, (), basis_for, aim, CLASS_SIMPLEX_EVALUATIONS)
-        evaluations += n
-        simplex = replace(
-            polished,
-            curve=fitted.with_control_points(Q),
-            clearance=clearance_for(fitted.with_control_points(Q), initial),
-            terms=final_terms(initial, Q),
-        )
+    if simplex is not None:
+        evaluations += simplex.evaluations
         if _rank(simplex) < _rank(polished):
-            found, k, P, polished = fitted, initial, Q, simplex
+            found, k, P = simplex.curve, initial, simplex.curve.control_points
+            polished = replace(simplex, runs=tuple(runs), best=best)
     polished = replace(polished, evaluations=evaluations)
     if polished.feasible:
         return polished

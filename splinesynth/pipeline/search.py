@@ -120,6 +120,12 @@ def trace_buffers(rows: int, control_points: np.ndarray, knots: np.ndarray) -> T
     )
 
 
+def empty_trace(control_points: np.ndarray, knots: np.ndarray) -> Trace:
+    """A trace of no outer loops (a result no anneal led to), shaped for these states."""
+    rows = trace_buffers(0, control_points, knots)
+    return Trace(*rows[:8], float("nan"), float("nan"), 0, "no anneal", knots=rows.knots, best_knots=rows.best_knots)
+
+
 def anneal_once(problem: SearchProblem, k: KernelInputs, seed: int) -> AnnealRun:
     """One anneal from k's initial state with the generator seeded by ``seed``; the kernel
     releases the GIL, so restarts run in threads."""

@@ -256,3 +256,62 @@ def test_alternatives_go_to_their_own_dxf_layers(tmp_path):
         (spline,) = doc.modelspace().query(f'SPLINE[layer=="SYNTH_ROUTE_{i + 2}"]')
         np.testing.assert_allclose(np.array(spline.control_points)[:, :2], alt.curve.control_points, atol=1e-12)
     assert len(doc.modelspace().query('SPLINE[layer=="SYNTH_CURVE"]')) == 1
+
+
+def test_a_class_whose_simplex_keeps_t_skips_its_anneals_and_says_so():
+    p = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 7}, cost={"tolerance": 0.5})
+    result = ss.synthesize(p, seed=1)
+    assert result.feasible and result.route.startswith("route class")
+    line = result.search_log[0]
+    planned = max(1, p.anneal.restarts // 2) + min(p.anneal.routes, 2)  # the cup has 2 classes
+    skipped = int(re.search(r"\((\d+) not needed", line).group(1))
+    assert f"{planned - skipped} anneals ({skipped} not needed" in line and skipped >= 1
+    assert len(result.restarts) == planned - skipped  # the anneals run are the ones asked for
+    assert result.stopped == ""  # no "time limit reached: 2 of 4 anneals run"
+    # the trace shown is the drawn path's best anneal, at the result's control points
+    assert len(result.trace) > 0 and result.trace.control_points.shape[1:] == result.curve.control_points.shape
+    assert result.anneal_cost == min(total for _, total in result.restarts)
+
+
+def test_the_finish_bisects_back_to_a_valid_curve_when_its_simplex_cuts_in(monkeypatch):
+    """A finish whose simplex lands inside the band comes back valid (shapely) and no dearer than
+    the candidate it started from: the share of its step the certified clearance allows."""
+    p = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 7}, cost={"tolerance": 0.5})
+    seen = []
+    finish = curve_search.finish_candidate
+
+    def spy(c, *rest):
+        done = finish(c, *rest)
+        seen.append((c, done))
+        return done
+
+    monkeypatch.setattr("splinesynth.pipeline.curve.finish_candidate", spy)
+    monkeypatch.setattr(curve_search, "GUARD_MARGIN", -0.05)  # aim 5 % inside t: the simplex falls short
+    result = ss.synthesize(p, seed=2)
+    assert len(seen) == curve_search.FINISH_CANDIDATES
+    for before, after in seen:
+        assert after.feasible and after.total <= before.total
+    assert any(after.total < before.total for before, after in seen)  # the bisection kept some of the step
+    assert result.feasible and dense_clearance(result, [CUP]) >= 0.5 - 1e-9
+
+
+def test_settle_leaves_a_candidate_inside_an_obstacle_once_one_keeps_t():
+    from types import SimpleNamespace
+
+    called = []
+
+    def fake(name, total, distance, feasible, pending=True):
+        c = SimpleNamespace(total=total, feasible=feasible, clearance=SimpleNamespace(distance=distance))
+        c.pending = (
+            (lambda: called.append(name) or SimpleNamespace(**{**vars(c), "pending": None})) if pending else None
+        )
+        return c
+
+    valid = fake("valid", 2.0, 1.0, True, pending=False)
+    inside = fake("inside", 1.0, -0.1, False)  # cheaper than the valid one, but inside an obstacle
+    short = fake("short", 1.5, 0.4, False)  # cheaper, outside, short of t: worth its guarantee
+    curve_search._settle([valid, inside, short], float("inf"))
+    assert called == ["short"]
+    called.clear()
+    curve_search._settle([inside, short], float("inf"))  # none keeps t yet: both are tried
+    assert called == ["inside", "short"]
