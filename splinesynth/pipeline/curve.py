@@ -190,8 +190,10 @@ def _clearance_for(curve: BSplineCurve, k: KernelInputs) -> Clearance:
     return curve_clearance(curve, k.packed)
 
 
-def _refine(problem: Problem, k: KernelInputs, start: Start, seeds: list[int], deadline: float) -> Candidate:
-    return refine_start(problem, k, start, seeds, deadline, curve_basis, curve_guarantee, _clearance_for)
+def _refine(
+    problem: Problem, k: KernelInputs, start: Start, seeds: list[int], deadline: float, ran: Sequence[AnnealRun]
+) -> Candidate:
+    return refine_start(problem, k, start, seeds, deadline, ran, curve_basis, curve_guarantee, _clearance_for)
 
 
 def _finish(c: Candidate, k: KernelInputs, deadline: float) -> Candidate:

@@ -18,7 +18,8 @@ seed's jumped-ahead streams in a fixed order, so a run is bit-identical whatever
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -32,7 +33,7 @@ from splinesynth.pipeline import progress
 from splinesynth.pipeline.dense import DENSE_GUARDS, dense_simplex
 from splinesynth.pipeline.escalation import MORE_CONTROL_POINTS, more_control_points, refitted, thin_piece_samples
 from splinesynth.pipeline.kernels.types import Basis
-from splinesynth.pipeline.route_starts import CANDIDATES, Routes, Start, curve_signature, find_routes
+from splinesynth.pipeline.route_starts import CANDIDATES, Routes, Start, curve_signature, find_routes, searches_classes
 from splinesynth.pipeline.search import (
     GUARD_MARGIN,
     AnnealRun,
@@ -94,7 +95,7 @@ class Candidate:
         return float(self.terms[0])
 
 
-Refine = Callable[[Problem, KernelInputs, Start, list[int], float], Candidate]
+Refine = Callable[[Problem, KernelInputs, Start, list[int], float, Sequence[AnnealRun]], Candidate]
 Finish = Callable[[Candidate, KernelInputs, float], Candidate]
 
 
@@ -131,7 +132,7 @@ def _round(
 
     def one(index: int) -> Candidate:
         start, seeds = jobs[index]
-        return refine(problem, replace(k, control_points=start.control_points), start, seeds, deadline)
+        return refine(problem, replace(k, control_points=start.control_points), start, seeds, deadline, ())
 
     return in_threads(one, len(jobs), deadline)
 
@@ -161,22 +162,39 @@ def search_starts(
     """Round 1 over the drawn path and the first ``[anneal] routes`` classes; escalation rounds
     while no candidate keeps the tolerance (the other classes, then more control points), each
     only before the deadline; when none keeps it after all of them, the rescue (``_rescued``).
-    A proof that no route exists skips escalation and rescue."""
+    A proof that no route exists skips escalation and rescue. The drawn path is refined in a
+    background thread while the classes are searched and refined (find_routes is 10-40 ms of
+    Python); when none is found it gets the rest of the restarts after. The seeds go out in the
+    same order either way, so the result does not depend on the timing."""
     a = problem.anneal
     k = build(problem)
-    routes = find_routes(problem, k.packed, seed)
-    first = [routes.starts[0], *routes.starts[1 : 1 + a.routes]]
-    rest = list(routes.starts[1 + a.routes : 1 + CANDIDATES])
-    counts = [max(1, a.restarts // 2) if len(first) > 1 else a.restarts] + [ANNEALS_PER_CLASS] * (len(first) - 1)
     stream = iter(
-        restart_seeds(seed, 1 + sum(counts) + ANNEALS_PER_CLASS * (CANDIDATES + 8 * len(MORE_CONTROL_POINTS)))
+        restart_seeds(seed, 1 + a.restarts + ANNEALS_PER_CLASS * (CANDIDATES + 8 * len(MORE_CONTROL_POINTS) + a.routes))
     )
 
     def jobs(starts: list[Start], per: list[int]) -> list[tuple[Start, list[int]]]:
         return [(s, [next(stream) for _ in range(n)]) for s, n in zip(starts, per)]
 
-    progress.planned(sum(counts))
-    candidates = _settle(_round(problem, k, refine, jobs(first, counts), deadline), deadline)
+    # the drawn path is refined in the background while the route classes are searched and refined
+    drawn = Start(np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), "drawn path")
+    kd = replace(k, control_points=drawn.control_points)
+    early = [
+        next(stream) for _ in range(max(1, a.restarts // 2) if searches_classes(problem, k.packed) else a.restarts)
+    ]
+    progress.planned(len(early))
+    with ThreadPoolExecutor(max_workers=1) as background:
+        refining = background.submit(refine, problem, kd, drawn, early, deadline, ())
+        routes = find_routes(problem, k.packed, seed)
+        first = [routes.starts[0], *routes.starts[1 : 1 + a.routes]]
+        rest = list(routes.starts[1 + a.routes : 1 + CANDIDATES])
+        counts = [max(1, a.restarts // 2) if len(first) > 1 else a.restarts] + [ANNEALS_PER_CLASS] * (len(first) - 1)
+        progress.planned(sum(counts) - len(early))
+        classes = _round(problem, k, refine, jobs(first[1:], counts[1:]), deadline)
+        candidate = refining.result()
+    if counts[0] > len(early):  # no route class: the drawn path gets all the restarts
+        seeds = early + [next(stream) for _ in range(counts[0] - len(early))]
+        candidate = refine(problem, kd, drawn, seeds, deadline, candidate.runs)
+    candidates = _settle([candidate, *classes], deadline)
     asked = sum(counts) - sum(c.skipped for c in candidates)
     log = [f"round 1: {len(first)} starts ({', '.join(s.label for s in first)}), {_anneals(counts, candidates)}"]
 
@@ -371,6 +389,7 @@ def refine_start(
     start: Start,
     seeds: list[int],
     deadline: float,
+    ran: Sequence[AnnealRun],
     basis_for: Callable[[Problem, BSplineCurve], Basis],
     guarantee_for: GuaranteeFor,
     clearance_for: ClearanceFor,
@@ -394,7 +413,7 @@ def refine_start(
     if simplex is not None and simplex.feasible:
         progress.planned(-len(seeds))
         return replace(simplex, skipped=len(seeds))
-    runs = anneal_restarts(problem, k, seeds, deadline, threads=1)
+    runs = [*ran, *anneal_restarts(problem, k, seeds[len(ran) :], deadline, threads=1)]
     best = min(runs, key=lambda r: r.terms[0])
     trace, P = best.trace, best.control_points
     evaluations = sum(r.evaluations for r in runs)

@@ -198,13 +198,19 @@ def _classes_2d(problem: Problem, scene: RouteScene, t: float) -> tuple[list[Rou
     return [], t
 
 
+def searches_classes(problem: Problem, packed: PackedObstacles) -> bool:
+    """Whether :func:`find_routes` looks for route classes at all: asked to ([anneal] routes > 0),
+    with obstacles and a positive tolerance, and in space at most MAX_PIECES grown pieces."""
+    big = problem.dim == 3 and len(packed.piece_obstacle) > MAX_PIECES  # (in the plane: the scene's count)
+    return problem.anneal.routes > 0 and bool(problem.obstacles) and float(problem.cost.tolerance) > 0.0 and not big
+
+
 def find_routes(problem: Problem, packed: PackedObstacles, seed: int = 0) -> Routes:
     """The starts of a curve problem: its drawn path, then one fitted control polygon per route
     class (CANDIDATES at most, shortest first); with no route at all, the proof instead."""
     drawn = Start(np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), "drawn path")
     t = float(problem.cost.tolerance)
-    big = problem.dim == 3 and len(packed.piece_obstacle) > MAX_PIECES  # (in the plane: the scene's count)
-    if problem.anneal.routes == 0 or not problem.obstacles or t <= 0.0 or big:
+    if not searches_classes(problem, packed):
         return Routes((drawn,))
     if problem.through is not None:
         return _through_routes(problem, packed, drawn, seed)
