@@ -55,6 +55,8 @@ FINISH_EVALUATIONS = 3000  # the finish: the dense simplex from the best valid c
 FINISH_ROUNDS = 3  # ... evaluations in this many runs (fig09 within 1 %: 20/20; at 2 x 1000, 23.44 > 23.43)
 FINISH_CANDIDATES = 2  # the finish refines this many best valid candidates (in threads), the best wins:
 # the cheapest before it is not always the cheapest after (fig09: the drawn path at 23.48, class 1 23.39)
+FINISH_REACH = 0.02  # ... each within this share of the best's cost before it (a finish took 0.05-0.9 % off
+# on the 7 route scenes; a second that won was within 1.25 %, the ones 4-2700 % behind never did)
 FINISH_BLEND_STEPS = 8  # bisections back toward the candidate when the finish falls short of t
 RESCUE_CANDIDATES = 2  # when no candidate keeps t after escalation: this many nearest get the dense guarantee
 # the curve pipeline's certification and guarantee, handed to the candidates' refinements
@@ -236,7 +238,8 @@ def search_starts(
     best = min(candidates, key=_rank)
     if finish is not None and a.polish and best.feasible and time.perf_counter() <= deadline:
         top = sorted((j for j, c in enumerate(candidates) if c.feasible), key=lambda j: _rank(candidates[j]))
-        top = top[:FINISH_CANDIDATES]
+        reach = best.total + FINISH_REACH * abs(best.total)
+        top = [j for j in top[:FINISH_CANDIDATES] if candidates[j].total <= reach]
 
         def finished(i: int) -> Candidate:
             c = candidates[top[i]]
