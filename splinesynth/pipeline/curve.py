@@ -25,7 +25,6 @@ from splinesynth.pipeline.curve_search import (
     refine_start,
     rescue_candidate,
     search_starts,
-    with_signatures,
 )
 from splinesynth.pipeline.frame import Frame
 from splinesynth.pipeline.kernels.curve_cost import compact_basis, curve_cost
@@ -292,11 +291,8 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     stopped = stop_note(inner, len(runs), outcome.asked, best.clearance.distance, deadline)
     seconds = time.perf_counter() - start
     kappa, kappa_at = max_curvature(curve)
-    candidates = with_signatures(list(outcome.candidates), outcome.routes)
-    top = best_per_class(candidates, max(1, problem.anneal.routes))
-    alternatives = (
-        tuple(_alternative(problem, frame, c, packed, tolerance, ends) for c in top) if problem.anneal.routes else ()
-    )
+    top = best_per_class(outcome.candidates, problem.anneal.routes, outcome.routes) if problem.anneal.routes else []
+    alternatives = tuple(_alternative(problem, frame, c, packed, tolerance, ends) for c in top)
     hits = through_hits(problem, curve)  # certified on the continuous curve, in drawing coordinates
     misses = misses_text(problem, hits)
     why = (

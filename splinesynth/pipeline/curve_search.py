@@ -20,7 +20,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 
 import numpy as np
@@ -177,6 +177,11 @@ def search_starts(
     def jobs(starts: list[Start], per: list[int]) -> list[tuple[Start, list[int]]]:
         return [(s, [next(stream) for _ in range(n)]) for s, n in zip(starts, per)]
 
+    def inputs(p: Problem) -> KernelInputs:
+        """k for the problem or a class's cold variant of it (the kernels never read [anneal])."""
+        same = all(getattr(p, f.name) is getattr(problem, f.name) for f in fields(Problem) if f.name != "anneal")
+        return k if same else build(p)
+
     # the drawn path is refined in the background while the route classes are searched and refined
     drawn = Start(np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), "drawn path")
     kd = replace(k, control_points=drawn.control_points)
@@ -225,15 +230,13 @@ def search_starts(
             continue
         per = [ANNEALS_PER_CLASS] * len(starts)
         progress.planned(sum(per))
-        kk = k if p is problem else build(p)
+        kk = inputs(p)
         more = _round(p, kk, refine, jobs(starts, per), deadline)
         asked += sum(per) - sum(c.skipped for c in more)
         candidates = _settle(candidates + more, deadline)
         log.append(f"escalation: {what}: {len(starts)} starts, {_anneals(per, more)}")
     if rescue is not None and a.guarantee and not routes.proof and not any(c.feasible for c in candidates):
-        candidates, line = _rescued(
-            candidates, lambda c: rescue(c, k if c.problem is problem else build(c.problem), deadline), deadline
-        )
+        candidates, line = _rescued(candidates, lambda c: rescue(c, inputs(c.problem), deadline), deadline)
         log.extend(line)
     best = min(candidates, key=_rank)
     if finish is not None and a.polish and best.feasible and time.perf_counter() <= deadline:
@@ -243,7 +246,7 @@ def search_starts(
 
         def finished(i: int) -> Candidate:
             c = candidates[top[i]]
-            return finish(c, k if c.problem is problem else build(c.problem), deadline)
+            return finish(c, inputs(c.problem), deadline)
 
         for j, c in zip(top, in_threads(finished, len(top), deadline)):
             candidates[j] = c
@@ -352,22 +355,17 @@ def finish_candidate(
     return done if done.feasible and done.total < c.total else c
 
 
-def with_signatures(outcome_candidates: list[Candidate], routes: Routes) -> list[Candidate]:
-    """The candidates with the route class of their final curve (None without a route scene)."""
-    return [
-        replace(c, signature=curve_signature(routes.scene, c.problem, c.curve.control_points, routes.searched_at))
-        for c in outcome_candidates
-    ]
-
-
-def best_per_class(candidates: list[Candidate], count: int) -> list[Candidate]:
-    """The best candidate of each route class (by the final curve's signature; a candidate of
-    unknown class is a class of its own), ranked, at most ``count``."""
+def best_per_class(candidates: Sequence[Candidate], count: int, routes: Routes) -> list[Candidate]:
+    """The best candidate of each route class, ranked, at most ``count``: each with the class of
+    its final curve (its signature, None without a route scene: then a class of its own), found
+    in rank order only until ``count`` classes are in (a signature costs ~1 ms)."""
     best: dict[object, Candidate] = {}
     for i, c in enumerate(sorted(candidates, key=_rank)):
-        key = c.signature if c.signature is not None else ("unknown", i)
-        best.setdefault(key, c)
-    return sorted(best.values(), key=_rank)[:count]
+        if len(best) == count:
+            break
+        signature = curve_signature(routes.scene, c.problem, c.curve.control_points, routes.searched_at)
+        best.setdefault(signature if signature is not None else ("unknown", i), replace(c, signature=signature))
+    return sorted(best.values(), key=_rank)
 
 
 def _class_simplex(
