@@ -95,6 +95,7 @@ class Run:
     seconds: float
     history: list[tuple[float, float, float]]
     clearance: float = math.nan
+    knots: np.ndarray | None = None  # ours: the result's knots (escalation may have added control points)
 
     def to_target(self, target: float) -> tuple[float, float]:
         """(evaluations, seconds) when the best so far first was <= target; (inf, inf) if never."""
@@ -158,7 +159,7 @@ def run_ours(problem: ss.Problem, seed: int, single: bool) -> Run:
         ]
     else:  # the default run's answer exists only when all restarts and the polish are done
         history = [(float(r.evaluations), r.seconds, r.cost["total"])]
-    return Run(r.cost["total"], r.curve.control_points.copy(), r.evaluations, r.seconds, history)
+    return Run(r.cost["total"], r.curve.control_points.copy(), r.evaluations, r.seconds, history, knots=r.curve.knots)
 
 
 def run_numpy_port(problem: ss.Problem, seed: int, recorder: Recorder) -> Run:
@@ -243,7 +244,13 @@ def run_case(name: str, seeds: list[int], log: Callable[[str], None]) -> Case:
     packed = kernel_inputs(default).packed
     for runs in case.runs.values():
         for r in runs:
-            r.clearance = certified_clearance(default.initial_curve.with_control_points(r.points), packed).distance
+            curve = default.initial_curve
+            curve = (
+                curve.with_control_points(r.points)
+                if r.knots is None
+                else ss.BSplineCurve(r.points, curve.order, r.knots)
+            )
+            r.clearance = certified_clearance(curve, packed).distance
     return case
 
 

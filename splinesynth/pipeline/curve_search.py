@@ -53,6 +53,7 @@ CLASS_SIMPLEX_EVALUATIONS = 1000  # ... for this many evaluations: enough to ran
 CLASS_SIMPLEX_MARGIN = 0.01  # the simplex from a class's polygon aims at t (1 + this): it keeps t, mostly
 FINISH_EVALUATIONS = 3000  # the finish: the dense simplex from the best valid candidate, this many
 FINISH_ROUNDS = 3  # ... evaluations in this many runs (fig09 within 1 %: 20/20; at 2 x 1000, 23.44 > 23.43)
+FINISH_GAIN = 1e-4  # ... and no further once a run took less than this share of the cost off
 FINISH_CANDIDATES = 2  # the finish refines this many best valid candidates (in threads), the best wins:
 # the cheapest before it is not always the cheapest after (fig09: the drawn path at 23.48, class 1 23.39)
 FINISH_REACH = 0.02  # ... each within this share of the best's cost before it (a finish took 0.05-0.9 % off
@@ -333,7 +334,15 @@ def finish_candidate(
     problem = c.problem
     tol = float(problem.cost.tolerance)
     P, n = dense_simplex(
-        problem, k, c.curve, c.guards, basis_for, tol * (1.0 + GUARD_MARGIN), FINISH_EVALUATIONS, FINISH_ROUNDS
+        problem,
+        k,
+        c.curve,
+        c.guards,
+        basis_for,
+        tol * (1.0 + GUARD_MARGIN),
+        FINISH_EVALUATIONS,
+        FINISH_ROUNDS,
+        FINISH_GAIN,
     )
     plain = replace(k, basis=basis_for(problem, c.curve))
 

@@ -6,6 +6,7 @@ evaluations, 0.04-0.1 s, where 20 seeds of anneals reached 0.285 at best)."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -30,20 +31,25 @@ def dense_simplex(
     aim: float,
     evaluations: int,
     rounds: int = 1,
+    min_gain: float = 0.0,
 ) -> tuple[np.ndarray, int]:
     """The simplex from ``curve``'s control points (its knots kept) on the cost whose band is ``aim``
     (a little above t, so the certified clearance ends at t or above) at the samples, at
     DENSE_GUARDS more and at ``guards``, for about ``evaluations`` in all: in ``rounds`` runs of an
     equal share, each from the last one's best with a fresh simplex of half the edge (a
     Nelder-Mead simplex stalls in the route's curved valleys; measured on the finish, 3 runs of
-    1000 reach what one run reached in 6000: fig09 23.39 against 23.38). Returns (the control
-    points, the evaluations)."""
+    1000 reach what one run reached in 6000: fig09 23.39 against 23.38), no further once a run
+    took less than ``min_gain`` of the cost off (fig05: the second took 2e-5). Returns (the
+    control points, the evaluations)."""
     a, b = curve.domain
     basis = basis_for(problem, curve, [*np.linspace(a, b, DENSE_GUARDS).tolist(), *guards])
     cost = aimed_cost(problem, k, aim)
     P = np.ascontiguousarray(curve.control_points, dtype=float)
-    step, used = SIMPLEX_STEP * problem.chord, 0
+    step, used, before = SIMPLEX_STEP * problem.chord, 0, math.inf
     for _ in range(rounds):
-        P, _, n = simplex_polish(P, k.moves, basis, cost, step, SIMPLEX_SIZE * problem.chord, evaluations // rounds)
+        P, terms, n = simplex_polish(P, k.moves, basis, cost, step, SIMPLEX_SIZE * problem.chord, evaluations // rounds)
         step, used = 0.5 * step, used + int(n)
+        if before - float(terms[0]) < min_gain * abs(before):
+            break
+        before = float(terms[0])
     return P, used
