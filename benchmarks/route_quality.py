@@ -15,9 +15,11 @@ restarts from the chord or drawn path only, as before route classes existed), an
 (dual_annealing, CMA-ES) are not in this table: see ``peers.py``.
 
 ``old default (73d1328)``: the shipped default of the commit before the issue's work, run in the
-same run by a worker process on that commit's code (``old_default.py``, ``route_scenes_old.py``):
-the same geometry, ends, tolerance and control points; its curves ranked by today's cost and
-today's certified clearance (it annealed in raw units: on the synthetic scenes another objective).
+same run by a worker process on that commit's code (``old_default.py``, ``route_scenes_old.py``),
+taking turns with today's methods in blocks of BLOCK seeds so that a drift in the machine's load
+falls on all of them: the same geometry, ends, tolerance and control points; its curves ranked by
+today's cost and today's certified clearance (it annealed in raw units: on the synthetic scenes
+another objective).
 Its valid runs count for the best-known cost like any method's. The second table holds the
 issue's time target: the default's median wall time per synthesis <= 2x the old default's.
 """
@@ -66,6 +68,7 @@ def run_method(scene: str, overrides: dict, seeds: list[int]) -> list[dict]:
     return rows
 
 
+BLOCK = 5  # seeds per turn: each method runs this many, then the next (the old default too)
 TIME_TARGET = 2.0  # issue 14: the default's wall time per synthesis <= this x the old default's
 
 
@@ -123,14 +126,19 @@ def main() -> int:
     data: dict[str, dict] = {}
     try:
         for scene in args.scenes:
-            runs = {m: run_method(scene, METHODS[m], seeds) for m in args.methods}
+            runs: dict[str, list[dict]] = {m: [] for m in args.methods}
             facts: dict = {}
-            if old is not None:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    old_rows, facts = old.run(scene, route_scenes.problem(scene), seeds)
-                if old_rows:
-                    runs[old_name] = old_rows
+            old_rows: list[dict] = []
+            for block in (seeds[i : i + BLOCK] for i in range(0, len(seeds), BLOCK)):  # interleaved: the
+                for m in args.methods:  # machine's load drifts, and each method sees the same drift
+                    runs[m] += run_method(scene, METHODS[m], block)
+                if old is not None and "error" not in facts:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        rows, facts = old.run(scene, route_scenes.problem(scene), block)
+                    old_rows += rows
+            if old_rows and "error" not in facts:
+                runs[old_name] = old_rows
             valid_costs = [r["cost"] for rows in runs.values() for r in rows if r["valid"]]
             best = min(valid_costs) if valid_costs else float("nan")
             best_by = next((m for m, rows in runs.items() for r in rows if r["valid"] and r["cost"] == best), "")
@@ -168,7 +176,8 @@ def main() -> int:
             "",
             f"Time target (issue 14): the default's median wall ms per synthesis over that of the old default "
             f"(commit {old.tree.name[:7]}, the shipped default before route classes, timed in the same run in a "
-            "worker process on that commit's code, after one warm-up synthesis per scene; its curves costed and "
+            f"worker process on that commit's code, after one warm-up synthesis per scene and block of {BLOCK} seeds, "
+            "the methods taking turns block by block; its curves costed and "
             "certified by today's code above). Wall times on a shared machine: noisy.",
             "",
             *times,
