@@ -38,6 +38,7 @@ from splinesynth.pipeline.search import (
     GUARD_MARGIN,
     AnnealRun,
     KernelInputs,
+    anneal_once,
     anneal_restarts,
     final_terms,
     in_threads,
@@ -183,25 +184,31 @@ def search_starts(
         same = all(getattr(p, f.name) is getattr(problem, f.name) for f in fields(Problem) if f.name != "anneal")
         return k if same else build(p)
 
-    # the drawn path is refined in the background while the route classes are searched and refined
+    # the drawn path's anneals run in the background while the route classes are searched and refined
     drawn = Start(np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), "drawn path")
     kd = replace(k, control_points=drawn.control_points)
     early = [
         next(stream) for _ in range(max(1, a.restarts // 2) if searches_classes(problem, k.packed) else a.restarts)
     ]
     progress.planned(len(early))
-    with ThreadPoolExecutor(max_workers=1) as background:
-        refining = background.submit(refine, problem, kd, drawn, early, deadline, ())
+    background = ThreadPoolExecutor(max_workers=1)
+    try:  # one work item per anneal: on Ctrl-C / SIGTERM the ones not started never start
+        annealing = [background.submit(_anneal_before, problem, kd, s, i, deadline) for i, s in enumerate(early)]
         routes = find_routes(problem, k.packed, seed)
         first = [routes.starts[0], *routes.starts[1 : 1 + a.routes]]
         rest = list(routes.starts[1 + a.routes : 1 + CANDIDATES])
         counts = [max(1, a.restarts // 2) if len(first) > 1 else a.restarts] + [ANNEALS_PER_CLASS] * (len(first) - 1)
         progress.planned(sum(counts) - len(early))
         classes = _round(problem, k, refine, jobs(first[1:], counts[1:]), deadline)
-        candidate = refining.result()
-    if counts[0] > len(early):  # no route class: the drawn path gets all the restarts
-        seeds = early + [next(stream) for _ in range(counts[0] - len(early))]
-        candidate = refine(problem, kd, drawn, seeds, deadline, candidate.runs)
+        ran = [run for run in (f.result() for f in annealing) if run is not None]
+    except BaseException:
+        background.shutdown(wait=False, cancel_futures=True)
+        raise
+    background.shutdown()
+    seeds = [r.seed for r in ran]
+    if counts[0] > len(early) and len(ran) == len(early):  # no route class: the drawn path gets all the restarts
+        seeds += [next(stream) for _ in range(counts[0] - len(early))]
+    candidate = refine(problem, kd, drawn, seeds, deadline, ran)
     candidates = _settle([candidate, *classes], deadline)
     asked = sum(counts) - sum(c.skipped for c in candidates)
     log = [f"round 1: {len(first)} starts ({', '.join(s.label for s in first)}), {_anneals(counts, candidates)}"]
@@ -255,6 +262,12 @@ def search_starts(
         log.append(f"finished: the simplex on dense samples from the {len(top)} best ({labels})")
         best = min(candidates, key=_rank)
     return SearchOutcome(best, tuple(candidates), routes, asked, tuple(log))
+
+
+def _anneal_before(problem: Problem, k: KernelInputs, seed: int, index: int, deadline: float) -> AnnealRun | None:
+    """One of the drawn path's anneals in the background: the first always, a later one only
+    before the deadline (as ``in_threads`` runs them)."""
+    return None if index and time.perf_counter() > deadline else anneal_once(problem, k, seed)
 
 
 def _anneals(planned: list[int], done: list[Candidate]) -> str:
