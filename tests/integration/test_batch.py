@@ -26,6 +26,7 @@ from splinesynth.batch import dask_cluster as batch_dask
 from splinesynth.batch.discovery import discover
 from splinesynth.cli.main import main
 from splinesynth.io.writers import WRITERS
+from tests.integration.test_interrupt import default_sigint
 
 pytestmark = [pytest.mark.slow, pytest.mark.subprocess]
 
@@ -289,6 +290,7 @@ def test_ctrl_c_keeps_finished_rows_and_no_partial_files(tmp_path):
         stdout=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        preexec_fn=default_sigint,  # Ctrl-C as in a terminal, whatever the runner ignores
         cwd=ROOT,
     )
     deadline, seen = time.monotonic() + 60, ""

@@ -19,9 +19,18 @@ SLOW = {"restarts": 64, "outer_max": 3000, "alpha": 0.999, "schedule": "geometri
 LONG = [a for key, value in SLOW.items() for a in ("--set", f"anneal.{key}={value!r}".replace("'", '"'))]
 
 
+def default_sigint() -> None:
+    """In the child: Ctrl-C as a terminal's foreground process has it. A runner started in the
+    background of a non-interactive shell (``cmd &``) ignores SIGINT, and its children inherit
+    that, so without this the SIGINT cases would test the runner, not the command."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def signalled(cmd, signum, wait: float) -> subprocess.CompletedProcess:
     """Start ``cmd``, send ``signum`` after ``wait`` seconds, collect it."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, preexec_fn=default_sigint
+    )
     time.sleep(wait)
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(signum)
