@@ -107,6 +107,7 @@ def test_a_reader_that_closes_stdout_early_gets_no_traceback(tmp_path):
 def test_a_unitless_mesh_says_so_once_and_prints_no_unit(tmp_path, capsys):
     status, printed, _ = run(capsys, "synth", str(COVER), "-o", str(tmp_path / "c.json"), "--no-rrd", *QUICK)
     summary = "\n".join(line for line in printed.splitlines() if not line.startswith("wrote "))  # not tmp_path
+    summary = summary.replace(str(COVER), "COVER")  # nor the input's path (a clone in /tmp/ci11 holds "1/")
     assert status in (0, 3)
     assert summary.count("unitless") == 1 and "units     none: the drawing is unitless" in summary
     assert " mm" not in summary and "1/" not in summary
