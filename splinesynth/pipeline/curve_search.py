@@ -9,10 +9,11 @@ the best of each route class comes back as an alternative.
 
 Budget (round 1): the drawn path gets ``max(1, restarts // 2)`` anneals, each of the first
 ``[anneal] routes`` classes a simplex, and ANNEALS_PER_CLASS anneals when the simplex's curve does
-not keep t; escalation rounds give every start of the round the same. A class's anneals start cold (melting to CLASS_ACCEPTANCE, steps of at
-most CLASS_STEP x the chord): melted to the usual 80 % acceptance they wander out of the class they
-were started in (measured on fig09: 3 of 6 classes kept hot, 6 of 6 cold). Seeds are the one
-seed's jumped-ahead streams in a fixed order, so a run is bit-identical whatever the thread count.
+not keep t; escalation rounds give every start of the round the same. A class's anneals start
+cold (melting to CLASS_ACCEPTANCE, steps of at most CLASS_STEP x the chord): melted to the usual
+80 % acceptance they wander out of the class they were started in (measured on fig09: 3 of 6
+classes kept hot, 6 of 6 cold). Seeds are the one seed's jumped-ahead streams in a fixed order, so
+a run is bit-identical whatever the thread count.
 """
 
 from __future__ import annotations
@@ -33,7 +34,15 @@ from splinesynth.pipeline import progress
 from splinesynth.pipeline.dense import DENSE_GUARDS, dense_simplex
 from splinesynth.pipeline.escalation import MORE_CONTROL_POINTS, more_control_points, refitted, thin_piece_samples
 from splinesynth.pipeline.kernels.types import Basis
-from splinesynth.pipeline.route_starts import CANDIDATES, Routes, Start, curve_signature, find_routes, searches_classes
+from splinesynth.pipeline.route_starts import (
+    CANDIDATES,
+    Routes,
+    Start,
+    curve_signature,
+    drawn_start,
+    find_routes,
+    searches_classes,
+)
 from splinesynth.pipeline.search import (
     GUARD_MARGIN,
     AnnealRun,
@@ -42,6 +51,7 @@ from splinesynth.pipeline.search import (
     anneal_restarts,
     final_terms,
     in_threads,
+    may_start,
     polish_state,
     restart_seeds,
 )
@@ -166,9 +176,9 @@ def search_starts(
     """Round 1 over the drawn path and the first ``[anneal] routes`` classes; escalation rounds
     while no candidate keeps the tolerance (the other classes, then more control points), each
     only before the deadline; when none keeps it after all of them, the rescue (``_rescued``).
-    A proof that no route exists skips escalation and rescue. The drawn path is refined in a
+    A proof that no route exists skips escalation and rescue. The drawn path's anneals run in a
     background thread while the classes are searched and refined (find_routes is 10-40 ms of
-    Python); when none is found it gets the rest of the restarts after. The seeds go out in the
+    Python), its polish after; when no class is found it gets the rest of the restarts then. The seeds go out in the
     same order either way, so the result does not depend on the timing."""
     a = problem.anneal
     k = build(problem)
@@ -185,7 +195,7 @@ def search_starts(
         return k if same else build(p)
 
     # the drawn path's anneals run in the background while the route classes are searched and refined
-    drawn = Start(np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), "drawn path")
+    drawn = drawn_start(problem)
     kd = replace(k, control_points=drawn.control_points)
     early = [
         next(stream) for _ in range(max(1, a.restarts // 2) if searches_classes(problem, k.packed) else a.restarts)
@@ -265,9 +275,9 @@ def search_starts(
 
 
 def _anneal_before(problem: Problem, k: KernelInputs, seed: int, index: int, deadline: float) -> AnnealRun | None:
-    """One of the drawn path's anneals in the background: the first always, a later one only
-    before the deadline (as ``in_threads`` runs them)."""
-    return None if index and time.perf_counter() > deadline else anneal_once(problem, k, seed)
+    """One of the drawn path's anneals in the background, when it may start (``may_start``, as
+    ``in_threads`` runs them)."""
+    return anneal_once(problem, k, seed) if may_start(index, deadline) else None
 
 
 def _anneals(planned: list[int], done: list[Candidate]) -> str:

@@ -198,6 +198,11 @@ def _classes_2d(problem: Problem, scene: RouteScene, t: float) -> tuple[list[Rou
     return [], t
 
 
+def drawn_start(problem: Problem) -> Start:
+    """The drawn path (or the chord) as a start, its class not yet known."""
+    return Start(np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), "drawn path")
+
+
 def searches_classes(problem: Problem, packed: PackedObstacles) -> bool:
     """Whether :func:`find_routes` looks for route classes at all: asked to ([anneal] routes > 0),
     with obstacles and a positive tolerance, and in space at most MAX_PIECES grown pieces."""
@@ -208,7 +213,7 @@ def searches_classes(problem: Problem, packed: PackedObstacles) -> bool:
 def find_routes(problem: Problem, packed: PackedObstacles, seed: int = 0) -> Routes:
     """The starts of a curve problem: its drawn path, then one fitted control polygon per route
     class (CANDIDATES at most, shortest first); with no route at all, the proof instead."""
-    drawn = Start(np.ascontiguousarray(problem.initial_curve.control_points, dtype=float), "drawn path")
+    drawn = drawn_start(problem)
     t = float(problem.cost.tolerance)
     if not searches_classes(problem, packed):
         return Routes((drawn,))

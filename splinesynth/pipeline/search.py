@@ -165,13 +165,19 @@ def anneal_restarts(
 Done = TypeVar("Done")
 
 
+def may_start(index: int, deadline: float) -> bool:
+    """Whether the index-th of a batch of work starts: the first always, a later one only before
+    the deadline (perf_counter)."""
+    return not index or time.perf_counter() <= deadline
+
+
 def in_threads(task: Callable[[int], Done], count: int, deadline: float, threads: int | None = None) -> list[Done]:
     """``task(0) .. task(count - 1)`` in threads (default ``restart_threads()``), results in index
     order; the first always runs, a later one only before the deadline; on Ctrl-C / SIGTERM the
     ones not started never start."""
 
     def one(index: int) -> Done | None:
-        return None if index and time.perf_counter() > deadline else task(index)
+        return task(index) if may_start(index, deadline) else None
 
     threads = min(count, restart_threads() if threads is None else threads)
     if threads <= 1:
