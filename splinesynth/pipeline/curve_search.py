@@ -57,6 +57,7 @@ from splinesynth.pipeline.search import (
 )
 
 ANNEALS_PER_CLASS = 1
+DRAWN_SHARE = 2  # with route classes the drawn path gets [anneal] restarts // this anneals (at least 1)
 CLASS_ACCEPTANCE = 0.3  # a route class's anneals melt only to this acceptance (the drawn path's: [anneal])
 CLASS_STEP = 0.02  # ... with steps of at most this share of the chord: hot anneals leave the class
 CLASS_SIMPLEX_EVALUATIONS = 1000  # ... for this many evaluations: enough to rank the classes (20/20
@@ -198,7 +199,8 @@ def search_starts(
     drawn = drawn_start(problem)
     kd = replace(k, control_points=drawn.control_points)
     early = [
-        next(stream) for _ in range(max(1, a.restarts // 2) if searches_classes(problem, k.packed) else a.restarts)
+        next(stream)
+        for _ in range(max(1, a.restarts // DRAWN_SHARE) if searches_classes(problem, k.packed) else a.restarts)
     ]
     progress.planned(len(early))
     background = ThreadPoolExecutor(max_workers=1)
@@ -207,7 +209,9 @@ def search_starts(
         routes = find_routes(problem, k.packed, seed)
         first = [routes.starts[0], *routes.starts[1 : 1 + a.routes]]
         rest = list(routes.starts[1 + a.routes : 1 + CANDIDATES])
-        counts = [max(1, a.restarts // 2) if len(first) > 1 else a.restarts] + [ANNEALS_PER_CLASS] * (len(first) - 1)
+        counts = [max(1, a.restarts // DRAWN_SHARE) if len(first) > 1 else a.restarts] + [ANNEALS_PER_CLASS] * (
+            len(first) - 1
+        )
         progress.planned(sum(counts) - len(early))
         classes = _round(problem, k, refine, jobs(first[1:], counts[1:]), deadline)
         ran = [run for run in (f.result() for f in annealing) if run is not None]
@@ -219,7 +223,9 @@ def search_starts(
     if counts[0] > len(early) and len(ran) == len(early):  # no route class: the drawn path gets all the restarts
         seeds += [next(stream) for _ in range(counts[0] - len(early))]
     candidate = refine(problem, kd, drawn, seeds, deadline, ran)
-    candidates = _settle([candidate, *classes], deadline)
+    candidates = [candidate, *classes]
+    if not any(c.feasible for c in candidates):  # else the guarantees still owed run beside the finish
+        candidates = _settle(candidates, deadline)
     asked = sum(counts) - sum(c.skipped for c in candidates)
     log = [f"round 1: {len(first)} starts ({', '.join(s.label for s in first)}), {_anneals(counts, candidates)}"]
 
@@ -256,22 +262,51 @@ def search_starts(
     if rescue is not None and a.guarantee and not routes.proof and not any(c.feasible for c in candidates):
         candidates, line = _rescued(candidates, lambda c: rescue(c, inputs(c.problem), deadline), deadline)
         log.extend(line)
+    if finish is not None and a.polish and any(c.feasible for c in candidates) and time.perf_counter() <= deadline:
+        candidates, finished_line = _finished(candidates, lambda c: finish(c, inputs(c.problem), deadline), deadline)
+        log.append(finished_line)
+    else:
+        candidates = _settle(candidates, deadline)
     best = min(candidates, key=_rank)
-    if finish is not None and a.polish and best.feasible and time.perf_counter() <= deadline:
-        top = sorted((j for j, c in enumerate(candidates) if c.feasible), key=lambda j: _rank(candidates[j]))
-        reach = best.total + FINISH_REACH * abs(best.total)
-        top = [j for j in top[:FINISH_CANDIDATES] if candidates[j].total <= reach]
-
-        def finished(i: int) -> Candidate:
-            c = candidates[top[i]]
-            return finish(c, inputs(c.problem), deadline)
-
-        for j, c in zip(top, in_threads(finished, len(top), deadline)):
-            candidates[j] = c
-        labels = ", ".join(candidates[j].start.label for j in top)
-        log.append(f"finished: the simplex on dense samples from the {len(top)} best ({labels})")
-        best = min(candidates, key=_rank)
     return SearchOutcome(best, tuple(candidates), routes, asked, tuple(log))
+
+
+def _best_valid(candidates: Sequence[Candidate]) -> list[int]:
+    """Indices of the FINISH_CANDIDATES best valid candidates, best first, each within FINISH_REACH
+    of the best's cost."""
+    top = sorted((j for j, c in enumerate(candidates) if c.feasible), key=lambda j: _rank(candidates[j]))
+    if not top:
+        return []
+    reach = candidates[top[0]].total + FINISH_REACH * abs(candidates[top[0]].total)
+    return [j for j in top[:FINISH_CANDIDATES] if candidates[j].total <= reach]
+
+
+def _finished(
+    candidates: list[Candidate], finish: Callable[[Candidate], Candidate], deadline: float
+) -> tuple[list[Candidate], str]:
+    """The guarantees ``_settle`` still owes and the finish of the best valid candidates
+    (``_best_valid`` after them), overlapped in two threads: one finishes the best valid candidate
+    at once, the other runs the guarantees, then finishes the rest of the best. A guarantee so no
+    longer holds a core alone (the cup's drawn path: 12 ms a run, never the winner). The same
+    candidates are finished as when settling first, unless guaranteed ones push the first out of
+    the best: then it is finished too (only better). Returns (the candidates, the log line)."""
+    first = _best_valid(candidates)[0]
+
+    def job(i: int) -> tuple[list[Candidate], dict[int, Candidate]]:
+        if i == 0:
+            return [], {first: finish(candidates[first])}
+        settled = _settle(candidates, deadline)
+        rest = [j for j in _best_valid(settled) if j != first]
+        return settled, {j: finish(settled[j]) for n, j in enumerate(rest) if may_start(1 + n, deadline)}
+
+    out, done = list(candidates), {}
+    for settled, finished in in_threads(job, 2, deadline):
+        out = settled or out
+        done.update(finished)
+    for j, c in done.items():
+        out[j] = c
+    labels = ", ".join(candidates[j].start.label for j in done)
+    return out, f"finished: the simplex on dense samples from the {len(done)} best ({labels})"
 
 
 def _anneal_before(problem: Problem, k: KernelInputs, seed: int, index: int, deadline: float) -> AnnealRun | None:
