@@ -134,11 +134,30 @@ def _chebyshev_roots(values_at, degree: int) -> np.ndarray:
     return 0.5 * (_real_roots(to_coef @ values, float(size.max())) + 1.0)
 
 
+def _speed_bounds(d1: np.ndarray) -> tuple[float, float]:
+    """Bounds (low, high) of s = |P'|**2 over the segment from the Bernstein coefficients of s (the
+    product of the hodograph with itself, degree 2m): s lies between their least and largest."""
+    m = d1.shape[0] - 1
+    _, c = _binomials(m)
+    _, c2 = _binomials(2 * m)
+    weighted = c[:, None] * d1
+    coef = np.zeros(2 * m + 1)
+    for i in range(m + 1):
+        coef[i : i + m + 1] += weighted @ weighted[i]
+    coef /= c2
+    return float(coef.min()), float(coef.max())
+
+
 def _speed_stop(seg: _Segment) -> float | None:
-    """Local parameter where |P'| vanishes (to SPEED_FLOOR of its largest value), else None."""
+    """Local parameter where |P'| vanishes (to SPEED_FLOOR of its largest value), else None. The
+    Bernstein bounds of |P'|**2 settle the usual case (far from a stop) without the roots: there
+    the roots' test could not find one either."""
     if seg.degree < 2:
         speed = np.linalg.norm(seg.d1[0])
         return 0.0 if speed == 0.0 else None
+    low, high = _speed_bounds(seg.d1)
+    if low > SPEED_FLOOR**2 * high:
+        return None
 
     def derivative_of_s(x: np.ndarray) -> np.ndarray:
         t = 0.5 * (x + 1.0)

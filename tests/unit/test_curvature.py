@@ -161,3 +161,28 @@ def test_reference_is_independent_of_parameterization():
     k1, u1 = max_curvature(curve)
     k2, u2 = max_curvature(scaled)
     assert k2 == pytest.approx(k1, rel=1e-12) and u2 == pytest.approx(7.5 * u1, rel=1e-9)
+
+
+def test_interior_stop_is_unbounded():
+    """A cubic going out and back along a line: P' vanishes at t = (5 -+ sqrt 5) / 10 inside the
+    span, where the Bernstein bounds of |P'|**2 cannot exclude a stop and the roots find it."""
+    kappa, u = max_curvature(BSplineCurve.bezier([(0, 0), (2, 0), (-1, 0), (1, 0)]))
+    assert math.isinf(kappa)
+    assert min(abs(u - (5 - math.sqrt(5)) / 10), abs(u - (5 + math.sqrt(5)) / 10)) < 1e-6
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_speed_bounds_hold(seed):
+    """The Bernstein bounds of |P'|**2 bracket it on the segment (scipy's BPoly evaluates P'),
+    and are attained at the ends."""
+    from scipy.interpolate import BPoly
+
+    from splinesynth.geometry.curvature import _speed_bounds
+
+    rng = np.random.default_rng(seed)
+    d1 = rng.normal(size=(int(rng.integers(2, 7)), int(rng.integers(2, 4))))
+    t = np.linspace(0.0, 1.0, 2001)
+    speed2 = (BPoly(d1[:, None, :], [0.0, 1.0])(t) ** 2).sum(axis=1)
+    low, high = _speed_bounds(d1)
+    assert low <= speed2.min() + 1e-12 and speed2.max() <= high + 1e-12
+    assert min(speed2[0], speed2[-1]) >= low - 1e-12
