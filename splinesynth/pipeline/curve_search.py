@@ -57,7 +57,7 @@ from splinesynth.pipeline.search import (
 )
 
 ANNEALS_PER_CLASS = 1
-DRAWN_SHARE = 2  # with route classes the drawn path gets [anneal] restarts // this anneals (at least 1)
+DRAWN_SHARE = 4  # with route classes the drawn path gets [anneal] restarts // this anneals (at least 1)
 CLASS_ACCEPTANCE = 0.3  # a route class's anneals melt only to this acceptance (the drawn path's: [anneal])
 CLASS_STEP = 0.02  # ... with steps of at most this share of the chord: hot anneals leave the class
 CLASS_SIMPLEX_EVALUATIONS = 1000  # ... for this many evaluations: enough to rank the classes (20/20
