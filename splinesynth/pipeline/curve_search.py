@@ -7,7 +7,7 @@ them), and last the rescue (the guarantee on dense samples for the nearest candi
 best valid candidates get the dense simplex once more (the finish, in threads) and the best wins;
 the best of each route class comes back as an alternative.
 
-Budget (round 1): the drawn path gets ``max(1, restarts // 2)`` anneals, each of the first
+Budget (round 1): the drawn path gets ``max(1, restarts // DRAWN_SHARE)`` anneals, each of the first
 ``[anneal] routes`` classes a simplex, and ANNEALS_PER_CLASS anneals when the simplex's curve does
 not keep t; escalation rounds give every start of the round the same. A class's anneals start
 cold (melting to CLASS_ACCEPTANCE, steps of at most CLASS_STEP x the chord): melted to the usual
