@@ -204,6 +204,14 @@ def search_starts(
     ]
     progress.planned(len(early))
     background = ThreadPoolExecutor(max_workers=1)
+
+    def refined(more: int) -> Candidate:
+        """The drawn path's anneals done (and ``more`` when all were run), the best polished, its
+        guarantee pending."""
+        ran = [run for run in (f.result() for f in annealing) if run is not None]
+        seeds = [r.seed for r in ran] + ([next(stream) for _ in range(more)] if len(ran) == len(early) else [])
+        return refine(problem, kd, drawn, seeds, deadline, ran)
+
     try:  # one work item per anneal: on Ctrl-C / SIGTERM the ones not started never start
         annealing = [background.submit(_anneal_before, problem, kd, s, i, deadline) for i, s in enumerate(early)]
         routes = find_routes(problem, k.packed, seed)
@@ -213,16 +221,16 @@ def search_starts(
             len(first) - 1
         )
         progress.planned(sum(counts) - len(early))
+        # with its anneals all asked for, the drawn path's polish also runs beside the classes' round
+        polishing = background.submit(refined, 0) if counts[0] <= len(early) else None
         classes = _round(problem, k, refine, jobs(first[1:], counts[1:]), deadline)
-        ran = [run for run in (f.result() for f in annealing) if run is not None]
+        candidate = polishing.result() if polishing else None
     except BaseException:
         background.shutdown(wait=False, cancel_futures=True)
         raise
     background.shutdown()
-    seeds = [r.seed for r in ran]
-    if counts[0] > len(early) and len(ran) == len(early):  # no route class: the drawn path gets all the restarts
-        seeds += [next(stream) for _ in range(counts[0] - len(early))]
-    candidate = refine(problem, kd, drawn, seeds, deadline, ran)
+    if candidate is None:  # no route class: the drawn path gets the rest of the restarts
+        candidate = refined(counts[0] - len(early))
     candidates = [candidate, *classes]
     if not any(c.feasible for c in candidates):  # else the guarantees still owed run beside the finish
         candidates = _settle(candidates, deadline)
@@ -318,7 +326,8 @@ def _anneal_before(problem: Problem, k: KernelInputs, seed: int, index: int, dea
 def _anneals(planned: list[int], done: list[Candidate]) -> str:
     """The anneals of a round in words: "5 anneals", or "2 anneals (3 not needed: ...)"."""
     skipped = sum(c.skipped for c in done)
-    text = f"{sum(planned) - skipped} anneals"
+    run = sum(planned) - skipped
+    text = f"{run} anneal{'' if run == 1 else 's'}"
     return text + (f" ({skipped} not needed: the classes' simplexes kept the tolerance)" if skipped else "")
 
 

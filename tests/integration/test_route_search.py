@@ -263,9 +263,10 @@ def test_a_class_whose_simplex_keeps_t_skips_its_anneals_and_says_so():
     result = ss.synthesize(p, seed=1)
     assert result.feasible and result.route.startswith("route class")
     line = result.search_log[0]
-    planned = max(1, p.anneal.restarts // 2) + min(p.anneal.routes, 2)  # the cup has 2 classes
+    planned = max(1, p.anneal.restarts // curve_search.DRAWN_SHARE) + min(p.anneal.routes, 2)  # the cup: 2 classes
     skipped = int(re.search(r"\((\d+) not needed", line).group(1))
-    assert f"{planned - skipped} anneals ({skipped} not needed" in line and skipped >= 1
+    run = planned - skipped
+    assert f"{run} anneal{'' if run == 1 else 's'} ({skipped} not needed" in line and skipped >= 1
     assert len(result.restarts) == planned - skipped  # the anneals run are the ones asked for
     assert result.stopped == ""  # no "time limit reached: 2 of 4 anneals run"
     # the trace shown is the drawn path's best anneal, at the result's control points
