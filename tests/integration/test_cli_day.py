@@ -187,13 +187,14 @@ def test_synthesis_progress_on_a_terminal_and_silence_elsewhere(monkeypatch):
 def test_a_synthesis_reports_every_anneal_it_plans():
     """The search's own counts (pipeline.progress), on a run with route classes and refinement."""
     from splinesynth.pipeline import progress as search_progress
+    from splinesynth.pipeline.curve_search import DRAWN_SHARE
 
     seen: list[tuple[int, int]] = []
     problem = splinesynth.load_problem(FIG05)
     with search_progress.observe(lambda done, planned: seen.append((done, planned))):
         splinesynth.synthesize(problem, seed=3)
     done, planned = seen[-1]
-    assert done == planned and done >= problem.anneal.restarts // 2
+    assert done == planned and done >= max(1, problem.anneal.restarts // DRAWN_SHARE)  # the drawn path's, at least
     assert [d for d, _ in seen] == sorted(d for d, _ in seen)
 
 
