@@ -8,8 +8,9 @@ it wrote there. Peak memory is the process's maximum resident set size and CPU t
 system time, both from ``os.wait4`` (CPU time is what a loaded machine changes least). Where the
 cached run's time goes is measured in one more fresh process with the same cache, step by step:
 the interpreter's start (``python -c pass``), ``import splinesynth``, reading the problem, the first
-synthesis (numba loads the cached kernels at their first call), a second synthesis (the search
-alone); what the command spends beyond those is the CLI itself (its imports, writing the DXF).
+synthesis (it imports numba, which loads the cached kernels at their first call), a second synthesis
+(the search alone); what the command spends beyond those is the CLI itself (its imports, its
+warm-up synthesis, writing the DXF, the interpreter's exit).
 
     .venv/bin/python benchmarks/whole_process.py [--warm 5]
 """
@@ -47,7 +48,7 @@ print(t1 - t0, t2 - t1, t3 - t2, t4 - t3)
 STEP_NAMES = (
     "import splinesynth",
     "ss.load_problem (reads the DXF and sidecar)",
-    "first synthesis (loads the kernels)",
+    "first synthesis (imports numba, loads the kernels)",
     "second synthesis (search only)",
 )
 
@@ -89,8 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--print-only", action="store_true", help="leave results.json and README.md alone")
     args = parser.parse_args(argv)
 
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
         cache = tmp / "numba-cache"
         cache.mkdir()
         env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
@@ -137,7 +138,8 @@ def main(argv: list[str] | None = None) -> int:
             "|---|---|",
             f"| interpreter start (`python -c pass`) | {bare:.3f} |",
             *(f"| {name} | {x:.3f} |" for name, x in zip(STEP_NAMES, steps)),
-            f"| the CLI's own work (its imports, writing the DXF): cached median minus the above | {cli_rest:.3f} |",
+            f"| the CLI's own work (its imports, warm-up, writing the DXF, exit): cached median minus the above "
+            f"| {cli_rest:.3f} |",
             "",
             f"Target: warm whole process <= {TARGET_WARM_S:g} s: {warm_s:.2f} s, {verdict}; "
             f"compiling costs {first.seconds - warm_s:.1f} s once.",

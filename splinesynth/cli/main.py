@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import json
 import logging
 import os
@@ -306,6 +307,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command and return its exit status; without ``argv`` the command is the process's own
+    (``sys.argv``: the console script, ``python -m splinesynth``), which exits right after."""
     parser = build_parser()
     args = parser.parse_args(argv)
     warnings.simplefilter("default")
@@ -341,6 +344,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         own.setLevel(level)
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, previous)
+        if argv is None:  # the process's own command line: the process ends with this command
+            gc.freeze()  # so its objects die with it; the interpreter's last collections skip them (0.25 s)
 
 
 def _failed(args: argparse.Namespace, message: str, code: int) -> int:

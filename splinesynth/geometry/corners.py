@@ -10,7 +10,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from splinesynth.geometry.bspline import BSplineCurve
-from splinesynth.geometry.clearance import bezier_segments
 
 PARALLEL_DEGREES = 1e-7  # a turning angle below this is rounding: the tangents are parallel (G1)
 
@@ -62,6 +61,8 @@ def curve_corners(curve: BSplineCurve) -> tuple[Corner, ...]:
     joints = {float(v) for v, m in zip(values[1:-1], counts[1:-1]) if m >= curve.degree}
     if not joints:
         return ()
+    from splinesynth.geometry.clearance import bezier_segments  # imports numba: only for a curve with joints
+
     segments, lo, hi = bezier_segments(curve)
     corners = []
     for j in range(len(segments) - 1):

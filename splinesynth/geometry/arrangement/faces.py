@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from splinesynth.geometry.arrangement.nodes import ramp
+from splinesynth.geometry.arrangement.graph import component_labels, ramp
 
 
 @dataclass(frozen=True)
@@ -82,14 +82,10 @@ def half_edges(points: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.nd
 def cycles_of(nxt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Cycles of a permutation ``nxt`` (m,): label (m,) per element and rank (m,), its position
     along its cycle from the cycle's smallest element (pointer doubling, O(m log m))."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     m = len(nxt)
     if m == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    graph = coo_matrix((np.ones(m), (np.arange(m), nxt)), shape=(m, m))
-    _, label = connected_components(graph, directed=True, connection="weak")
+    label = component_labels(m, np.arange(m), nxt)
     first = np.full(label.max() + 1, m)
     np.minimum.at(first, label, np.arange(m))
     succ = nxt.copy()
@@ -105,9 +101,6 @@ def cycles_of(nxt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def build_faces(points: np.ndarray, edges: np.ndarray) -> Faces:
     """Faces, components and their nesting for a noded graph (points (V, 2), edges (E, 2))."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     center = 0.5 * (points.min(axis=0) + points.max(axis=0)) if len(points) else np.zeros(2)
     local = points - center
     kept = np.arange(len(edges))
@@ -123,8 +116,7 @@ def build_faces(points: np.ndarray, edges: np.ndarray) -> Faces:
     n_cycles = int(cycle.max()) + 1 if len(cycle) else 0
     area = 0.5 * np.bincount(cycle, twice, minlength=n_cycles)
     n = len(points)
-    graph = coo_matrix((np.ones(len(kept)), (edges[kept, 0], edges[kept, 1])), shape=(n, n))
-    _, vertex_comp = connected_components(graph, directed=False)
+    vertex_comp = component_labels(n, edges[kept, 0], edges[kept, 1])
     component_of_cycle = np.zeros(n_cycles, dtype=np.int64)
     component_of_cycle[cycle] = vertex_comp[origin]
     comps, component_of_cycle = np.unique(component_of_cycle, return_inverse=True)
@@ -238,16 +230,12 @@ def boundary_cycles(faces: Faces, material: np.ndarray) -> tuple[np.ndarray, np.
 
     At a vertex where several boundary edges meet, the cycle turns through the material faces
     to the next boundary edge clockwise, so two parts touching at a point stay two cycles."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     face = faces.face
     mat = material[face]
     boundary = mat & ~mat[np.arange(len(face)) ^ 1]
     inner = mat[0::2] & mat[1::2]
     n_faces = len(material)
-    graph = coo_matrix((np.ones(int(inner.sum())), (face[0::2][inner], face[1::2][inner])), shape=(n_faces, n_faces))
-    _, region = connected_components(graph, directed=False)
+    region = component_labels(n_faces, face[0::2][inner], face[1::2][inner])
     hb = np.flatnonzero(boundary)
     nxt = faces.next[hb]
     todo = ~boundary[nxt]

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from splinesynth.geometry.arrangement.graph import close_pairs, ramp
 from splinesynth.geometry.arrangement.segments import Line, Segment
 
 MAX_ROUNDS = 16
@@ -233,13 +234,6 @@ class Grid:
         return np.column_stack([point, seg])
 
 
-def ramp(counts: np.ndarray) -> np.ndarray:
-    """0, 1, ..., c-1 for every count c, concatenated."""
-    counts = np.asarray(counts, dtype=np.int64)
-    total = int(counts.sum())
-    return np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-
-
 def _unique_pairs(i: np.ndarray, j: np.ndarray) -> np.ndarray:
     lo, hi = np.minimum(i, j), np.maximum(i, j)
     keep = lo != hi
@@ -255,12 +249,10 @@ def snap_representatives(points: np.ndarray, tol: float) -> np.ndarray:
     """Representative (V,) of each point: points within ``tol`` of an earlier representative merge
     into it (greedy in index order), so representatives stay more than ``tol`` apart and no point
     moves by more than ``tol``."""
-    from scipy.spatial import cKDTree
-
     rep = np.arange(len(points))
     if len(points) < 2 or not tol > 0:
         return rep
-    pairs = cKDTree(points).query_pairs(tol, output_type="ndarray")
+    pairs = close_pairs(points, tol)
     if not len(pairs):
         return rep
     both = np.concatenate([pairs, pairs[:, ::-1]])

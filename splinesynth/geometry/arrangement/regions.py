@@ -41,6 +41,7 @@ from splinesynth.geometry.arrangement.faces import (
     split_pinches,
 )
 from splinesynth.geometry.arrangement.flatten import FlatRing, conservative_ring
+from splinesynth.geometry.arrangement.graph import component_labels
 from splinesynth.geometry.arrangement.nodes import Noded, flatten_items, node
 from splinesynth.geometry.arrangement.segments import Segment
 from splinesynth.geometry.polygon import points_inside as inside
@@ -367,9 +368,6 @@ def _conservative(pieces: list[_Piece]) -> list[tuple]:
     """(outline, holes, items, hole items) per region. Regions without pushed edges pass through
     with their exact rings; the others, and every region whose box meets theirs, are unioned per
     cluster of meeting boxes with their pushed rings and rectangles."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     hot = np.array([p.hot for p in pieces], dtype=bool)
     if not hot.any():
         return [(p.rings[0], p.rings[1:], p.items, p.hole_items) for p in pieces]
@@ -380,8 +378,7 @@ def _conservative(pieces: list[_Piece]) -> list[tuple]:
     meet = np.all(lo[:, None, :] <= hi[None, h, :], axis=2) & np.all(hi[:, None, :] >= lo[None, h, :], axis=2)
     i, j = np.nonzero(meet)  # piece i meets hot piece h[j]
     n = len(pieces)
-    graph = coo_matrix((np.ones(len(i)), (i, h[j])), shape=(n, n))
-    _, cluster = connected_components(graph, directed=False)
+    cluster = component_labels(n, i, h[j])
     joined = np.zeros(n, dtype=bool)
     joined[i] = True
     out = [(p.rings[0], p.rings[1:], p.items, p.hole_items) for k, p in enumerate(pieces) if not joined[k]]

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from splinesynth.errors import InputError
+from splinesynth.geometry.arrangement.graph import close_pairs, component_labels
 from splinesynth.io.dxf.entities import Found, Skip, planar
 
 PATH_TYPES = ("LWPOLYLINE", "POLYLINE", "LINE", "ARC", "ELLIPSE", "SPLINE")
@@ -80,15 +81,9 @@ def one_path(pieces: list[tuple[np.ndarray, Found]], gap: float, path: Path, lay
     they do not form one open chain (apart, branching, or a closed loop)."""
     if len(pieces) == 1:
         return pieces[0][0]
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
-
     ends = np.array([[p[0], p[-1]] for p, _ in pieces]).reshape(2 * len(pieces), -1)
-    links = cKDTree(ends).query_pairs(max(gap, 0.0), output_type="ndarray").reshape(-1, 2)
-    n = len(ends)
-    graph = coo_matrix((np.ones(len(links)), (links[:, 0], links[:, 1])), shape=(n, n))
-    _, label = connected_components(graph, directed=False)
+    links = close_pairs(ends, max(gap, 0.0))
+    label = component_labels(len(ends), links[:, 0], links[:, 1])
     node = label.reshape(-1, 2)  # the two end nodes of each piece
     labels = ", ".join(f.label for _, f in pieces[:4]) + (", ..." if len(pieces) > 4 else "")
     what = f"{path}: {len(pieces)} paths on layer {layer} ({labels})"
