@@ -44,7 +44,7 @@ def dense_simplex(
     a, b = curve.domain
     basis = basis_for(problem, curve, [*np.linspace(a, b, DENSE_GUARDS).tolist(), *guards])
     cost = aimed_cost(problem, k, aim)
-    P = np.ascontiguousarray(curve.control_points, dtype=float)
+    P = np.array(curve.control_points, dtype=float)  # writable always: a read-only one loads a second kernel signature
     step, used, before = SIMPLEX_STEP * problem.chord, 0, math.inf
     for _ in range(rounds):
         P, terms, n = simplex_polish(P, k.moves, basis, cost, step, SIMPLEX_SIZE * problem.chord, evaluations // rounds)
