@@ -81,8 +81,9 @@ def render(result: Result | SurfaceResult):
 
 def _figure(result: Result | SurfaceResult, prepared: bool):
     """The figure and, for a planar result, its sketch (the prepared one if ``prepared`` and it fits)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
+    from splinesynth.io.preview_canvas import CachedTextCanvas
 
     if not is_surface_result(result) and result.curve.dim != result.problem.dim:
         raise ExportError(
@@ -91,7 +92,7 @@ def _figure(result: Result | SurfaceResult, prepared: bool):
         )
     if is_surface_result(result) or result.curve.dim == 3:
         figure = Figure(figsize=SIZE, dpi=DPI, layout="constrained")
-        FigureCanvasAgg(figure)
+        CachedTextCanvas(figure)
         _render_3d(figure, result)
         return figure, None
     assert not is_surface_result(result)  # a surface is spatial: from here on a planar curve's Result
@@ -115,6 +116,10 @@ def write_preview(result: Result, path: Path) -> None:
         figure.canvas.draw()
     text = {"Title": title(result), "Software": f"splinesynth {__version__}"}
     write_png(path, np.asarray(figure.canvas.buffer_rgba()), text, dpi=DPI)
+    if sketch is not None:  # its picture is written: the next planar preview of this process is drawn on it
+        from splinesynth.io.preview_canvas import recycle
+
+        recycle(figure)
 
 
 ELEVATION, AZIMUTH = 28.0, -52.0  # degrees: the fixed 3D camera
@@ -166,11 +171,45 @@ def _nearest_on_mesh(point: np.ndarray, obstacle: Obstacle) -> np.ndarray:
     """The point of a solid obstacle's surface (or a planar one's outline on z = 0) nearest to ``point``."""
     if obstacle.dim == 2:
         return np.r_[nearest_on_rings(point[:2], [obstacle.outline, *obstacle.holes]), 0.0]
-    from trimesh.triangles import closest_point
-
-    triangles = obstacle.outline[obstacle.faces]
-    feet = closest_point(triangles, np.repeat(point[None], len(triangles), axis=0))
+    feet = closest_on_triangles(point, obstacle.outline[obstacle.faces])
     return feet[int(np.argmin(np.linalg.norm(feet - point, axis=1)))]
+
+
+def closest_on_triangles(point: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """The point of each triangle (T, 3, 3) nearest to ``point`` (3,), (T, 3): the Voronoi region
+    of the triangle's vertices, edges and face that holds the point (Ericson, Real-Time Collision
+    Detection 5.1.5), all triangles at once in numpy (trimesh's costs a 0.7 s import). A triangle of
+    zero area gives a point of its own, not always its nearest (the kernels' rule too)."""
+    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    ab, ac, ap, bp, cp = b - a, c - a, point - a, point - b, point - c
+    d1, d2 = np.einsum("ij,ij->i", ab, ap), np.einsum("ij,ij->i", ac, ap)
+    d3, d4 = np.einsum("ij,ij->i", ab, bp), np.einsum("ij,ij->i", ac, bp)
+    d5, d6 = np.einsum("ij,ij->i", ab, cp), np.einsum("ij,ij->i", ac, cp)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):  # ratios are used only where their region holds
+
+        def ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+            return np.where(den > 0, num / den, 0.0)[:, None]  # 0 on a zero-length edge, as the kernel has it
+
+        regions = [  # Ericson's order: the first region that holds decides
+            (d1 <= 0) & (d2 <= 0),
+            (d3 >= 0) & (d4 <= d3),
+            (vc <= 0) & (d1 >= 0) & (d3 <= 0),
+            (d6 >= 0) & (d5 <= d6),
+            (vb <= 0) & (d2 >= 0) & (d6 <= 0),
+            (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0),
+        ]
+        feet = [
+            a,
+            b,
+            a + ratio(d1, d1 - d3) * ab,
+            c,
+            a + ratio(d2, d2 - d6) * ac,
+            b + ratio(d4 - d3, (d4 - d3) + (d5 - d6)) * (c - b),
+        ]
+        total = va + vb + vc
+        face = a + ratio(vb, total) * ab + ratio(vc, total) * ac
+    return np.select([r[:, None] for r in regions], feet, face)
 
 
 def _draw_route(ax, result: Result) -> tuple[list[np.ndarray], np.ndarray | None]:

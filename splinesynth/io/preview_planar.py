@@ -222,14 +222,13 @@ class PlanarSketch:
     :meth:`draw_static` ahead of the result, then :meth:`add_result` and :meth:`draw`."""
 
     def __init__(self, problem: Problem, order: int, n_control: int) -> None:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
+        from splinesynth.io.preview_canvas import planar_figure
 
         self.problem, self.key, self.shape = problem, static_key(problem, order, n_control), (order, n_control)
-        self.figure = Figure(figsize=SIZE, dpi=DPI)
-        self.canvas = FigureCanvasAgg(self.figure)
-        self.figure.subplots_adjust(**MARGINS)  # fixed: the constrained layout costs a third of a plain plot
-        self.ax = ax = self.figure.add_subplot()
+        # fixed margins: the constrained layout costs a third of a plain plot
+        self.figure, self.ax = planar_figure(SIZE, DPI, MARGINS)
+        self.canvas = self.figure.canvas
+        ax = self.ax
         _draw_obstacles(ax, problem)
         initial = problem.initial_curve.control_points
         style: dict[str, Any] = {"color": COLORS["initial"], "markerfacecolor": "none", "markersize": 4}

@@ -194,3 +194,69 @@ def test_a_preview_drawn_ahead_is_the_same_picture(scene, cup_result, tmp_path):
     prepare(result.problem)
     ahead = png_pixels(result, tmp_path / "ahead.png")
     assert np.array_equal(whole, ahead)
+
+
+@pytest.mark.slow
+def test_a_preview_on_a_reused_figure_is_the_picture_on_a_new_one(cup_result, tmp_path):
+    """A batch worker draws each preview on the figure of the one before (emptied): whatever came
+    before (other limits, units, legend entries, a keep-in zoom, no obstacles), the picture is the
+    one drawn on a new figure with the text caches empty."""
+    from splinesynth.io import preview_canvas
+    from tests.integration.test_output_overhead import sheet_obstacles, sheet_result
+
+    cup_mm = dataclasses.replace(cup_result, problem=dataclasses.replace(cup_result.problem, units="mm"))
+    bare = dataclasses.replace(
+        cup_result,
+        problem=dataclasses.replace(cup_result.problem, obstacles=()),
+        alternatives=(),
+        clearance=float("inf"),
+        clearance_parameter=float("nan"),
+        clearance_obstacle=-1,
+    )
+    sheet = sheet_result(sheet_obstacles(6, 10))
+    for first, second in ((cup_mm, sheet), (sheet, cup_mm), (cup_mm, bare), (bare, cup_result)):
+        preview_canvas._SPARE.clear()
+        preview_canvas._STRINGS.clear()
+        fresh = png_pixels(second, tmp_path / "fresh.png")
+        preview_canvas._SPARE.clear()
+        png_pixels(first, tmp_path / "first.png")
+        assert len(preview_canvas._SPARE) == 1  # the figure kept for the next preview
+        assert np.array_equal(png_pixels(second, tmp_path / "reused.png"), fresh)
+
+
+@pytest.mark.slow
+def test_cached_text_lands_where_matplotlib_draws_it(cup_result):
+    """The text of the cached renderer (whole strings, at whole pixels) covers the pixels that
+    matplotlib's own renderer inks (glyph by glyph), give or take a pixel: same texts, same places."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from scipy.ndimage import binary_dilation
+
+    figure = render(dataclasses.replace(cup_result, problem=dataclasses.replace(cup_result.problem, units="mm")))
+    figure.canvas.draw()
+    ours = np.asarray(figure.canvas.buffer_rgba())[:, :, :3].min(axis=2) < 100
+    FigureCanvasAgg(figure).draw()
+    theirs = np.asarray(figure.canvas.buffer_rgba())[:, :, :3].min(axis=2) < 100
+    assert ours.sum() > 3000 and abs(int(ours.sum()) - int(theirs.sum())) < 0.05 * theirs.sum()
+    near = np.ones((3, 3), dtype=bool)
+    assert (ours & ~binary_dilation(theirs, near)).sum() < 0.01 * ours.sum()
+    assert (theirs & ~binary_dilation(ours, near)).sum() < 0.01 * theirs.sum()
+
+
+def test_nearest_points_of_triangles_match_trimesh():
+    """The 3D preview's foot of the minimum clearance: the nearest point of each triangle, against
+    trimesh's closest_point; a zero-area triangle gives a point of its own, never a nearer one."""
+    trimesh_triangles = pytest.importorskip("trimesh.triangles")
+    from splinesynth.io.preview import closest_on_triangles
+
+    rng = np.random.default_rng(7)
+    triangles = rng.normal(size=(2000, 3, 3))
+    flat = triangles[:30].copy()
+    flat[:, 1] = flat[:, 0]  # two corners in one
+    for point in rng.normal(scale=2.0, size=(20, 3)):
+        theirs = trimesh_triangles.closest_point(triangles, np.repeat(point[None], len(triangles), axis=0))
+        np.testing.assert_allclose(closest_on_triangles(point, triangles), theirs, atol=1e-12)
+        feet = closest_on_triangles(point, flat)
+        ac = flat[:, 2] - flat[:, 0]
+        along = np.einsum("ij,ij->i", feet - flat[:, 0], ac) / np.einsum("ij,ij->i", ac, ac)
+        np.testing.assert_allclose(feet, flat[:, 0] + along[:, None] * ac, atol=1e-12)  # on the segment
+        assert np.all((along >= -1e-12) & (along <= 1 + 1e-12))
