@@ -1,5 +1,5 @@
-"""What curve and surface run logs share: the palette, the cost and schedule series and the phase
-text log on the ``step`` and ``evaluations`` timelines.
+"""What curve and surface run logs share: the palette, the recording properties, the cost and
+schedule series and the phase text log on the ``step`` and ``evaluations`` timelines.
 
 It sits apart from :mod:`.runlog` so that :mod:`.runlog_surface` can use it without importing the
 entry module (which imports the surface module). rerun is imported only inside the functions.
@@ -7,7 +7,7 @@ entry module (which imports the surface module). rerun is imported only inside t
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -101,3 +101,55 @@ def send_text(rec, result: Result | SurfaceResult, steps: np.ndarray, evaluation
         indexes=[rr.TimeColumn("step", sequence=rows), rr.TimeColumn("evaluations", sequence=evaluations[rows])],
         columns=rr.TextLog.columns(text=[m[2] for m in messages], level=[m[1] for m in messages]),
     )
+
+
+def send_properties(rec, result: Result | SurfaceResult) -> None:
+    """Recording properties: input, seed, version; weights; schedule; outcome."""
+    import rerun as rr
+
+    from splinesynth._version import __version__
+
+    problem, trace = result.problem, result.trace
+    run: dict[str, Any] = {
+        "source": problem.source,
+        "source_hash": getattr(problem, "source_hash", None),
+        "config": problem.config,
+        "units": problem.units,
+        "seed": int(result.seed),
+        "splinesynth_version": __version__,
+        "rerun_version": rr.__version__,
+    }
+    if hasattr(result, "surface"):
+        s = result.surface
+        run.update(
+            dim=3,
+            order=[s.order_u, s.order_v],
+            control_points=[s.n_control_u, s.n_control_v],
+            knots_u=s.knots_u.tolist(),
+            knots_v=s.knots_v.tolist(),
+        )
+    else:
+        curve = result.curve
+        run.update(dim=curve.dim, order=curve.order, control_points=curve.n_control, knots=curve.knots.tolist())
+    cost = problem.cost
+    weights: dict[str, Any] = {k: v for k, v in vars(cost).items() if k.startswith("K") or k in ("samples", "inside")}
+    weights["tolerance"] = float(cost.tolerance)
+    schedule = getattr(problem, "anneal", None)
+    anneal: dict[str, Any] = (
+        {k: (float(v) if isinstance(v, float) else v) for k, v in vars(schedule).items()} if schedule else {}
+    )
+    outcome: dict[str, Any] = {"cost_" + k: float(result.cost[k]) for k in cost_terms(result)}
+    outcome.update(
+        clearance=float(result.clearance),
+        feasible=result.feasible,
+        evaluations=int(result.evaluations),
+        seconds=float(result.seconds),
+        outer_loops=len(trace),
+        stop_reason=trace.stop_reason,
+        melt_temperature=float(trace.melt_temperature),
+        melt_acceptance=float(trace.melt_acceptance),
+        melt_rounds=int(trace.melt_rounds),
+    )
+    for name, values in (("run", run), ("weights", weights), ("anneal", anneal), ("outcome", outcome)):
+        if values:
+            rec.send_property(name, rr.AnyValues(**{k: v for k, v in values.items() if v is not None}))

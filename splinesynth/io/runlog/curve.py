@@ -15,13 +15,13 @@ curve run:
   ``schedule/{temperature,step_size,acceptance}``, and the text log ``log``
 - recording properties ``run``, ``weights``, ``anneal``, ``outcome``
 
-Here: the entry point :func:`write_rrd`, the recording id, properties and blueprint, and the
-curve-run entities. Surface runs (their entities listed there) and solid obstacles are in
+Here: the entry point :func:`write_rrd`, the recording id and blueprint, and the curve-run
+entities. Surface runs (their entities listed there) and solid obstacles are in
 :mod:`.surface`, the tolerance band's geometry (all obstacles in one vectorized pass) in :mod:`.band`,
-and the cost/schedule series and text log that both kinds of run send in :mod:`.common`: split so
-that each module stays a readable size. The entry points (``write_rrd``, ``recording_id_for``,
-``phase_messages``, ``band_strips``, ``CURVE_SAMPLES``, ``SURFACE_GRID``) are all importable from
-here. The 3D view is the default blueprint's for 3D curves and surfaces.
+and the recording properties, cost/schedule series and text log that both kinds of run send in
+:mod:`.common`: split so that each module stays a readable size. The entry points (``write_rrd``,
+``recording_id_for``, ``phase_messages``, ``band_strips``, ``CURVE_SAMPLES``, ``SURFACE_GRID``) are
+all importable from here. The 3D view is the default blueprint's for 3D curves and surfaces.
 """
 
 from __future__ import annotations
@@ -36,7 +36,15 @@ import numpy as np
 
 from splinesynth.io.atomic import atomic_path
 from splinesynth.io.runlog.band import Strips, band_strips, closed_rings, obstacle_band_strips
-from splinesynth.io.runlog.common import COLORS, SCHEDULE, cost_terms, phase_messages, send_series, send_text
+from splinesynth.io.runlog.common import (
+    COLORS,
+    SCHEDULE,
+    cost_terms,
+    phase_messages,
+    send_properties,
+    send_series,
+    send_text,
+)
 from splinesynth.io.runlog.surface import SURFACE_GRID, send_solids, send_surface
 from splinesynth.model.result import is_surface_result
 
@@ -76,6 +84,16 @@ def recording_id_for(result: Result | SurfaceResult) -> str:
     return f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}"
 
 
+def warm_up_imports() -> None:
+    """Import now what the first :func:`write_rrd` of a process would import (rerun, its blueprint
+    module, the summary the text log quotes, the meshes' normals), so that it costs what any later one does."""
+    import rerun  # noqa: F401
+    import rerun.blueprint  # noqa: F401
+
+    import splinesynth.io.tessellation  # noqa: F401
+    import splinesynth.model.summary  # noqa: F401
+
+
 def write_rrd(result: Result | SurfaceResult, path: str | Path, *, recording_id: str | None = None) -> Path:
     """Write the run log of ``result`` (its trace, obstacles and outcome) to ``path`` atomically.
 
@@ -91,7 +109,7 @@ def write_rrd(result: Result | SurfaceResult, path: str | Path, *, recording_id:
         rec.save(tmp, default_blueprint=_blueprint(result))
         with rec:
             rec.send_recording_name(_design_name(result))
-            _send_properties(rec, result)
+            send_properties(rec, result)
             if is_surface_result(result):
                 send_surface(rec, result)
             else:
@@ -121,8 +139,8 @@ def _design_name(result: Result | SurfaceResult) -> str:
 def _curves(curve, u: np.ndarray, points: np.ndarray, knots: np.ndarray | None) -> np.ndarray:
     """(L, S, dim) float32 curves of the per-step control points; per-step knots when the knots
     were design variables, else one basis for all steps."""
-    if knots is None or np.all(knots == curve.knots):
-        return np.einsum("sn,lnd->lsd", curve.basis_matrix(u), points).astype(np.float32)
+    if knots is None or np.all(knots == curve.knots):  # a batched matmul: ten times einsum's speed here
+        return np.matmul(curve.basis_matrix(u), points).astype(np.float32)
     return np.stack([curve.with_knots(k).basis_matrix(u) @ p for k, p in zip(knots, points)]).astype(np.float32)
 
 
@@ -163,20 +181,8 @@ def _send_static(rec, result: Result, initial_curve: np.ndarray) -> None:
     if dim == 2:  # rerun's 2D views put y down (image convention); a drawing's y is up
         rec.log("world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
     send_solids(rec, result.problem.obstacles)
-    for name, (strips, labels) in _obstacle_strips(result).items():
-        key, radius = {"outlines": ("obstacle", 2.0), "pieces": ("piece", 0.5), "band": ("band", 1.0)}[name]
-        if len(strips.lengths):
-            rec.log(
-                f"world/obstacles/{name}",
-                lines(
-                    strip_batch(strips, dim),
-                    colors=COLORS[key],
-                    radii=rr.Radius.ui_points(radius),
-                    labels=labels,
-                    show_labels=False,
-                ),
-                static=True,
-            )
+    for name, archetype in _obstacle_logs(result).items():
+        rec.log(f"world/obstacles/{name}", archetype, static=True)
     initial = result.initial_curve
     rec.log(
         "world/initial/control_polygon",
@@ -212,8 +218,8 @@ def strip_batch(strips: Strips, dim: int):
 
 
 _STRIPS: dict[
-    str, tuple[Any, dict[str, tuple[Strips, list[str]]]]
-] = {}  # by problem_digest: (problem, strips) made ahead, used once
+    str, tuple[Any, dict[str, Any]]
+] = {}  # by problem_digest: (problem, its obstacles' logs) made ahead, used once
 
 
 def problem_digest(problem: Any) -> str:
@@ -229,21 +235,41 @@ def problem_digest(problem: Any) -> str:
 
 
 def prepare_static(problem: Any) -> None:
-    """Make the obstacle strips of ``problem`` now, for the next :func:`write_rrd` of its result (the
+    """Make the obstacles' logs of ``problem`` now, for the next :func:`write_rrd` of its result (the
     run-log writer calls it while the search runs: the tolerance band is half of a big drawing's log)."""
     if getattr(problem, "initial_curve", None) is not None and problem.dim == 2:
         _STRIPS.clear()
-        _STRIPS[problem_digest(problem)] = (problem, _strips_of(problem))
+        _STRIPS[problem_digest(problem)] = (problem, _logs_of(_strips_of(problem), problem.dim))
 
 
-def _obstacle_strips(result: Result) -> dict[str, tuple[Strips, list[str]]]:
-    """The planar obstacles' closed rings (outlines and holes; convex pieces) and tolerance-band
-    edges, with the label ``index: source`` of each strip's obstacle (made ahead when they were)."""
+def _obstacle_logs(result: Result) -> dict[str, Any]:
+    """The planar obstacles' line strips (outlines and holes, convex pieces, tolerance-band edges)
+    as the archetypes to log, each strip labelled ``index: source`` (made ahead when they were)."""
     if _STRIPS:
-        (digest, (problem, strips)) = _STRIPS.popitem()
-        if problem is result.problem or digest == problem_digest(result.problem):  # the very problem, or a copy
-            return strips
-    return _strips_of(result.problem)
+        (digest, (problem, logs)) = _STRIPS.popitem()
+        same = problem is result.problem or digest == problem_digest(result.problem)  # the very problem, or a copy
+        if same and result.curve.dim == problem.dim:
+            return logs
+    return _logs_of(_strips_of(result.problem), result.curve.dim)
+
+
+def _logs_of(strips: dict[str, tuple[Strips, list[str]]], dim: int) -> dict[str, Any]:
+    """One archetype per kind of strip that has any: outlines, pieces, band."""
+    import rerun as rr
+
+    lines, _ = _archetypes(dim)
+    logs = {}
+    for name, (packed, labels) in strips.items():
+        key, radius = {"outlines": ("obstacle", 2.0), "pieces": ("piece", 0.5), "band": ("band", 1.0)}[name]
+        if len(packed.lengths):
+            logs[name] = lines(
+                strip_batch(packed, dim),
+                colors=COLORS[key],
+                radii=rr.Radius.ui_points(radius),
+                labels=labels,
+                show_labels=False,
+            )
+    return logs
 
 
 def _strips_of(problem: Any) -> dict[str, tuple[Strips, list[str]]]:
@@ -316,58 +342,6 @@ def _send_trace(rec, result: Result, columns: dict[str, np.ndarray]) -> None:
         ).partition([1]),
     )
     send_text(rec, result, steps, evaluations)
-
-
-def _send_properties(rec, result: Result | SurfaceResult) -> None:
-    """Recording properties: input, seed, version; weights; schedule; outcome."""
-    import rerun as rr
-
-    from splinesynth._version import __version__
-
-    problem, trace = result.problem, result.trace
-    run: dict[str, Any] = {
-        "source": problem.source,
-        "source_hash": getattr(problem, "source_hash", None),
-        "config": problem.config,
-        "units": problem.units,
-        "seed": int(result.seed),
-        "splinesynth_version": __version__,
-        "rerun_version": rr.__version__,
-    }
-    if hasattr(result, "surface"):
-        s = result.surface
-        run.update(
-            dim=3,
-            order=[s.order_u, s.order_v],
-            control_points=[s.n_control_u, s.n_control_v],
-            knots_u=s.knots_u.tolist(),
-            knots_v=s.knots_v.tolist(),
-        )
-    else:
-        curve = result.curve
-        run.update(dim=curve.dim, order=curve.order, control_points=curve.n_control, knots=curve.knots.tolist())
-    cost = problem.cost
-    weights: dict[str, Any] = {k: v for k, v in vars(cost).items() if k.startswith("K") or k in ("samples", "inside")}
-    weights["tolerance"] = float(cost.tolerance)
-    schedule = getattr(problem, "anneal", None)
-    anneal: dict[str, Any] = (
-        {k: (float(v) if isinstance(v, float) else v) for k, v in vars(schedule).items()} if schedule else {}
-    )
-    outcome: dict[str, Any] = {"cost_" + k: float(result.cost[k]) for k in cost_terms(result)}
-    outcome.update(
-        clearance=float(result.clearance),
-        feasible=result.feasible,
-        evaluations=int(result.evaluations),
-        seconds=float(result.seconds),
-        outer_loops=len(trace),
-        stop_reason=trace.stop_reason,
-        melt_temperature=float(trace.melt_temperature),
-        melt_acceptance=float(trace.melt_acceptance),
-        melt_rounds=int(trace.melt_rounds),
-    )
-    for name, values in (("run", run), ("weights", weights), ("anneal", anneal), ("outcome", outcome)):
-        if values:
-            rec.send_property(name, rr.AnyValues(**{k: v for k, v in values.items() if v is not None}))
 
 
 def _axis(*series: np.ndarray):

@@ -39,9 +39,23 @@ if TYPE_CHECKING:
     from splinesynth.model.result import Result
 
 
+PRIORITY_STEP = 10  # the nice value the writer's work ahead of the result runs at
+PER_THREAD_NICE = sys.platform.startswith("linux")  # Linux: a thread's own nice value (the others: the process's)
+
+
 def _lower_priority() -> None:
-    """The writer yields the cores to the run it logs (its import has time to spare)."""
-    os.nice(10)
+    """The writer yields the cores to the run it logs (its import has time to spare): where a
+    thread cannot have a nice value of its own, the whole writer process."""
+    os.nice(PRIORITY_STEP)
+
+
+def _lower_this_thread() -> None:
+    """Linux: this thread only yields the cores (the imports and the static layers ahead of the
+    result), while the writer's main thread, which writes the files once the result is in and
+    the command waits for them, keeps the command's priority (a nice 10 process gets a tenth of a
+    core beside busy ones)."""
+    tid = threading.get_native_id()
+    os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + PRIORITY_STEP))
 
 
 class _WriterProcess:
@@ -54,7 +68,7 @@ class _WriterProcess:
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
-            preexec_fn=_lower_priority,
+            preexec_fn=None if PER_THREAD_NICE else _lower_priority,
         )
 
     def message(self, data: bytes, last: bool) -> None:
@@ -173,23 +187,23 @@ def _stop(signum, frame) -> None:
     raise KeyboardInterrupt  # unwinds through atomic_path, which removes its temporary file
 
 
-def _warm_up_matplotlib() -> None:
-    """Import matplotlib and draw a small figure with text (fonts loaded, caches filled): the
-    first preview then costs what any later one does."""
-    import io
-
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+def warm_up_matplotlib() -> None:
+    """Import matplotlib and the preview's modules and draw a small figure with text on the
+    preview's canvas (fonts loaded, caches filled): the first preview then costs what any later
+    one does."""
     from matplotlib.figure import Figure
 
+    import splinesynth.io.png  # noqa: F401
     import splinesynth.io.preview  # noqa: F401
+    from splinesynth.io.preview_canvas import CachedTextCanvas
 
     figure = Figure(figsize=(2, 1))
-    FigureCanvasAgg(figure)
+    CachedTextCanvas(figure)
     ax = figure.add_subplot()
     ax.plot([0, 1], [0, 1], label="warm-up")
     ax.set_title("warm-up")
     ax.legend()
-    figure.savefig(io.BytesIO(), format="png", dpi=50)
+    figure.canvas.draw()
 
 
 def _read_messages(stream, into: queue.Queue) -> None:
@@ -207,6 +221,38 @@ def _receive(messages: queue.Queue) -> tuple[str, Any]:
     return pickle.loads(data)
 
 
+def _ahead(suffixes: set[str], messages: queue.Queue, done: list) -> None:
+    """The work before the result, at a lower priority: the slow imports, then the first message
+    and, when it is the problem, the static layers drawn from it (``done``: that message, or the
+    exception that stopped it)."""
+    try:
+        if PER_THREAD_NICE:
+            _lower_this_thread()
+        if ".rrd" in suffixes:  # the slow imports, done before the result arrives
+            from splinesynth.io.runlog.curve import warm_up_imports
+
+            warm_up_imports()
+        if ".png" in suffixes:
+            warm_up_matplotlib()
+        import splinesynth.io.writers  # noqa: F401
+
+        kind, value = _receive(messages)
+        if kind == "problem":
+            from splinesynth.io.preview import prepare
+            from splinesynth.io.runlog.curve import prepare_static
+
+            try:  # the static layers, while the search runs
+                if ".png" in suffixes:
+                    prepare(value)
+                if ".rrd" in suffixes:
+                    prepare_static(value)
+            except Exception:  # noqa: BLE001  -- drawing ahead is an optimization: the files are then made whole
+                pass
+        done.append((kind, value))
+    except BaseException as exc:  # noqa: BLE001 -- raised again in the main thread
+        done.append(exc)
+
+
 def main(argv: list[str]) -> int:
     import signal
 
@@ -214,30 +260,21 @@ def main(argv: list[str]) -> int:
     messages: queue.Queue = queue.Queue()
     threading.Thread(target=_read_messages, args=(sys.stdin.buffer, messages), daemon=True).start()
     paths = [Path(p) for p in argv]
-    suffixes = {p.suffix.lower() for p in paths}
-    if ".rrd" in suffixes:
-        import rerun  # noqa: F401  -- the slow imports, done before the result arrives
-    if ".png" in suffixes:
-        _warm_up_matplotlib()
+    done: list = []
+    ahead = threading.Thread(target=_ahead, args=({p.suffix.lower() for p in paths}, messages, done), daemon=True)
+    ahead.start()
+    ahead.join()
+    if isinstance(done[0], BaseException):
+        raise done[0]
 
     from splinesynth.errors import SynthError
     from splinesynth.io.runlog.curve import write_rrd
     from splinesynth.io.writers import write
 
-    kind, result = _receive(messages)
+    kind, result = done[0]
     problem = None
     if kind == "problem":
         problem = result
-        from splinesynth.io.preview import prepare
-        from splinesynth.io.runlog.curve import prepare_static
-
-        try:  # the static layers, while the search runs
-            if ".png" in suffixes:
-                prepare(result)
-            if ".rrd" in suffixes:
-                prepare_static(result)
-        except Exception:  # noqa: BLE001  -- drawing ahead is an optimization: the files are then made whole
-            pass
         kind, result = _receive(messages)
     if kind == "result of the problem":  # the very object prepared for: its static layers fit as they are
         result = dataclasses.replace(result, problem=problem)
