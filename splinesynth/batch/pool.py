@@ -6,25 +6,34 @@ client kills the worker that overran, which breaks the pool; the pool is rebuilt
 that were cut short are run again. A worker that dies on its own is handled the same way; the
 designs it may have been running are then re-run one at a time, so the one that kills its worker
 is known and fails alone ("worker process died").
+
+With at most CLIENT_DRAWS_UP_TO workers, the previews and run logs (``task.CLIENT_FORMATS``) are
+drawn by a thread of the client from the results the workers send back, one design after another
+while the workers run the next ones: matplotlib and rerun are then imported once for the batch,
+not in every worker (~0.9 s of CPU each, as much as a dozen small designs' drawing), and one thread
+keeps pace with two workers (~0.1 s to draw a design against the ~0.3 s or more it takes to run).
+More workers draw their own, as a Dask cluster's always do.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import os
 import signal
 import time
 from collections.abc import Generator, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import suppress
 
-from splinesynth.batch.task import Outcome, Task, failed, run_design, warm_up
+from splinesynth.batch.task import CLIENT_FORMATS, Outcome, Task, failed, finish, run_design, warm_up, warm_up_drawing
 from splinesynth.errors import SynthError
 
 START_METHOD = "spawn"
 POLL = 0.1  # seconds between checks of the timeouts while no design finishes
 AHEAD = 2  # tasks handed to the pool per worker: one running, one waiting
+CLIENT_DRAWS_UP_TO = 2  # workers: up to this many, the client draws the previews and run logs (module notes)
 
 _events = None  # in a worker: the queue to report (kind, pid, task index, time) on
 
@@ -86,6 +95,31 @@ class _Generation:
         self.pool.shutdown(wait=True, cancel_futures=kill)
 
 
+class _Drawer:
+    """The client's drawing thread: the deferred formats of finished designs, in turn (FIFO)."""
+
+    def __init__(self, formats: tuple[str, ...]) -> None:
+        self.threads = ThreadPoolExecutor(1, thread_name_prefix="splinesynth-batch-draw")
+        self.threads.submit(warm_up_drawing, formats)  # its imports while the workers start
+        self.pending: list[tuple[Future, Task]] = []
+
+    def submit(self, task: Task, outcome: Outcome) -> None:
+        self.pending.append((self.threads.submit(finish, task, outcome), task))
+
+    def finished(self, wait_all: bool = False) -> Iterator[Outcome]:
+        """The outcomes drawn so far, in the order they were handed over (all of them: ``wait_all``)."""
+        while self.pending and (wait_all or self.pending[0][0].done()):
+            future, task = self.pending.pop(0)
+            try:
+                yield future.result()
+            except Exception as exc:  # noqa: BLE001 -- finish() catches the writers' errors; this is a bug's
+                yield failed(task, f"{type(exc).__name__}: {exc}")
+
+    def close(self) -> None:
+        """Drop what is not drawn yet (an interruption): the thread finishes its current design only."""
+        self.threads.shutdown(wait=False, cancel_futures=True)
+
+
 class _Backlog:
     """The tasks still to run: fresh ones (read lazily), ones cut short by another design's
     timeout or crash (run again first), and suspects of a crash (run again one at a time)."""
@@ -110,11 +144,14 @@ class _Backlog:
 
 
 def _run_generation(
-    gen: _Generation, backlog: _Backlog, capacity: int, alone: bool, timeout: float | None
+    gen: _Generation, backlog: _Backlog, capacity: int, alone: bool, timeout: float | None, drawer: _Drawer | None
 ) -> Iterator[Outcome]:
     """Feed one pool until the backlog is empty (sets ``gen.clean``), a worker dies or a design
-    overruns (the pool is then broken: the caller builds the next one)."""
+    overruns (the pool is then broken: the caller builds the next one). Outcomes with formats left
+    to the client go to ``drawer``, and come out once drawn."""
     while True:
+        if drawer is not None:
+            yield from drawer.finished()
         while len(gen.futures) < capacity and (task := backlog.take(alone)) is not None:
             gen.submit(task)
         if not gen.futures:
@@ -134,7 +171,10 @@ def _run_generation(
             except Exception as exc:  # noqa: BLE001 -- e.g. an outcome that cannot be pickled
                 outcome = failed(task, f"{type(exc).__name__}: {exc}")
             gen.running.pop(task.index, None)
-            yield outcome
+            if drawer is not None and outcome.result is not None:
+                drawer.submit(task, outcome)
+            else:
+                yield outcome
         cut = list(gen.futures.values())
         started = [t for t in cut if t.index in gen.running]
         waiting = [t for t in cut if t.index not in gen.running]
@@ -163,12 +203,24 @@ def _run_generation(
 def run_local(
     tasks: Iterable[Task], jobs: int, formats: tuple[str, ...], timeout: float | None = None
 ) -> Generator[Outcome, None, None]:
-    """Run ``tasks`` on ``jobs`` worker processes; yield each outcome as it finishes."""
+    """Run ``tasks`` on ``jobs`` worker processes; yield each outcome as it finishes (its previews
+    and run log drawn in this process with at most CLIENT_DRAWS_UP_TO workers)."""
+    deferred = tuple(f for f in formats if f in CLIENT_FORMATS) if jobs <= CLIENT_DRAWS_UP_TO else ()
+    drawer = _Drawer(deferred) if deferred else None
+    if deferred:
+        tasks = (dataclasses.replace(task, deferred=deferred) for task in tasks)
+    worker_formats = tuple(f for f in formats if f not in deferred)  # what the workers warm up for
     backlog = _Backlog(tasks)
-    while not backlog.done():
-        alone = bool(backlog.suspects)
-        gen = _Generation(1 if alone else jobs, formats)
-        try:
-            yield from _run_generation(gen, backlog, 1 if alone else jobs * AHEAD, alone, timeout)
-        finally:
-            gen.close(kill=not gen.clean)
+    try:
+        while not backlog.done():
+            alone = bool(backlog.suspects)
+            gen = _Generation(1 if alone else jobs, worker_formats)
+            try:
+                yield from _run_generation(gen, backlog, 1 if alone else jobs * AHEAD, alone, timeout, drawer)
+            finally:
+                gen.close(kill=not gen.clean)
+        if drawer is not None:
+            yield from drawer.finished(wait_all=True)
+    finally:
+        if drawer is not None:
+            drawer.close()

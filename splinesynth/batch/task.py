@@ -6,6 +6,11 @@ never writes into the output folder; the client writes the files (atomically) an
 Inside the worker the inputs are copied into a private temporary folder; the names the user gave
 them are put back into the problem, the messages and the outputs, so a design gives the same
 files on every executor and machine.
+
+A task may leave some formats (the preview and the run log: ``CLIENT_FORMATS``) to the client:
+the outcome then carries the result instead of their bytes, and :func:`finish` draws them where
+the client is (``batch.pool``: one import of matplotlib and rerun for the whole batch instead of
+one per worker), giving the files, notes and errors the worker would have given.
 """
 
 from __future__ import annotations
@@ -26,13 +31,15 @@ from splinesynth.model.result import ALL_COST_TERMS
 
 STATUSES = ("ok", "infeasible", "failed")
 RRD = "rrd"  # the run log is a format name in --formats, written by io.runlog, not io.writers
+CLIENT_FORMATS = ("png", RRD)  # the formats a worker may leave to the client (Task.deferred)
 TUBE_FORMATS = tuple(ext.lstrip(".") for ext in CURVE_WRITERS)  # a curve's stl/obj: the tube of [cost] tube_diameter
 
 
 @dataclass(frozen=True)
 class Task:
     """What a worker needs for one design. ``formats`` are extensions without the dot;
-    ``import_options`` the reader's options of the batch command (``--units``, ...) as pairs."""
+    ``import_options`` the reader's options of the batch command (``--units``, ...) as pairs;
+    ``deferred`` the formats (among ``formats``) that the client draws itself with :func:`finish`."""
 
     index: int
     path: str
@@ -44,14 +51,17 @@ class Task:
     input_hash: str
     settings_hash: str
     import_options: tuple[tuple[str, Any], ...] = ()
+    deferred: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
 class Outcome:
-    """A finished design: its summary row and its output files (format -> bytes)."""
+    """A finished design: its summary row and its output files (format -> bytes); with deferred
+    formats, until :func:`finish` drew them, also the result (with the user's names)."""
 
     row: dict[str, Any]
     files: dict[str, bytes] = field(default_factory=dict)
+    result: Any = None
 
 
 def base_row(task: Task) -> dict[str, Any]:
@@ -131,13 +141,13 @@ def _relabel(problem, local: Path, local_config: Path | None, task: Task):
     return dataclasses.replace(problem, source=task.source, config=config, obstacles=obstacles)
 
 
-def _render(task: Task, local_result, result, folder: Path) -> dict[str, bytes]:
-    """Every requested format as bytes. The DXF writer copies the input drawing from the problem's
-    source, so it gets the local copy; the others only name the source and get the user's name."""
+def _render(task: Task, local_result, result, folder: Path, formats: tuple[str, ...]) -> dict[str, bytes]:
+    """``formats`` as bytes. The DXF writer copies the input drawing from the problem's source,
+    so it gets the local copy; the others only name the source and get the user's name."""
     from splinesynth.io.writers import write
 
     files = {}
-    for fmt in task.formats:
+    for fmt in formats:
         target = folder / "out" / f"{Path(task.source).stem}.{fmt}"
         if fmt == RRD:
             from splinesynth.io.runlog.curve import write_rrd
@@ -175,7 +185,7 @@ def _run(task: Task, folder: Path) -> Outcome:
     _refuse_tubeless(task, problem)
     local_result = synthesize(problem)
     result = dataclasses.replace(local_result, problem=_relabel(problem, local, local_config, task))
-    files = _render(task, local_result, result, folder)
+    files = _render(task, local_result, result, folder, tuple(f for f in task.formats if f not in task.deferred))
     row = base_row(task)
     row.update({term: _finite(value) for term, value in result.cost.items()})  # length or area
     row.update(
@@ -187,7 +197,23 @@ def _run(task: Task, folder: Path) -> Outcome:
         seconds=float(result.seconds),
         seed=int(result.seed),
     )
-    return Outcome(row, files)
+    return Outcome(row, files, result if task.deferred else None)
+
+
+def _cleaner(names: dict[str, str]):
+    """A function that puts the user's names back into a message (``names``: local -> user's)."""
+
+    def clean(text: str) -> str:
+        for local, user in names.items():
+            text = text.replace(local, user)
+        return text
+
+    return clean
+
+
+def _notes(caught, clean) -> list[str]:
+    """The distinct messages of the warnings ``caught``, in order, with the user's names."""
+    return list(dict.fromkeys(clean(str(w.message)) for w in caught))
 
 
 def run_design(task: Task) -> Outcome:
@@ -199,12 +225,7 @@ def run_design(task: Task) -> Outcome:
         names = {str(Path(tmp) / "in" / Path(task.source).name): task.source, os.path.join(tmp, "out", ""): ""}
         if task.config is not None:
             names[str(Path(tmp) / "cfg" / Path(task.config).name)] = task.config
-
-        def clean(text: str) -> str:
-            for local, user in names.items():
-                text = text.replace(local, user)
-            return text
-
+        clean = _cleaner(names)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
@@ -213,9 +234,51 @@ def run_design(task: Task) -> Outcome:
                 outcome = failed(task, clean(str(exc)))
             except Exception as exc:  # noqa: BLE001 -- a failing design must not stop the batch
                 outcome = failed(task, clean(f"{type(exc).__name__}: {exc}"))
-        notes = "; ".join(dict.fromkeys(clean(str(w.message)) for w in caught))
+        notes = "; ".join(_notes(caught, clean))
     outcome.row.update(wall_seconds=time.perf_counter() - start, notes=notes)
     return outcome
+
+
+def finish(task: Task, outcome: Outcome) -> Outcome:
+    """The outcome with its deferred formats drawn here from its result (in ``task.formats``'
+    order among the worker's files), or failed as :func:`run_design` fails a design whose writer
+    fails; the drawing's time is added to the row's wall time, its warnings to the notes."""
+    if outcome.result is None:
+        return outcome
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="splinesynth-batch-") as tmp:
+        clean = _cleaner({os.path.join(tmp, "out", ""): ""})
+        error = None
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                drawn = _render(task, outcome.result, outcome.result, Path(tmp), task.deferred)
+            except (InputError, ExportError) as exc:
+                error = clean(str(exc))
+            except Exception as exc:  # noqa: BLE001 -- a failing design must not stop the batch
+                error = clean(f"{type(exc).__name__}: {exc}")
+        earlier = outcome.row["notes"].split("; ") if outcome.row["notes"] else []
+        notes = list(dict.fromkeys(earlier + _notes(caught, clean)))  # joined again: the worker's string
+    wall = (outcome.row["wall_seconds"] or 0.0) + time.perf_counter() - start
+    if error is not None:
+        done = failed(task, error, wall)
+        done.row.update(notes="; ".join(notes))
+        return done
+    files = {fmt: outcome.files[fmt] if fmt in outcome.files else drawn[fmt] for fmt in task.formats}
+    return Outcome({**outcome.row, "wall_seconds": wall, "notes": "; ".join(notes)}, files)
+
+
+def warm_up_drawing(formats: tuple[str, ...]) -> None:
+    """Pay once in the client what its first drawing of ``formats`` would (``import rerun``,
+    matplotlib's imports and fonts)."""
+    if "png" in formats:
+        from splinesynth.io.runlog.process import warm_up_matplotlib
+
+        warm_up_matplotlib()
+    if RRD in formats:
+        from splinesynth.io.runlog.curve import warm_up_imports
+
+        warm_up_imports()
 
 
 def warm_up(formats: tuple[str, ...]) -> None:
