@@ -11,15 +11,19 @@ and what the command waits for after the result when the writer process writes t
 share of the synthesis (target: at most ``--limit`` %). Then end to end in fresh processes,
 ``splinesynth synth`` with ``--no-rrd``, with the run log (the default) and with the run log and a
 PNG. With ``--batch``, also ``splinesynth batch data/designs`` with the default formats against
-``--formats dxf,json,rrd`` (the previews' share) and ``--formats dxf,json``. Wall-clock times on a shared machine: the load average is printed.
+``--formats dxf,json,rrd`` (the previews' share) and ``--formats dxf,json``, in wall and CPU seconds.
+Wall-clock times on a shared machine: the load average is printed.
 
-    .venv/bin/python benchmarks/overhead.py [--repeat 3] [--synth-repeat 1] [--cli-repeat 1] [--batch] [--no-save]
+    .venv/bin/python benchmarks/overhead.py [--repeat 3] [--synth-repeat 1] [--cli-repeat 1] [--batch]
+        [--batch-repeat 1] [--no-save]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -183,20 +187,29 @@ def measure_drawing(name: str, folder: Path, repeat: int, synth_repeat: int, cli
     return row
 
 
-def batch_seconds(folder: Path) -> dict:
-    """``splinesynth batch data/designs`` with the default formats, without the previews, and with dxf,json."""
-    out = {}
-    for label, extra in (
-        ("default", []),
-        ("no_png", ["--formats", "dxf,json,rrd"]),
-        ("dxf_json", ["--formats", "dxf,json"]),
-    ):
-        target = folder / f"batch_{label}"
-        command = [sys.executable, "-m", "splinesynth", "batch", str(ROOT / "data/designs"), "-o", str(target), *extra]
-        start = time.perf_counter()
-        subprocess.run(command, capture_output=True, text=True)  # the broken designs fail on purpose
-        out[label] = time.perf_counter() - start
-    return out
+def batch_seconds(folder: Path, repeat: int = 1) -> dict:
+    """``splinesynth batch data/designs`` with the default formats, without the previews, and with
+    dxf,json (the three in turn, ``repeat`` rounds, medians): wall seconds, and the CPU seconds of
+    the command and its workers (``<label>_cpu``: steadier than the wall time on a shared machine)."""
+    runs: dict[str, list[float]] = {}
+    for _ in range(repeat):
+        for label, extra in (
+            ("default", []),
+            ("no_png", ["--formats", "dxf,json,rrd"]),
+            ("dxf_json", ["--formats", "dxf,json"]),
+        ):
+            target = folder / f"batch_{label}"
+            shutil.rmtree(target, ignore_errors=True)
+            data = str(ROOT / "data/designs")
+            command = [sys.executable, "-m", "splinesynth", "batch", data, "-o", str(target), *extra]
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            start = time.perf_counter()
+            subprocess.run(command, capture_output=True, text=True)  # the broken designs fail on purpose
+            runs.setdefault(label, []).append(time.perf_counter() - start)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+            runs.setdefault(f"{label}_cpu", []).append(cpu)
+    return {key: statistics.median(values) for key, values in runs.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -205,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--synth-repeat", type=int, default=1, help="synthesis repetitions after a warm-up (median)")
     parser.add_argument("--cli-repeat", type=int, default=1, help="end-to-end repetitions (0: skip)")
     parser.add_argument("--batch", action="store_true", help="also time a batch of data/designs")
+    parser.add_argument("--batch-repeat", type=int, default=1, help="rounds of the three batches (median)")
     parser.add_argument("--limit", type=float, default=10.0, help="allowed cost of log and preview, percent")
     parser.add_argument("--no-save", action="store_true", help="print the tables only (no results.json, no README)")
     args = parser.parse_args(argv)
@@ -214,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for name in DRAWINGS:
             rows[name] = measure_drawing(name, Path(tmp), args.repeat, args.synth_repeat, args.cli_repeat)
-        batch = batch_seconds(Path(tmp)) if args.batch else None
+        batch = batch_seconds(Path(tmp), args.batch_repeat) if args.batch else None
 
     def share(seconds: float, of: float) -> str:
         percent = 100.0 * seconds / of
@@ -258,12 +272,14 @@ def main(argv: list[str] | None = None) -> int:
     if batch:
         lines += [
             "",
-            "| `splinesynth batch data/designs` | seconds |",
-            "|---|---:|",
-            f"| default formats (dxf, json, png, rrd) | {batch['default']:.1f} |",
+            "| `splinesynth batch data/designs` | seconds | CPU seconds (command and workers) |",
+            "|---|---:|---:|",
+            f"| default formats (dxf, json, png, rrd) | {batch['default']:.1f} "
+            f"({100 * (batch['default'] / batch['dxf_json'] - 1):+.0f} % over dxf,json) "
+            f"| {batch['default_cpu']:.1f} ({100 * (batch['default_cpu'] / batch['dxf_json_cpu'] - 1):+.0f} %) |",
             f"| `--formats dxf,json,rrd` (no previews) | {batch['no_png']:.1f} "
-            f"(the previews: {100 * (batch['default'] / batch['no_png'] - 1):+.0f} %) |",
-            f"| `--formats dxf,json` | {batch['dxf_json']:.1f} |",
+            f"(the previews: {100 * (batch['default'] / batch['no_png'] - 1):+.0f} %) | {batch['no_png_cpu']:.1f} |",
+            f"| `--formats dxf,json` | {batch['dxf_json']:.1f} | {batch['dxf_json_cpu']:.1f} |",
         ]
     if args.no_save:
         print(f"Machine: {report.machine()}\n\n" + "\n".join(lines))
