@@ -8,8 +8,8 @@ Python callable of the control points for the peers) over the free control point
   the tolerance; this changes the objective, so the next two rows leave it out);
 * **ours, search only**: the same without the guarantee (``anneal={"guarantee": False}``): it
   minimizes exactly the function the peers minimize;
-* **ours, single anneal**: ``anneal={"restarts": 1, "polish": False, "guarantee": False}``, the
-  paper's loop alone;
+* **ours, single anneal**: the compiled anneal once (``anneal_once``, the seed ``synthesize`` gives
+  its first anneal; without the escalation ``synthesize`` would add), the paper's loop alone;
 * **numpy port**: ``benchmarks/numpy_anneal.py``, the paper's loop in Python around the compiled
   cost: the same algorithm as the single anneal, so the gap between the two is Python's overhead;
 * **dual_annealing**: ``scipy.optimize.dual_annealing`` from the initial control points, bounds =
@@ -151,15 +151,32 @@ def search_bounds(problem: ss.Problem) -> tuple[np.ndarray, np.ndarray]:
     return np.tile(low - margin, n_free), np.tile(high + margin, n_free)
 
 
-def run_ours(problem: ss.Problem, seed: int, single: bool) -> Run:
+def run_ours(problem: ss.Problem, seed: int) -> Run:
+    """Our synthesis: its answer exists only when all its work (restarts, polish, ...) is done."""
     r = ss.synthesize(problem, seed=seed)
-    if single:  # the trace: best so far after every outer loop; time pro rata of evaluations
-        history = [
-            (float(e), r.seconds * e / r.evaluations, float(b)) for e, b in zip(r.trace.evaluations, r.trace.best_cost)
-        ]
-    else:  # the default run's answer exists only when all restarts and the polish are done
-        history = [(float(r.evaluations), r.seconds, r.cost["total"])]
+    history = [(float(r.evaluations), r.seconds, r.cost["total"])]
     return Run(r.cost["total"], r.curve.control_points.copy(), r.evaluations, r.seconds, history, knots=r.curve.knots)
+
+
+def run_single(problem: ss.Problem, seed: int) -> Run:
+    """The paper's loop alone: the compiled anneal once from the initial curve, with the seed that
+    ``synthesize`` gives its first anneal (``synthesize`` itself would go on to the escalation when
+    the unguaranteed curve falls short of t: 4 anneals on fig09). The trace: the best so far after
+    every outer loop, the time pro rata of the evaluations."""
+    from splinesynth.pipeline.curve import kernel_inputs
+    from splinesynth.pipeline.frame import Frame
+    from splinesynth.pipeline.search import anneal_once
+
+    if not Frame.of(problem).identity:
+        raise SystemExit(f"{problem.source}: the single anneal is run in drawing coordinates ([cost] scale = paper)")
+    k = kernel_inputs(problem)
+    start = time.perf_counter()
+    r = anneal_once(problem, k, seed)
+    seconds = time.perf_counter() - start
+    history = [
+        (float(e), seconds * e / r.evaluations, float(b)) for e, b in zip(r.trace.evaluations, r.trace.best_cost)
+    ]
+    return Run(r.total, r.control_points.copy(), r.evaluations, seconds, history, knots=r.knots)
 
 
 def run_numpy_port(problem: ss.Problem, seed: int, recorder: Recorder) -> Run:
@@ -224,10 +241,10 @@ def run_case(name: str, seeds: list[int], log: Callable[[str], None]) -> Case:
     for problem in (default, search, single):
         ss.synthesize(problem, seed=1)  # compile or load the kernels
     case = Case(name, default, seeds)
-    case.runs["ours"] = [run_ours(default, s, single=False) for s in seeds]
+    case.runs["ours"] = [run_ours(default, s) for s in seeds]
     case.budget = int(statistics.median(r.evaluations for r in case.runs["ours"]))
-    case.runs["ours, search only"] = [run_ours(search, s, single=False) for s in seeds]
-    case.runs["ours, single anneal"] = [run_ours(single, s, single=True) for s in seeds]
+    case.runs["ours, search only"] = [run_ours(search, s) for s in seeds]
+    case.runs["ours, single anneal"] = [run_single(single, s) for s in seeds]
     recorder = Recorder(cost_function(default), default.initial_curve.control_points)
     recorder(default.initial_curve.control_points)  # warm the wrapper
     peers = {
