@@ -177,10 +177,10 @@ def search_starts(
     """Round 1 over the drawn path and the first ``[anneal] routes`` classes; escalation rounds
     while no candidate keeps the tolerance (the other classes, then more control points), each
     only before the deadline; when none keeps it after all of them, the rescue (``_rescued``).
-    A proof that no route exists skips escalation and rescue. The drawn path's anneals run in a
-    background thread while the classes are searched and refined (find_routes is 10-40 ms of
-    Python), its polish after; when no class is found it gets the rest of the restarts then. The seeds go out in the
-    same order either way, so the result does not depend on the timing."""
+    A proof that no route exists skips escalation and rescue. The drawn path's anneals and its
+    polish run in a background thread while the classes are searched and refined (find_routes is
+    10-40 ms of Python); when no class is found it gets the rest of the restarts after the round.
+    The seeds go out in the same order either way, so the result does not depend on the timing."""
     a = problem.anneal
     k = build(problem)
     stream = iter(

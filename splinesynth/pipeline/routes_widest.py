@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from splinesynth.geometry.arrangement.graph import component_labels
+
 from .routes_scene import (
     KEEP_IN,
     SIDES,
@@ -182,20 +184,7 @@ def components(scene: RouteScene, t: float, sides: int = SIDES) -> np.ndarray:
     """(P,) int: which connected part of the grown obstacles ("hole" of the free space) each
     piece belongs to, numbered by their lowest piece index."""
     i, j, _ = overlap_pairs(scene, t, sides)
-    parent = np.arange(scene.n_pieces)
-    for a, b in zip(i.tolist(), j.tolist()):
-        ra, rb = _root(parent, a), _root(parent, b)
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([_root(parent, a) for a in range(scene.n_pieces)], dtype=np.int64)
-    return np.unique(roots, return_inverse=True)[1]
-
-
-def _root(parent: np.ndarray, a: int) -> int:
-    while parent[a] != a:
-        parent[a] = parent[parent[a]]
-        a = parent[a]
-    return a
+    return component_labels(scene.n_pieces, i, j)
 
 
 def _first_separating(i: np.ndarray, j: np.ndarray, weight: np.ndarray, n: int) -> int:
