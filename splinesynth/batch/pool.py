@@ -27,8 +27,9 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, Thr
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import suppress
 
-from splinesynth.batch.task import CLIENT_FORMATS, Outcome, Task, failed, finish, run_design, warm_up, warm_up_drawing
+from splinesynth.batch.task import CLIENT_FORMATS, Outcome, Task, failed, finish, run_design, warm_up
 from splinesynth.errors import SynthError
+from splinesynth.io.runlog.process import warm_up_drawing
 
 START_METHOD = "spawn"
 POLL = 0.1  # seconds between checks of the timeouts while no design finishes

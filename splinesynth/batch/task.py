@@ -268,19 +268,6 @@ def finish(task: Task, outcome: Outcome) -> Outcome:
     return Outcome({**outcome.row, "wall_seconds": wall, "notes": "; ".join(notes)}, files)
 
 
-def warm_up_drawing(formats: tuple[str, ...]) -> None:
-    """Pay once in the client what its first drawing of ``formats`` would (``import rerun``,
-    matplotlib's imports and fonts)."""
-    if "png" in formats:
-        from splinesynth.io.runlog.process import warm_up_matplotlib
-
-        warm_up_matplotlib()
-    if RRD in formats:
-        from splinesynth.io.runlog.curve import warm_up_imports
-
-        warm_up_imports()
-
-
 def warm_up(formats: tuple[str, ...]) -> None:
     """Pay once per worker process what every design needs the first time: numba's cached
     kernels, ezdxf's reader, the writers' imports and caches (fonts, rerun), by running a tiny

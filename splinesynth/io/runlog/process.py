@@ -25,6 +25,7 @@ import struct
 import subprocess
 import sys
 import threading
+from collections.abc import Collection
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -206,6 +207,17 @@ def warm_up_matplotlib() -> None:
     figure.canvas.draw()
 
 
+def warm_up_drawing(formats: Collection[str]) -> None:
+    """Pay now what a process's first run log and preview (``formats``: "rrd", "png") would: rerun's
+    imports, matplotlib's imports and fonts."""
+    if "rrd" in formats:
+        from splinesynth.io.runlog.curve import warm_up_imports
+
+        warm_up_imports()
+    if "png" in formats:
+        warm_up_matplotlib()
+
+
 def _read_messages(stream, into: queue.Queue) -> None:
     """Put each length-prefixed message of ``stream`` on ``into`` as bytes, then None at the end
     (a thread: the sender never waits for the writer's drawing to read its pipe)."""
@@ -228,12 +240,7 @@ def _ahead(suffixes: set[str], messages: queue.Queue, done: list) -> None:
     try:
         if PER_THREAD_NICE:
             _lower_this_thread()
-        if ".rrd" in suffixes:  # the slow imports, done before the result arrives
-            from splinesynth.io.runlog.curve import warm_up_imports
-
-            warm_up_imports()
-        if ".png" in suffixes:
-            warm_up_matplotlib()
+        warm_up_drawing({suffix.lstrip(".") for suffix in suffixes})  # the slow imports, before the result
         import splinesynth.io.writers  # noqa: F401
 
         kind, value = _receive(messages)
