@@ -82,31 +82,24 @@ def _inspect_mesh(args: argparse.Namespace) -> int:
                 f"{Path(solids.source).name}: {len(solids.obstacles)} solids, "
                 f"{sum(len(o.pieces) for o in solids.obstacles)} convex pieces",
                 tmp,
+                solids.units,
             )
         print(f"wrote {args.png}")
     return 0
 
 
-def draw_solids(obstacles, path: np.ndarray | None, title: str, out: Path | str) -> None:
-    """PNG of solid obstacles (shaded meshes) and the path, from the previews' diagonal camera."""
-    import matplotlib
+def draw_solids(obstacles, path: np.ndarray | None, title: str, out: Path | str, units: str) -> None:
+    """PNG of solid obstacles (shaded meshes) and the path, drawn as the 3D previews are."""
+    from splinesynth.io.png import write_png
+    from splinesynth.io.preview_frame import DPI, Entry
+    from splinesynth.io.preview_spatial import COLORS_3D, Line, scene_pixels
+    from splinesynth.io.raster import rgb
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from splinesynth.io.preview import AZIMUTH, ELEVATION, draw_solids_3d, equal_axes_3d
-
-    fig = plt.figure(figsize=(8, 6), dpi=120)
-    ax = fig.add_subplot(projection="3d")
-    points = draw_solids_3d(ax, obstacles)
+    lines = [] if path is None else [Line(np.asarray(path, dtype=float), "#d62728", 1.2, marker="o", marker_size=3)]
+    entries = [Entry("obstacles", face=rgb(COLORS_3D["obstacle"]), face_alpha=0.6)] if obstacles else []
     if path is not None:
-        ax.plot(path[:, 0], path[:, 1], path[:, 2], color="#d62728", linewidth=1.2, marker="o", markersize=3)
-        points.append(path)
-    equal_axes_3d(ax, points)
-    ax.view_init(elev=ELEVATION, azim=AZIMUTH)
-    ax.set_title(title, fontsize=9)
-    fig.savefig(out, format="png")
-    plt.close(fig)
+        entries.append(Entry("path", rgb("#d62728"), 2.5, marker="o", marker_size=6))
+    write_png(out, scene_pixels(obstacles, lines, title, units, entries), dpi=DPI)
 
 
 def _fmt(x: float) -> str:
@@ -200,6 +193,7 @@ def draw(drawing: Drawing, out: Path | str) -> None:
             f"{Path(drawing.source).name}: {len(drawing.obstacles)} solids, "
             f"{sum(len(o.pieces) for o in drawing.obstacles)} convex pieces ({drawing.units})",
             out,
+            drawing.units,
         )
         return
     import matplotlib

@@ -1,16 +1,15 @@
-"""The planar preview (matplotlib, Agg canvas, imported only when drawing), in two steps so the
-slow part can be done before the result exists: :class:`PlanarSketch` draws the static layer from
-the problem alone (band, obstacles, convex pieces, initial control polygon, axes, ticks, legend)
-and keeps its pixels; :meth:`PlanarSketch.add_result` adds the result (its curve and final control
-polygon, the other route classes' curves faded, the minimum-clearance mark, the title) and
-:meth:`PlanarSketch.draw` paints only those over the kept pixels. Whenever the result would change
-the static layer (the limits, the legend's place or entries), the whole figure is drawn again:
-the picture is the same either way, only the time differs.
+"""The planar preview, drawn on :mod:`splinesynth.io.raster`'s canvas in two steps so the slow part
+can be done before the result exists: :class:`PlanarSketch` draws the static layer from the
+problem alone (band, obstacles, convex pieces, grid, initial control polygon) and keeps its
+pixels; :meth:`PlanarSketch.add_result` takes the result (its curve and final control polygon,
+the other route classes' curves faded, the minimum-clearance mark, the title) and
+:meth:`PlanarSketch.draw` paints it over those pixels, then the frame and the legends. When the
+result widens the limits, the static layer is drawn again at the new ones: the picture is the
+same either way, only the time differs.
 
 The band is the set of points within distance t of an obstacle: the Minkowski sum of the
 obstacle with a disk of radius t, which is the union over its convex pieces of each piece's
-rounded offset. All those rings run counter-clockwise and are drawn as one path, so matplotlib's
-nonzero fill paints their union once, with even transparency where they overlap.
+rounded offset, filled as one union (even transparency where the offsets overlap).
 """
 
 from __future__ import annotations
@@ -19,16 +18,20 @@ import hashlib
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from splinesynth.io.runlog.band import closed_rings, offset_rings
+from splinesynth.io.preview_frame import DPI, PIXELS, SIZE, Entry, Legend, PlotBox, best_place, corner, pt
+from splinesynth.io.raster import Canvas, blend, rgb, text_size
+from splinesynth.io.runlog.band import offset_rings
 
 if TYPE_CHECKING:
     from splinesynth.geometry.obstacles import Obstacle
     from splinesynth.model.problem import Problem
     from splinesynth.model.result import Result, SurfaceResult
+
+__all__ = ["DPI", "SIZE", "PlanarSketch"]
 
 COLORS = {
     "obstacle": "#8c8c8c",
@@ -41,16 +44,14 @@ COLORS = {
 }
 ALTERNATIVE_COLORS = ("#9b5de5", "#e76f51", "#00a6a6", "#c9184a", "#6a994e")  # other route classes, faded
 ALTERNATIVE_ALPHA = 0.55
-ALTERNATIVE_WIDTH = 1.3
-RESULT_Z = 2.1  # the result above the other classes (2.0), these above the initial polygon (1.95)
+ALTERNATIVE_WIDTH = 1.3  # points
 OUTLINE_COLOR = "#404040"
 BAND_ALPHA = 0.35
 ARC_STEP = math.radians(2.0)  # chord of a band corner arc: at most 1.5e-4 t inside the true band
 PIXEL_SAGITTA = 0.1  # pixels: how far a drawn band arc may stray from the true one
 CURVE_SAMPLES = 1000
-DPI = 150
-SIZE = (9.0, 5.5)  # inches
-MARGINS = {"left": 0.075, "right": 0.985, "bottom": 0.085, "top": 0.945}  # of the planar plot, in figure fractions
+CURVE_WEIGHT, POLYGON_WEIGHT, ALTERNATIVE_WEIGHT = 20.0, 8.0, 5.0  # what a legend over a point of each costs
+DASH = (3.7, 1.6)  # a dashed line's dash and gap, in line widths
 
 
 def offset_ring(piece: np.ndarray, distance: float) -> np.ndarray:
@@ -60,8 +61,8 @@ def offset_ring(piece: np.ndarray, distance: float) -> np.ndarray:
 
 
 def band_rings(obstacles: Sequence[Obstacle], distance: float, arc_step: float = ARC_STEP) -> list[np.ndarray]:
-    """The tolerance band as rings whose union (nonzero fill) is every point within
-    ``distance`` of an obstacle (one per convex piece, all pieces offset at once)."""
+    """The tolerance band as rings whose union is every point within ``distance`` of an obstacle
+    (one per convex piece, all pieces offset at once)."""
     pieces = [piece for o in obstacles for piece in o.pieces]
     return offset_rings(pieces, distance, arc_step) if distance > 0 and pieces else []
 
@@ -108,113 +109,28 @@ def static_key(problem: Problem, order: int, n_control: int) -> bytes:
     return digest.digest()
 
 
-def _compound_path(rings: Sequence[np.ndarray]):
-    """One matplotlib Path of closed rings (orientation decides holes: nonzero fill), built in one
-    gather however many rings there are."""
-    from matplotlib.path import Path as MplPath
-
-    closed = closed_rings([np.asarray(r)[:, :2] for r in rings])
-    codes = np.full(len(closed.points), MplPath.LINETO, dtype=MplPath.code_type)
-    ends = np.cumsum(closed.lengths)
-    codes[ends - closed.lengths] = MplPath.MOVETO
-    codes[ends - 1] = MplPath.CLOSEPOLY
-    return MplPath(closed.points, codes)
-
-
-def _draw_obstacles(ax, problem: Problem) -> None:
-    """Band, obstacle fills, convex pieces and outlines: one collection of one compound path each,
-    whatever the number of obstacles (a patch or line per piece costs seconds on a sheet of a
-    thousand)."""
-    from matplotlib.collections import PathCollection
-
-    tolerance = float(problem.cost.tolerance)
-    planar = [o for o in problem.obstacles if o.dim == 2]
-    extent = max((float(np.ptp(np.vstack([o.outline for o in planar]), axis=0).max()) if planar else 0.0), 1e-300)
-    rings = band_rings(problem.obstacles, tolerance, drawn_arc_step(extent + 2 * tolerance, tolerance))
-    if rings:
-        band = _compound_path(rings)
-        label = f"tolerance band t = {problem.cost.tolerance:.4g}"
-        ax.add_collection(
-            PathCollection([band], facecolors=COLORS["band"], alpha=BAND_ALPHA, edgecolors="none", label=label)
-        )
-    if not planar:
-        return
-    outlines = _compound_path([ring for o in planar for ring in (o.outline, *o.holes)])  # outlines CCW, holes CW
-    ax.add_collection(PathCollection([outlines], facecolors=COLORS["obstacle"], edgecolors="none", zorder=1.0))
-    pieces = [p for o in planar if len(o.pieces) > 1 for p in o.pieces]  # a convex obstacle is its own piece
-    if pieces:
-        edges = PathCollection(
-            [_compound_path(pieces)], facecolors="none", edgecolors=COLORS["piece"], linewidths=0.5, zorder=1.1
-        )
-        ax.add_collection(edges, autolim=False)
-        edges.set_label("convex pieces")
-    lines = PathCollection([outlines], facecolors="none", edgecolors=OUTLINE_COLOR, linewidths=0.8, zorder=1.2)
-    ax.add_collection(lines, autolim=False)
-    lines.set_label("obstacles")
-
-
-def _legend(ax):
-    """The axes' legend, with patch swatches for the band, obstacles and pieces (collections)."""
-    from matplotlib.patches import Patch
-
-    swatches = {
-        "obstacles": Patch(facecolor=COLORS["obstacle"], edgecolor=OUTLINE_COLOR),
-        "convex pieces": Patch(facecolor=COLORS["obstacle"], edgecolor=COLORS["piece"]),
-        "tolerance band": Patch(facecolor=COLORS["band"], alpha=BAND_ALPHA, edgecolor="none"),
-    }
-    handles, labels = ax.get_legend_handles_labels()
-    return ax.legend(
-        [swatches.get(label.split(" t = ")[0], handle) for handle, label in zip(handles, labels)],
-        labels,
-        loc="best",
-        fontsize=8,
-        framealpha=0.85,
-    )
-
-
-def _stacked_legend(ax, main, handles: list, labels: list[str]):
-    """A small legend for the other route classes, set against the main legend on the side of the
-    axes where that one landed (below it when it is in the upper half, else above it)."""
-    from matplotlib.legend import Legend
-    from matplotlib.transforms import IdentityTransform
-
-    class StackedLegend(Legend):
-        def draw(self, renderer) -> None:
-            box, axes = main.get_frame().get_window_extent(renderer), ax.bbox
-            right, upper = box.x0 + box.x1 > axes.x0 + axes.x1, box.y0 + box.y1 > axes.y0 + axes.y1
-            self.set_bbox_to_anchor(
-                (box.x1 if right else box.x0, box.y0 if upper else box.y1), transform=IdentityTransform()
-            )
-            self.set_loc(
-                ("upper right" if right else "upper left") if upper else ("lower right" if right else "lower left")
-            )
-            super().draw(renderer)
-
-    legend = StackedLegend(ax, handles, labels, fontsize=7, framealpha=0.85, title="other routes", title_fontsize=7)
-    legend.set_zorder(5.01)  # after the main legend, whose place it reads
-    ax.add_artist(legend)
-    return legend
-
-
 KEEP_IN_SOURCE = ": keep-in "  # in the source of the frame obstacle a keep-in layer becomes (io/dxf/material.py)
 ZOOM_MARGIN = 0.04  # the view around the keep-in region: this share of its size on every side
 
 
-def _zoom_to_keep_in(ax: Any, problem: Problem) -> None:
-    """With a keep-in layer, view the region inside it (and whatever else is drawn), not its frame:
-    the frame lies well outside everything and would leave the drawing a small patch in the middle."""
+def _keep_in_view(problem: Problem) -> tuple[np.ndarray, np.ndarray] | None:
+    """With a keep-in layer, the region inside it (and whatever else is drawn), not its frame: the
+    frame lies well outside everything and would leave the drawing a small patch in the middle."""
     frames = [o for o in problem.obstacles if KEEP_IN_SOURCE in o.source and o.holes]
     if not frames:
-        return
+        return None
     extent = [o.bounds for o in problem.obstacles if all(o is not f for f in frames)]
     extent += [np.array([h.min(axis=0), h.max(axis=0)]) for o in frames for h in o.holes]
     polygon = problem.initial_curve.control_points
     extent.append(np.array([polygon.min(axis=0), polygon.max(axis=0)]))
     lo = np.min([e[0][:2] for e in extent], axis=0)
     hi = np.max([e[1][:2] for e in extent], axis=0)
-    pad = ZOOM_MARGIN * float(max(hi - lo)) + 1e-300
-    ax.set_xlim(lo[0] - pad, hi[0] + pad)
-    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    return lo, hi
+
+
+def _bounds(points: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    cloud = np.concatenate([np.asarray(p, dtype=float).reshape(-1, 2) for p in points])
+    return cloud.min(axis=0), cloud.max(axis=0)
 
 
 class PlanarSketch:
@@ -222,45 +138,54 @@ class PlanarSketch:
     :meth:`draw_static` ahead of the result, then :meth:`add_result` and :meth:`draw`."""
 
     def __init__(self, problem: Problem, order: int, n_control: int) -> None:
-        from splinesynth.io.preview_canvas import planar_figure
-
         self.problem, self.key, self.shape = problem, static_key(problem, order, n_control), (order, n_control)
-        # fixed margins: the constrained layout costs a third of a plain plot
-        self.figure, self.ax = planar_figure(SIZE, DPI, MARGINS)
-        self.canvas = self.figure.canvas
-        ax = self.ax
-        _draw_obstacles(ax, problem)
-        initial = problem.initial_curve.control_points
-        style: dict[str, Any] = {"color": COLORS["initial"], "markerfacecolor": "none", "markersize": 4}
-        ax.plot(
-            initial[:, 0], initial[:, 1], "--o", linewidth=0.9, label="initial control polygon", zorder=1.95, **style
-        )
-        (self.final,) = ax.plot([], [], "-s", color=COLORS["control"], markersize=4, linewidth=0.9, zorder=RESULT_Z)
-        self.final.set_label("final control polygon")
-        (self.curve,) = ax.plot([], [], color=COLORS["curve"], linewidth=2.2, zorder=RESULT_Z)
-        self.curve.set_label(f"B-spline (order {order}, {n_control} control points)")
-        (self.gap,) = ax.plot([], [], color=COLORS["clearance"], linewidth=1.2, zorder=RESULT_Z)
-        (self.mark,) = ax.plot([], [], "o", color=COLORS["clearance"], markersize=6, zorder=RESULT_Z)
-        self.marked = bool(problem.obstacles)  # the legend's guess: a clearance mark wherever there are obstacles
-        if self.marked:
-            self.mark.set_label("minimum clearance")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.autoscale_view()
-        _zoom_to_keep_in(ax, problem)
-        self.limits = ax.dataLim.frozen()
-        ax.grid(True, linewidth=0.3, alpha=0.5)
-        if problem.units != "unitless":
-            ax.set_xlabel(f"x [{problem.units}]")
-            ax.set_ylabel(f"y [{problem.units}]")
-        self.legend = _legend(ax)
-        self.dynamic: list = []  # the artists add_result drew, in their drawing order
-        self.background = None
+        self.planar = [o for o in problem.obstacles if o.dim == 2]
+        self.tolerance = float(problem.cost.tolerance)
+        self.initial = np.asarray(problem.initial_curve.control_points, dtype=float)[:, :2]
+        static = [self.initial] + [o.outline[:, :2] for o in self.planar]
+        lo, hi = _bounds(static)
+        if self.planar and self.tolerance > 0:
+            olo, ohi = _bounds([o.outline[:, :2] for o in self.planar])
+            lo, hi = np.minimum(lo, olo - self.tolerance), np.maximum(hi, ohi + self.tolerance)
+        self.static_bounds = lo, hi
+        self.zoom = _keep_in_view(problem)
+        extent = float(np.max(hi - lo)) if self.planar else 0.0
+        self.rings = band_rings(problem.obstacles, self.tolerance, drawn_arc_step(max(extent, 1e-300), self.tolerance))
+        self.pieces = [
+            p for o in self.planar if len(o.pieces) > 1 for p in o.pieces
+        ]  # a convex obstacle is its own piece
+        self.background: Canvas | None = None
+        self.background_frame: PlotBox | None = None
+        self.result: Result | None = None
+        self.legends: list[Legend] = []  # drawn by draw(): the main one, then the other routes' one
+
+    def _frame(self, lo: np.ndarray, hi: np.ndarray) -> PlotBox:
+        if self.zoom is not None:
+            return PlotBox.around(*self.zoom, ZOOM_MARGIN)
+        return PlotBox.around(lo, hi)
+
+    def _draw_static(self, frame: PlotBox) -> Canvas:
+        canvas = Canvas(*PIXELS)
+        if self.rings:  # the first layer, on white paper: its colour blended over white, drawn opaque
+            canvas.fill([(frame.to_pixels(r), []) for r in self.rings], blend(rgb(COLORS["band"]), BAND_ALPHA))
+        if self.planar:
+            shapes = [(frame.to_pixels(o.outline), [frame.to_pixels(h) for h in o.holes]) for o in self.planar]
+            canvas.fill(shapes, rgb(COLORS["obstacle"]))
+            if self.pieces:
+                canvas.strokes([frame.to_pixels(p) for p in self.pieces], rgb(COLORS["piece"]), pt(0.5), closed=True)
+            rings = [ring for outer, holes in shapes for ring in (outer, *holes)]
+            canvas.strokes(rings, rgb(OUTLINE_COLOR), pt(0.8), closed=True)
+        frame.draw_grid(canvas)
+        initial = frame.to_pixels(self.initial)
+        width = pt(0.9)
+        canvas.strokes([initial], rgb(COLORS["initial"]), width, dash=(DASH[0] * width, DASH[1] * width))
+        canvas.markers(initial, "o", pt(4), None, rgb(COLORS["initial"]), pt(1.0))
+        return canvas
 
     def draw_static(self) -> None:
-        """Draw the static layer now and keep its pixels (and where its legend landed)."""
-        self.canvas.draw()
-        self.background = self.canvas.copy_from_bbox(self.figure.bbox)
-        self.legend_box = self.legend.get_frame().get_window_extent(self.canvas.get_renderer())
+        """Draw the static layer now, at the limits of the problem's own geometry, and keep its pixels."""
+        self.background_frame = self._frame(*self.static_bounds)
+        self.background = self._draw_static(self.background_frame)
 
     def fits(self, result: Result) -> bool:
         """Whether ``result`` belongs to this sketch's problem (the static layer shows it right)."""
@@ -269,104 +194,136 @@ class PlanarSketch:
         return static_key(result.problem, result.curve.order, result.curve.n_control) == self.key
 
     def add_result(self, result: Result) -> None:
-        """The result's curve and final control polygon, the other classes' curves (faded, in a
-        small legend with route and cost), the minimum-clearance mark and the title."""
-        ax = self.ax
-        final = result.curve.control_points
-        self.final.set_data(final[:, 0], final[:, 1])
-        points = result.curve.evaluate(result.curve.sample_parameters(CURVE_SAMPLES))
-        self.curve.set_data(points[:, 0], points[:, 1])
-        self.dynamic = [*self._draw_alternatives(result), self.final, self.curve]
-        annotation = self._draw_clearance(result)
-        if annotation is not None:
-            self.dynamic += [self.gap, self.mark, annotation]
-        for line in self.dynamic:
-            if hasattr(line, "get_xydata") and len(line.get_xydata()):
-                ax.update_datalim(line.get_xydata())
-        if (annotation is not None) != self.marked:  # the guess was wrong: the legend is drawn again
-            self.mark.set_label("minimum clearance" if annotation is not None else "_nolegend_")
-            self.marked, self.background = annotation is not None, None
-            self.legend = _legend(ax)
-        others = [line for line in self.dynamic if line.get_label().startswith("route: ")]
-        if others:
-            labels = [line.get_label().removeprefix("route: ") for line in others]
-            self.dynamic.append(_stacked_legend(ax, self.legend, others, labels))
-        ax.set_title(title(result), fontsize=10)
-        self.dynamic.append(ax.title)
-
-    def _draw_alternatives(self, result: Result) -> list:
-        """The best curve of each other route class, thin and faded under the result."""
-        lines = []
-        for k, other in enumerate(a for a in result.alternatives if not _same_curve(a.curve, result.curve)):
-            points = other.curve.evaluate(other.curve.sample_parameters(CURVE_SAMPLES))
-            cost = f"cost {other.cost['total']:.4g}{'' if other.feasible else ', infeasible'}"
-            (line,) = self.ax.plot(
-                points[:, 0],
-                points[:, 1],
-                color=ALTERNATIVE_COLORS[k % len(ALTERNATIVE_COLORS)],
-                alpha=ALTERNATIVE_ALPHA,
-                linewidth=ALTERNATIVE_WIDTH,
-                zorder=2.0,
-                label=f"route: {other.route}: {cost}",
-            )
-            lines.append(line)
-        return lines
-
-    def _draw_clearance(self, result: Result):
-        """The point of minimum clearance joined to its obstacle, with the value; None without one."""
-        if result.clearance_obstacle < 0 or not math.isfinite(result.clearance_parameter):
-            return None
-        point = result.curve.evaluate(result.clearance_parameter)
-        obstacle = result.problem.obstacles[result.clearance_obstacle]
-        foot = nearest_on_rings(point, [obstacle.outline, *obstacle.holes])
-        self.gap.set_data([point[0], foot[0]], [point[1], foot[1]])
-        self.mark.set_data([point[0]], [point[1]])
-        units = "" if result.problem.units == "unitless" else f" {result.problem.units}"
-        color = COLORS["clearance"]
-        return self.ax.annotate(
-            f"clearance {result.clearance:.4g}{units}\nat u = {result.clearance_parameter:.4g}",
-            xy=(float(point[0]), float(point[1])),
-            xytext=(18, 18),
-            textcoords="offset points",
-            color=color,
-            fontsize=9,
-            # a leader to the text's lower-left corner, not clipped at its box (that clipping costs 40 ms a draw)
-            arrowprops={"arrowstyle": "-", "color": color, "linewidth": 0.8, "patchA": None, "relpos": (0.0, 0.0)},
-        )
-
-    def draw(self) -> None:
-        """Paint the figure: the result over the kept static layer when nothing static changes,
-        else the whole figure."""
-        canvas = self.canvas
-        if not self.keeps_background():
-            self.ax.autoscale_view()
-            canvas.draw()
-            return
-        canvas.restore_region(self.background)
-        for artist in sorted(self.dynamic, key=lambda a: a.get_zorder()):  # stable: the order they were added
-            self.figure.draw_artist(artist)
+        """Take the result to draw: its curves, polygon and clearance mark set the limits."""
+        self.result = result
+        curve = result.curve
+        self.points = curve.evaluate(curve.sample_parameters(CURVE_SAMPLES))[:, :2]
+        self.final = np.asarray(curve.control_points, dtype=float)[:, :2]
+        self.others = [a for a in result.alternatives if not _same_curve(a.curve, curve)]
+        self.other_points = [a.curve.evaluate(a.curve.sample_parameters(CURVE_SAMPLES))[:, :2] for a in self.others]
+        self.gap = None
+        if result.clearance_obstacle >= 0 and math.isfinite(result.clearance_parameter):
+            point = curve.evaluate(result.clearance_parameter)[:2]
+            obstacle = result.problem.obstacles[result.clearance_obstacle]
+            self.gap = np.stack([point, nearest_on_rings(point, [obstacle.outline, *obstacle.holes])])
+        lo, hi = _bounds([self.points, self.final, *self.other_points, *([self.gap] if self.gap is not None else [])])
+        self.frame = self._frame(np.minimum(lo, self.static_bounds[0]), np.maximum(hi, self.static_bounds[1]))
 
     def keeps_background(self) -> bool:
-        """The static pixels can stay: they exist, the result stays inside their limits, and no
-        line, marker or text of the result comes near the legend (which is drawn above them)."""
-        if self.background is None or not self.ax.dataLim.frozen().get_points().tolist() == (
-            self.limits.get_points().tolist()
-        ):
-            return False
-        renderer = self.canvas.get_renderer()
-        pixels = DPI / 72.0
-        for artist in self.dynamic:
-            if artist is self.ax.title or artist.get_zorder() >= self.legend.get_zorder():
-                continue  # above the title line, or drawn above the legend anyway
-            if hasattr(artist, "get_xydata"):
-                pad = (artist.get_linewidth() + artist.get_markersize()) * pixels / 2 + 2.0
-                box = self.legend_box.padded(pad)
-                path = artist.get_transform().transform_path(artist.get_path())
-                if box.count_contains(path.vertices) or path.intersects_bbox(box, filled=False):
-                    return False
-            elif artist.get_tightbbox(renderer).overlaps(self.legend_box.padded(2.0)):
-                return False
-        return True
+        """The static pixels drawn ahead can stay: they exist and the result keeps their limits."""
+        return (
+            self.background is not None
+            and self.background_frame is not None
+            and (self.background_frame.limits == self.frame.limits)
+        )
+
+    def draw(self) -> np.ndarray:
+        """The picture, (height, width, 3) uint8: the result over the static layer (the one kept
+        when it fits), then the frame, the legends and the clearance's value."""
+        assert self.result is not None, "add_result first"
+        result, frame = self.result, self.frame
+        canvas = self.background.copy() if self.keeps_background() and self.background else self._draw_static(frame)
+        for k, points in enumerate(self.other_points):
+            color = rgb(ALTERNATIVE_COLORS[k % len(ALTERNATIVE_COLORS)])
+            canvas.strokes([frame.to_pixels(points)], color, pt(ALTERNATIVE_WIDTH), ALTERNATIVE_ALPHA)
+        final = frame.to_pixels(self.final)
+        canvas.strokes([final], rgb(COLORS["control"]), pt(0.9))
+        canvas.markers(final, "s", pt(4), rgb(COLORS["control"]), rgb(COLORS["control"]), pt(1.0))
+        curve = frame.to_pixels(self.points)
+        canvas.strokes([curve], rgb(COLORS["curve"]), pt(2.2))
+        red = rgb(COLORS["clearance"])
+        if self.gap is not None:
+            gap = frame.to_pixels(self.gap)
+            canvas.strokes([gap], red, pt(1.2))
+            canvas.markers(gap[:1], "o", pt(6), red, red, pt(1.0))
+        units = self.problem.units
+        labels = ("", "") if units == "unitless" else (f"x [{units}]", f"y [{units}]")
+        frame.draw_frame(canvas, *labels, title(result))
+        drawn = [(curve, CURVE_WEIGHT), (final, POLYGON_WEIGHT), (frame.to_pixels(self.initial), POLYGON_WEIGHT)]
+        drawn += [(frame.to_pixels(p), ALTERNATIVE_WEIGHT) for p in self.other_points]
+        label = self._clearance_label(canvas, frame.to_pixels(self.gap)[0], result) if self.gap is not None else None
+        self._draw_legends(canvas, drawn, [label[1]] if label else [])
+        if label is not None:
+            label[0]()
+        return canvas.pixels()
+
+    def _entries(self) -> list[Entry]:
+        curve = self.result.curve if self.result is not None else None
+        entries = []
+        if self.rings:
+            entries.append(Entry(f"tolerance band t = {self.problem.cost.tolerance:.4g}", face=rgb(COLORS["band"]),
+                                 face_alpha=BAND_ALPHA))  # fmt: skip
+        if self.pieces:
+            entries.append(Entry("convex pieces", face=rgb(COLORS["obstacle"]), edge=rgb(COLORS["piece"])))
+        if self.planar:
+            entries.append(Entry("obstacles", face=rgb(COLORS["obstacle"]), edge=rgb(OUTLINE_COLOR)))
+        width = pt(0.9)
+        entries.append(Entry("initial control polygon", rgb(COLORS["initial"]), width, dash=(DASH[0] * width,
+                             DASH[1] * width), marker="o", marker_size=pt(4)))  # fmt: skip
+        control = rgb(COLORS["control"])
+        entries.append(
+            Entry("final control polygon", control, width, marker="s", marker_size=pt(4), marker_face=control)
+        )
+        if curve is not None:
+            label = f"B-spline (order {curve.order}, {curve.n_control} control points)"
+            entries.append(Entry(label, rgb(COLORS["curve"]), pt(2.2)))
+        if self.gap is not None:
+            red = rgb(COLORS["clearance"])
+            entries.append(Entry("minimum clearance", red, 0.0, marker="o", marker_size=pt(6), marker_face=red))
+        return entries
+
+    def _draw_legends(self, canvas: Canvas, drawn: list[tuple[np.ndarray, float]], boxes: list) -> None:
+        """The main legend and, stacked against it, the other routes' small one, together where
+        they hide least (the small one below the main one in the upper half, above it in the lower)."""
+        legend = Legend(self._entries())
+        self.legends = [legend]
+        small = None
+        if self.others:
+            entries = [
+                Entry(f"{a.route}: cost {a.cost['total']:.4g}{'' if a.feasible else ', infeasible'}",
+                      rgb(ALTERNATIVE_COLORS[k % len(ALTERNATIVE_COLORS)]), pt(ALTERNATIVE_WIDTH), ALTERNATIVE_ALPHA)
+                for k, a in enumerate(self.others)
+            ]  # fmt: skip
+            small = Legend(entries, font=pt(7), title="other routes", title_font=pt(7))
+            self.legends.append(small)
+        sizes = [item.size() for item in self.legends]
+        size = (max(w for w, _ in sizes), sum(h for _, h in sizes))
+        box, pad = self.frame.box, 0.5 * legend.font
+        where = best_place(size, pad, box, drawn, canvas, boxes)
+        x, y = corner(box, size, where, pad)
+        stack = (
+            self.legends
+            if where.startswith("upper") or where in ("right", "center left", "center right", "center")
+            else self.legends[::-1]
+        )
+        for item in stack:
+            w, h = item.size()
+            left = (
+                x + size[0] - w
+                if where.endswith("right")
+                else (x + (size[0] - w) / 2 if where.endswith("center") else x)
+            )
+            item.place(left, y)
+            y += h
+        for item in self.legends:
+            item.draw(canvas)
+
+    def _clearance_label(self, canvas: Canvas, point: np.ndarray, result: Result):
+        """The minimum clearance's value by its mark, with a leader to the text's corner: a
+        function that draws it, and the box it covers."""
+        units = "" if result.problem.units == "unitless" else f" {result.problem.units}"
+        text = f"clearance {result.clearance:.4g}{units}\nat u = {result.clearance_parameter:.4g}"
+        corner_xy = point + np.array([pt(18), -pt(18)])
+        red = rgb(COLORS["clearance"])
+        size = pt(9)
+        w, h = text_size(text, size)
+        box = (float(corner_xy[0]), float(corner_xy[1]) - h, float(corner_xy[0]) + w, float(corner_xy[1]))
+
+        def draw() -> None:
+            canvas.strokes([np.stack([point, corner_xy])], red, pt(0.8))
+            canvas.text(float(corner_xy[0]), float(corner_xy[1]), text, size, red, "left", "bottom")
+
+        return draw, box
 
 
 def _same_curve(a, b) -> bool:

@@ -2,7 +2,7 @@
 are the files, notes and errors a worker gives when it draws them itself: the same PNG bytes, a
 run log with the same entities, the same row; a writer that fails fails the design the same way;
 and the local pool with two workers or fewer leaves them to the client (its workers never import
-matplotlib or rerun) and stores the same pictures."""
+the preview or rerun) and stores the same pictures."""
 
 from __future__ import annotations
 
@@ -103,7 +103,7 @@ def test_a_failed_design_passes_through():
 @pytest.mark.subprocess
 def test_the_local_pool_leaves_the_drawing_to_the_client_up_to_two_workers(tmp_path):
     """Through the command: with --jobs 1 the stored PNG is the one a worker draws, and no worker
-    process of the run had matplotlib or rerun loaded (each reports its modules on its last task)."""
+    process of the run had the preview or rerun loaded (each reports its modules on its last task)."""
     tree = tmp_path / "tree" / "brackets"
     tree.mkdir(parents=True)
     (tree / "bracket_a.dxf").write_bytes(DESIGN.read_bytes())
@@ -114,7 +114,7 @@ def test_the_local_pool_leaves_the_drawing_to_the_client_up_to_two_workers(tmp_p
         "real = task.run_design\n"
         "def spy(t):\n"
         "    outcome = real(t)\n"
-        "    outcome.row['notes'] = json.dumps(sorted(m for m in ('matplotlib', 'rerun') if m in sys.modules))\n"
+        "    outcome.row['notes'] = json.dumps(sorted(m for m in ('splinesynth.io.preview', 'rerun') if m in sys.modules))\n"
         "    return outcome\n"
         "task.run_design = spy\n"
         "from splinesynth.batch import pool\n"

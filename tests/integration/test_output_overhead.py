@@ -1,8 +1,8 @@
 """The run log and the preview of a drawing of many pieces stay compact: the static obstacles are one
 batch of line strips per kind in the .rrd (read back with rerun's reader), the band of many
 obstacles at once is each obstacle's band (shapely's buffer as the reference), and the preview draws
-the obstacles with a few matplotlib collections, not an artist per piece. Times are measured in
-``benchmarks/overhead.py``, not here."""
+every obstacle and the band where shapely puts them. Times are measured in ``benchmarks/overhead.py``,
+not here."""
 
 from __future__ import annotations
 
@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import shapely
 from rerun.chunk import RrdReader
 
 import splinesynth as ss
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.io.preview import render
 from splinesynth.io.runlog.band import band_strips, closed_rings, obstacle_band_strips
 from splinesynth.io.runlog.curve import write_rrd
 from splinesynth.model.problem import make_problem
@@ -100,25 +100,51 @@ def test_band_of_many_obstacles_is_each_obstacles_band(sheet):
         assert shapely.distance(shapely.MultiLineString([s.tolist() for s in mine]), probe).max() < 0.01 * TOLERANCE
 
 
-def test_preview_draws_the_obstacles_with_a_few_collections(sheet, tmp_path):
-    figure = render(sheet)
-    (ax,) = figure.axes
-    assert not ax.patches, "a patch per obstacle"
-    assert len(ax.collections) == 4  # band, fills, convex pieces, outlines
-    band, fills, pieces, outlines = ax.collections
-    assert all(len(c.get_paths()) == 1 for c in ax.collections), "one compound path each"
+def test_preview_draws_every_obstacle_of_the_sheet(sheet, tmp_path):
+    """Each of the sheet's ~1,000 obstacles is filled where shapely puts a point inside it, and
+    the band's colour lies where shapely says a point is within t of an obstacle and outside all."""
+    from PIL import Image
 
-    def rings(collection) -> int:
-        (path,) = collection.get_paths()
-        return int(np.count_nonzero(path.codes == path.MOVETO))
+    from splinesynth.io.preview import BAND_ALPHA, COLORS, PlanarSketch
+    from splinesynth.io.raster import blend, rgb
 
-    obstacles = sheet.problem.obstacles
-    assert rings(fills) == rings(outlines) == sum(1 + len(o.holes) for o in obstacles)
-    assert rings(pieces) == len(obstacles[-1].pieces)  # the convex obstacles are their own pieces
-    assert rings(band) == sum(len(o.pieces) for o in obstacles)
-    assert len(ax.lines) <= 6  # control polygons, curve, clearance mark
+    sketch = PlanarSketch(sheet.problem, sheet.curve.order, sheet.curve.n_control)
+    sketch.add_result(sheet)
+    sketch.draw()  # where its legends land
+
+    def visible(pixels: np.ndarray) -> np.ndarray:
+        """The pixels no legend covers."""
+        keep = np.ones(len(pixels), dtype=bool)
+        for x0, y0, x1, y1 in (legend.box for legend in sketch.legends):
+            keep &= ~(
+                (pixels[:, 0] > x0 - 2) & (pixels[:, 0] < x1 + 2) & (pixels[:, 1] > y0 - 2) & (pixels[:, 1] < y1 + 2)
+            )
+        return keep
+
     out = Path(ss.write(sheet, tmp_path / "sheet.png"))
-    assert out.stat().st_size > 10_000
+    with Image.open(out) as img:
+        image = np.asarray(img.convert("RGB")).astype(int)
+    obstacles = sheet.problem.obstacles
+    polygons = [shapely.Polygon(o.outline, o.holes) for o in obstacles]
+    inner = [p.buffer(-0.08) for p in polygons]  # a pixel is ~0.04 units here: well inside
+    probes = np.array([shapely.get_coordinates(p.point_on_surface())[0] for p in inner if not p.is_empty])
+    assert len(probes) >= 0.9 * len(obstacles)
+    pixels = sketch.frame.to_pixels(probes)
+    columns, rows = np.round(pixels[visible(pixels)] - 0.5).astype(int).T
+    grey = np.array(rgb(COLORS["obstacle"]))
+    assert len(rows) > 0.7 * len(probes)
+    assert (np.abs(image[rows, columns] - grey).max(axis=1) <= 2).mean() > 0.97  # the rest: on a grid line
+    union = shapely.union_all(polygons)
+    band = shapely.difference(union.buffer(0.8 * TOLERANCE), union.buffer(0.2 * TOLERANCE))
+    rng = np.random.default_rng(1)
+    lo, hi = np.array(union.bounds[:2]), np.array(union.bounds[2:])
+    points = rng.uniform(lo, hi, (4000, 2))
+    points = points[shapely.contains_xy(band, points[:, 0], points[:, 1])][:300]
+    pixels = sketch.frame.to_pixels(points)
+    columns, rows = np.round(pixels[visible(pixels)] - 0.5).astype(int).T
+    orange = np.array(blend(rgb(COLORS["band"]), BAND_ALPHA))
+    near = np.abs(image[rows, columns] - orange).max(axis=1) <= 2
+    assert len(rows) > 100 and near.mean() > 0.9  # the rest: under the grid or the curve
 
 
 @pytest.mark.subprocess
@@ -176,8 +202,8 @@ def test_a_preview_the_writer_cannot_draw_is_one_line_and_no_file(sheet, tmp_pat
 
 @pytest.mark.subprocess
 def test_synth_draws_its_preview_in_the_writer_process(tmp_path):
-    """``synth -o c.png`` leaves matplotlib out of the command's own process; the PNG is complete
-    when the command returns."""
+    """``synth -o c.png`` leaves the preview out of the command's own process (the writer process
+    draws it); the PNG is complete when the command returns."""
     import subprocess
     import sys
 
@@ -185,7 +211,7 @@ def test_synth_draws_its_preview_in_the_writer_process(tmp_path):
     code = (
         "import sys; from splinesynth.cli.main import main; "
         f"status = main(['synth', {str(drawing)!r}, '-o', {str(tmp_path / 'c.png')!r}, '--no-rrd']); "
-        "print('matplotlib' in sys.modules, status)"
+        "print('splinesynth.io.preview' in sys.modules, status)"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip().splitlines()[-1] == "False 0"

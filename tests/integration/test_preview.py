@@ -1,7 +1,8 @@
 """PNG preview: opened with Pillow (size, metadata, the colours of every layer present), the
 tolerance band compared with shapely's buffer, the other route classes drawn faded, a preview
-drawn ahead (static layer first) pixel for pixel the one drawn whole, and matplotlib imported
-only when drawing (in the command, only in the writer process)."""
+drawn ahead (static layer first) pixel for pixel the one drawn whole, the ticks against
+matplotlib's MaxNLocator, equal scale, the legend off the curve, and no plotting library
+imported to draw."""
 
 from __future__ import annotations
 
@@ -23,7 +24,6 @@ from splinesynth.io.preview import (
     COLORS,
     band_rings,
     nearest_on_rings,
-    render,
 )
 
 # an L-shaped obstacle with a square hole, split by hand into convex pieces (no decomposer needed)
@@ -115,10 +115,48 @@ def test_space_curve_is_refused_without_leaving_a_file(plain_result, tmp_path):
 
 
 @pytest.mark.subprocess
-def test_matplotlib_is_imported_only_to_draw():
-    code = "import sys, splinesynth, splinesynth.io.writers, splinesynth.io.preview; print('matplotlib' in sys.modules)"
+def test_drawing_a_preview_imports_no_plotting_library(plain_result, tmp_path):
+    """Pillow draws the preview: neither matplotlib nor rerun is imported, even to write one."""
+    code = (
+        "import sys, pickle, splinesynth as ss\n"
+        f"result = pickle.load(open({str(tmp_path / 'r.pickle')!r}, 'rb'))\n"
+        f"ss.write(result, {str(tmp_path / 'c.png')!r})\n"
+        "print(sorted(m for m in ('matplotlib', 'rerun', 'trimesh') if m in sys.modules))"
+    )
+    import pickle
+
+    (tmp_path / "r.pickle").write_bytes(pickle.dumps(plain_result))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "False"
+    assert out.stdout.strip() == "[]" and (tmp_path / "c.png").stat().st_size > 10_000
+
+
+def test_ticks_are_matplotlibs_and_the_scale_is_equal():
+    """The plot box's ticks are the ones matplotlib's MaxNLocator (9 bins, steps 1, 2, 2.5, 5)
+    puts inside the same limits, for the axis that sets the step; a unit is as many pixels on
+    x as on y."""
+    from matplotlib.ticker import MaxNLocator
+
+    from splinesynth.io.preview_frame import PlotBox
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        lo = rng.uniform(-1e3, 1e3, 2) * 10.0 ** rng.integers(-3, 3)
+        hi = lo + rng.uniform(0.1, 10.0, 2) * 10.0 ** rng.integers(-2, 3)
+        frame = PlotBox.around(lo, hi)
+        xs, ys = frame.ticks()
+        lx0, lx1, ly0, ly1 = frame.limits
+        pixels = frame.to_pixels(np.array([[lx0, ly0], [lx0 + 1.0, ly0 + 1.0]]))
+        assert abs(pixels[1, 0] - pixels[0, 0]) == pytest.approx(abs(pixels[1, 1] - pixels[0, 1]), rel=1e-9)
+        assert lo[0] >= lx0 and hi[0] <= lx1 and lo[1] >= ly0 and hi[1] <= ly1
+        steps = []
+        for a, b in ((lx0, lx1), (ly0, ly1)):
+            theirs = MaxNLocator(nbins=9, steps=[1, 2, 2.5, 5, 10]).tick_values(a, b)
+            theirs = theirs[(theirs >= a - 1e-9 * (b - a)) & (theirs <= b + 1e-9 * (b - a))]
+            steps.append(theirs[1] - theirs[0])
+        step = max(steps)  # one step on both axes: the coarser one
+        np.testing.assert_allclose(np.diff(xs), step, rtol=1e-9)
+        np.testing.assert_allclose(np.diff(ys), step, rtol=1e-9)
+        assert xs[0] - step < lx0 <= xs[0] and xs[-1] <= lx1 < xs[-1] + step
 
 
 # the cup of tests/integration/test_route_search.py: one route class above it, one below
@@ -139,12 +177,20 @@ def png_pixels(result: ss.Result, path: Path) -> np.ndarray:
         return np.asarray(img.convert("RGB")).astype(int)
 
 
+def drawn_sketch(result: ss.Result):
+    """The preview's sketch of ``result``, drawn (its frame and legends known)."""
+    from splinesynth.io.preview import PlanarSketch
+
+    sketch = PlanarSketch(result.problem, result.curve.order, result.curve.n_control)
+    sketch.add_result(result)
+    sketch.draw()
+    return sketch
+
+
 def curve_pixels(result: ss.Result, curve: ss.BSplineCurve) -> np.ndarray:
     """(n, 2) row and column of the curve's samples in the preview of ``result``."""
-    figure = render(result)
-    figure.canvas.draw()
-    xy = figure.axes[0].transData.transform(curve.evaluate(curve.sample_parameters(400)))
-    return np.column_stack([figure.canvas.get_width_height()[1] - xy[:, 1], xy[:, 0]]).astype(int)
+    xy = drawn_sketch(result).frame.to_pixels(curve.evaluate(curve.sample_parameters(400)))
+    return np.column_stack([xy[:, 1], xy[:, 0]]).astype(int)
 
 
 @pytest.mark.slow
@@ -163,11 +209,11 @@ def test_alternatives_are_drawn_faded_with_route_and_cost(cup_result, tmp_path):
     assert pixels_near(without[rows, columns][None], faded, 10) == 0
     rows, columns = mine.T  # the result itself is drawn on top, at full strength
     assert pixels_near(with_others[rows, columns][None], rgb(COLORS["curve"]), 12) > 0.9 * len(mine)
-    (ax,) = render(cup_result).axes
-    (small,) = [a for a in ax.artists if a is not ax.get_legend()]
-    texts = [t.get_text() for t in small.get_texts()]
-    assert f"{other.route}: cost {other.cost['total']:.4g}" in texts[0] and small.get_title().get_text()
-    assert not render(bare).axes[0].artists
+    main, small = drawn_sketch(cup_result).legends
+    assert f"{other.route}: cost {other.cost['total']:.4g}" in small.entries[0].label and small.title
+    x0, y0, x1, y1 = (int(v) for v in small.box)
+    assert (with_others[y0:y1, x0:x1].max(axis=2) < 80).sum() > 50, "its text is drawn"
+    assert len(drawn_sketch(bare).legends) == 1
 
 
 @pytest.mark.slow
@@ -197,49 +243,35 @@ def test_a_preview_drawn_ahead_is_the_same_picture(scene, cup_result, tmp_path):
 
 
 @pytest.mark.slow
-def test_a_preview_on_a_reused_figure_is_the_picture_on_a_new_one(cup_result, tmp_path):
-    """A batch worker draws each preview on the figure of the one before (emptied): whatever came
-    before (other limits, units, legend entries, a keep-in zoom, no obstacles), the picture is the
-    one drawn on a new figure with the text caches empty."""
-    from splinesynth.io import preview_canvas
+def test_the_text_cache_does_not_change_the_picture(cup_result, tmp_path):
+    """Texts are rendered once per process and kept: a preview drawn with the cache empty is the
+    one drawn from it, after other previews filled it (other units, limits, legends)."""
+    from splinesynth.io import raster
     from tests.integration.test_output_overhead import sheet_obstacles, sheet_result
 
     cup_mm = dataclasses.replace(cup_result, problem=dataclasses.replace(cup_result.problem, units="mm"))
-    bare = dataclasses.replace(
-        cup_result,
-        problem=dataclasses.replace(cup_result.problem, obstacles=()),
-        alternatives=(),
-        clearance=float("inf"),
-        clearance_parameter=float("nan"),
-        clearance_obstacle=-1,
-    )
     sheet = sheet_result(sheet_obstacles(6, 10))
-    for first, second in ((cup_mm, sheet), (sheet, cup_mm), (cup_mm, bare), (bare, cup_result)):
-        preview_canvas._SPARE.clear()
-        preview_canvas._STRINGS.clear()
+    for first, second in ((cup_mm, sheet), (sheet, cup_mm)):
+        raster._text_mask.cache_clear()
         fresh = png_pixels(second, tmp_path / "fresh.png")
-        preview_canvas._SPARE.clear()
         png_pixels(first, tmp_path / "first.png")
-        assert len(preview_canvas._SPARE) == 1  # the figure kept for the next preview
-        assert np.array_equal(png_pixels(second, tmp_path / "reused.png"), fresh)
+        assert raster._text_mask.cache_info().currsize > 10
+        assert np.array_equal(png_pixels(second, tmp_path / "again.png"), fresh)
 
 
 @pytest.mark.slow
-def test_cached_text_lands_where_matplotlib_draws_it(cup_result):
-    """The text of the cached renderer (whole strings, at whole pixels) covers the pixels that
-    matplotlib's own renderer inks (glyph by glyph), give or take a pixel: same texts, same places."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from scipy.ndimage import binary_dilation
-
-    figure = render(dataclasses.replace(cup_result, problem=dataclasses.replace(cup_result.problem, units="mm")))
-    figure.canvas.draw()
-    ours = np.asarray(figure.canvas.buffer_rgba())[:, :, :3].min(axis=2) < 100
-    FigureCanvasAgg(figure).draw()
-    theirs = np.asarray(figure.canvas.buffer_rgba())[:, :, :3].min(axis=2) < 100
-    assert ours.sum() > 3000 and abs(int(ours.sum()) - int(theirs.sum())) < 0.05 * theirs.sum()
-    near = np.ones((3, 3), dtype=bool)
-    assert (ours & ~binary_dilation(theirs, near)).sum() < 0.01 * ours.sum()
-    assert (theirs & ~binary_dilation(ours, near)).sum() < 0.01 * theirs.sum()
+def test_the_legend_keeps_off_the_curve(cup_result):
+    """The legend goes where it hides least: none of the result's curve lies under it, on the cup
+    (a route above or below, open corners on both sides)."""
+    for result in (cup_result, dataclasses.replace(cup_result, alternatives=())):
+        sketch = drawn_sketch(result)
+        points = sketch.frame.to_pixels(result.curve.evaluate(result.curve.sample_parameters(2000)))
+        for legend in sketch.legends:
+            x0, y0, x1, y1 = legend.box
+            inside = (points[:, 0] > x0) & (points[:, 0] < x1) & (points[:, 1] > y0) & (points[:, 1] < y1)
+            assert not inside.any()
+            bx0, by0, bx1, by1 = sketch.frame.box
+            assert bx0 <= x0 and x1 <= bx1 and by0 <= y0 and y1 <= by1
 
 
 def test_nearest_points_of_triangles_match_trimesh():

@@ -3,9 +3,9 @@
 end only the result crosses over (pickled) and the ~20 ms write remains.
 
 A second such process writes the other outputs, a PNG preview above all, at the same time as the
-log: its ``import matplotlib`` (0.5-0.7 s) leaves the command's critical path, and when it is
-handed the problem first (:meth:`RunLogWriter.prepare`) it draws the preview's static layer
-(obstacles, band, axes, legend) while the search runs, so only the result is painted at the end.
+log: its imports leave the command's critical path, and when it is handed the problem first
+(:meth:`RunLogWriter.prepare`) it draws the preview's static layer (band, obstacles, grid, initial
+polygon) while the search runs, so only the result is painted at the end.
 
 ``python -m splinesynth.io.runlog.process PATH [PATH ...]`` imports what the paths' formats need,
 reads messages on standard input (each an 8-byte length and a pickled ``(kind, object)``: an
@@ -188,34 +188,27 @@ def _stop(signum, frame) -> None:
     raise KeyboardInterrupt  # unwinds through atomic_path, which removes its temporary file
 
 
-def warm_up_matplotlib() -> None:
-    """Import matplotlib and the preview's modules and draw a small figure with text on the
-    preview's canvas (fonts loaded, caches filled): the first preview then costs what any later
-    one does."""
-    from matplotlib.figure import Figure
-
+def warm_up_preview() -> None:
+    """Import the preview's modules and draw a tiny picture with text (the font loaded): the
+    first preview then costs what any later one does."""
     import splinesynth.io.png  # noqa: F401
     import splinesynth.io.preview  # noqa: F401
-    from splinesynth.io.preview_canvas import CachedTextCanvas
+    from splinesynth.io.raster import Canvas
 
-    figure = Figure(figsize=(2, 1))
-    CachedTextCanvas(figure)
-    ax = figure.add_subplot()
-    ax.plot([0, 1], [0, 1], label="warm-up")
-    ax.set_title("warm-up")
-    ax.legend()
-    figure.canvas.draw()
+    canvas = Canvas(8, 8)
+    canvas.text(0, 0, "warm-up", 8.0, (0, 0, 0))
+    canvas.pixels()
 
 
 def warm_up_drawing(formats: Collection[str]) -> None:
     """Pay now what a process's first run log and preview (``formats``: "rrd", "png") would: rerun's
-    imports, matplotlib's imports and fonts."""
+    imports, the preview's imports and font."""
     if "rrd" in formats:
         from splinesynth.io.runlog.curve import warm_up_imports
 
         warm_up_imports()
     if "png" in formats:
-        warm_up_matplotlib()
+        warm_up_preview()
 
 
 def _read_messages(stream, into: queue.Queue) -> None:
