@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from splinesynth.io.raster import Canvas, Color, blend, nice_step, rgb, text_size
+from splinesynth.io.raster import Canvas, Color, blend, rgb, text_size
 
 DPI = 150
 SIZE = (9.0, 5.5)  # inches
@@ -28,6 +28,16 @@ BLACK: Color = (0, 0, 0)
 GRID = blend(rgb("#b0b0b0"), 0.5)
 LEGEND_EDGE = rgb("#cccccc")
 LEGEND_ALPHA = 0.85
+
+
+def nice_step(span: float, count: int) -> float:
+    """A tick step of 1, 2, 2.5 or 5 times a power of ten giving about ``count`` intervals over ``span``."""
+    raw = span / max(count, 1)
+    power = 10.0 ** math.floor(math.log10(raw))
+    for factor in (1.0, 2.0, 2.5, 5.0, 10.0):
+        if factor * power >= raw * (1 - 1e-9):
+            return factor * power
+    return 10.0 * power
 
 
 def pt(points: float) -> float:
@@ -182,7 +192,7 @@ class Legend:
     def draw(self, canvas: Canvas) -> None:
         x0, y0, x1, y1 = self.box
         f = self.font
-        canvas.panel(self.box, (255, 255, 255), LEGEND_ALPHA, LEGEND_EDGE, pt(0.8))
+        canvas.panel(self.box, (255, 255, 255), LEGEND_ALPHA, LEGEND_EDGE, pt(0.8), 0.2 * f)
         y = y0 + 0.4 * f + pt(0.8)
         if self.title:
             y = canvas.text((x0 + x1) / 2, y, self.title, self.title_font, BLACK, "center")[3] + 0.5 * f

@@ -13,7 +13,6 @@ Importing this module imports Pillow (~20 ms), not matplotlib.
 from __future__ import annotations
 
 import importlib.util
-import math
 from collections.abc import Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -23,6 +22,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 SUPERSAMPLE = 2
 WHITE = (255, 255, 255)
+PIXEL_CENTRE = 0.5  # Pillow puts pixel k's centre at k; a picture coordinate puts it at k + 0.5
 TILE = 128  # supersampled pixels: the side of the tiles a translucent layer is blended in
 JOINTS_UP_TO = (
     200  # points of a polyline drawn with round joints (a densely sampled curve's bends are too slight to show)
@@ -242,15 +242,22 @@ class Canvas:
         self.draw.rectangle(scaled, fill=fill, outline=edge, width=max(1, round(width * SUPERSAMPLE)))
 
     def panel(
-        self, box: tuple[float, float, float, float], fill: Color, alpha: float, edge: Color, width: float
+        self,
+        box: tuple[float, float, float, float],
+        fill: Color,
+        alpha: float,
+        edge: Color,
+        width: float,
+        radius: float,
     ) -> None:
-        """A rounded box (a legend's frame) filled at ``alpha`` over what is drawn, outlined."""
+        """A box with corners rounded by ``radius`` pixels (a legend's frame), filled at ``alpha``
+        over what is drawn, outlined ``width`` wide."""
         x0, y0, x1, y1 = (round(v * SUPERSAMPLE) for v in box)
         x0, y0 = max(x0, 0), max(y0, 0)
         x1, y1 = min(x1, self.image.width), min(y1, self.image.height)
         if x1 <= x0 or y1 <= y0:
             return
-        radius = round(0.4 * 8 * SUPERSAMPLE * 150 / 72 / 2)
+        radius = round(radius * SUPERSAMPLE)
         mask = Image.new("L", (x1 - x0, y1 - y0), 0)
         ImageDraw.Draw(mask).rounded_rectangle((0, 0, x1 - x0 - 1, y1 - y0 - 1), radius=radius, fill=255)
         self._paint(mask, (x0, y0, x1, y1), fill, alpha)
@@ -290,7 +297,7 @@ def _scaled(alpha: float) -> list[int]:
 
 def _flat(points: np.ndarray, offset: np.ndarray) -> list[float]:
     """Pixels (m, 2) as the flat supersampled list Pillow takes, relative to ``offset``."""
-    return (np.asarray(points, dtype=float)[:, :2] * SUPERSAMPLE - offset).ravel().tolist()
+    return (np.asarray(points, dtype=float)[:, :2] * SUPERSAMPLE - offset - PIXEL_CENTRE).ravel().tolist()
 
 
 def _dashes(line: np.ndarray, on: float, off: float) -> list[np.ndarray]:
@@ -302,18 +309,3 @@ def _dashes(line: np.ndarray, on: float, off: float) -> list[np.ndarray]:
     last = np.column_stack([np.interp(ends, along, line[:, k]) for k in range(2)])
     lo, hi = np.searchsorted(along, starts, side="right"), np.searchsorted(along, ends, side="left")
     return [np.vstack([first[i : i + 1], line[lo[i] : hi[i]], last[i : i + 1]]) for i in range(len(starts))]
-
-
-def points_to_pixels(points: float, dpi: float) -> float:
-    """A length in typographic points at ``dpi`` in pixels."""
-    return points * dpi / 72.0
-
-
-def nice_step(span: float, count: int) -> float:
-    """A tick step of 1, 2, 2.5 or 5 times a power of ten giving about ``count`` intervals over ``span``."""
-    raw = span / max(count, 1)
-    power = 10.0 ** math.floor(math.log10(raw))
-    for factor in (1.0, 2.0, 2.5, 5.0, 10.0):
-        if factor * power >= raw * (1 - 1e-9):
-            return factor * power
-    return 10.0 * power
