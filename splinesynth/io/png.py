@@ -40,9 +40,12 @@ def png_bytes(rgba: np.ndarray, text: dict[str, str] | None = None, dpi: float |
     height, width = pixels.shape[:2]
     rows = np.empty((height, 1 + 3 * width), dtype=np.uint8)
     rows[:, 0] = 0  # each row's filter: none
-    rgb = rows[:, 1:].reshape(height, width, 3)
-    for channel in range(3):  # one channel at a time: several times faster than one strided copy of three
-        rgb[:, :, channel] = pixels[:, :, channel]
+    if pixels.shape[2] == 3 and pixels.flags.c_contiguous:  # packed RGB rows: one copy
+        rows[:, 1:] = pixels.reshape(height, 3 * width)
+    else:
+        rgb = rows[:, 1:].reshape(height, width, 3)
+        for channel in range(3):  # one channel at a time: several times faster than one strided copy of three
+            rgb[:, :, channel] = pixels[:, :, channel]
     parts = [SIGNATURE, _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))]
     if dpi is not None:
         per_metre = round(dpi / 0.0254)

@@ -88,7 +88,7 @@ def _pixels(result: Result | SurfaceResult, prepared: bool) -> np.ndarray:
 
 
 def render(result: Result | SurfaceResult) -> np.ndarray:
-    """The preview's pixels, (height, width, 3) uint8: planar results in a 2D plot, 3D curves and
+    """The preview's pixels, (height, width, 3) uint8, read-only: planar results in a 2D plot, 3D curves and
     surfaces in a 3D view (see the module notes)."""
     return _pixels(result, prepared=False)
 

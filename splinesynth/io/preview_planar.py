@@ -222,7 +222,10 @@ class PlanarSketch:
         when it fits), then the frame, the legends and the clearance's value."""
         assert self.result is not None, "add_result first"
         result, frame = self.result, self.frame
-        canvas = self.background.copy() if self.keeps_background() and self.background else self._draw_static(frame)
+        if self.keeps_background() and self.background is not None:
+            canvas, self.background = self.background, None  # drawn on: the layer ahead serves one picture
+        else:
+            canvas = self._draw_static(frame)
         for k, points in enumerate(self.other_points):
             color = rgb(ALTERNATIVE_COLORS[k % len(ALTERNATIVE_COLORS)])
             canvas.strokes([frame.to_pixels(points)], color, pt(ALTERNATIVE_WIDTH), ALTERNATIVE_ALPHA)

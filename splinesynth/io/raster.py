@@ -85,16 +85,10 @@ class Canvas:
         self.image = Image.new("RGB", (width * SUPERSAMPLE, height * SUPERSAMPLE), WHITE)
         self.draw = ImageDraw.Draw(self.image)
 
-    def copy(self) -> Canvas:
-        """A canvas with the same pixels (to draw on without touching these)."""
-        other = Canvas.__new__(Canvas)
-        other.width, other.height, other.image = self.width, self.height, self.image.copy()
-        other.draw = ImageDraw.Draw(other.image)
-        return other
-
     def pixels(self) -> np.ndarray:
-        """The picture, (height, width, 3) uint8: the samples averaged."""
-        return np.asarray(self.image.reduce(SUPERSAMPLE))
+        """The picture, (height, width, 3) uint8, read-only: the samples averaged."""
+        reduced = self.image.reduce(SUPERSAMPLE)
+        return np.frombuffer(reduced.tobytes(), dtype=np.uint8).reshape(reduced.height, reduced.width, 3)
 
     def ink(self, step: int, darker_than: int = 200) -> np.ndarray:
         """Which pixels, sampled every ``step`` picture pixels, are darker than ``darker_than``
