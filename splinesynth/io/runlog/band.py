@@ -1,5 +1,6 @@
 """The outer edge of a planar obstacle's tolerance band (``world/obstacles/band`` in the run log) and
-the rounded offsets of rings that it and the PNG preview's band are made of.
+the rounded offsets of rings that it and the PNG preview's band are made of; and every planar
+obstacle's strips as the run log draws them (:func:`obstacle_strips`).
 
 Plain numpy geometry (no rerun), vectorized over every ring of a drawing at once so that a sheet of a
 thousand pieces costs milliseconds. The band's edge is the set of points at distance t from the
@@ -11,7 +12,7 @@ through a grid of cells about 3t wide, so each point meets only the few edges ne
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -221,6 +222,23 @@ def obstacle_band_strips(obstacles: Sequence[Obstacle], tolerance: float) -> tup
     first, last = np.flatnonzero(keep & ~keep[before]), np.flatnonzero(keep & ~keep[after])
     ends = _crossings(shifted, packed, np.r_[first, last], np.r_[before[first], after[last]], dist, distance, tolerance)
     return _assemble(points, starts, counts, keep, first, last, ends, group)
+
+
+def obstacle_strips(problem: Any) -> dict[str, tuple[Strips, list[str]]]:
+    """Every planar obstacle of ``problem`` as the run log draws it: its outline and holes
+    (closed), its convex pieces and its band's edge (at ``[cost] tolerance``), each kind as one
+    :class:`Strips` with a label per strip (``index: source``, the obstacle it belongs to)."""
+    planar = [(i, o) for i, o in enumerate(problem.obstacles) if o.dim == 2]
+    names = [f"{i}: {o.source}" if o.source else str(i) for i, o in planar]
+    rings = [(name, r) for name, (_, o) in zip(names, planar) for r in (o.outline, *o.holes)]
+    pieces = [(name, p) for name, (_, o) in zip(names, planar) for p in o.pieces if np.ndim(p) == 2 and len(p) >= 3]
+    out = {
+        key: (closed_rings([r for _, r in items]), [name for name, _ in items])
+        for key, items in (("outlines", rings), ("pieces", pieces))
+    }
+    band, owners = obstacle_band_strips([o for _, o in planar], float(problem.cost.tolerance))
+    out["band"] = (band, [names[k] for k in owners.tolist()])
+    return out
 
 
 def _assemble(points, starts, counts, keep, first, last, ends, group) -> tuple[Strips, np.ndarray]:

@@ -15,11 +15,15 @@ curve run:
   ``schedule/{temperature,step_size,acceptance}``, and the text log ``log``
 - recording properties ``run``, ``weights``, ``anneal``, ``outcome``
 
-Here: the entry point :func:`write_rrd`, the recording id and blueprint, and the curve-run
-entities. Surface runs (their entities listed there) and solid obstacles are in
-:mod:`.surface`, the tolerance band's geometry (all obstacles in one vectorized pass) in :mod:`.band`,
-and the recording properties, cost/schedule series and text log that both kinds of run send in
-:mod:`.common`: split so that each module stays a readable size. The entry points (``write_rrd``,
+Here: the entry point :func:`write_rrd`, the recording id and the curve-run entities. Surface
+runs (their entities listed there) and solid obstacles are in :mod:`.surface`, the tolerance
+band's geometry (all obstacles in one vectorized pass) in :mod:`.band`, and what both kinds of
+run send (the blueprint, recording properties, cost/schedule series, text log, and the arrow
+helpers everything is sent with) in :mod:`.common`: split so that each module stays a readable size.
+
+A small design's log is mostly fixed costs, kept low: the file is encoded in memory and written
+once (rerun's file sink thread costs more than the log), the blueprint is replayed, constants are
+converted once per process, arrays go to arrow directly (``test_runlog_same_content.py`` checks it all). The entry points (``write_rrd``,
 ``recording_id_for``, ``phase_messages``, ``band_strips``, ``CURVE_SAMPLES``, ``SURFACE_GRID``) are
 all importable from here. The 3D view is the default blueprint's for 3D curves and surfaces.
 """
@@ -27,6 +31,7 @@ all importable from here. The 3D view is the default blueprint's for 3D curves a
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 from pathlib import Path
@@ -34,19 +39,26 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from splinesynth.errors import ExportError
 from splinesynth.io.atomic import atomic_path
-from splinesynth.io.runlog.band import Strips, band_strips, closed_rings, obstacle_band_strips
+from splinesynth.io.runlog.band import Strips, band_strips, obstacle_strips
 from splinesynth.io.runlog.common import (
     COLORS,
     SCHEDULE,
+    column,
     cost_terms,
+    described,
+    fixed,
     phase_messages,
+    replayed,
     send_properties,
     send_series,
     send_text,
+    strip_batch,
+    time_columns,
 )
 from splinesynth.io.runlog.surface import SURFACE_GRID, send_solids, send_surface
-from splinesynth.model.result import is_surface_result
+from splinesynth.model.result import COST_TERMS, is_surface_result
 
 if TYPE_CHECKING:
     from splinesynth.model.result import Result, SurfaceResult
@@ -86,37 +98,52 @@ def recording_id_for(result: Result | SurfaceResult) -> str:
 
 def warm_up_imports() -> None:
     """Import now what the first :func:`write_rrd` of a process would import (rerun, its blueprint
-    module, the summary the text log quotes, the meshes' normals), so that it costs what any later one does."""
+    module, the summary the text log quotes and the quadrature of its length, the meshes' normals)
+    and make the blueprints of curve and surface runs (:func:`_blueprint`), so that the first write
+    costs what any later one does (the writer process calls this while the search runs)."""
+    import numpy.polynomial.legendre  # noqa: F401
     import rerun  # noqa: F401
     import rerun.blueprint  # noqa: F401
 
     import splinesynth.io.tessellation  # noqa: F401
     import splinesynth.model.summary  # noqa: F401
+    from splinesynth.model.result import SURFACE_COST_TERMS
+
+    for world, terms in (("curve2d", COST_TERMS), ("curve3d", COST_TERMS), ("surface", SURFACE_COST_TERMS)):
+        _blueprint_of(world, terms, [(0.0, 1.0)] * 5)
 
 
 def write_rrd(result: Result | SurfaceResult, path: str | Path, *, recording_id: str | None = None) -> Path:
     """Write the run log of ``result`` (its trace, obstacles and outcome) to ``path`` atomically.
 
     The file carries a default blueprint (the curve in a 2D view, or 3D when ``curve.dim == 3``,
-    beside time-series panels and the text log) and its footer. No viewer is started.
+    beside time-series panels and the text log) and its footer. It is encoded in memory and
+    written in one go. No viewer is started.
     """
     import rerun as rr
 
     path = Path(path)
     columns = None if is_surface_result(result) else _columns(result)
+    plan = _blueprint(result)
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id or recording_id_for(result), send_properties=True)
+    stream = rr.binary_stream(recording=rec)  # the whole file in memory, written at the end
+    try:
+        rec.send_blueprint(plan, make_active=False, make_default=True)  # what save(default_blueprint=...) sends
+        rec.send_recording_name(_design_name(result))
+        send_properties(rec, result)
+        if is_surface_result(result):
+            send_surface(rec, result)
+        else:
+            assert columns is not None  # made above for every curve result
+            _send_static(rec, result, columns["initial"])
+            _send_trace(rec, result, columns)
+    finally:
+        rec.disconnect()  # ends the stream: its footer (the manifest of every chunk) is written
+    data = stream.read()
+    if data is None:
+        raise ExportError(f"{path}: cannot write the run log (rerun returned no data)")
     with atomic_path(path) as tmp:
-        rec.save(tmp, default_blueprint=_blueprint(result))
-        with rec:
-            rec.send_recording_name(_design_name(result))
-            send_properties(rec, result)
-            if is_surface_result(result):
-                send_surface(rec, result)
-            else:
-                assert columns is not None  # made above for every curve result
-                _send_static(rec, result, columns["initial"])
-                _send_trace(rec, result, columns)
-        rec.disconnect()
+        tmp.write_bytes(data)
     return path
 
 
@@ -136,39 +163,50 @@ def _design_name(result: Result | SurfaceResult) -> str:
     return f"{Path(source).stem if source else 'design'} seed {result.seed}"
 
 
-def _curves(curve, u: np.ndarray, points: np.ndarray, knots: np.ndarray | None) -> np.ndarray:
+def _curves(curve, basis: np.ndarray, points: np.ndarray, knots: np.ndarray | None, u: np.ndarray) -> np.ndarray:
     """(L, S, dim) float32 curves of the per-step control points; per-step knots when the knots
-    were design variables, else one basis for all steps."""
+    were design variables, else one basis (S, n+1) for all steps."""
     if knots is None or np.all(knots == curve.knots):  # a batched matmul: ten times einsum's speed here
-        return np.matmul(curve.basis_matrix(u), points).astype(np.float32)
+        return np.matmul(basis, points).astype(np.float32)
     return np.stack([curve.with_knots(k).basis_matrix(u) @ p for k, p in zip(knots, points)]).astype(np.float32)
 
 
 def _columns(result: Result) -> dict[str, np.ndarray]:
-    """The per-step geometry as float32 arrays: curves (L, S, dim) and control points (L, n+1, dim)."""
-    curve, trace = result.curve, result.trace
+    """The per-step geometry as float32 arrays: curves (L, S, dim) and control points (L, n+1, dim);
+    the result's and (when it has the same knots) the initial curve's samples from the same basis."""
+    curve, trace, initial = result.curve, result.trace, result.initial_curve
     u = curve.sample_parameters(CURVE_SAMPLES)
+    basis = curve.basis_matrix(u)
+    same_knots = initial.order == curve.order and np.array_equal(initial.knots, curve.knots)
     return {
-        "current": _curves(curve, u, trace.control_points, trace.knots),
-        "best": _curves(curve, u, trace.best_control_points, trace.best_knots),
+        "current": _curves(curve, basis, trace.control_points, trace.knots, u),
+        "best": _curves(curve, basis, trace.best_control_points, trace.best_knots, u),
         "control": np.asarray(trace.control_points, dtype=np.float32),
-        "result": curve.evaluate(u).astype(np.float32),
-        "initial": result.initial_curve.evaluate(result.initial_curve.sample_parameters(CURVE_SAMPLES)),
+        "result": (basis @ curve.control_points).astype(np.float32),  # what curve.evaluate(u) computes
+        "initial": basis @ initial.control_points
+        if same_knots
+        else initial.evaluate(initial.sample_parameters(CURVE_SAMPLES)),
     }
 
 
-def _archetypes(dim: int):
+def _archetypes(dim: int) -> tuple[str, str]:
+    return ("LineStrips3D", "Points3D") if dim == 3 else ("LineStrips2D", "Points2D")
+
+
+def _strips(strips: np.ndarray, dim: int) -> Any:
+    """Line strips (K, M, d) as the strips component of one log call (K strips of M points)."""
     import rerun as rr
 
-    return (rr.LineStrips3D, rr.Points3D) if dim == 3 else (rr.LineStrips2D, rr.Points2D)
+    kind = rr.LineStrips3D if dim == 3 else rr.LineStrips2D
+    batch = strip_batch(Strips(strips.reshape(-1, strips.shape[-1]), np.full(len(strips), strips.shape[1])), dim)
+    return described(kind.descriptor_strips(), batch)
 
 
-def _lift(points: np.ndarray, dim: int) -> np.ndarray:
-    """Planar outlines drawn in a 3D problem sit on z = 0."""
-    points = np.asarray(points, dtype=float)
-    if points.shape[1] < dim:
-        points = np.column_stack([points, np.zeros((len(points), dim - points.shape[1]))])
-    return points
+def _positions(points: np.ndarray, dim: int) -> Any:
+    """Points (M, dim) as a positions batch (rerun's own conversion, float32)."""
+    import rerun as rr
+
+    return (rr.components.Position3DBatch if dim == 3 else rr.components.Position2DBatch)(points)
 
 
 def _send_static(rec, result: Result, initial_curve: np.ndarray) -> None:
@@ -179,42 +217,23 @@ def _send_static(rec, result: Result, initial_curve: np.ndarray) -> None:
     dim = result.curve.dim
     lines, points = _archetypes(dim)
     if dim == 2:  # rerun's 2D views put y down (image convention); a drawing's y is up
-        rec.log("world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+        rec.log("world", fixed("Transform3D", partial=False, scale=(1.0, -1.0, 1.0)), static=True)
     send_solids(rec, result.problem.obstacles)
-    for name, archetype in _obstacle_logs(result).items():
-        rec.log(f"world/obstacles/{name}", archetype, static=True)
+    for name, batches in _obstacle_logs(result).items():
+        rec.log(f"world/obstacles/{name}", batches, static=True)
     initial = result.initial_curve
-    rec.log(
-        "world/initial/control_polygon",
-        lines([initial.control_points], colors=COLORS["initial"], radii=rr.Radius.ui_points(1.0)),
-        static=True,
-    )
+    thin = fixed(lines, colors=COLORS["initial"], ui_radius=1.0)
+    rec.log("world/initial/control_polygon", [_strips(initial.control_points[None], dim), *thin], static=True)
+    kind = rr.Points3D if dim == 3 else rr.Points2D
     rec.log(
         "world/initial/control_points",
-        points(initial.control_points, colors=COLORS["initial"], radii=rr.Radius.ui_points(3.0)),
+        [
+            rr.DescribedComponentBatch(_positions(initial.control_points, dim), kind.descriptor_positions()),
+            *fixed(points, colors=COLORS["initial"], ui_radius=3.0),
+        ],
         static=True,
     )
-    rec.log(
-        "world/initial/curve",
-        lines([initial_curve], colors=COLORS["initial"], radii=rr.Radius.ui_points(1.0)),
-        static=True,
-    )
-
-
-def strip_batch(strips: Strips, dim: int):
-    """Line strips (points (M, 2) or (M, dim) and lengths) as one arrow list array of float32
-    points in ``dim`` coordinates (planar ones on z = 0), built in one go: rerun converts a Python
-    list of strips one strip at a time (0.2 s for a few thousand)."""
-    import pyarrow as pa
-    import rerun as rr
-    from rerun.encodings import Vec2DBatch, Vec3DBatch
-
-    batch, vectors = (
-        (rr.components.LineStrip3DBatch, Vec3DBatch) if dim == 3 else (rr.components.LineStrip2DBatch, Vec2DBatch)
-    )
-    offsets = np.concatenate([[0], np.cumsum(strips.lengths)]).astype(np.int32)
-    inner = vectors(_lift(strips.points, dim).astype(np.float32)).as_arrow_array()
-    return pa.ListArray.from_arrays(pa.array(offsets), inner, type=batch._ARROW_DATATYPE)
+    rec.log("world/initial/curve", [_strips(np.asarray(initial_curve)[None], dim), *thin], static=True)
 
 
 _STRIPS: dict[
@@ -239,7 +258,7 @@ def prepare_static(problem: Any) -> None:
     run-log writer calls it while the search runs: the tolerance band is half of a big drawing's log)."""
     if getattr(problem, "initial_curve", None) is not None and problem.dim == 2:
         _STRIPS.clear()
-        _STRIPS[problem_digest(problem)] = (problem, _logs_of(_strips_of(problem), problem.dim))
+        _STRIPS[problem_digest(problem)] = (problem, _logs_of(obstacle_strips(problem), problem.dim))
 
 
 def _obstacle_logs(result: Result) -> dict[str, Any]:
@@ -250,40 +269,24 @@ def _obstacle_logs(result: Result) -> dict[str, Any]:
         same = problem is result.problem or digest == problem_digest(result.problem)  # the very problem, or a copy
         if same and result.curve.dim == problem.dim:
             return logs
-    return _logs_of(_strips_of(result.problem), result.curve.dim)
+    return _logs_of(obstacle_strips(result.problem), result.curve.dim)
 
 
-def _logs_of(strips: dict[str, tuple[Strips, list[str]]], dim: int) -> dict[str, Any]:
-    """One archetype per kind of strip that has any: outlines, pieces, band."""
+def _logs_of(strips: dict[str, tuple[Strips, list[str]]], dim: int) -> dict[str, list]:
+    """One log call (its component batches) per kind of strip that has any: outlines, pieces, band."""
     import rerun as rr
 
-    lines, _ = _archetypes(dim)
+    lines = rr.LineStrips3D if dim == 3 else rr.LineStrips2D
     logs = {}
     for name, (packed, labels) in strips.items():
         key, radius = {"outlines": ("obstacle", 2.0), "pieces": ("piece", 0.5), "band": ("band", 1.0)}[name]
         if len(packed.lengths):
-            logs[name] = lines(
-                strip_batch(packed, dim),
-                colors=COLORS[key],
-                radii=rr.Radius.ui_points(radius),
-                labels=labels,
-                show_labels=False,
-            )
+            logs[name] = [
+                described(lines.descriptor_strips(), strip_batch(packed, dim)),
+                *fixed(lines.__name__, colors=COLORS[key], ui_radius=radius, show_labels=False),
+                rr.DescribedComponentBatch(rr.components.TextBatch(labels), lines.descriptor_labels()),
+            ]
     return logs
-
-
-def _strips_of(problem: Any) -> dict[str, tuple[Strips, list[str]]]:
-    planar = [(i, o) for i, o in enumerate(problem.obstacles) if o.dim == 2]
-    names = [f"{i}: {o.source}" if o.source else str(i) for i, o in planar]
-    rings = [(name, r) for name, (_, o) in zip(names, planar) for r in (o.outline, *o.holes)]
-    pieces = [(name, p) for name, (_, o) in zip(names, planar) for p in o.pieces if np.ndim(p) == 2 and len(p) >= 3]
-    out = {
-        key: (closed_rings([r for _, r in items]), [name for name, _ in items])
-        for key, items in (("outlines", rings), ("pieces", pieces))
-    }
-    band, owners = obstacle_band_strips([o for _, o in planar], float(problem.cost.tolerance))
-    out["band"] = (band, [names[k] for k in owners.tolist()])
-    return out
 
 
 def _send_trace(rec, result: Result, columns: dict[str, np.ndarray]) -> None:
@@ -292,106 +295,122 @@ def _send_trace(rec, result: Result, columns: dict[str, np.ndarray]) -> None:
 
     trace = result.trace
     count = len(trace)
+    evaluations = np.asarray(trace.evaluations, dtype=np.int64)
     if count == 0:
-        send_text(rec, result, np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64))
+        send_text(rec, result, np.zeros(1, dtype=np.int64))
         return
     steps = np.arange(count, dtype=np.int64)
-    evaluations = np.asarray(trace.evaluations, dtype=np.int64)
-
-    def indexes(rows: np.ndarray = steps) -> list:
-        return [rr.TimeColumn("step", sequence=rows), rr.TimeColumn("evaluations", sequence=evaluations[rows])]
-
-    send_series(rec, result, indexes)
-    lines, points = _archetypes(result.curve.dim)
-    ones = np.ones(count, dtype=np.int64)
-    n_control = columns["control"].shape[1]
+    times = time_columns(steps, evaluations)
+    send_series(rec, result, times)
+    dim = result.curve.dim
+    lines, points = _archetypes(dim)
+    strips = (rr.LineStrips3D if dim == 3 else rr.LineStrips2D).descriptor_strips()
     for name, key, radius in (
         ("current/curve", "current", 2.0),
         ("best/curve", "best", 1.5),
         ("current/control_polygon", "control", 1.0),
     ):
         color = COLORS["best" if key == "best" else "current"]
-        rec.log(f"world/{name}", lines.from_fields(colors=color, radii=rr.Radius.ui_points(radius)), static=True)
-        rec.send_columns(f"world/{name}", indexes=indexes(), columns=lines.columns(strips=columns[key]).partition(ones))
+        rec.log(f"world/{name}", fixed(lines, colors=color, ui_radius=radius), static=True)
+        rec.send_columns(
+            f"world/{name}", indexes=times, columns=[column(strips, _strips(columns[key], dim).as_arrow_array())]
+        )
+    control = columns["control"]
     rec.log(
         "world/current/control_points",
-        points.from_fields(colors=COLORS["current"], radii=rr.Radius.ui_points(3.0)),
+        fixed(points, colors=COLORS["current"], ui_radius=3.0),
         static=True,
     )
+    positions = (rr.Points3D if dim == 3 else rr.Points2D).descriptor_positions()
     rec.send_columns(
         "world/current/control_points",
-        indexes=indexes(),
-        columns=points.columns(positions=columns["control"].reshape(-1, columns["control"].shape[2])).partition(
-            np.full(count, n_control)
-        ),
+        indexes=times,
+        columns=[
+            column(
+                positions, _positions(control.reshape(-1, dim), dim).as_arrow_array(), np.full(count, control.shape[1])
+            )
+        ],
     )
-    last = steps[-1:]
+    last = time_columns(steps[-1:], evaluations)
     final = result.curve.control_points.astype(np.float32)
-    rec.send_columns(
-        "world/result/curve",
-        indexes=indexes(last),
-        columns=lines.columns(
-            strips=columns["result"][None], colors=[COLORS["result"]], radii=[rr.Radius.ui_points(2.5)]
-        ).partition([1]),
-    )
-    rec.send_columns(
-        "world/result/control_polygon",
-        indexes=indexes(last),
-        columns=lines.columns(
-            strips=final[None], colors=[COLORS["result"]], radii=[rr.Radius.ui_points(0.75)]
-        ).partition([1]),
-    )
-    send_text(rec, result, steps, evaluations)
+    for name, samples, radius in (("curve", columns["result"], 2.5), ("control_polygon", final, 0.75)):
+        rec.send_columns(
+            f"world/result/{name}",
+            indexes=last,
+            columns=[
+                column(strips, _strips(samples[None], dim).as_arrow_array(), [1]),
+                *fixed_columns(lines, colors=COLORS["result"], ui_radius=radius),
+            ],
+        )
+    send_text(rec, result, evaluations)
 
 
-def _axis(*series: np.ndarray):
-    """A y axis spanning the data (5% margin), so each plot opens fitted to the whole run."""
-    import rerun.blueprint as rrb
+@functools.cache
+def fixed_columns(archetype: str, **fields: Any) -> list:
+    """Constant ``fields`` of ``rr.<archetype>`` as one-row columns (the result's colour and radius)."""
+    return [
+        column(b.component_descriptor(), b.as_arrow_array(), [len(b.as_arrow_array())])
+        for b in fixed(archetype, **fields)
+    ]
 
+
+def _blueprint(result: Result | SurfaceResult) -> Any:
+    """The default blueprint of ``result`` (:func:`_layout`)."""
+    world = "surface" if is_surface_result(result) else "curve3d" if result.curve.dim == 3 else "curve2d"
+    return _blueprint_of(world, cost_terms(result), axis_ranges(result))
+
+
+def _blueprint_of(world: str, terms: tuple[str, ...], axes: list[tuple[float, float] | None]) -> Any:
+    """The blueprint of a run of ``world`` (its cost ``terms``, y ranges ``axes``), made by rerun once
+    per process for each kind of run and replayed with these ranges (:func:`.common.replayed`)."""
+    return replayed((world, terms, tuple(a is None for a in axes)), lambda: _layout(world, terms, axes), axes)
+
+
+def axis_ranges(result: Result | SurfaceResult) -> list[tuple[float, float] | None]:
+    """The y ranges of the five series panels (total, terms, temperature, step size, acceptance)."""
+    trace = result.trace
+    return [
+        _axis(trace.cost[:, 0], trace.best_cost),
+        _axis(trace.cost[:, 1:]),
+        *(_axis(getattr(trace, SCHEDULE[name])) for name in ("temperature", "step_size", "acceptance")),
+    ]
+
+
+def _axis(*series: np.ndarray) -> tuple[float, float] | None:
+    """A y range spanning the data (5% margin), so each plot opens fitted to the whole run."""
     values = np.concatenate([np.ravel(v) for v in series]).astype(float)
     values = values[np.isfinite(values)]
     if values.size == 0:
         return None
     lo, hi = float(values.min()), float(values.max())
     pad = 0.05 * (hi - lo) if hi > lo else max(0.05 * abs(hi), 1e-9)
-    return rrb.ScalarAxis(range=(lo - pad, hi + pad))
+    return (lo - pad, hi + pad)
 
 
-def _blueprint(result: Result | SurfaceResult):
-    """The curve (2D, or 3D when ``curve.dim == 3``) and the text log beside the time series."""
+def _layout(world: str, terms: tuple[str, ...], axes: list[tuple[float, float] | None]) -> tuple[Any, list[str]]:
+    """The blueprint: the curve (2D, or 3D for a space curve or a surface) and the text log beside
+    the time series (``axes``: their y ranges, as :func:`axis_ranges`); and the series views' ids."""
     import rerun.blueprint as rrb
 
-    trace = result.trace
-    world: rrb.Spatial3DView | rrb.Spatial2DView
-    if hasattr(result, "surface"):
-        world = rrb.Spatial3DView(origin="/world", name="surface")
-    elif result.curve.dim == 3:
-        world = rrb.Spatial3DView(origin="/world", name="curve")
+    view: rrb.Spatial3DView | rrb.Spatial2DView
+    if world == "surface":
+        view = rrb.Spatial3DView(origin="/world", name="surface")
+    elif world == "curve3d":
+        view = rrb.Spatial3DView(origin="/world", name="curve")
     else:  # origin "/" so the y-flip of /world applies
-        world = rrb.Spatial2DView(origin="/", contents="/world/**", name="curve")
+        view = rrb.Spatial2DView(origin="/", contents="/world/**", name="curve")
+    y = [rrb.ScalarAxis(range=a) if a is not None else None for a in axes]
     series = rrb.Vertical(
         rrb.TimeSeriesView(
-            origin="/cost",
-            contents=["/cost/total", "/cost/best_total"],
-            name="total cost",
-            axis_y=_axis(trace.cost[:, 0], trace.best_cost),
+            origin="/cost", contents=["/cost/total", "/cost/best_total"], name="total cost", axis_y=y[0]
         ),
-        rrb.TimeSeriesView(
-            origin="/cost",
-            contents=[f"/cost/{t}" for t in cost_terms(result)[1:]],
-            name="cost terms",
-            axis_y=_axis(trace.cost[:, 1:]),
-        ),
-        *(
-            rrb.TimeSeriesView(origin=f"/schedule/{name}", name=title, axis_y=_axis(getattr(trace, SCHEDULE[name])))
-            for name, title in (
-                ("temperature", "temperature"),
-                ("step_size", "step size"),
-                ("acceptance", "acceptance ratio"),
-            )
-        ),
+        rrb.TimeSeriesView(origin="/cost", contents=[f"/cost/{t}" for t in terms[1:]], name="cost terms", axis_y=y[1]),
+        rrb.TimeSeriesView(origin="/schedule/temperature", name="temperature", axis_y=y[2]),
+        rrb.TimeSeriesView(origin="/schedule/step_size", name="step size", axis_y=y[3]),
+        rrb.TimeSeriesView(origin="/schedule/acceptance", name="acceptance ratio", axis_y=y[4]),
     )
-    left = rrb.Vertical(world, rrb.TextLogView(origin="/log", name="phases"), row_shares=[4, 1])
+    left = rrb.Vertical(view, rrb.TextLogView(origin="/log", name="phases"), row_shares=[4, 1])
     # open on the final state; pressing play runs the anneal from step 0 at 15 outer loops a second
     time = rrb.TimePanel(timeline="step", play_state="following", fps=15.0, loop_mode="off", state="collapsed")
-    return rrb.Blueprint(rrb.Horizontal(left, series, column_shares=[3, 2]), time, collapse_panels=True)
+    plan = rrb.Blueprint(rrb.Horizontal(left, series, column_shares=[3, 2]), time, collapse_panels=True)
+    return plan, [str(v.id) for v in series.contents]

@@ -16,7 +16,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from splinesynth.io.runlog.common import COLORS, send_series, send_text
+from splinesynth.io.runlog.band import Strips
+from splinesynth.io.runlog.common import (
+    COLORS,
+    column,
+    described,
+    fixed,
+    send_series,
+    send_text,
+    strip_batch,
+    time_columns,
+)
 
 if TYPE_CHECKING:
     from splinesynth.model.result import SurfaceResult
@@ -59,6 +69,21 @@ def _surface_mesh(rr, surface, size: tuple[int, int] | None, color: tuple[int, .
     )
 
 
+def net_strips(nets: np.ndarray) -> Strips:
+    """Control nets (L, nu, nv, 3) as line strips end to end, as ``control_net_lines`` draws each
+    net: every row (fixed first index, nv points), then every column (nu points)."""
+    count, nu, nv, _ = nets.shape
+    rows, columns = nets.reshape(count, nu * nv, 3), nets.transpose(0, 2, 1, 3).reshape(count, nv * nu, 3)
+    lengths = np.tile(np.concatenate([np.full(nu, nv), np.full(nv, nu)]), count)
+    return Strips(np.concatenate([rows, columns], axis=1).reshape(-1, 3), lengths)
+
+
+def _net(rr, net: np.ndarray, color: tuple[int, ...], radius: float) -> list:
+    """One control net (nu, nv, 3) as the components of a log call (float32 strips, colour, radius)."""
+    strips = described(rr.LineStrips3D.descriptor_strips(), strip_batch(net_strips(np.asarray(net)[None]), 3))
+    return [strips, *fixed("LineStrips3D", colors=color, ui_radius=radius)]
+
+
 def send_surface(rec, result: SurfaceResult) -> None:
     """A surface run: solid obstacles and the initial surface and net (static); per outer loop
     the current surface (Mesh3D: triangles static, vertex positions and normals in columns), the
@@ -66,7 +91,7 @@ def send_surface(rec, result: SurfaceResult) -> None:
     result surface and net on the last step; cost terms, schedule and the text log."""
     import rerun as rr
 
-    from splinesynth.io.tessellation import control_net_lines, meshes_along
+    from splinesynth.io.tessellation import meshes_along
 
     trace, surface = result.trace, result.surface
     nu, nv = surface.n_control_u, surface.n_control_v
@@ -77,24 +102,15 @@ def send_surface(rec, result: SurfaceResult) -> None:
         _surface_mesh(rr, initial, (SURFACE_GRID, SURFACE_GRID), (*COLORS["initial"], 110)),
         static=True,
     )
-    rec.log(
-        "world/initial/control_net",
-        rr.LineStrips3D(
-            control_net_lines(initial.control_points), colors=COLORS["initial"], radii=rr.Radius.ui_points(1.0)
-        ),
-        static=True,
-    )
+    rec.log("world/initial/control_net", _net(rr, initial.control_points, COLORS["initial"], 1.0), static=True)
     count = len(trace)
     steps = np.arange(count, dtype=np.int64)
     evaluations = np.asarray(trace.evaluations, dtype=np.int64)
     if count == 0:
-        send_text(rec, result, np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64))
+        send_text(rec, result, np.zeros(1, dtype=np.int64))
         return
-
-    def indexes(rows: np.ndarray = steps) -> list:
-        return [rr.TimeColumn("step", sequence=rows), rr.TimeColumn("evaluations", sequence=evaluations[rows])]
-
-    send_series(rec, result, indexes)
+    times = time_columns(steps, evaluations)
+    send_series(rec, result, times)
     vertices, normals, triangles = meshes_along(surface, trace.control_points, (SURFACE_GRID, SURFACE_GRID))
     rec.log(
         "world/current/surface",
@@ -103,7 +119,7 @@ def send_surface(rec, result: SurfaceResult) -> None:
     )
     rec.send_columns(
         "world/current/surface",
-        indexes=indexes(),
+        indexes=times,
         columns=rr.Mesh3D.columns(
             vertex_positions=vertices.reshape(-1, 3), vertex_normals=normals.reshape(-1, 3)
         ).partition(np.full(count, vertices.shape[1])),
@@ -112,35 +128,24 @@ def send_surface(rec, result: SurfaceResult) -> None:
         nets = np.asarray(points, dtype=np.float32).reshape(count, nu, nv, 3)
         rec.log(
             f"world/{name}/control_net",
-            rr.LineStrips3D.from_fields(colors=COLORS[name], radii=rr.Radius.ui_points(1.0)),
+            fixed("LineStrips3D", colors=COLORS[name], ui_radius=1.0),
             static=True,
         )
-        rec.send_columns(
-            f"world/{name}/control_net",
-            indexes=indexes(),
-            columns=rr.LineStrips3D.columns(strips=[s for net in nets for s in control_net_lines(net)]).partition(
-                np.full(count, nu + nv)
-            ),
-        )
+        strips = column(rr.LineStrips3D.descriptor_strips(), strip_batch(net_strips(nets), 3), np.full(count, nu + nv))
+        rec.send_columns(f"world/{name}/control_net", indexes=times, columns=[strips])
     rec.log(
         "world/current/control_points",
-        rr.Points3D.from_fields(colors=COLORS["current"], radii=rr.Radius.ui_points(3.0)),
+        fixed("Points3D", colors=COLORS["current"], ui_radius=3.0),
         static=True,
     )
+    positions = rr.components.Position3DBatch(np.asarray(trace.control_points, dtype=np.float32).reshape(-1, 3))
     rec.send_columns(
         "world/current/control_points",
-        indexes=indexes(),
-        columns=rr.Points3D.columns(
-            positions=np.asarray(trace.control_points, dtype=np.float32).reshape(-1, 3)
-        ).partition(np.full(count, nu * nv)),
+        indexes=times,
+        columns=[column(rr.Points3D.descriptor_positions(), positions.as_arrow_array(), np.full(count, nu * nv))],
     )
     rec.set_time("step", sequence=int(steps[-1]))
     rec.set_time("evaluations", sequence=int(evaluations[-1]))
     rec.log("world/result/surface", _surface_mesh(rr, surface, None, (*COLORS["result"], 255)))
-    rec.log(
-        "world/result/control_net",
-        rr.LineStrips3D(
-            control_net_lines(surface.control_points), colors=COLORS["result"], radii=rr.Radius.ui_points(0.75)
-        ),
-    )
-    send_text(rec, result, steps, evaluations)
+    rec.log("world/result/control_net", _net(rr, surface.control_points, COLORS["result"], 0.75))
+    send_text(rec, result, evaluations)

@@ -1,0 +1,152 @@
+"""The fast run-log writer records what the plain one did (``runlog_reference.py``): the same
+entities, components, arrow types, values, timelines and blueprint, read back with rerun's own
+reader, for hand-built runs of every kind and for the real designs in ``data/designs`` and the
+paper's fig09. The comparison itself is shown to see a change of one value, one index and one
+axis range, and to ignore what differs between any two writes (row ids, times, random ids)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rerun as rr
+from rerun.chunk import RrdReader
+
+import splinesynth as ss
+from splinesynth.io.runlog import common
+from splinesynth.io.runlog.common import property_batches, recording_properties
+from splinesynth.io.runlog.curve import warm_up_imports, write_rrd
+from tests.integration.runlog_reference import UUID, canonical, reference_rrd
+from tests.integration.test_output_overhead import sheet_obstacles, sheet_result
+from tests.integration.test_outputs_3d import make_curve_result
+from tests.integration.test_runlog import make_result
+from tests.integration.test_surface_outputs import make_surface_result
+
+ROOT = Path(__file__).resolve().parents[2]
+REFUSED = ("bad_key.dxf", "no_path.dxf")  # data/designs/broken: refused on purpose, nothing to log
+DESIGNS = sorted(
+    p for p in (ROOT / "data/designs").rglob("*") if p.suffix.lower() in (".dxf", ".stl") and p.name not in REFUSED
+)
+
+
+def with_variable_knots(result):
+    """The run with knots that move in every outer loop and a result curve on other knots."""
+    knots = result.curve.knots
+    interior = slice(result.curve.order, len(knots) - result.curve.order)
+    steps = len(result.trace)
+    moving = np.repeat(knots[None], steps, axis=0)
+    moving[:, interior] += np.linspace(0.3, 0.0, steps)[:, None] * np.diff(knots)[interior][None]
+    trace = dataclasses.replace(result.trace, knots=moving, best_knots=moving[::-1].copy())
+    return dataclasses.replace(result, curve=result.curve.with_knots(moving[0]), trace=trace)
+
+
+def without_trace(result):
+    """The run with no outer loop logged (an anneal that stopped at once)."""
+    trace = result.trace
+    empty = {
+        f.name: getattr(trace, f.name)[:0]
+        for f in dataclasses.fields(trace)
+        if isinstance(getattr(trace, f.name), np.ndarray)
+    }
+    return dataclasses.replace(result, trace=dataclasses.replace(trace, **empty))
+
+
+def with_nan_acceptance(result):
+    """A run whose acceptance panel has no finite value: that panel gets no y range."""
+    return dataclasses.replace(
+        result, trace=dataclasses.replace(result.trace, acceptance=np.full(len(result.trace), np.nan))
+    )
+
+
+HAND_BUILT = {
+    "planar": lambda: make_result(source="designs/bracket.dxf"),
+    "planar, built in memory": lambda: make_result(steps=7),
+    "space curve": lambda: make_result(steps=6, dim=3),
+    "variable knots": lambda: with_variable_knots(make_result(steps=9)),
+    "empty trace": lambda: without_trace(make_result(steps=3)),
+    "no acceptance range": lambda: with_nan_acceptance(make_result(steps=8)),
+    "solid obstacles": make_curve_result,
+    "sheet of many pieces": lambda: sheet_result(sheet_obstacles(rows=4, columns=8)),
+    "surface": make_surface_result,
+}
+
+
+@pytest.fixture(autouse=True)
+def strict_mode():
+    rr.set_strict_mode(True)
+    yield
+    rr.set_strict_mode(False)
+
+
+def assert_same(result, tmp_path: Path, writes: int = 1) -> None:
+    want = canonical(reference_rrd(result, tmp_path / "reference.rrd"))
+    # the first write of a kind of run in a process has rerun make its blueprint, later ones replay it
+    for k in range(writes):
+        got = canonical(write_rrd(result, tmp_path / f"fast{k}.rrd"))
+        for part in want:
+            assert got[part] == want[part], f"write {k}: {part} differs"
+
+
+@pytest.mark.parametrize("case", HAND_BUILT)
+def test_hand_built_runs_record_what_the_plain_writer_did(case, tmp_path):
+    assert_same(HAND_BUILT[case](), tmp_path, writes=2)
+
+
+def test_blueprints_made_at_the_warm_up_get_each_runs_ranges(tmp_path, monkeypatch):
+    """The writer process makes the blueprints while the search runs, from made-up y ranges."""
+    monkeypatch.setattr(common, "_LAYOUTS", {})  # as in a new process
+    warm_up_imports()
+    assert len(common._LAYOUTS) == 3  # planar and space curves, surfaces
+    for case in ("planar", "space curve", "surface"):
+        (tmp_path / case).mkdir()
+        assert_same(HAND_BUILT[case](), tmp_path / case)
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::UserWarning")  # data/designs/broken warns of what is wrong with it
+@pytest.mark.parametrize("design", [*DESIGNS, ROOT / "data/paper/fig09.dxf"], ids=lambda p: str(p.relative_to(ROOT)))
+def test_real_designs_record_what_the_plain_writer_did(design, tmp_path):
+    assert_same(ss.synthesize(ss.load_problem(design)), tmp_path)
+
+
+def test_the_comparison_sees_one_value_one_index_and_one_axis_range(tmp_path):
+    result = make_result(steps=8)
+    base = canonical(reference_rrd(result, tmp_path / "a.rrd"))
+    assert canonical(reference_rrd(result, tmp_path / "b.rrd")) == base  # new row ids, times and blueprint ids
+    trace = result.trace
+    temperature = trace.temperature.copy()
+    temperature[3] *= 1 + 1e-12
+    hotter = dataclasses.replace(result, trace=dataclasses.replace(trace, temperature=temperature))
+    evaluations = trace.evaluations.copy()
+    evaluations[-1] += 1
+    later = dataclasses.replace(result, trace=dataclasses.replace(trace, evaluations=evaluations))
+    for changed, part in ((hotter, "recording"), (later, "recording"), (with_nan_acceptance(result), "blueprint")):
+        assert canonical(reference_rrd(changed, tmp_path / "c.rrd"))[part] != base[part]
+
+
+def test_every_file_gets_new_view_ids_that_its_layout_names(tmp_path):
+    result = make_result(steps=5)
+    files = [write_rrd(result, tmp_path / f"{k}.rrd") for k in range(2)]
+    ids = []
+    for path in files:
+        reader = RrdReader(path)
+        (store,) = reader.blueprints()
+        ids.append({m.group() for c in reader.stream(store=store).to_chunks() if (m := UUID.search(c.entity_path))})
+        assert "#unreached" not in repr(canonical(path)["blueprint"])  # the viewport leads to every container and view
+    assert ids[0] and ids[1] and not ids[0] & ids[1]
+
+
+@pytest.mark.parametrize("case", ["planar", "surface"])
+def test_properties_are_the_arrays_any_values_makes(case):
+    for values in filter(None, recording_properties(HAND_BUILT[case]()).values()):  # an empty one is not sent
+        kept = {k: v for k, v in values.items() if v is not None}
+        want = {
+            b.component_descriptor().component: b.as_arrow_array() for b in rr.AnyValues(**kept).as_component_batches()
+        }
+        got = {b.component_descriptor(): b.as_arrow_array() for b in property_batches(values)}
+        assert [d.component for d in got] == list(want)
+        for descriptor, array in got.items():
+            assert descriptor == rr.ComponentDescriptor(descriptor.component)  # no archetype, no component type
+            assert array.type == want[descriptor.component].type and array.equals(want[descriptor.component])
