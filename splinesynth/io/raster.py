@@ -109,12 +109,11 @@ class Canvas:
         x1, y1 = min(int(hi[0]), self.image.width), min(int(hi[1]), self.image.height)
         return (x0, y0, x1, y1) if x1 > x0 and y1 > y0 else None
 
-    def _paint(self, mask: Image.Image, box: tuple[int, int, int, int], color: Color, alpha: float) -> None:
-        """Blend ``color`` through ``mask`` (coverage, scaled by ``alpha``) into ``box``: a tile at a
-        time, each cut to what it covers (a thin curve across the picture covers few of them)."""
+    def _paint(self, mask: Image.Image, box: tuple[int, int, int, int], color: Color) -> None:
+        """Blend ``color`` through ``mask`` (coverage times alpha, drawn so: overlaps blend once)
+        into ``box``, a tile at a time, each cut to what it covers (a paste through a mask costs
+        per pixel of its box, and a thin curve across the picture covers few tiles)."""
         x0, y0 = box[:2]
-        if alpha < 1.0:
-            mask = mask.point(_scaled(alpha))
         for ty in range(0, mask.height, TILE):
             for tx in range(0, mask.width, TILE):
                 tile = mask.crop((tx, ty, min(tx + TILE, mask.width), min(ty + TILE, mask.height)))
@@ -130,6 +129,7 @@ class Canvas:
         ``color`` at ``alpha`` (blended once where shapes overlap). Opaque shapes without holes
         are drawn straight onto the picture; the others through a coverage mask of their box."""
         shapes = [(outer, holes) for outer, holes in shapes if len(outer) >= 3]
+        cover = _cover(alpha)
         origin = np.zeros(2)
         if alpha >= 1.0:
             for outer, holes in shapes:
@@ -145,7 +145,7 @@ class Canvas:
         offset = np.array([x0, y0], dtype=float)
         for outer, holes in shapes:
             if not holes:
-                draw.polygon(_flat(outer, offset), fill=255)
+                draw.polygon(_flat(outer, offset), fill=cover)
                 continue
             own = self._box([outer], 0.0)
             if own is None:
@@ -157,8 +157,8 @@ class Canvas:
             for hole in holes:
                 if len(hole) >= 3:
                     sub_draw.polygon(_flat(hole, own_offset), fill=0)
-            mask.paste(255, (own[0] - x0, own[1] - y0, own[2] - x0, own[3] - y0), sub)
-        self._paint(mask, box, color, alpha)
+            mask.paste(cover, (own[0] - x0, own[1] - y0, own[2] - x0, own[3] - y0), sub)
+        self._paint(mask, box, color)
 
     def strokes(
         self,
@@ -191,8 +191,8 @@ class Canvas:
         draw = ImageDraw.Draw(mask)
         offset = np.array([x0, y0], dtype=float)
         for line in lines:
-            draw.line(_flat(line, offset), fill=255, width=px, joint=joint)
-        self._paint(mask, box, color, alpha)
+            draw.line(_flat(line, offset), fill=_cover(alpha), width=px, joint=joint)
+        self._paint(mask, box, color)
 
     def markers(
         self,
@@ -253,8 +253,8 @@ class Canvas:
             return
         radius = round(radius * SUPERSAMPLE)
         mask = Image.new("L", (x1 - x0, y1 - y0), 0)
-        ImageDraw.Draw(mask).rounded_rectangle((0, 0, x1 - x0 - 1, y1 - y0 - 1), radius=radius, fill=255)
-        self._paint(mask, (x0, y0, x1, y1), fill, alpha)
+        ImageDraw.Draw(mask).rounded_rectangle((0, 0, x1 - x0 - 1, y1 - y0 - 1), radius=radius, fill=_cover(alpha))
+        self._paint(mask, (x0, y0, x1, y1), fill)
         self.draw.rounded_rectangle(
             (x0, y0, x1 - 1, y1 - 1), radius=radius, outline=edge, width=max(1, round(width * SUPERSAMPLE))
         )
@@ -283,10 +283,9 @@ class Canvas:
         return X / SUPERSAMPLE, Y / SUPERSAMPLE, (X + mask.width) / SUPERSAMPLE, (Y + mask.height) / SUPERSAMPLE
 
 
-@lru_cache(maxsize=64)
-def _scaled(alpha: float) -> list[int]:
-    """The lookup table that scales a coverage mask by ``alpha``."""
-    return [round(v * alpha) for v in range(256)]
+def _cover(alpha: float) -> int:
+    """The mask value that blends at ``alpha``."""
+    return max(0, min(255, round(255 * alpha)))
 
 
 def _flat(points: np.ndarray, offset: np.ndarray) -> list[float]:
