@@ -10,8 +10,9 @@ and what the command waits for after the result when the writer process writes t
 .rrd and the .png (as ``synth`` does: handed the problem first, the result at the end); each as a
 share of the synthesis (target: at most ``--limit`` %). Then end to end in fresh processes,
 ``splinesynth synth`` with ``--no-rrd``, with the run log (the default) and with the run log and a
-PNG. With ``--batch``, also ``splinesynth batch data/designs`` with the default formats against
-``--formats dxf,json,rrd`` (the previews' share) and ``--formats dxf,json``, in wall and CPU seconds.
+PNG. With ``--batch``, also ``splinesynth batch`` of data/designs and of a folder of six drawings of
+the 1,000-piece class with the default formats against ``--formats dxf,json,rrd`` (the previews'
+share) and ``--formats dxf,json``, in wall and CPU seconds.
 Wall-clock times on a shared machine: the load average is printed.
 
     .venv/bin/python benchmarks/overhead.py [--repeat 3] [--synth-repeat 1] [--cli-repeat 1] [--batch]
@@ -166,7 +167,7 @@ def measure_drawing(name: str, folder: Path, repeat: int, synth_repeat: int, cli
     result = ss.synthesize(problem)  # compiles or loads the kernels
     rrd, png = folder / f"{name}.rrd", folder / f"{name}.png"
     write_rrd(result, rrd)  # imports rerun
-    write_preview(result, png)  # imports matplotlib
+    write_preview(result, png)  # imports the preview (Pillow) and loads its font
     row = {
         "pieces": sum(len(o.pieces) for o in problem.obstacles),
         "obstacles": len(problem.obstacles),
@@ -187,8 +188,21 @@ def measure_drawing(name: str, folder: Path, repeat: int, synth_repeat: int, cli
     return row
 
 
-def batch_seconds(folder: Path, repeat: int = 1) -> dict:
-    """``splinesynth batch data/designs`` with the default formats, without the previews, and with
+def big_designs(folder: Path) -> Path:
+    """A design folder of the 1,000-piece class: the plates and the sheet of parts, three of each
+    (seeds 12345678, +1, +2)."""
+    folder.mkdir()
+    for i in range(3):
+        for name, make in DRAWINGS.items():
+            path = folder / f"{name}_{i}.dxf"
+            make(path)
+            settings = path.with_suffix(".toml")
+            settings.write_text(settings.read_text().replace("seed = 12345678", f"seed = {12345678 + i}"))
+    return folder
+
+
+def batch_seconds(folder: Path, designs: Path, repeat: int = 1) -> dict:
+    """``splinesynth batch DESIGNS`` with the default formats, without the previews, and with
     dxf,json (the three in turn, ``repeat`` rounds, medians): wall seconds, and the CPU seconds of
     the command and its workers (``<label>_cpu``: steadier than the wall time on a shared machine)."""
     runs: dict[str, list[float]] = {}
@@ -198,13 +212,12 @@ def batch_seconds(folder: Path, repeat: int = 1) -> dict:
             ("no_png", ["--formats", "dxf,json,rrd"]),
             ("dxf_json", ["--formats", "dxf,json"]),
         ):
-            target = folder / f"batch_{label}"
+            target = folder / f"batch_{designs.name}_{label}"
             shutil.rmtree(target, ignore_errors=True)
-            data = str(ROOT / "data/designs")
-            command = [sys.executable, "-m", "splinesynth", "batch", data, "-o", str(target), *extra]
+            command = [sys.executable, "-m", "splinesynth", "batch", str(designs), "-o", str(target), *extra]
             before = resource.getrusage(resource.RUSAGE_CHILDREN)
             start = time.perf_counter()
-            subprocess.run(command, capture_output=True, text=True)  # the broken designs fail on purpose
+            subprocess.run(command, capture_output=True, text=True)  # data/designs/broken fails on purpose
             runs.setdefault(label, []).append(time.perf_counter() - start)
             after = resource.getrusage(resource.RUSAGE_CHILDREN)
             cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
@@ -212,12 +225,28 @@ def batch_seconds(folder: Path, repeat: int = 1) -> dict:
     return {key: statistics.median(values) for key, values in runs.items()}
 
 
+def batch_lines(title: str, batch: dict, limit: float) -> list[str]:
+    """The table of one folder's three batches."""
+    over = 100 * (batch["default"] / batch["dxf_json"] - 1)
+    return [
+        "",
+        f"| {title} | seconds | CPU seconds (command and workers) |",
+        "|---|---:|---:|",
+        f"| default formats (dxf, json, png, rrd) | {batch['default']:.1f} ({over:+.0f} % over dxf,json"
+        f"{'' if over <= limit else ', over ' + format(limit, 'g')}) "
+        f"| {batch['default_cpu']:.1f} ({100 * (batch['default_cpu'] / batch['dxf_json_cpu'] - 1):+.0f} %) |",
+        f"| `--formats dxf,json,rrd` (no previews) | {batch['no_png']:.1f} "
+        f"(the previews: {100 * (batch['default'] / batch['no_png'] - 1):+.0f} %) | {batch['no_png_cpu']:.1f} |",
+        f"| `--formats dxf,json` | {batch['dxf_json']:.1f} | {batch['dxf_json_cpu']:.1f} |",
+    ]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="write_rrd and preview repetitions (median)")
     parser.add_argument("--synth-repeat", type=int, default=1, help="synthesis repetitions after a warm-up (median)")
     parser.add_argument("--cli-repeat", type=int, default=1, help="end-to-end repetitions (0: skip)")
-    parser.add_argument("--batch", action="store_true", help="also time a batch of data/designs")
+    parser.add_argument("--batch", action="store_true", help="also time batches of data/designs and of big drawings")
     parser.add_argument("--batch-repeat", type=int, default=1, help="rounds of the three batches (median)")
     parser.add_argument("--limit", type=float, default=10.0, help="allowed cost of log and preview, percent")
     parser.add_argument("--no-save", action="store_true", help="print the tables only (no results.json, no README)")
@@ -228,7 +257,10 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for name in DRAWINGS:
             rows[name] = measure_drawing(name, Path(tmp), args.repeat, args.synth_repeat, args.cli_repeat)
-        batch = batch_seconds(Path(tmp), args.batch_repeat) if args.batch else None
+        batch = {}
+        if args.batch:
+            batch["designs"] = batch_seconds(Path(tmp), ROOT / "data/designs", args.batch_repeat)
+            batch["big"] = batch_seconds(Path(tmp), big_designs(Path(tmp) / "big"), args.batch_repeat)
 
     def share(seconds: float, of: float) -> str:
         percent = 100.0 * seconds / of
@@ -238,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
 
     lines = [
         f"Run log and preview against the synthesis on 1,000-piece drawings (load average {load:.1f} at the start;",
-        f"in process, rerun and matplotlib imported, kernels compiled: synthesis median of {args.synth_repeat} after a",
+        f"in process, rerun and the preview imported, kernels compiled: synthesis median of {args.synth_repeat} after a",
         f"warm-up run, write_rrd and preview median of {args.repeat}; percentages of the synthesis; writer process:",
         "what the command waits for after the result when the run-log process writes the files, its imports done):",
         "",
@@ -270,17 +302,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"| {r['cli_rrd_png_s']:.2f} s ({100 * (r['cli_rrd_png_s'] / plain - 1):+.0f} %) |"
             )
     if batch:
-        lines += [
-            "",
-            "| `splinesynth batch data/designs` | seconds | CPU seconds (command and workers) |",
-            "|---|---:|---:|",
-            f"| default formats (dxf, json, png, rrd) | {batch['default']:.1f} "
-            f"({100 * (batch['default'] / batch['dxf_json'] - 1):+.0f} % over dxf,json) "
-            f"| {batch['default_cpu']:.1f} ({100 * (batch['default_cpu'] / batch['dxf_json_cpu'] - 1):+.0f} %) |",
-            f"| `--formats dxf,json,rrd` (no previews) | {batch['no_png']:.1f} "
-            f"(the previews: {100 * (batch['default'] / batch['no_png'] - 1):+.0f} %) | {batch['no_png_cpu']:.1f} |",
-            f"| `--formats dxf,json` | {batch['dxf_json']:.1f} | {batch['dxf_json_cpu']:.1f} |",
-        ]
+        lines += batch_lines("`splinesynth batch data/designs` (15 small designs)", batch["designs"], args.limit)
+        lines += batch_lines("a batch of 6 drawings of the 1,000-piece class", batch["big"], args.limit)
     if args.no_save:
         print(f"Machine: {report.machine()}\n\n" + "\n".join(lines))
         return 0
