@@ -9,9 +9,10 @@ is known and fails alone ("worker process died").
 
 With at most CLIENT_DRAWS_UP_TO workers, the previews and run logs (``task.CLIENT_FORMATS``) are
 drawn by a thread of the client from the results the workers send back, one design after another
-while the workers run the next ones: matplotlib and rerun are then imported once for the batch,
-not in every worker (~0.9 s of CPU each, as much as a dozen small designs' drawing), and one thread
-keeps pace with two workers (~0.1 s to draw a design against the ~0.3 s or more it takes to run).
+while the workers run the next ones: rerun is then imported once for the batch, not in every
+worker (~0.45 s of CPU each, as much as seven small designs' drawing), and one thread keeps pace
+with two workers (~60 ms to draw a design's preview and log against the ~0.3 s or more it takes
+to run).
 More workers draw their own, as a Dask cluster's always do.
 """
 

@@ -158,6 +158,7 @@ class PlanarSketch:
         self.background_frame: PlotBox | None = None
         self.result: Result | None = None
         self.legends: list[Legend] = []  # drawn by draw(): the main one, then the other routes' one
+        self.clearance_box: tuple[float, float, float, float] | None = None  # where draw() put the clearance's value
 
     def _frame(self, lo: np.ndarray, hi: np.ndarray) -> PlotBox:
         if self.zoom is not None:
@@ -312,19 +313,27 @@ class PlanarSketch:
             item.draw(canvas)
 
     def _clearance_label(self, canvas: Canvas, point: np.ndarray, result: Result):
-        """The minimum clearance's value by its mark, with a leader to the text's corner: a
-        function that draws it, and the box it covers."""
+        """The minimum clearance's value by its mark, with a leader to the text's nearest corner
+        (up and right of the mark, turned to the left or down where the text would leave the plot
+        box): a function that draws it, and the box it covers."""
         units = "" if result.problem.units == "unitless" else f" {result.problem.units}"
         text = f"clearance {result.clearance:.4g}{units}\nat u = {result.clearance_parameter:.4g}"
-        corner_xy = point + np.array([pt(18), -pt(18)])
         red = rgb(COLORS["clearance"])
         size = pt(9)
         w, h = text_size(text, size)
-        box = (float(corner_xy[0]), float(corner_xy[1]) - h, float(corner_xy[0]) + w, float(corner_xy[1]))
+        bx0, by0, bx1, by1 = self.frame.box
+        right = point[0] + pt(18) + w <= bx1 or point[0] - pt(18) - w < bx0
+        up = point[1] - pt(18) - h >= by0 or point[1] + pt(18) + h > by1
+        corner_xy = point + np.array([pt(18) if right else -pt(18), -pt(18) if up else pt(18)])
+        x0 = float(corner_xy[0]) if right else float(corner_xy[0]) - w
+        y0 = float(corner_xy[1]) - h if up else float(corner_xy[1])
+        box = (x0, y0, x0 + w, y0 + h)
+        self.clearance_box = box
 
         def draw() -> None:
             canvas.strokes([np.stack([point, corner_xy])], red, pt(0.8))
-            canvas.text(float(corner_xy[0]), float(corner_xy[1]), text, size, red, "left", "bottom")
+            canvas.text(float(corner_xy[0]), float(corner_xy[1]), text, size, red, "left" if right else "right",
+                        "bottom" if up else "top")  # fmt: skip
 
         return draw, box
 

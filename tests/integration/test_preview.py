@@ -274,6 +274,19 @@ def test_the_legend_keeps_off_the_curve(cup_result):
             assert bx0 <= x0 and x1 <= bx1 and by0 <= y0 and y1 <= by1
 
 
+@pytest.mark.slow
+def test_the_clearance_value_stays_in_the_plot(cup_result):
+    """The minimum clearance's value sits up and right of its mark, and turns left or down where
+    it would leave the plot box: marks at both ends and in the middle of the cup's route."""
+    lo, hi = cup_result.curve.domain
+    for u in (lo, 0.5 * (lo + hi), hi):
+        result = dataclasses.replace(cup_result, clearance_parameter=u)
+        sketch = drawn_sketch(result)
+        x0, y0, x1, y1 = sketch.clearance_box
+        bx0, by0, bx1, by1 = sketch.frame.box
+        assert bx0 <= x0 < x1 <= bx1 and by0 <= y0 < y1 <= by1, u
+
+
 def test_nearest_points_of_triangles_match_trimesh():
     """The 3D preview's foot of the minimum clearance: the nearest point of each triangle, against
     trimesh's closest_point; a zero-area triangle gives a point of its own, never a nearer one."""
