@@ -109,20 +109,23 @@ class Canvas:
         x1, y1 = min(int(hi[0]), self.image.width), min(int(hi[1]), self.image.height)
         return (x0, y0, x1, y1) if x1 > x0 and y1 > y0 else None
 
-    def _paint(self, mask: Image.Image, box: tuple[int, int, int, int], color: Color) -> None:
+    def _paint(self, mask: Image.Image, box: tuple[int, int, int, int], color: Color, tiles: set | None = None) -> None:
         """Blend ``color`` through ``mask`` (coverage times alpha, drawn so: overlaps blend once)
         into ``box``, a tile at a time, each cut to what it covers (a paste through a mask costs
-        per pixel of its box, and a thin curve across the picture covers few tiles)."""
+        per pixel of its box, and a thin curve across the picture covers few tiles); ``tiles``:
+        the (column, row) of the only tiles that can hold ink, when known."""
         x0, y0 = box[:2]
-        for ty in range(0, mask.height, TILE):
-            for tx in range(0, mask.width, TILE):
-                tile = mask.crop((tx, ty, min(tx + TILE, mask.width), min(ty + TILE, mask.height)))
-                inner = tile.getbbox()
-                if inner is None:
-                    continue
-                tile = tile.crop(inner)
-                left, top = x0 + tx + inner[0], y0 + ty + inner[1]
-                self.image.paste(color, (left, top, left + tile.width, top + tile.height), tile)
+        every = ((tx, ty) for ty in range(0, mask.height, TILE) for tx in range(0, mask.width, TILE))
+        for tx, ty in every if tiles is None else sorted((c * TILE, r * TILE) for c, r in tiles):
+            if tx >= mask.width or ty >= mask.height:
+                continue
+            tile = mask.crop((tx, ty, min(tx + TILE, mask.width), min(ty + TILE, mask.height)))
+            inner = tile.getbbox()
+            if inner is None:
+                continue
+            tile = tile.crop(inner)
+            left, top = x0 + tx + inner[0], y0 + ty + inner[1]
+            self.image.paste(color, (left, top, left + tile.width, top + tile.height), tile)
 
     def fill(self, shapes: Sequence[tuple[np.ndarray, Sequence[np.ndarray]]], color: Color, alpha: float = 1.0) -> None:
         """Fill the union of ``shapes``, each an outer ring and its holes ((m, 2) pixel arrays), in
@@ -192,7 +195,7 @@ class Canvas:
         offset = np.array([x0, y0], dtype=float)
         for line in lines:
             draw.line(_flat(line, offset), fill=_cover(alpha), width=px, joint=joint)
-        self._paint(mask, box, color)
+        self._paint(mask, box, color, _tiles(lines, width, offset))
 
     def markers(
         self,
@@ -251,10 +254,17 @@ class Canvas:
         x1, y1 = min(x1, self.image.width), min(y1, self.image.height)
         if x1 <= x0 or y1 <= y0:
             return
-        radius = round(radius * SUPERSAMPLE)
-        mask = Image.new("L", (x1 - x0, y1 - y0), 0)
-        ImageDraw.Draw(mask).rounded_rectangle((0, 0, x1 - x0 - 1, y1 - y0 - 1), radius=radius, fill=_cover(alpha))
-        self._paint(mask, (x0, y0, x1, y1), fill)
+        radius = min(round(radius * SUPERSAMPLE), (x1 - x0) // 2, (y1 - y0) // 2)
+        under = self.image.crop((x0, y0, x1, y1))
+        self.image.paste(Image.blend(under, Image.new("RGB", under.size, fill), alpha), (x0, y0))
+        if radius > 0:  # outside the rounded corners, what was there before (a paste through a mask costs per pixel)
+            outside = Image.new("L", (2 * radius, 2 * radius), 255)
+            ImageDraw.Draw(outside).ellipse((0, 0, 2 * radius - 1, 2 * radius - 1), fill=0)
+            w, h = x1 - x0, y1 - y0
+            for cx, cy in ((0, 0), (w - radius, 0), (0, h - radius), (w - radius, h - radius)):
+                qx, qy = (0 if cx == 0 else radius), (0 if cy == 0 else radius)
+                quarter = outside.crop((qx, qy, qx + radius, qy + radius))
+                self.image.paste(under.crop((cx, cy, cx + radius, cy + radius)), (x0 + cx, y0 + cy), quarter)
         self.draw.rounded_rectangle(
             (x0, y0, x1 - 1, y1 - 1), radius=radius, outline=edge, width=max(1, round(width * SUPERSAMPLE))
         )
@@ -281,6 +291,27 @@ class Canvas:
         X, Y = round(x * SUPERSAMPLE - fx * mask.width), round(y * SUPERSAMPLE - fy * mask.height)
         self.image.paste(color, (X, Y, X + mask.width, Y + mask.height), mask)
         return X / SUPERSAMPLE, Y / SUPERSAMPLE, (X + mask.width) / SUPERSAMPLE, (Y + mask.height) / SUPERSAMPLE
+
+
+def _tiles(lines: Sequence[np.ndarray], width: float, offset: np.ndarray) -> set | None:
+    """The (column, row) of the TILE-sized tiles of a mask at ``offset`` that strokes of ``lines``
+    ``width`` wide can touch: the tiles of each segment's padded box (at most 2 x 2, as long as
+    every segment is shorter than a tile less the padding); None when one is longer (then every
+    tile is looked at)."""
+    pad = width * SUPERSAMPLE + 2
+    out: set = set()
+    for line in lines:
+        points = np.asarray(line, dtype=float)[:, :2] * SUPERSAMPLE - offset
+        if len(points) < 2:
+            continue
+        lo, hi = np.minimum(points[:-1], points[1:]) - pad, np.maximum(points[:-1], points[1:]) + pad
+        if (hi - lo).max() > TILE:
+            return None
+        first, last = np.maximum(np.floor(lo / TILE), 0).astype(int), np.maximum(np.floor(hi / TILE), 0).astype(int)
+        for column in (first[:, 0], last[:, 0]):
+            for row in (first[:, 1], last[:, 1]):
+                out.update(zip(column.tolist(), row.tolist()))
+    return out
 
 
 def _cover(alpha: float) -> int:
