@@ -86,6 +86,13 @@ class PlotBox:
             [x0 + (points[:, 0] - lx0) * (x1 - x0) / (lx1 - lx0), y1 - (points[:, 1] - ly0) * (y1 - y0) / (ly1 - ly0)]
         )
 
+    def rings_to_pixels(self, rings: Sequence[np.ndarray]) -> list[np.ndarray]:
+        """:meth:`to_pixels` of each of ``rings``, in one transform."""
+        if not rings:
+            return []
+        pixels = self.to_pixels(np.concatenate([np.asarray(r, dtype=float)[:, :2] for r in rings]))
+        return np.split(pixels, np.cumsum([len(r) for r in rings])[:-1])
+
     def ticks(self) -> tuple[np.ndarray, np.ndarray]:
         """The tick values on x and on y (one step for both: the scale is equal)."""
         lx0, lx1, ly0, ly1 = self.limits

@@ -168,12 +168,13 @@ class PlanarSketch:
     def _draw_static(self, frame: PlotBox) -> Canvas:
         canvas = Canvas(*PIXELS)
         if self.rings:  # the first layer, on white paper: its colour blended over white, drawn opaque
-            canvas.fill([(frame.to_pixels(r), []) for r in self.rings], blend(rgb(COLORS["band"]), BAND_ALPHA))
+            canvas.fill([(r, []) for r in frame.rings_to_pixels(self.rings)], blend(rgb(COLORS["band"]), BAND_ALPHA))
         if self.planar:
-            shapes = [(frame.to_pixels(o.outline), [frame.to_pixels(h) for h in o.holes]) for o in self.planar]
+            outlines = iter(frame.rings_to_pixels([ring for o in self.planar for ring in (o.outline, *o.holes)]))
+            shapes = [(next(outlines), [next(outlines) for _ in o.holes]) for o in self.planar]
             canvas.fill(shapes, rgb(COLORS["obstacle"]))
             if self.pieces:
-                canvas.strokes([frame.to_pixels(p) for p in self.pieces], rgb(COLORS["piece"]), pt(0.5), closed=True)
+                canvas.strokes(frame.rings_to_pixels(self.pieces), rgb(COLORS["piece"]), pt(0.5), closed=True)
             rings = [ring for outer, holes in shapes for ring in (outer, *holes)]
             canvas.strokes(rings, rgb(OUTLINE_COLOR), pt(0.8), closed=True)
         frame.draw_grid(canvas)

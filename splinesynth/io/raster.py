@@ -135,9 +135,8 @@ class Canvas:
         cover = _cover(alpha)
         origin = np.zeros(2)
         if alpha >= 1.0:
-            for outer, holes in shapes:
-                if not holes:
-                    self.draw.polygon(_flat(outer, origin), fill=color)
+            for flat in _flats([outer for outer, holes in shapes if not holes], origin):
+                self.draw.polygon(flat, fill=color)
             shapes = [(outer, holes) for outer, holes in shapes if holes]
         box = self._box([outer for outer, _ in shapes], 0.0)
         if box is None:
@@ -175,17 +174,20 @@ class Canvas:
         """Stroke each polyline of ``lines`` ((m, 2) pixels) ``width`` pixels wide, with round joints;
         ``closed``: back to its first point; ``dash``: (on, off) lengths in pixels."""
         lines = [np.asarray(line, dtype=float) for line in lines if len(line) >= 2]
-        if closed:
+        if not lines:
+            return
+        if closed and dash is not None:
             lines = [np.vstack([line, line[:1]]) for line in lines]
         if dash is not None:
             lines = [piece for line in lines for piece in _dashes(line, *dash)]
         px = max(1, round(width * SUPERSAMPLE))
         joint = "curve" if px > 2 and max(len(line) for line in lines) <= JOINTS_UP_TO else None
         if alpha >= 1.0:  # opaque: straight onto the picture (a joint drawn twice looks the same)
-            origin = np.zeros(2)
-            for line in lines:
-                self.draw.line(_flat(line, origin), fill=color, width=px, joint=joint)
+            for flat in _flats(lines, np.zeros(2)):
+                self.draw.line(flat + flat[:2] if closed and dash is None else flat, fill=color, width=px, joint=joint)
             return
+        if closed and dash is None:
+            lines = [np.vstack([line, line[:1]]) for line in lines]
         box = self._box(lines, width)
         if box is None:
             return
@@ -317,6 +319,15 @@ def _tiles(lines: Sequence[np.ndarray], width: float, offset: np.ndarray) -> set
 def _cover(alpha: float) -> int:
     """The mask value that blends at ``alpha``."""
     return max(0, min(255, round(255 * alpha)))
+
+
+def _flats(lines: Sequence[np.ndarray], offset: np.ndarray) -> list[list[float]]:
+    """:func:`_flat` of each of ``lines``, converted in one go (a sheet has thousands of rings)."""
+    if not lines:
+        return []
+    flat = _flat(np.concatenate([np.asarray(line, dtype=float)[:, :2] for line in lines]), offset)
+    ends = 2 * np.cumsum([len(line) for line in lines])
+    return [flat[a:b] for a, b in zip([0, *ends[:-1].tolist()], ends.tolist())]
 
 
 def _flat(points: np.ndarray, offset: np.ndarray) -> list[float]:
