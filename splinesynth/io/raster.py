@@ -142,9 +142,7 @@ class Canvas:
         if box is None:
             return
         x0, y0 = box[0], box[1]
-        mask = Image.new("L", (box[2] - x0, box[3] - y0), 0)
-        draw = ImageDraw.Draw(mask)
-        offset = np.array([x0, y0], dtype=float)
+        mask, draw, offset = _mask(box)
         for outer, holes in shapes:
             if not holes:
                 draw.polygon(_flat(outer, offset), fill=cover)
@@ -191,10 +189,7 @@ class Canvas:
         box = self._box(lines, width)
         if box is None:
             return
-        x0, y0 = box[0], box[1]
-        mask = Image.new("L", (box[2] - x0, box[3] - y0), 0)
-        draw = ImageDraw.Draw(mask)
-        offset = np.array([x0, y0], dtype=float)
+        mask, draw, offset = _mask(box)
         for line in lines:
             draw.line(_flat(line, offset), fill=_cover(alpha), width=px, joint=joint)
         self._paint(mask, box, color, _tiles(lines, width, offset))
@@ -319,6 +314,12 @@ def _tiles(lines: Sequence[np.ndarray], width: float, offset: np.ndarray) -> set
 def _cover(alpha: float) -> int:
     """The mask value that blends at ``alpha``."""
     return max(0, min(255, round(255 * alpha)))
+
+
+def _mask(box: tuple[int, int, int, int]) -> tuple[Image.Image, ImageDraw.ImageDraw, np.ndarray]:
+    """An empty coverage mask of ``box`` (supersampled pixels), a pen on it, and its origin."""
+    mask = Image.new("L", (box[2] - box[0], box[3] - box[1]), 0)
+    return mask, ImageDraw.Draw(mask), np.array(box[:2], dtype=float)
 
 
 def _flats(lines: Sequence[np.ndarray], offset: np.ndarray) -> list[list[float]]:
