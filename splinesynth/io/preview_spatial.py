@@ -119,22 +119,22 @@ def draw_meshes(canvas: Canvas, view: View, meshes: Sequence[tuple[np.ndarray, s
         )
 
 
+CROSS = 32.0  # points: the axis cross's arms at full length (foreshortened as the camera sees them)
+
+
 def draw_box(canvas: Canvas, view: View, lo: np.ndarray, hi: np.ndarray, units: str) -> None:
-    """The scene's bounding box, thin, and an axis cross at its corner nearest the viewer's lower left."""
+    """The scene's bounding box, thin, and an axis cross in the picture's lower left corner, its
+    arms along x, y and z as the camera sees them."""
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
     edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1]
     canvas.strokes([view(corners[[i, j]]) for i, j in edges], rgb(COLORS_3D["box"]), pt(0.6))
-    origin = corners[0]
-    length = 0.18 * float(np.max(hi - lo))
+    origin = np.array([pt(CROSS + 12), PIXELS[1] - pt(CROSS + 8)])
     for k, name in enumerate("xyz"):
-        tip = origin.copy()
-        tip[k] += length
-        line = view(np.stack([origin, tip]))
-        canvas.strokes([line], BLACK, pt(0.8))
+        arm = view.axes[:2, k] * np.array([1.0, -1.0]) * pt(CROSS)
+        canvas.strokes([np.stack([origin, origin + arm])], BLACK, pt(0.8))
         label = name if units == "unitless" else f"{name} [{units}]"
-        direction = line[1] - line[0]
-        direction = direction / max(float(np.linalg.norm(direction)), 1e-12)
-        at = line[1] + pt(4) * direction
+        direction = arm / max(float(np.linalg.norm(arm)), 1e-12)
+        at = origin + arm + pt(4) * direction
         ha = "left" if direction[0] > 0.3 else ("right" if direction[0] < -0.3 else "center")
         va = "top" if direction[1] > 0.3 else ("bottom" if direction[1] < -0.3 else "center")
         canvas.text(float(at[0]), float(at[1]), label, pt(9), BLACK, ha, va)
