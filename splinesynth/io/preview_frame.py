@@ -102,12 +102,17 @@ class PlotBox:
             for lo, hi in ((lx0, lx1), (ly0, ly1))
         )
 
-    def draw_grid(self, canvas: Canvas) -> None:
-        """Light grid lines at the ticks (under the curves, over the obstacles)."""
+    def tick_pixels(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The tick values on x and on y and where they are: their pixel columns and rows."""
         xs, ys = self.ticks()
-        x0, y0, x1, y1 = self.box
         px = self.to_pixels(np.column_stack([xs, np.full(len(xs), self.limits[2])]))[:, 0]
         py = self.to_pixels(np.column_stack([np.full(len(ys), self.limits[0]), ys]))[:, 1]
+        return xs, ys, px, py
+
+    def draw_grid(self, canvas: Canvas) -> None:
+        """Light grid lines at the ticks (under the curves, over the obstacles)."""
+        _, _, px, py = self.tick_pixels()
+        x0, y0, x1, y1 = self.box
         lines = [np.array([[x, y0], [x, y1]]) for x in px] + [np.array([[x0, y], [x1, y]]) for y in py]
         canvas.strokes(lines, GRID, pt(0.3))
 
@@ -119,11 +124,9 @@ class PlotBox:
         for rect in ((0, 0, w, y0), (0, y1, w, h), (0, y0, x0, y1), (x1, y0, w, y1)):
             canvas.rectangle((rect[0], rect[1], rect[2] - 1 / 3, rect[3] - 1 / 3), white, None)
         canvas.strokes([np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])], BLACK, pt(0.8), closed=True)
-        xs, ys = self.ticks()
+        xs, ys, px, py = self.tick_pixels()
         digits = _decimals(float(xs[1] - xs[0]) if len(xs) > 1 else (float(ys[1] - ys[0]) if len(ys) > 1 else 1.0))
         tick, pad, size = pt(3.5), pt(3.5), pt(10)
-        px = self.to_pixels(np.column_stack([xs, np.full(len(xs), self.limits[2])]))[:, 0]
-        py = self.to_pixels(np.column_stack([np.full(len(ys), self.limits[0]), ys]))[:, 1]
         canvas.strokes([np.array([[x, y1], [x, y1 + tick]]) for x in px], BLACK, pt(0.8))
         canvas.strokes([np.array([[x0, y], [x0 - tick, y]]) for y in py], BLACK, pt(0.8))
         bottom, left = y1 + tick + pad, x0 - tick - pad
@@ -182,9 +185,12 @@ class Legend:
     title_font: float = pt(8)
     box: tuple[float, float, float, float] = field(default=(0.0, 0.0, 0.0, 0.0))
 
+    def row(self) -> float:
+        """An entry's height: a line of text, or the handle's when taller."""
+        return max(text_size("Ag", self.font)[1], 0.7 * self.font)
+
     def size(self) -> tuple[float, float]:
-        f = self.font
-        row = max(text_size("Ag", f)[1], 0.7 * f)
+        f, row = self.font, self.row()
         width = max((text_size(e.label, f)[0] for e in self.entries), default=0.0) + 2.0 * f + 0.8 * f
         height = len(self.entries) * row + max(len(self.entries) - 1, 0) * 0.5 * f
         if self.title:
@@ -203,7 +209,7 @@ class Legend:
         y = y0 + 0.4 * f + pt(0.8)
         if self.title:
             y = canvas.text((x0 + x1) / 2, y, self.title, self.title_font, BLACK, "center")[3] + 0.5 * f
-        row = max(text_size("Ag", f)[1], 0.7 * f)
+        row = self.row()
         left = x0 + 0.4 * f + pt(0.8)
         for entry in self.entries:
             middle = y + row / 2
@@ -211,19 +217,10 @@ class Legend:
             if entry.width > 0:
                 line = np.array([[handle[0], middle], [handle[2], middle]])
                 canvas.strokes([line], entry.color, entry.width, entry.alpha, dash=entry.dash)
-                if entry.marker:
-                    canvas.markers(
-                        np.array([[(handle[0] + handle[2]) / 2, middle]]),
-                        entry.marker,
-                        entry.marker_size,
-                        entry.marker_face,
-                        entry.color,
-                        pt(1.0),
-                    )
-            elif entry.marker:
+            if entry.marker:
                 mark = np.array([[(handle[0] + handle[2]) / 2, middle]])
                 canvas.markers(mark, entry.marker, entry.marker_size, entry.marker_face, entry.color, pt(1.0))
-            else:
+            if entry.width <= 0 and not entry.marker:
                 ring = np.array([handle[:2], (handle[2], handle[1]), handle[2:], (handle[0], handle[3])])
                 if entry.face is not None:
                     canvas.fill([(ring, [])], entry.face, entry.face_alpha)
@@ -233,17 +230,26 @@ class Legend:
             y += row + 0.5 * f
 
 
-BEST_ORDER = ("upper right", "upper left", "lower left", "lower right", "right", "center left", "center right",
-              "lower center", "upper center", "center")  # fmt: skip
+# where a legend may go: (vertical, horizontal), in matplotlib's order of preference for "best"
+PLACES = {
+    "upper right": ("upper", "right"),
+    "upper left": ("upper", "left"),
+    "lower left": ("lower", "left"),
+    "lower right": ("lower", "right"),
+    "right": ("center", "right"),
+    "center left": ("center", "left"),
+    "center right": ("center", "right"),
+    "lower center": ("lower", "center"),
+    "upper center": ("upper", "center"),
+    "center": ("center", "center"),
+}
 
 
 def corner(box: tuple[float, float, float, float], size: tuple[float, float], where: str, pad: float):
-    """The top-left pixel of a box of ``size`` at ``where`` ("upper right", ...) inside ``box``, ``pad`` from its edges."""
+    """The top-left pixel of a box of ``size`` at ``where`` (a PLACES key) inside ``box``, ``pad`` from its edges."""
     x0, y0, x1, y1 = box
     w, h = size
-    vertical, _, horizontal = where.partition(" ") if " " in where else ("center", "", where)
-    if where == "right":
-        vertical, horizontal = "center", "right"
+    vertical, horizontal = PLACES[where]
     x = {"left": x0 + pad, "right": x1 - pad - w, "center": (x0 + x1 - w) / 2}[horizontal]
     y = {"upper": y0 + pad, "lower": y1 - pad - h, "center": (y0 + y1 - h) / 2}[vertical]
     return x, y
@@ -267,8 +273,8 @@ def best_place(
     ``boxes`` it would cover; on ties, matplotlib's order of preference."""
     weighed = [(_resampled(np.asarray(line, dtype=float).reshape(-1, 2), 3.0), w) for line, w in lines if len(line)]
     ink = canvas.ink(INK_STEP)
-    best, fewest = BEST_ORDER[0], None
-    for where in BEST_ORDER:
+    best, fewest = next(iter(PLACES)), None
+    for where in PLACES:
         x, y = corner(box, size, where, pad)
         x1, y1 = x + size[0], y + size[1]
         rows = slice(int(y // INK_STEP), int(y1 // INK_STEP) + 1)

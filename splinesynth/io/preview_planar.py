@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from splinesynth.io.preview_frame import DPI, PIXELS, SIZE, Entry, Legend, PlotBox, best_place, corner, pt
+from splinesynth.io.preview_frame import DPI, PIXELS, PLACES, SIZE, Entry, Legend, PlotBox, best_place, corner, pt
 from splinesynth.io.raster import Canvas, blend, rgb, text_size
 from splinesynth.io.runlog.band import offset_rings
 
@@ -52,6 +52,24 @@ PIXEL_SAGITTA = 0.1  # pixels: how far a drawn band arc may stray from the true 
 CURVE_SAMPLES = 1000
 CURVE_WEIGHT, POLYGON_WEIGHT, ALTERNATIVE_WEIGHT = 20.0, 8.0, 5.0  # what a legend over a point of each costs
 DASH = (3.7, 1.6)  # a dashed line's dash and gap, in line widths
+
+
+def dashes(width: float) -> tuple[float, float]:
+    """The dash and gap, in pixels, of a dashed line ``width`` pixels wide."""
+    return DASH[0] * width, DASH[1] * width
+
+
+def curve_entries(curve, colors: dict[str, str]) -> list[Entry]:
+    """The legend entries of the initial and final control polygons and of the curve (``colors``:
+    their "initial", "control" and "curve" colours), as every preview draws them."""
+    width, control = pt(0.9), rgb(colors["control"])
+    return [
+        Entry(
+            "initial control polygon", rgb(colors["initial"]), width, dash=dashes(width), marker="o", marker_size=pt(4)
+        ),
+        Entry("final control polygon", control, width, marker="s", marker_size=pt(4), marker_face=control),
+        Entry(f"B-spline (order {curve.order}, {curve.n_control} control points)", rgb(colors["curve"]), pt(2.2)),
+    ]
 
 
 def offset_ring(piece: np.ndarray, distance: float) -> np.ndarray:
@@ -142,11 +160,10 @@ class PlanarSketch:
         self.planar = [o for o in problem.obstacles if o.dim == 2]
         self.tolerance = float(problem.cost.tolerance)
         self.initial = np.asarray(problem.initial_curve.control_points, dtype=float)[:, :2]
-        static = [self.initial] + [o.outline[:, :2] for o in self.planar]
-        lo, hi = _bounds(static)
-        if self.planar and self.tolerance > 0:
+        lo, hi = _bounds([self.initial])
+        if self.planar:  # the obstacles and their band
             olo, ohi = _bounds([o.outline[:, :2] for o in self.planar])
-            lo, hi = np.minimum(lo, olo - self.tolerance), np.maximum(hi, ohi + self.tolerance)
+            lo, hi = np.minimum(lo, olo - max(self.tolerance, 0.0)), np.maximum(hi, ohi + max(self.tolerance, 0.0))
         self.static_bounds = lo, hi
         self.zoom = _keep_in_view(problem)
         extent = float(np.max(hi - lo)) if self.planar else 0.0
@@ -179,8 +196,7 @@ class PlanarSketch:
             canvas.strokes(rings, rgb(OUTLINE_COLOR), pt(0.8), closed=True)
         frame.draw_grid(canvas)
         initial = frame.to_pixels(self.initial)
-        width = pt(0.9)
-        canvas.strokes([initial], rgb(COLORS["initial"]), width, dash=(DASH[0] * width, DASH[1] * width))
+        canvas.strokes([initial], rgb(COLORS["initial"]), pt(0.9), dash=dashes(pt(0.9)))
         canvas.markers(initial, "o", pt(4), None, rgb(COLORS["initial"]), pt(1.0))
         return canvas
 
@@ -237,8 +253,8 @@ class PlanarSketch:
         curve = frame.to_pixels(self.points)
         canvas.strokes([curve], rgb(COLORS["curve"]), pt(2.2))
         red = rgb(COLORS["clearance"])
-        if self.gap is not None:
-            gap = frame.to_pixels(self.gap)
+        gap = None if self.gap is None else frame.to_pixels(self.gap)
+        if gap is not None:
             canvas.strokes([gap], red, pt(1.2))
             canvas.markers(gap[:1], "o", pt(6), red, red, pt(1.0))
         units = self.problem.units
@@ -246,14 +262,15 @@ class PlanarSketch:
         frame.draw_frame(canvas, *labels, title(result))
         drawn = [(curve, CURVE_WEIGHT), (final, POLYGON_WEIGHT), (frame.to_pixels(self.initial), POLYGON_WEIGHT)]
         drawn += [(frame.to_pixels(p), ALTERNATIVE_WEIGHT) for p in self.other_points]
-        label = self._clearance_label(canvas, frame.to_pixels(self.gap)[0], result) if self.gap is not None else None
+        label = None if gap is None else self._clearance_label(canvas, gap[0], result)
         self._draw_legends(canvas, drawn, [label[1]] if label else [])
         if label is not None:
             label[0]()
         return canvas.pixels()
 
     def _entries(self) -> list[Entry]:
-        curve = self.result.curve if self.result is not None else None
+        """The main legend's entries: what the static layer shows, the result's curve and its mark."""
+        assert self.result is not None, "add_result first"
         entries = []
         if self.rings:
             entries.append(Entry(f"tolerance band t = {self.problem.cost.tolerance:.4g}", face=rgb(COLORS["band"]),
@@ -262,16 +279,7 @@ class PlanarSketch:
             entries.append(Entry("convex pieces", face=rgb(COLORS["obstacle"]), edge=rgb(COLORS["piece"])))
         if self.planar:
             entries.append(Entry("obstacles", face=rgb(COLORS["obstacle"]), edge=rgb(OUTLINE_COLOR)))
-        width = pt(0.9)
-        entries.append(Entry("initial control polygon", rgb(COLORS["initial"]), width, dash=(DASH[0] * width,
-                             DASH[1] * width), marker="o", marker_size=pt(4)))  # fmt: skip
-        control = rgb(COLORS["control"])
-        entries.append(
-            Entry("final control polygon", control, width, marker="s", marker_size=pt(4), marker_face=control)
-        )
-        if curve is not None:
-            label = f"B-spline (order {curve.order}, {curve.n_control} control points)"
-            entries.append(Entry(label, rgb(COLORS["curve"]), pt(2.2)))
+        entries += curve_entries(self.result.curve, COLORS)
         if self.gap is not None:
             red = rgb(COLORS["clearance"])
             entries.append(Entry("minimum clearance", red, 0.0, marker="o", marker_size=pt(6), marker_face=red))
@@ -282,33 +290,22 @@ class PlanarSketch:
         they hide least (the small one below the main one in the upper half, above it in the lower)."""
         legend = Legend(self._entries())
         self.legends = [legend]
-        small = None
         if self.others:
             entries = [
                 Entry(f"{a.route}: cost {a.cost['total']:.4g}{'' if a.feasible else ', infeasible'}",
                       rgb(ALTERNATIVE_COLORS[k % len(ALTERNATIVE_COLORS)]), pt(ALTERNATIVE_WIDTH), ALTERNATIVE_ALPHA)
                 for k, a in enumerate(self.others)
             ]  # fmt: skip
-            small = Legend(entries, font=pt(7), title="other routes", title_font=pt(7))
-            self.legends.append(small)
+            self.legends.append(Legend(entries, font=pt(7), title="other routes", title_font=pt(7)))
         sizes = [item.size() for item in self.legends]
         size = (max(w for w, _ in sizes), sum(h for _, h in sizes))
         box, pad = self.frame.box, 0.5 * legend.font
         where = best_place(size, pad, box, drawn, canvas, boxes)
         x, y = corner(box, size, where, pad)
-        stack = (
-            self.legends
-            if where.startswith("upper") or where in ("right", "center left", "center right", "center")
-            else self.legends[::-1]
-        )
-        for item in stack:
+        vertical, horizontal = PLACES[where]
+        for item in self.legends if vertical != "lower" else self.legends[::-1]:
             w, h = item.size()
-            left = (
-                x + size[0] - w
-                if where.endswith("right")
-                else (x + (size[0] - w) / 2 if where.endswith("center") else x)
-            )
-            item.place(left, y)
+            item.place({"left": x, "center": x + (size[0] - w) / 2, "right": x + size[0] - w}[horizontal], y)
             y += h
         for item in self.legends:
             item.draw(canvas)

@@ -17,7 +17,15 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from splinesynth.io.preview_frame import BLACK, PIXELS, Entry, Legend, pt
-from splinesynth.io.preview_planar import COLORS, CURVE_SAMPLES, DASH, OUTLINE_COLOR, nearest_on_rings, title
+from splinesynth.io.preview_planar import (
+    COLORS,
+    CURVE_SAMPLES,
+    OUTLINE_COLOR,
+    curve_entries,
+    dashes,
+    nearest_on_rings,
+    title,
+)
 from splinesynth.io.raster import Canvas, rgb
 from splinesynth.model.result import is_surface_result
 
@@ -164,7 +172,7 @@ def scene_pixels(
     for line in lines:
         pixels, color, px = view(line.points), rgb(line.color), pt(line.width)
         if px > 0:
-            canvas.strokes([pixels], color, px, dash=(DASH[0] * px, DASH[1] * px) if line.dashed else None)
+            canvas.strokes([pixels], color, px, dash=dashes(px) if line.dashed else None)
         if line.marker:
             canvas.markers(pixels, line.marker, pt(line.marker_size), color if line.filled else None, color, pt(0.8))
     canvas.text(w / 2, pt(6), heading, pt(10), BLACK, "center")
@@ -227,7 +235,6 @@ def render_spatial(result: Result | SurfaceResult) -> np.ndarray:
     entries = [Entry("obstacles", face=rgb(COLORS_3D["obstacle"]), face_alpha=0.6, edge=rgb(OUTLINE_COLOR))]
     entries = entries if problem.obstacles else []
     width = pt(0.9)
-    dash = (DASH[0] * width, DASH[1] * width)
     if is_surface_result(result):
         from splinesynth.io.tessellation import control_net_lines, surface_mesh
 
@@ -244,7 +251,7 @@ def render_spatial(result: Result | SurfaceResult) -> np.ndarray:
             lines += [Line(line, COLORS_3D[key], 0.8, dashed, "o", 2.5) for line in control_net_lines(net)]
         label = f"B-spline surface (order {s.order_u}x{s.order_v}, {s.n_control_u}x{s.n_control_v} net)"
         entries += [Entry(label, face=rgb(COLORS_3D["surface"])),
-                    Entry("initial control net", rgb(COLORS_3D["initial"]), width, dash=dash, marker="o", marker_size=pt(2.5)),
+                    Entry("initial control net", rgb(COLORS_3D["initial"]), width, dash=dashes(width), marker="o", marker_size=pt(2.5)),
                     Entry("final control net", rgb(COLORS_3D["control"]), width, marker="o", marker_size=pt(2.5))]  # fmt: skip
         u, v = result.clearance_point
         where = s.evaluate(u, v) if math.isfinite(u) and math.isfinite(v) else None
@@ -253,10 +260,7 @@ def render_spatial(result: Result | SurfaceResult) -> np.ndarray:
         lines.append(Line(problem.initial_curve.control_points, COLORS_3D["initial"], 0.9, True, "o", 4))
         lines.append(Line(curve.control_points, COLORS_3D["control"], 0.9, False, "s", 4, True))
         lines.append(Line(curve.evaluate(curve.sample_parameters(CURVE_SAMPLES)), COLORS_3D["curve"], 2.2))
-        entries += [Entry("initial control polygon", rgb(COLORS_3D["initial"]), width, dash=dash, marker="o", marker_size=pt(4)),
-                    Entry("final control polygon", rgb(COLORS_3D["control"]), width, marker="s", marker_size=pt(4),
-                          marker_face=rgb(COLORS_3D["control"])),
-                    Entry(f"B-spline (order {curve.order}, {curve.n_control} control points)", rgb(COLORS_3D["curve"]), pt(2.2))]  # fmt: skip
+        entries += curve_entries(curve, COLORS_3D)
         u = result.clearance_parameter
         where = curve.evaluate(u) if math.isfinite(u) else None
     if where is not None and result.clearance_obstacle >= 0:

@@ -24,9 +24,8 @@ SUPERSAMPLE = 2
 WHITE = (255, 255, 255)
 PIXEL_CENTRE = 0.5  # Pillow puts pixel k's centre at k; a picture coordinate puts it at k + 0.5
 TILE = 128  # supersampled pixels: the side of the tiles a translucent layer is blended in
-JOINTS_UP_TO = (
-    200  # points of a polyline drawn with round joints (a densely sampled curve's bends are too slight to show)
-)
+# points of a polyline drawn with round joints (a densely sampled curve's bends are too slight to show)
+JOINTS_UP_TO = 200
 Color = tuple[int, int, int]
 
 
@@ -81,7 +80,6 @@ class Canvas:
     """A white picture of ``width`` x ``height`` pixels to draw on; :meth:`pixels` gives the result."""
 
     def __init__(self, width: int, height: int) -> None:
-        self.width, self.height = width, height
         self.image = Image.new("RGB", (width * SUPERSAMPLE, height * SUPERSAMPLE), WHITE)
         self.draw = ImageDraw.Draw(self.image)
 
@@ -174,7 +172,10 @@ class Canvas:
         lines = [np.asarray(line, dtype=float) for line in lines if len(line) >= 2]
         if not lines:
             return
-        if closed and dash is not None:
+        close_flat = (
+            closed and alpha >= 1.0 and dash is None
+        )  # a sheet's thousands of rings: closed in their flat lists
+        if closed and not close_flat:
             lines = [np.vstack([line, line[:1]]) for line in lines]
         if dash is not None:
             lines = [piece for line in lines for piece in _dashes(line, *dash)]
@@ -182,10 +183,8 @@ class Canvas:
         joint = "curve" if px > 2 and max(len(line) for line in lines) <= JOINTS_UP_TO else None
         if alpha >= 1.0:  # opaque: straight onto the picture (a joint drawn twice looks the same)
             for flat in _flats(lines, np.zeros(2)):
-                self.draw.line(flat + flat[:2] if closed and dash is None else flat, fill=color, width=px, joint=joint)
+                self.draw.line(flat + flat[:2] if close_flat else flat, fill=color, width=px, joint=joint)
             return
-        if closed and dash is None:
-            lines = [np.vstack([line, line[:1]]) for line in lines]
         box = self._box(lines, width)
         if box is None:
             return
@@ -224,9 +223,8 @@ class Canvas:
         a = round(255 * alpha)
         width = max(1, round(edge_width * SUPERSAMPLE))
         outline = None if edge is None else (*edge, a)
-        origin = np.zeros(2)
-        for polygon, color in zip(polygons, np.asarray(colors, dtype=int).tolist()):
-            draw.polygon(_flat(polygon, origin), fill=(*color, a), outline=outline, width=width)
+        for flat, color in zip(_flats(polygons, np.zeros(2)), np.asarray(colors, dtype=int).tolist()):
+            draw.polygon(flat, fill=(*color, a), outline=outline, width=width)
 
     def rectangle(
         self, box: tuple[float, float, float, float], fill: Color | None, edge: Color | None, width: float = 1.0
