@@ -23,9 +23,9 @@ helpers everything is sent with) in :mod:`.common`: split so that each module st
 
 A small design's log is mostly fixed costs, kept low: the file is encoded in memory and written
 once (rerun's file sink thread costs more than the log), the blueprint is replayed, constants are
-converted once per process, arrays go to arrow directly (``test_runlog_same_content.py`` checks it all). The entry points (``write_rrd``,
-``recording_id_for``, ``phase_messages``, ``band_strips``, ``CURVE_SAMPLES``, ``SURFACE_GRID``) are
-all importable from here. The 3D view is the default blueprint's for 3D curves and surfaces.
+converted once per process, arrays go to arrow directly (``test_runlog_same_content.py`` checks
+it all). The entry points (``write_rrd``, ``recording_id_for``, ``phase_messages``,
+``band_strips``, ``CURVE_SAMPLES``, ``SURFACE_GRID``) are all importable from here. The 3D view is the default blueprint's for 3D curves and surfaces.
 """
 
 from __future__ import annotations
@@ -236,9 +236,8 @@ def _send_static(rec, result: Result, initial_curve: np.ndarray) -> None:
     rec.log("world/initial/curve", [_strips(np.asarray(initial_curve)[None], dim), *thin], static=True)
 
 
-_STRIPS: dict[
-    str, tuple[Any, dict[str, Any]]
-] = {}  # by problem_digest: (problem, its obstacles' logs) made ahead, used once
+# by problem_digest: (problem, its obstacles' logs) made ahead, used once
+_STRIPS: dict[str, tuple[Any, dict[str, Any]]] = {}
 
 
 def problem_digest(problem: Any) -> str:
