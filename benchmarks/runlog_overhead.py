@@ -1,6 +1,6 @@
 """What the run log costs a fig09 run. The target is on what a user waits for: the wall time of
 ``splinesynth synth`` in a fresh process, with the log against ``--no-rrd`` (the CLI writes the
-log from a second process started with the command, so ``import rerun`` overlaps the run).
+log from a second process started with the command, so its imports overlap the run).
 Also shown, in process with everything imported: synthesis alone and ``write_rrd`` alone, and
 the hand-over to the writer process. Prints a markdown table (target met or MISSED).
 
@@ -29,6 +29,11 @@ from splinesynth.io.runlog.curve import write_rrd
 
 ROOT = Path(__file__).resolve().parents[1]
 IMPORT_RERUN = "import time; t = time.perf_counter(); import rerun; print(time.perf_counter() - t)"
+# what a process that has splinesynth loaded pays before its first run log: rerun's bindings, pyarrow, the catalog
+IMPORT_WRITER = (
+    "import time, splinesynth; t = time.perf_counter(); from splinesynth.io.runlog.curve import warm_up_imports; "
+    "warm_up_imports(); print(time.perf_counter() - t)"
+)
 
 
 def median_seconds(func: Callable[[], object], repeat: int) -> float:
@@ -40,10 +45,10 @@ def median_seconds(func: Callable[[], object], repeat: int) -> float:
     return statistics.median(times)
 
 
-def import_seconds(repeat: int) -> float:
-    """``import rerun`` in fresh interpreters (median)."""
+def import_seconds(repeat: int, code: str = IMPORT_RERUN) -> float:
+    """The seconds ``code`` prints in fresh interpreters (median): ``import rerun`` by default."""
     runs = [
-        float(subprocess.run([sys.executable, "-c", IMPORT_RERUN], check=True, capture_output=True, text=True).stdout)
+        float(subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout)
         for _ in range(repeat)
     ]
     return statistics.median(runs)
@@ -84,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     result = ss.synthesize(problem)  # compiles (or loads) the kernels
     with tempfile.TemporaryDirectory() as tmp:
         rrd = Path(tmp) / "run.rrd"
-        write_rrd(result, rrd)  # imports rerun, warms its pipeline
+        write_rrd(result, rrd)  # its imports; the catalog made (and kept) or loaded
         synth = median_seconds(lambda: ss.synthesize(problem), args.repeat)
         log = median_seconds(lambda: write_rrd(result, rrd), args.repeat)
         size = rrd.stat().st_size
@@ -93,6 +98,7 @@ def main(argv: list[str] | None = None) -> int:
         cli_plain = cli_seconds(args.case, Path(tmp) / "a.dxf", ["--no-rrd"], CLI_REPEAT)
         cli_logged = cli_seconds(args.case, Path(tmp) / "b.dxf", [], CLI_REPEAT) if cli_plain is not None else None
     imported = import_seconds(3)
+    writer = import_seconds(3, IMPORT_WRITER)
     in_process = 100.0 * log / synth
     overhead = 100.0 * (cli_logged - cli_plain) / cli_plain if cli_logged else in_process
 
@@ -103,9 +109,10 @@ def main(argv: list[str] | None = None) -> int:
         "| measure | seconds | note |",
         "|---|---:|---|",
         f"| synthesize | {synth:.4f} | median of {args.repeat}, kernels compiled |",
-        f"| write_rrd, {steps} steps | {log:.4f} | rerun imported; file {size / 1024:.0f} KiB |",
+        f"| write_rrd, {steps} steps | {log:.4f} | its imports done; file {size / 1024:.0f} KiB |",
         f"| write_rrd, {problem.anneal.outer_max} steps | {log_long:.4f} | the trace repeated to outer_max |",
-        f"| import rerun | {imported:.3f} | once per process, fresh interpreter, not in the overhead |",
+        f"| the writer's imports | {writer:.3f} | rerun's bindings, pyarrow, the catalog: once per process, not in the overhead |",
+        f"| import rerun | {imported:.3f} | not imported to write once the catalog is kept (`make setup`) |",
     ]
     if cli_plain is not None and cli_logged is not None:
         lines += [
@@ -126,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
             write_rrd_s=log,
             write_rrd_long_s=log_long,
             import_rerun_s=imported,
+            writer_imports_s=writer,
             overhead_percent=overhead,
             cli_plain_s=cli_plain,
             cli_logged_s=cli_logged,

@@ -186,13 +186,30 @@ KINDS = {"curve2d": "2D curves", "curve3d": "3D curves", "surface": "surface pat
 
 
 def warm_all(stream: TextIO | None = None) -> None:
-    """Compile (or find in the cache) the kernels of every kind of problem, saying which: the
-    ``make setup`` step, so that a first ``make synth`` loads them instead of compiling."""
+    """Compile (or find in the cache) the kernels of every kind of problem, saying which, and keep
+    the run log's catalog: the ``make setup`` step, so that a first ``make synth`` neither compiles
+    nor imports rerun's Python package."""
     stream = sys.stdout if stream is None else stream
     for kind, what in KINDS.items():
         done = warm_up(kind, notice=stream)
         state = f"compiled in {done.seconds:.1f} s" if done.compiled else "already in numba's cache"
         print(f"kernels for {what}: {state}", file=stream, flush=True)
+    keep_run_log_catalog()
+    print("run logs: what rerun makes for them kept in the catalog", file=stream, flush=True)
+
+
+def keep_run_log_catalog() -> None:
+    """Write the run log of a warm-up run of every kind (to a temporary folder), so that rerun
+    makes the catalog's entries now and they are kept for every later process (io/runlog/catalog.py)."""
+    import tempfile
+    from pathlib import Path
+
+    from splinesynth import synthesize
+    from splinesynth.io.runlog.curve import write_rrd
+
+    with tempfile.TemporaryDirectory() as folder:
+        for kind in KINDS:
+            write_rrd(synthesize(warm_up_problem(kind)), Path(folder) / f"{kind}.rrd")
 
 
 if __name__ == "__main__":

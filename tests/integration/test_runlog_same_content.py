@@ -7,7 +7,11 @@ axis range, and to ignore what differs between any two writes (row ids, times, r
 from __future__ import annotations
 
 import dataclasses
+import pickle
+import subprocess
+import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -15,7 +19,7 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 import splinesynth as ss
-from splinesynth.io.runlog import common
+from splinesynth.io.runlog import catalog, common, curve
 from splinesynth.io.runlog.common import property_batches, recording_properties
 from splinesynth.io.runlog.curve import warm_up_imports, write_rrd
 from tests.integration.runlog_reference import UUID, canonical, reference_rrd
@@ -94,14 +98,74 @@ def test_hand_built_runs_record_what_the_plain_writer_did(case, tmp_path):
     assert_same(HAND_BUILT[case](), tmp_path, writes=2)
 
 
-def test_blueprints_made_at_the_warm_up_get_each_runs_ranges(tmp_path, monkeypatch):
-    """The writer process makes the blueprints while the search runs, from made-up y ranges."""
-    monkeypatch.setattr(common, "_LAYOUTS", {})  # as in a new process
+def new_process_catalog(path: Path | None, entries: dict | None = None) -> None:
+    """The catalog as a new process finds it: the file ``path``, nothing made or loaded yet."""
+    catalog.use(path, entries)
+    for cached in (common.fixed, common.component, curve.fixed_columns):
+        cached.cache_clear()
+
+
+@pytest.fixture
+def own_catalog(tmp_path):
+    """A catalog file of the test's own, empty at first; the default one again afterwards."""
+    new_process_catalog(tmp_path / "catalog.pickle")
+    yield tmp_path / "catalog.pickle"
+    new_process_catalog(None)
+
+
+def test_blueprints_made_at_the_warm_up_get_each_runs_ranges(tmp_path, own_catalog):
+    """The writer process makes (or loads) the blueprints while the search runs, from made-up y ranges."""
     warm_up_imports()
-    assert len(common._LAYOUTS) == 3  # planar and space curves, surfaces
+    kept = catalog.loads(own_catalog.read_bytes())
+    assert sorted(k[1] for k in kept if k[0] == "blueprint") == ["curve2d", "curve3d", "surface"]
     for case in ("planar", "space curve", "surface"):
         (tmp_path / case).mkdir()
         assert_same(HAND_BUILT[case](), tmp_path / case)
+
+
+@pytest.mark.parametrize("case", ["planar", "solid obstacles", "surface"])
+def test_what_rerun_made_once_is_kept_and_written_the_same_from_the_file(case, tmp_path, own_catalog):
+    """A first write has rerun make the catalog's entries and keeps them; a new process loads
+    them from the file and writes the same content."""
+    assert_same(HAND_BUILT[case](), tmp_path)
+    made = catalog.loads(own_catalog.read_bytes())
+    assert {k[0] for k in made} == {"blueprint", "component", "fixed"}
+    new_process_catalog(own_catalog)
+    assert_same(HAND_BUILT[case](), tmp_path)
+    assert catalog.loads(own_catalog.read_bytes()).keys() == made.keys()  # nothing new was made
+
+
+def test_a_catalog_of_another_writer_is_not_used(own_catalog):
+    """The cache file is named by rerun's and pyarrow's versions and this folder's source."""
+    new_process_catalog(None)
+    name = catalog.cache_file().name
+    assert name.startswith(f"rerun-catalog-{rr.__version__}-pyarrow") and name.endswith(".pickle")
+    assert catalog.cache_file().parent == Path(common.__file__).parent / "__pycache__"
+
+
+@pytest.mark.subprocess
+def test_a_process_with_the_catalog_kept_writes_without_importing_rerun(tmp_path):
+    """The point of the catalog: once kept, a process writes run logs of every kind with rerun's
+    bindings alone (``import rerun`` costs ~0.45 s of CPU)."""
+    results = {case: HAND_BUILT[case]() for case in ("planar", "solid obstacles", "surface")}
+    stub = results["surface"].problem  # a test's class: as a plain namespace, the other process need not import tests
+    results["surface"] = dataclasses.replace(results["surface"], problem=SimpleNamespace(**vars(stub)))
+    for result in results.values():
+        write_rrd(result, tmp_path / "kept.rrd")  # the default catalog file gets what these need
+    (tmp_path / "results.pickle").write_bytes(pickle.dumps(results))
+    code = (
+        "import pickle, sys\n"
+        "from splinesynth.io.runlog.curve import warm_up_imports, write_rrd\n"
+        "warm_up_imports()\n"
+        f"results = pickle.loads(open({str(tmp_path / 'results.pickle')!r}, 'rb').read())\n"
+        "for i, result in enumerate(results.values()):\n"
+        f"    write_rrd(result, {str(tmp_path)!r} + f'/{{i}}.rrd')\n"
+        "print('rerun' in sys.modules)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert run.stdout.strip() == "False"
+    for i, result in enumerate(results.values()):
+        assert canonical(tmp_path / f"{i}.rrd") == canonical(reference_rrd(result, tmp_path / "reference.rrd"))
 
 
 @pytest.mark.slow
@@ -145,8 +209,8 @@ def test_properties_are_the_arrays_any_values_makes(case):
         want = {
             b.component_descriptor().component: b.as_arrow_array() for b in rr.AnyValues(**kept).as_component_batches()
         }
-        got = {b.component_descriptor(): b.as_arrow_array() for b in property_batches(values)}
-        assert [d.component for d in got] == list(want)
+        got = dict(property_batches(values))
+        assert [d[0] for d in got] == list(want)
         for descriptor, array in got.items():
-            assert descriptor == rr.ComponentDescriptor(descriptor.component)  # no archetype, no component type
-            assert array.type == want[descriptor.component].type and array.equals(want[descriptor.component])
+            assert descriptor == (descriptor[0], None, None)  # no archetype, no component type
+            assert array.type == want[descriptor[0]].type and array.equals(want[descriptor[0]])

@@ -2,11 +2,12 @@
 recording properties, the cost and schedule series and the phase text log on the ``step`` and
 ``evaluations`` timelines.
 
-The logs are small, so rerun's per-call conversions would cost more than the data: a design's
-arrays go straight to arrow (:class:`Arrow`, one ``send_columns`` per entity, the timelines shared),
-and what is the same for every run (colours, radii, series names) is converted once per process
-(:func:`fixed`). It sits apart from :mod:`.curve` so that :mod:`.surface` can use it without
-importing the entry module. rerun is imported only inside the functions.
+The logs are small, so per-call conversions would cost more than the data: a design's arrays go
+straight to arrow (one ``send_columns`` per entity, the timelines shared), sent through rerun's
+native bindings (:mod:`.native`); what rerun's Python package would make (descriptors and arrow
+types, the batches of constant fields, the blueprints) comes from :mod:`.catalog`, made by rerun
+once and kept. It sits apart from :mod:`.curve` so that :mod:`.surface` can use it without
+importing the entry module. pyarrow and the bindings are imported only inside the functions.
 """
 
 from __future__ import annotations
@@ -18,12 +19,14 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
+from splinesynth.io.runlog import catalog
 from splinesynth.model.result import COST_TERMS, SURFACE_COST_TERMS
 
 if TYPE_CHECKING:
     import pyarrow as pa
 
     from splinesynth.io.runlog.band import Strips
+    from splinesynth.io.runlog.native import Batch, Call, Descriptor
     from splinesynth.model.result import Result, SurfaceResult
 
 SCHEDULE = {"temperature": "temperature", "step_size": "step", "acceptance": "acceptance"}
@@ -38,41 +41,60 @@ COLORS = {
 }
 
 
-class Arrow:
-    """A ready arrow array as a rerun component batch (``ComponentBatchLike``): sent as it is."""
-
-    def __init__(self, array: pa.Array) -> None:
-        self.array = array
-
-    def as_arrow_array(self) -> pa.Array:
-        return self.array
+def described(descriptor: Descriptor, array: pa.Array) -> Batch:
+    """One component of a ``log`` call: ``array`` under ``descriptor``."""
+    return descriptor, array
 
 
-def described(descriptor: Any, array: pa.Array) -> Any:
-    """One component of a ``log`` call: ``array`` under rerun's ``descriptor``."""
-    import rerun as rr
-
-    return rr.DescribedComponentBatch(Arrow(array), descriptor)
-
-
-def column(descriptor: Any, array: pa.Array, lengths: Any = None) -> Any:
+def column(descriptor: Descriptor, array: pa.Array, lengths: Any = None) -> Batch:
     """One component of a ``send_columns`` call: ``array`` cut into rows of ``lengths`` (default 1)."""
-    import rerun as rr
+    from splinesynth.io.runlog.native import column as cut
 
-    return rr.ComponentColumn(descriptor, Arrow(array), lengths=lengths)
+    return cut(descriptor, array, lengths)
 
 
 @functools.cache
-def fixed(archetype: str, partial: bool = True, ui_radius: float | None = None, **fields: Any) -> list:
+def component(archetype: str, field: str) -> tuple[Descriptor, pa.DataType]:
+    """The descriptor of ``rr.<archetype>``'s ``field`` and its component's arrow type (from the catalog)."""
+    return catalog.entry(("component", archetype, field), lambda: _component_made(archetype, field))
+
+
+def _component_made(archetype: str, field: str) -> tuple[Descriptor, pa.DataType]:
+    import rerun as rr
+
+    d = getattr(getattr(rr, archetype), f"descriptor_{field}")()
+    assert d.component_type is not None  # every archetype field names its component type
+    batch = getattr(rr.components, d.component_type.rsplit(".", 1)[1] + "Batch")
+    return (d.component, d.archetype, d.component_type), batch._ARROW_DATATYPE
+
+
+def descriptor(archetype: str, field: str) -> Descriptor:
+    return component(archetype, field)[0]
+
+
+@functools.cache
+def fixed(archetype: str, partial: bool = True, ui_radius: float | None = None, **fields: Any) -> list[Batch]:
     """The component batches of ``rr.<archetype>`` made of constant ``fields`` (``from_fields``
-    when ``partial``, else the constructor; ``ui_radius``: radii in UI points), converted once per
-    process and then logged as they are."""
+    when ``partial``, else the constructor; ``ui_radius``: radii in UI points), made by rerun once
+    (the catalog) and then logged as they are."""
+    key = ("fixed", archetype, partial, ui_radius, tuple(sorted(fields.items())))
+    return catalog.entry(key, lambda: _fixed_made(archetype, partial, ui_radius, fields))
+
+
+def _fixed_made(archetype: str, partial: bool, ui_radius: float | None, fields: dict[str, Any]) -> list[Batch]:
     import rerun as rr
 
     if ui_radius is not None:
-        fields["radii"] = rr.Radius.ui_points(ui_radius)
+        fields = {**fields, "radii": rr.Radius.ui_points(ui_radius)}
     kind = getattr(rr, archetype)
-    return list((kind.from_fields(**fields) if partial else kind(**fields)).as_component_batches())
+    made = kind.from_fields(**fields) if partial else kind(**fields)
+    return [_plain(b) for b in made.as_component_batches()]
+
+
+def _plain(batch: Any) -> Batch:
+    """A rerun component batch as a :data:`Batch`."""
+    d = batch.component_descriptor()
+    return (d.component, d.archetype, d.component_type), batch.as_arrow_array()
 
 
 def strip_batch(strips: Strips, dim: int) -> pa.Array:
@@ -80,9 +102,8 @@ def strip_batch(strips: Strips, dim: int) -> pa.Array:
     points in ``dim`` coordinates (planar ones on z = 0), built in one go: rerun converts a Python
     list of strips one strip at a time (0.2 s for a few thousand)."""
     import pyarrow as pa
-    import rerun as rr
 
-    kind = (rr.components.LineStrip3DBatch if dim == 3 else rr.components.LineStrip2DBatch)._ARROW_DATATYPE
+    kind = component("LineStrips3D" if dim == 3 else "LineStrips2D", "strips")[1]
     points = np.asarray(strips.points)
     if points.shape[1] < dim:
         points = lift(points, dim)
@@ -102,14 +123,14 @@ def lift(points: np.ndarray, dim: int) -> np.ndarray:
     return points
 
 
-def time_columns(steps: np.ndarray, evaluations: np.ndarray) -> list:
+def time_columns(steps: np.ndarray, evaluations: np.ndarray) -> dict[str, pa.Array]:
     """The ``step`` and ``evaluations`` index of rows at outer loops ``steps`` (shared by every entity)."""
-    import rerun as rr
+    import pyarrow as pa
 
-    return [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("evaluations", sequence=evaluations[steps])]
+    return {"step": pa.array(steps, pa.int64()), "evaluations": pa.array(evaluations[steps], pa.int64())}
 
 
-def send_series(rec, result: Result | SurfaceResult, times: list) -> None:
+def send_series(rec, result: Result | SurfaceResult, times: dict[str, pa.Array]) -> None:
     """Cost terms (COST_TERMS or SURFACE_COST_TERMS), best total and schedule, one column each."""
     trace = result.trace
     for j, name in enumerate(cost_terms(result)):
@@ -123,13 +144,12 @@ def cost_terms(result: Result | SurfaceResult) -> tuple[str, ...]:
     return SURFACE_COST_TERMS if hasattr(result, "surface") else COST_TERMS
 
 
-def _send_scalars(rec, entity: str, label: str, values: np.ndarray, times: list) -> None:
+def _send_scalars(rec, entity: str, label: str, values: np.ndarray, times: dict[str, pa.Array]) -> None:
     import pyarrow as pa
-    import rerun as rr
 
     rec.log(entity, fixed("SeriesLines", partial=False, names=label), static=True)
     values = np.asarray(values, dtype=np.float64).ravel()
-    rec.send_columns(entity, indexes=times, columns=[column(rr.Scalars.descriptor_scalars(), pa.array(values))])
+    rec.send_columns(entity, indexes=times, columns=[column(descriptor("Scalars", "scalars"), pa.array(values))])
 
 
 def phase_messages(result: Result | SurfaceResult) -> list[tuple[int, str, str]]:
@@ -177,7 +197,6 @@ def phase_messages(result: Result | SurfaceResult) -> list[tuple[int, str, str]]
 def send_text(rec, result: Result | SurfaceResult, evaluations: np.ndarray) -> None:
     """The phase messages as one TextLog column, each on the outer loop it tells of."""
     import pyarrow as pa
-    import rerun as rr
 
     messages = phase_messages(result)
     rows = np.array([m[0] for m in messages], dtype=np.int64)
@@ -185,8 +204,8 @@ def send_text(rec, result: Result | SurfaceResult, evaluations: np.ndarray) -> N
         "log",
         indexes=time_columns(rows, evaluations),
         columns=[
-            column(rr.TextLog.descriptor_text(), pa.array([m[2] for m in messages], pa.string())),
-            column(rr.TextLog.descriptor_level(), pa.array([m[1] for m in messages], pa.string())),
+            column(descriptor("TextLog", "text"), pa.array([m[2] for m in messages], pa.string())),
+            column(descriptor("TextLog", "level"), pa.array([m[1] for m in messages], pa.string())),
         ],
     )
 
@@ -201,9 +220,8 @@ def send_properties(rec, result: Result | SurfaceResult) -> None:
 def recording_properties(result: Result | SurfaceResult) -> dict[str, dict[str, Any]]:
     """The values of the recording properties ``run``, ``weights``, ``anneal`` and ``outcome``
     (None where a value is unknown: it is left out)."""
-    import rerun as rr
-
     from splinesynth._version import __version__
+    from splinesynth.io.runlog.native import rerun_version
 
     problem, trace = result.problem, result.trace
     run: dict[str, Any] = {
@@ -213,7 +231,7 @@ def recording_properties(result: Result | SurfaceResult) -> dict[str, dict[str, 
         "units": problem.units,
         "seed": int(result.seed),
         "splinesynth_version": __version__,
-        "rerun_version": rr.__version__,
+        "rerun_version": rerun_version(),
     }
     if hasattr(result, "surface"):
         s = result.surface
@@ -249,17 +267,15 @@ def recording_properties(result: Result | SurfaceResult) -> dict[str, dict[str, 
     return {"run": run, "weights": weights, "anneal": anneal, "outcome": outcome}
 
 
-def property_batches(values: dict[str, Any]) -> list:
+def property_batches(values: dict[str, Any]) -> list[Batch]:
     """``rr.AnyValues(**values)`` without its per-value type registry and parsing attempts: each
     value as the arrow array AnyValues would infer for it on first use (a list or tuple as one
     array, anything else as one scalar), None and empty values left out."""
-    import rerun as rr
-
     out = []
     for name, value in values.items():
         if value is None or (isinstance(value, (list, tuple, str)) and len(value) == 0):
             continue
-        out.append(described(rr.ComponentDescriptor(name), _any_array(value)))
+        out.append(described((name, None, None), _any_array(value)))
     return out
 
 
@@ -276,7 +292,7 @@ def _any_array(value: Any) -> pa.Array:
     return pa.array([pa.scalar(value)])
 
 
-# --- blueprints: rerun's own, made once per process for each kind of run, replayed for the next ----------------
+# --- blueprints: rerun's own, made once for each kind of run (the catalog), replayed for every run ---------------
 
 
 class _Layout(NamedTuple):
@@ -284,43 +300,40 @@ class _Layout(NamedTuple):
     its containers and views, the series views' ids (in the order of their y ranges), and the
     values of the batches that name an id, by (call, batch) index."""
 
-    calls: list[tuple[str, list, bool]]
+    calls: list[Call]
     ids: list[str]
     series: list[str]
     naming: dict[tuple[int, int], Any]
 
 
-_LAYOUTS: dict[tuple, _Layout] = {}  # by the key given to replayed()
 _UUID = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
 
 
-def replayed(key: tuple, make: Callable[[], tuple[Any, list[str]]], axes: list[tuple[float, float] | None]) -> Any:
-    """A blueprint made by rerun once per process for each ``key`` (``make()``: the rerun
-    blueprint and the ids of its series views, in ``axes`` order) and then replayed as the log
-    calls rerun made of it, with the y ranges ``axes`` of this run and new container and view ids,
-    as rerun gives every blueprint it makes (0.3 ms instead of 5: rerun builds and converts every
-    view and container each time)."""
+def replayed(
+    key: tuple, make: Callable[[], tuple[Any, list[str]]], axes: list[tuple[float, float] | None]
+) -> list[Call]:
+    """The log calls of a blueprint made by rerun once for each ``key`` (``make()``: the rerun
+    blueprint and the ids of its series views, in ``axes`` order; kept in the catalog), with the
+    y ranges ``axes`` of this run and new container and view ids, as rerun gives every blueprint
+    it makes (0.3 ms instead of 5: rerun builds and converts every view and container each time)."""
     import uuid
 
     import pyarrow as pa
 
-    if key not in _LAYOUTS:
-        _LAYOUTS[key] = _layout_of(*make())
-    made = _LAYOUTS[key]
+    made = _Layout(*catalog.entry(("blueprint", *key), lambda: tuple(_layout_of(*make()))))
     ids = {old: str(uuid.uuid4()) for old in made.ids}
     ranges = {f"view/{view}/ScalarAxis": axis for view, axis in zip(made.series, axes) if axis is not None}
     calls = []
     for i, (path, batches, static) in enumerate(made.calls):
         fresh = []
-        for j, b in enumerate(batches):
-            if path in ranges and b.component_descriptor().component == "ScalarAxis:range":
-                b = described(b.component_descriptor(), pa.array([ranges[path]], b.as_arrow_array().type))
+        for j, (d, array) in enumerate(batches):
+            if path in ranges and d[0] == "ScalarAxis:range":
+                array = pa.array([ranges[path]], array.type)
             elif (i, j) in made.naming:
-                renamed = _renamed(made.naming[i, j], ids)
-                b = described(b.component_descriptor(), pa.array(renamed, b.as_arrow_array().type))
-            fresh.append(b)
+                array = pa.array(_renamed(made.naming[i, j], ids), array.type)
+            fresh.append((d, array))
         calls.append((_renamed(path, ids), fresh, static))
-    return _replay_class()(calls)
+    return calls
 
 
 def _layout_of(plan: Any, series: list[str]) -> _Layout:
@@ -335,10 +348,10 @@ def _layout_of(plan: Any, series: list[str]) -> _Layout:
     other = {old: str(uuid.uuid4()) for old in ids}
     naming = {}
     for i, (_, batches, _) in enumerate(stream.calls):
-        for j, b in enumerate(batches):
-            kind = b.as_arrow_array().type
+        for j, (_, array) in enumerate(batches):
+            kind = array.type
             if pa.types.is_string(kind) or pa.types.is_fixed_size_list(kind) and kind.list_size == 16:
-                values = b.as_arrow_array().to_pylist()
+                values = array.to_pylist()
                 if _renamed(values, other) != values:
                     naming[i, j] = values
     return _Layout(stream.calls, ids, series, naming)
@@ -359,29 +372,15 @@ def _renamed(value: Any, ids: dict[str, str]) -> Any:
 
 
 class _Calls:
-    """Stands in for the blueprint stream: keeps what rerun's blueprint logs to it, as component batches."""
+    """Stands in for the blueprint stream: keeps what rerun's blueprint logs to it, as :data:`Batch` lists."""
 
     def __init__(self) -> None:
-        self.calls: list[tuple[str, list, bool]] = []
+        self.calls: list[Call] = []
 
     def log(self, path: str, entity: Any, *extra: Any, static: bool = False) -> None:
         batches = [
-            b for e in (entity, *extra) for b in (e.as_component_batches() if hasattr(e, "as_component_batches") else e)
+            _plain(b)
+            for e in (entity, *extra)
+            for b in (e.as_component_batches() if hasattr(e, "as_component_batches") else e)
         ]
         self.calls.append((path, batches, static))
-
-
-@functools.cache
-def _replay_class() -> type:
-    """A rerun Blueprint that logs calls kept by :class:`_Calls` (made here: rerun is imported lazily)."""
-    import rerun.blueprint as rrb
-
-    class Replayed(rrb.Blueprint):
-        def __init__(self, calls: list[tuple[str, list, bool]]) -> None:  # noqa: D107 -- no parts: only calls
-            self.calls = calls
-
-        def _log_to_stream(self, stream: Any) -> None:
-            for path, batches, static in self.calls:
-                stream.log(path, batches, static=static)
-
-    return Replayed

@@ -1,7 +1,8 @@
 """A run as a rerun recording (``.rrd``) for playback of the anneal in the rerun viewer.
 
-This module and its helpers ``io/runlog/{surface,band,common}`` are the only code that imports
-rerun, and only inside functions (``import rerun`` costs 0.3-0.9 s). Everything per outer loop is
+This module and its helpers ``io/runlog/{surface,band,common,native,catalog}`` write it through
+rerun's native bindings (:mod:`.native`), not its Python package: ``import rerun`` costs ~0.45 s
+of CPU and is needed only to make the catalog's entries once (:mod:`.catalog`). Everything per outer loop is
 sent in columns (one ``send_columns`` per entity), never a ``log`` call per step. Entities of a
 curve run:
 
@@ -23,7 +24,7 @@ helpers everything is sent with) in :mod:`.common`: split so that each module st
 
 A small design's log is mostly fixed costs, kept low: the file is encoded in memory and written
 once (rerun's file sink thread costs more than the log), the blueprint is replayed, constants are
-converted once per process, arrays go to arrow directly (``test_runlog_same_content.py`` checks
+made by rerun once and kept (the catalog), arrays go to arrow directly (``test_runlog_same_content.py`` checks
 it all). The entry points (``write_rrd``, ``recording_id_for``, ``phase_messages``,
 ``band_strips``, ``CURVE_SAMPLES``, ``SURFACE_GRID``) are all importable from here. The 3D view is the default blueprint's for 3D curves and surfaces.
 """
@@ -41,13 +42,16 @@ import numpy as np
 
 from splinesynth.errors import ExportError
 from splinesynth.io.atomic import atomic_path
+from splinesynth.io.runlog import catalog
 from splinesynth.io.runlog.band import Strips, band_strips, obstacle_strips
 from splinesynth.io.runlog.common import (
     COLORS,
     SCHEDULE,
     column,
+    component,
     cost_terms,
     described,
+    descriptor,
     fixed,
     phase_messages,
     replayed,
@@ -97,20 +101,21 @@ def recording_id_for(result: Result | SurfaceResult) -> str:
 
 
 def warm_up_imports() -> None:
-    """Import now what the first :func:`write_rrd` of a process would import (rerun, its blueprint
-    module, the summary the text log quotes and the quadrature of its length, the meshes' normals)
-    and make the blueprints of curve and surface runs (:func:`_blueprint`), so that the first write
-    costs what any later one does (the writer process calls this while the search runs)."""
+    """Import now what the first :func:`write_rrd` of a process would import (rerun's bindings,
+    pyarrow, the summary the text log quotes and the quadrature of its length, the meshes'
+    normals) and load the catalog with the blueprints of curve and surface runs (made by rerun if
+    no process kept them yet), so that the first write costs what any later one does (the writer
+    process calls this while the search runs)."""
     import numpy.polynomial.legendre  # noqa: F401
-    import rerun  # noqa: F401
-    import rerun.blueprint  # noqa: F401
 
+    import splinesynth.io.runlog.native  # noqa: F401
     import splinesynth.io.tessellation  # noqa: F401
     import splinesynth.model.summary  # noqa: F401
     from splinesynth.model.result import SURFACE_COST_TERMS
 
     for world, terms in (("curve2d", COST_TERMS), ("curve3d", COST_TERMS), ("surface", SURFACE_COST_TERMS)):
         _blueprint_of(world, terms, [(0.0, 1.0)] * 5)
+    catalog.save()
 
 
 def write_rrd(result: Result | SurfaceResult, path: str | Path, *, recording_id: str | None = None) -> Path:
@@ -120,13 +125,12 @@ def write_rrd(result: Result | SurfaceResult, path: str | Path, *, recording_id:
     beside time-series panels and the text log) and its footer. It is encoded in memory and
     written in one go. No viewer is started.
     """
-    import rerun as rr
+    from splinesynth.io.runlog.native import Recording
 
     path = Path(path)
     columns = None if is_surface_result(result) else _columns(result)
     plan = _blueprint(result)
-    rec = rr.RecordingStream(APP_ID, recording_id=recording_id or recording_id_for(result), send_properties=True)
-    stream = rr.binary_stream(recording=rec)  # the whole file in memory, written at the end
+    rec = Recording(APP_ID, recording_id or recording_id_for(result))  # the whole file in memory, written at the end
     try:
         rec.send_blueprint(plan, make_active=False, make_default=True)  # what save(default_blueprint=...) sends
         rec.send_recording_name(_design_name(result))
@@ -139,7 +143,8 @@ def write_rrd(result: Result | SurfaceResult, path: str | Path, *, recording_id:
             _send_trace(rec, result, columns)
     finally:
         rec.disconnect()  # ends the stream: its footer (the manifest of every chunk) is written
-    data = stream.read()
+    catalog.save()  # what this write made by rerun, for the next processes
+    data = rec.read()
     if data is None:
         raise ExportError(f"{path}: cannot write the run log (rerun returned no data)")
     with atomic_path(path) as tmp:
@@ -194,26 +199,20 @@ def _archetypes(dim: int) -> tuple[str, str]:
 
 
 def _strips(strips: np.ndarray, dim: int) -> Any:
-    """Line strips (K, M, d) as the strips component of one log call (K strips of M points)."""
-    import rerun as rr
-
-    kind = rr.LineStrips3D if dim == 3 else rr.LineStrips2D
-    batch = strip_batch(Strips(strips.reshape(-1, strips.shape[-1]), np.full(len(strips), strips.shape[1])), dim)
-    return described(kind.descriptor_strips(), batch)
+    """Line strips (K, M, d) as one arrow array of K strips of M points (float32)."""
+    return strip_batch(Strips(strips.reshape(-1, strips.shape[-1]), np.full(len(strips), strips.shape[1])), dim)
 
 
 def _positions(points: np.ndarray, dim: int) -> Any:
-    """Points (M, dim) as a positions batch (rerun's own conversion, float32)."""
-    import rerun as rr
+    """Points (M, dim) as the positions component (float32, as rerun converts them)."""
+    from splinesynth.io.runlog.native import fixed_size_lists
 
-    return (rr.components.Position3DBatch if dim == 3 else rr.components.Position2DBatch)(points)
+    return fixed_size_lists(points, component(_archetypes(dim)[1], "positions")[1])
 
 
 def _send_static(rec, result: Result, initial_curve: np.ndarray) -> None:
     """Obstacles (outlines with holes, convex pieces, tolerance band: one entity each, holding every
     obstacle's strips in one batch, each strip labelled with its obstacle) and the initial curve."""
-    import rerun as rr
-
     dim = result.curve.dim
     lines, points = _archetypes(dim)
     if dim == 2:  # rerun's 2D views put y down (image convention); a drawing's y is up
@@ -223,17 +222,17 @@ def _send_static(rec, result: Result, initial_curve: np.ndarray) -> None:
         rec.log(f"world/obstacles/{name}", batches, static=True)
     initial = result.initial_curve
     thin = fixed(lines, colors=COLORS["initial"], ui_radius=1.0)
-    rec.log("world/initial/control_polygon", [_strips(initial.control_points[None], dim), *thin], static=True)
-    kind = rr.Points3D if dim == 3 else rr.Points2D
+    strips = descriptor(lines, "strips")
+    rec.log("world/initial/control_polygon", [(strips, _strips(initial.control_points[None], dim)), *thin], static=True)
     rec.log(
         "world/initial/control_points",
         [
-            rr.DescribedComponentBatch(_positions(initial.control_points, dim), kind.descriptor_positions()),
+            described(descriptor(points, "positions"), _positions(initial.control_points, dim)),
             *fixed(points, colors=COLORS["initial"], ui_radius=3.0),
         ],
         static=True,
     )
-    rec.log("world/initial/curve", [_strips(np.asarray(initial_curve)[None], dim), *thin], static=True)
+    rec.log("world/initial/curve", [(strips, _strips(np.asarray(initial_curve)[None], dim)), *thin], static=True)
 
 
 # by problem_digest: (problem, its obstacles' logs) made ahead, used once
@@ -273,25 +272,23 @@ def _obstacle_logs(result: Result) -> dict[str, Any]:
 
 def _logs_of(strips: dict[str, tuple[Strips, list[str]]], dim: int) -> dict[str, list]:
     """One log call (its component batches) per kind of strip that has any: outlines, pieces, band."""
-    import rerun as rr
+    import pyarrow as pa
 
-    lines = rr.LineStrips3D if dim == 3 else rr.LineStrips2D
+    lines = _archetypes(dim)[0]
     logs = {}
     for name, (packed, labels) in strips.items():
         key, radius = {"outlines": ("obstacle", 2.0), "pieces": ("piece", 0.5), "band": ("band", 1.0)}[name]
         if len(packed.lengths):
             logs[name] = [
-                described(lines.descriptor_strips(), strip_batch(packed, dim)),
-                *fixed(lines.__name__, colors=COLORS[key], ui_radius=radius, show_labels=False),
-                rr.DescribedComponentBatch(rr.components.TextBatch(labels), lines.descriptor_labels()),
+                described(descriptor(lines, "strips"), strip_batch(packed, dim)),
+                *fixed(lines, colors=COLORS[key], ui_radius=radius, show_labels=False),
+                described(descriptor(lines, "labels"), pa.array(labels, component(lines, "labels")[1])),
             ]
     return logs
 
 
 def _send_trace(rec, result: Result, columns: dict[str, np.ndarray]) -> None:
     """Everything on the ``step`` and ``evaluations`` timelines, one send_columns per entity."""
-    import rerun as rr
-
     trace = result.trace
     count = len(trace)
     evaluations = np.asarray(trace.evaluations, dtype=np.int64)
@@ -303,7 +300,7 @@ def _send_trace(rec, result: Result, columns: dict[str, np.ndarray]) -> None:
     send_series(rec, result, times)
     dim = result.curve.dim
     lines, points = _archetypes(dim)
-    strips = (rr.LineStrips3D if dim == 3 else rr.LineStrips2D).descriptor_strips()
+    strips = descriptor(lines, "strips")
     for name, key, radius in (
         ("current/curve", "current", 2.0),
         ("best/curve", "best", 1.5),
@@ -311,24 +308,18 @@ def _send_trace(rec, result: Result, columns: dict[str, np.ndarray]) -> None:
     ):
         color = COLORS["best" if key == "best" else "current"]
         rec.log(f"world/{name}", fixed(lines, colors=color, ui_radius=radius), static=True)
-        rec.send_columns(
-            f"world/{name}", indexes=times, columns=[column(strips, _strips(columns[key], dim).as_arrow_array())]
-        )
+        rec.send_columns(f"world/{name}", indexes=times, columns=[column(strips, _strips(columns[key], dim))])
     control = columns["control"]
     rec.log(
         "world/current/control_points",
         fixed(points, colors=COLORS["current"], ui_radius=3.0),
         static=True,
     )
-    positions = (rr.Points3D if dim == 3 else rr.Points2D).descriptor_positions()
+    positions = descriptor(points, "positions")
     rec.send_columns(
         "world/current/control_points",
         indexes=times,
-        columns=[
-            column(
-                positions, _positions(control.reshape(-1, dim), dim).as_arrow_array(), np.full(count, control.shape[1])
-            )
-        ],
+        columns=[column(positions, _positions(control.reshape(-1, dim), dim), np.full(count, control.shape[1]))],
     )
     last = time_columns(steps[-1:], evaluations)
     final = result.curve.control_points.astype(np.float32)
@@ -337,7 +328,7 @@ def _send_trace(rec, result: Result, columns: dict[str, np.ndarray]) -> None:
             f"world/result/{name}",
             indexes=last,
             columns=[
-                column(strips, _strips(samples[None], dim).as_arrow_array(), [1]),
+                column(strips, _strips(samples[None], dim), [1]),
                 *fixed_columns(lines, colors=COLORS["result"], ui_radius=radius),
             ],
         )
@@ -347,10 +338,7 @@ def _send_trace(rec, result: Result, columns: dict[str, np.ndarray]) -> None:
 @functools.cache
 def fixed_columns(archetype: str, **fields: Any) -> list:
     """Constant ``fields`` of ``rr.<archetype>`` as one-row columns (the result's colour and radius)."""
-    return [
-        column(b.component_descriptor(), b.as_arrow_array(), [len(b.as_arrow_array())])
-        for b in fixed(archetype, **fields)
-    ]
+    return [column(d, array, [len(array)]) for d, array in fixed(archetype, **fields)]
 
 
 def _blueprint(result: Result | SurfaceResult) -> Any:
@@ -360,8 +348,8 @@ def _blueprint(result: Result | SurfaceResult) -> Any:
 
 
 def _blueprint_of(world: str, terms: tuple[str, ...], axes: list[tuple[float, float] | None]) -> Any:
-    """The blueprint of a run of ``world`` (its cost ``terms``, y ranges ``axes``), made by rerun once
-    per process for each kind of run and replayed with these ranges (:func:`.common.replayed`)."""
+    """The blueprint of a run of ``world`` (its cost ``terms``, y ranges ``axes``) as log calls, made
+    by rerun once for each kind of run and replayed with these ranges (:func:`.common.replayed`)."""
     return replayed((world, terms, tuple(a is None for a in axes)), lambda: _layout(world, terms, axes), axes)
 
 

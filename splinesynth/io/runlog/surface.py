@@ -7,12 +7,12 @@ loop, ``world/result/{surface,control_net}`` on the last step, and ``cost/<term>
 SURFACE_COST_TERMS. The per-step surface is a Mesh3D on a SURFACE_GRID x SURFACE_GRID grid whose
 triangles are logged once (static) and whose vertex positions and normals go in columns; the
 result surface uses the tessellation files' grid (io/tessellation.py). Called from
-:func:`.runlog.write_rrd`; rerun is imported only inside the functions.
+:func:`.runlog.write_rrd`; pyarrow and rerun's bindings are imported only inside the functions.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,7 +20,9 @@ from splinesynth.io.runlog.band import Strips
 from splinesynth.io.runlog.common import (
     COLORS,
     column,
+    component,
     described,
+    descriptor,
     fixed,
     send_series,
     send_text,
@@ -37,8 +39,6 @@ SURFACE_GRID = 33  # samples per direction of the per-step surface meshes (the r
 def send_solids(rec, obstacles) -> None:
     """Solid obstacles as one static Mesh3D ``world/obstacles/solids`` (every mesh, its vertices
     and triangles in obstacle order), with per-vertex normals for shading."""
-    import rerun as rr
-
     from splinesynth.io.tessellation import vertex_normals
 
     solids = [o for o in obstacles if o.dim == 3 and o.faces is not None]
@@ -49,7 +49,7 @@ def send_solids(rec, obstacles) -> None:
     triangles = np.concatenate([o.faces + k for o, k in zip(solids, offsets)])
     rec.log(
         "world/obstacles/solids",
-        rr.Mesh3D(
+        mesh(
             vertex_positions=vertices,
             triangle_indices=triangles,
             vertex_normals=vertex_normals(vertices, triangles),
@@ -59,12 +59,28 @@ def send_solids(rec, obstacles) -> None:
     )
 
 
-def _surface_mesh(rr, surface, size: tuple[int, int] | None, color: tuple[int, ...]):
+def mesh(**fields: Any) -> list:
+    """The Mesh3D components of ``fields``: ``vertex_positions``, ``vertex_normals`` (rows of 3
+    floats), ``triangle_indices`` (rows of 3 vertex indices), ``albedo_factor`` (an RGB(A) colour),
+    converted as rerun converts them (float32, uint32, a packed colour)."""
+    import pyarrow as pa
+
+    from splinesynth.io.runlog.native import fixed_size_lists, rgba
+
+    out = []
+    for name, value in fields.items():
+        d, kind = component("Mesh3D", name)
+        array = pa.array([rgba(value)], kind) if name == "albedo_factor" else fixed_size_lists(value, kind)
+        out.append(described(d, array))
+    return out
+
+
+def _surface_mesh(surface, size: tuple[int, int] | None, color: tuple[int, ...]) -> list:
     """One surface as a Mesh3D with vertex normals (the tessellation grid unless ``size``)."""
     from splinesynth.io.tessellation import grid_size, meshes_along
 
     vertices, normals, triangles = meshes_along(surface, surface.control_points[None], size or grid_size(surface))
-    return rr.Mesh3D(
+    return mesh(
         vertex_positions=vertices[0], vertex_normals=normals[0], triangle_indices=triangles, albedo_factor=color
     )
 
@@ -78,9 +94,9 @@ def net_strips(nets: np.ndarray) -> Strips:
     return Strips(np.concatenate([rows, columns], axis=1).reshape(-1, 3), lengths)
 
 
-def _net(rr, net: np.ndarray, color: tuple[int, ...], radius: float) -> list:
+def _net(net: np.ndarray, color: tuple[int, ...], radius: float) -> list:
     """One control net (nu, nv, 3) as the components of a log call (float32 strips, colour, radius)."""
-    strips = described(rr.LineStrips3D.descriptor_strips(), strip_batch(net_strips(np.asarray(net)[None]), 3))
+    strips = described(descriptor("LineStrips3D", "strips"), strip_batch(net_strips(np.asarray(net)[None]), 3))
     return [strips, *fixed("LineStrips3D", colors=color, ui_radius=radius)]
 
 
@@ -89,8 +105,7 @@ def send_surface(rec, result: SurfaceResult) -> None:
     the current surface (Mesh3D: triangles static, vertex positions and normals in columns), the
     current and best control nets (a strip per row and per column) and control points; the
     result surface and net on the last step; cost terms, schedule and the text log."""
-    import rerun as rr
-
+    from splinesynth.io.runlog.native import fixed_size_lists
     from splinesynth.io.tessellation import meshes_along
 
     trace, surface = result.trace, result.surface
@@ -99,10 +114,10 @@ def send_surface(rec, result: SurfaceResult) -> None:
     initial = result.initial_surface
     rec.log(
         "world/initial/surface",
-        _surface_mesh(rr, initial, (SURFACE_GRID, SURFACE_GRID), (*COLORS["initial"], 110)),
+        _surface_mesh(initial, (SURFACE_GRID, SURFACE_GRID), (*COLORS["initial"], 110)),
         static=True,
     )
-    rec.log("world/initial/control_net", _net(rr, initial.control_points, COLORS["initial"], 1.0), static=True)
+    rec.log("world/initial/control_net", _net(initial.control_points, COLORS["initial"], 1.0), static=True)
     count = len(trace)
     steps = np.arange(count, dtype=np.int64)
     evaluations = np.asarray(trace.evaluations, dtype=np.int64)
@@ -114,15 +129,16 @@ def send_surface(rec, result: SurfaceResult) -> None:
     vertices, normals, triangles = meshes_along(surface, trace.control_points, (SURFACE_GRID, SURFACE_GRID))
     rec.log(
         "world/current/surface",
-        rr.Mesh3D.from_fields(triangle_indices=triangles, albedo_factor=(*COLORS["current"], 255)),
+        mesh(triangle_indices=triangles, albedo_factor=(*COLORS["current"], 255)),
         static=True,
     )
     rec.send_columns(
         "world/current/surface",
         indexes=times,
-        columns=rr.Mesh3D.columns(
-            vertex_positions=vertices.reshape(-1, 3), vertex_normals=normals.reshape(-1, 3)
-        ).partition(np.full(count, vertices.shape[1])),
+        columns=[
+            column(d, array, np.full(count, vertices.shape[1]))
+            for d, array in mesh(vertex_positions=vertices.reshape(-1, 3), vertex_normals=normals.reshape(-1, 3))
+        ],
     )
     for name, points in (("current", trace.control_points), ("best", trace.best_control_points)):
         nets = np.asarray(points, dtype=np.float32).reshape(count, nu, nv, 3)
@@ -131,21 +147,20 @@ def send_surface(rec, result: SurfaceResult) -> None:
             fixed("LineStrips3D", colors=COLORS[name], ui_radius=1.0),
             static=True,
         )
-        strips = column(rr.LineStrips3D.descriptor_strips(), strip_batch(net_strips(nets), 3), np.full(count, nu + nv))
+        strips = column(descriptor("LineStrips3D", "strips"), strip_batch(net_strips(nets), 3), np.full(count, nu + nv))
         rec.send_columns(f"world/{name}/control_net", indexes=times, columns=[strips])
     rec.log(
         "world/current/control_points",
         fixed("Points3D", colors=COLORS["current"], ui_radius=3.0),
         static=True,
     )
-    positions = rr.components.Position3DBatch(np.asarray(trace.control_points, dtype=np.float32).reshape(-1, 3))
+    d, kind = component("Points3D", "positions")
+    positions = fixed_size_lists(np.asarray(trace.control_points).reshape(-1, 3), kind)
     rec.send_columns(
-        "world/current/control_points",
-        indexes=times,
-        columns=[column(rr.Points3D.descriptor_positions(), positions.as_arrow_array(), np.full(count, nu * nv))],
+        "world/current/control_points", indexes=times, columns=[column(d, positions, np.full(count, nu * nv))]
     )
     rec.set_time("step", sequence=int(steps[-1]))
     rec.set_time("evaluations", sequence=int(evaluations[-1]))
-    rec.log("world/result/surface", _surface_mesh(rr, surface, None, (*COLORS["result"], 255)))
-    rec.log("world/result/control_net", _net(rr, surface.control_points, COLORS["result"], 0.75))
+    rec.log("world/result/surface", _surface_mesh(surface, None, (*COLORS["result"], 255)))
+    rec.log("world/result/control_net", _net(surface.control_points, COLORS["result"], 0.75))
     send_text(rec, result, evaluations)

@@ -1,0 +1,133 @@
+"""What rerun's Python package makes for a run log, kept so that writing one needs only the native
+bindings (:mod:`.native`): component descriptors with their arrow types, batches of constant
+fields (colours, radii, series names) and blueprints as the log calls rerun makes of them.
+
+Each entry is made by rerun the first time a process asks for it (``import rerun``: ~0.45 s of
+CPU) and kept in a cache file beside this module, in its ``__pycache__`` (as Python keeps compiled
+modules and numba its kernels), named by rerun's and pyarrow's versions and a digest of this
+folder's source: any change to the writer or an upgrade of rerun starts a new file, and a later
+process loads the entries in a millisecond or two. ``make setup`` fills it; when the folder is not
+writable the entries are kept for the process only. Arrow arrays and types are kept in Arrow's
+own IPC format: pickling them loses the nullability of nested fields (pyarrow 26), which rerun
+records in the file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import pickle
+import threading
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+
+_lock = threading.RLock()
+_entries: dict[tuple, Any] | None = None  # loaded on first use
+_unsaved = False
+_file: Path | None = None  # None: the default (cache_file()); set by tests
+
+
+def cache_file() -> Path:
+    """The cache file of this rerun, this pyarrow and this writer's source."""
+    import pyarrow as pa
+
+    from splinesynth.io.runlog.native import rerun_version
+
+    if _file is not None:
+        return _file
+    digest = hashlib.blake2b(digest_size=8)
+    for source in sorted(HERE.glob("*.py")):
+        digest.update(source.name.encode() + b"\0" + source.read_bytes())
+    return HERE / "__pycache__" / f"rerun-catalog-{rerun_version()}-pyarrow{pa.__version__}-{digest.hexdigest()}.pickle"
+
+
+class _Pickler(pickle.Pickler):
+    """Arrow arrays and types as their IPC bytes (a one-column stream, a one-field schema)."""
+
+    def persistent_id(self, obj: Any) -> Any:
+        import pyarrow as pa
+
+        if isinstance(obj, pa.Array):
+            sink = pa.BufferOutputStream()
+            batch = pa.record_batch([obj], names=["array"])
+            with pa.ipc.new_stream(sink, batch.schema) as writer:
+                writer.write_batch(batch)
+            return ("array", sink.getvalue().to_pybytes())
+        if isinstance(obj, pa.DataType):
+            return ("type", pa.schema([pa.field("type", obj)]).serialize().to_pybytes())
+        return None
+
+
+class _Unpickler(pickle.Unpickler):
+    def persistent_load(self, pid: Any) -> Any:
+        import pyarrow as pa
+
+        kind, data = pid
+        if kind == "array":
+            return pa.ipc.open_stream(pa.py_buffer(data)).read_next_batch().column(0)
+        if kind == "type":
+            return pa.ipc.read_schema(pa.py_buffer(data)).field(0).type
+        raise pickle.UnpicklingError(f"unknown persistent id {kind!r}")
+
+
+def dumps(entries: dict[tuple, Any]) -> bytes:
+    out = io.BytesIO()
+    _Pickler(out, protocol=pickle.HIGHEST_PROTOCOL).dump(entries)
+    return out.getvalue()
+
+
+def loads(data: bytes) -> dict[tuple, Any]:
+    entries = _Unpickler(io.BytesIO(data)).load()
+    return entries if isinstance(entries, dict) else {}
+
+
+def _load() -> dict[tuple, Any]:
+    try:
+        return loads(cache_file().read_bytes())
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, TypeError, ValueError):
+        return {}  # none yet, or unreadable: made again
+
+
+def entry(key: tuple, make: Callable[[], Any]) -> Any:
+    """The entry ``key``, made by ``make()`` (which may import rerun) when no process kept it yet."""
+    global _entries, _unsaved
+    with _lock:
+        if _entries is None:
+            _entries = _load()
+        if key not in _entries:
+            _entries[key] = make()
+            _unsaved = True
+        return _entries[key]
+
+
+def save() -> None:
+    """Keep the entries made in this process for the next ones (written atomically; nothing when
+    nothing is new or the folder is not writable)."""
+    global _unsaved
+    with _lock:
+        if not _unsaved or _entries is None:
+            return
+        path = cache_file()
+        try:
+            path.parent.mkdir(exist_ok=True)
+            tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}")
+            try:
+                tmp.write_bytes(dumps(_entries))
+                os.replace(tmp, path)
+            finally:
+                tmp.unlink(missing_ok=True)
+        except OSError:
+            return
+        _unsaved = False
+
+
+def use(path: Path | None, entries: dict[tuple, Any] | None = None) -> None:
+    """Use the cache file ``path`` (None: the default) with ``entries`` in memory (None: load it
+    on first use): a new process's state, for tests."""
+    global _entries, _unsaved, _file
+    with _lock:
+        _file, _entries, _unsaved = path, entries, False
