@@ -135,12 +135,32 @@ def test_what_rerun_made_once_is_kept_and_written_the_same_from_the_file(case, t
     assert catalog.loads(own_catalog.read_bytes()).keys() == made.keys()  # nothing new was made
 
 
-def test_a_catalog_of_another_writer_is_not_used(own_catalog):
-    """The cache file is named by rerun's and pyarrow's versions and this folder's source."""
+def test_the_catalog_is_named_by_its_makers_and_kept_beside_the_writer(own_catalog):
+    """The cache file is named by rerun's and pyarrow's versions and this folder's source, and
+    kept in its __pycache__, else in the user's cache folder."""
     new_process_catalog(None)
-    name = catalog.cache_file().name
-    assert name.startswith(f"rerun-catalog-{rr.__version__}-pyarrow") and name.endswith(".pickle")
-    assert catalog.cache_file().parent == Path(common.__file__).parent / "__pycache__"
+    first, second = catalog.cache_files()
+    assert first.name == second.name and first.name.startswith(f"rerun-catalog-{rr.__version__}-pyarrow")
+    assert first.parent == Path(common.__file__).parent / "__pycache__"
+    assert second.parent.name == "splinesynth"
+
+
+def test_where_the_package_is_not_writable_the_catalog_goes_to_the_users_cache(tmp_path, monkeypatch):
+    package = tmp_path / "package"
+    package.mkdir()
+    (package / "__pycache__").write_text("a file where the folder would be: it cannot be made")
+    monkeypatch.setattr(catalog, "HERE", package)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    new_process_catalog(None, {})
+    try:
+        assert_same(HAND_BUILT["planar"](), tmp_path)
+        (kept,) = (tmp_path / "cache" / "splinesynth").glob("rerun-catalog-*.pickle")
+        written = kept.stat().st_mtime_ns
+        new_process_catalog(None)
+        assert_same(HAND_BUILT["planar"](), tmp_path)  # loaded from there: nothing new made, nothing saved
+        assert kept.stat().st_mtime_ns == written and catalog._entries
+    finally:
+        new_process_catalog(None)
 
 
 @pytest.mark.subprocess

@@ -4,10 +4,11 @@ fields (colours, radii, series names) and blueprints as the log calls rerun make
 
 Each entry is made by rerun the first time a process asks for it (``import rerun``: ~0.45 s of
 CPU) and kept in a cache file beside this module, in its ``__pycache__`` (as Python keeps compiled
-modules and numba its kernels), named by rerun's and pyarrow's versions and a digest of this
-folder's source: any change to the writer or an upgrade of rerun starts a new file, and a later
-process loads the entries in a millisecond or two. ``make setup`` fills it; when the folder is not
-writable the entries are kept for the process only. Arrow arrays and types are kept in Arrow's
+modules and numba its kernels), or where that is not writable in the user's cache folder
+(``$XDG_CACHE_HOME/splinesynth``, default ``~/.cache/splinesynth``); the file is named by rerun's
+and pyarrow's versions and a digest of this folder's source, so any change to the writer or an
+upgrade of rerun starts a new one, and a later process loads the entries in a millisecond or two.
+``make setup`` fills it; with neither folder writable the entries are kept for the process only. Arrow arrays and types are kept in Arrow's
 own IPC format: pickling them loses the nullability of nested fields (pyarrow 26), which rerun
 records in the file.
 """
@@ -28,21 +29,24 @@ HERE = Path(__file__).resolve().parent
 _lock = threading.RLock()
 _entries: dict[tuple, Any] | None = None  # loaded on first use
 _unsaved = False
-_file: Path | None = None  # None: the default (cache_file()); set by tests
+_file: Path | None = None  # None: the default places (cache_files()); set by tests
 
 
-def cache_file() -> Path:
-    """The cache file of this rerun, this pyarrow and this writer's source."""
+def cache_files() -> list[Path]:
+    """Where the cache file of this rerun, this pyarrow and this writer's source may be, in the
+    order they are tried: beside this module, then the user's cache folder."""
     import pyarrow as pa
 
     from splinesynth.io.runlog.native import rerun_version
 
     if _file is not None:
-        return _file
+        return [_file]
     digest = hashlib.blake2b(digest_size=8)
     for source in sorted(HERE.glob("*.py")):
         digest.update(source.name.encode() + b"\0" + source.read_bytes())
-    return HERE / "__pycache__" / f"rerun-catalog-{rerun_version()}-pyarrow{pa.__version__}-{digest.hexdigest()}.pickle"
+    name = f"rerun-catalog-{rerun_version()}-pyarrow{pa.__version__}-{digest.hexdigest()}.pickle"
+    user = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "splinesynth"
+    return [HERE / "__pycache__" / name, user / name]
 
 
 class _Pickler(pickle.Pickler):
@@ -86,10 +90,12 @@ def loads(data: bytes) -> dict[tuple, Any]:
 
 
 def _load() -> dict[tuple, Any]:
-    try:
-        return loads(cache_file().read_bytes())
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, TypeError, ValueError):
-        return {}  # none yet, or unreadable: made again
+    for path in cache_files():
+        try:
+            return loads(path.read_bytes())
+        except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, TypeError, ValueError):
+            continue  # none yet, or unreadable: the next place, else made again
+    return {}
 
 
 def entry(key: tuple, make: Callable[[], Any]) -> Any:
@@ -105,24 +111,26 @@ def entry(key: tuple, make: Callable[[], Any]) -> Any:
 
 
 def save() -> None:
-    """Keep the entries made in this process for the next ones (written atomically; nothing when
-    nothing is new or the folder is not writable)."""
+    """Keep the entries made in this process for the next ones, in the first place that takes
+    them (written atomically; nothing when nothing is new or no place is writable)."""
     global _unsaved
     with _lock:
         if not _unsaved or _entries is None:
             return
-        path = cache_file()
-        try:
-            path.parent.mkdir(exist_ok=True)
-            tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}")
+        data = dumps(_entries)
+        for path in cache_files():
             try:
-                tmp.write_bytes(dumps(_entries))
-                os.replace(tmp, path)
-            finally:
-                tmp.unlink(missing_ok=True)
-        except OSError:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}")
+                try:
+                    tmp.write_bytes(data)
+                    os.replace(tmp, path)
+                finally:
+                    tmp.unlink(missing_ok=True)
+            except OSError:
+                continue
+            _unsaved = False
             return
-        _unsaved = False
 
 
 def use(path: Path | None, entries: dict[tuple, Any] | None = None) -> None:
