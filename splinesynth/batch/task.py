@@ -9,8 +9,8 @@ files on every executor and machine.
 
 A task may leave some formats (the preview and the run log: ``CLIENT_FORMATS``) to the client:
 the outcome then carries the result instead of their bytes, and :func:`finish` draws them where
-the client is (``batch.pool``: one import of rerun for the whole batch instead of one per
-worker), giving the files, notes and errors the worker would have given.
+the client is (``batch.pool``: the drawing's imports and caches paid once for the batch instead
+of in every worker), giving the files, notes and errors the worker would have given.
 """
 
 from __future__ import annotations

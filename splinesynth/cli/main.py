@@ -144,7 +144,7 @@ def _run_synth(args: argparse.Namespace) -> int:
             stdout = stack.enter_context(_stdout_to_stderr())
         previews = [out for out in outputs if out.suffix.lower() == ".png"]
         writer = None
-        if rrd is not None or previews:  # the writer process starts now: it imports rerun and the preview while we work
+        if rrd is not None or previews:  # the writer process starts now: its imports (run log, preview) while we work
             from splinesynth.io.runlog.process import RunLogWriter
 
             writer = stack.enter_context(RunLogWriter(*([rrd] if rrd is not None else []), *previews))

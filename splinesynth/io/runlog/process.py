@@ -1,6 +1,7 @@
-"""Write the run log from a second process that starts with the command, so ``import rerun``
-(0.3-0.9 s) happens on the other core while this process reads the drawing and anneals; at the
-end only the result crosses over (pickled) and the ~20 ms write remains.
+"""Write the run log from a second process that starts with the command, so its imports (rerun's
+bindings and pyarrow, ~85 ms of CPU; and ``import rerun``, 0.3-0.9 s, when the catalog of
+``catalog.py`` is not kept yet) happen on the other core while this process reads the drawing and
+anneals; at the end only the result crosses over (pickled) and the ~17 ms write remains.
 
 A second such process writes the other outputs, a PNG preview above all, at the same time as the
 log: its imports leave the command's critical path, and when it is handed the problem first
