@@ -8,29 +8,29 @@ designs it may have been running are then re-run one at a time, so the one that 
 is known and fails alone ("worker process died").
 
 With at most CLIENT_DRAWS_UP_TO workers, the previews and run logs (``task.CLIENT_FORMATS``) are
-drawn in the client from the results the workers send back (``_Drawer``), in the order they come:
-the drawing's imports and caches are then paid once for the batch, not in every worker, and it
-takes the cores the workers leave: a thread at the lowest priority draws while a core would idle
-(beside the last long design), so that the workers' designs come first; once more than BACKLOG
-designs wait, the client's main thread draws the oldest too, at the command's priority, so the
-drawing keeps pace with busy workers (~50 ms a small design's preview and log, against the ~0.3 s
-or more it takes to run); at the end both draw what is left, before the workers exit (their exit
-takes both cores for ~0.3 s).
+drawn by a thread of the client from the results the workers send back, one design after another
+while the workers run the next ones: the drawing's imports and caches are then paid once for the
+batch, not in every worker, and one thread keeps pace with two workers (~50 ms to draw a small
+design's preview and log against the ~0.3 s or more it takes to run). What is left to draw when
+the last design is in is drawn before the workers are shut down, and a worker ends without the
+interpreter's teardown (``_exit_at_once``): both would take the cores for ~0.3 s at every
+batch's end. (Drawing only while a core is free, or at a lower priority, measured no better on
+data/designs and worse on big drawings: the drawing then piles up for the end, and a thread at a
+lower priority holds the GIL while the busy cores keep it waiting.)
 More workers draw their own, as a Dask cluster's always do.
 """
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import multiprocessing
 import os
 import signal
 import sys
-import threading
 import time
-from collections import deque
 from collections.abc import Generator, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import suppress
 
@@ -42,7 +42,6 @@ START_METHOD = "spawn"
 POLL = 0.1  # seconds between checks of the timeouts while no design finishes
 AHEAD = 2  # tasks handed to the pool per worker: one running, one waiting
 CLIENT_DRAWS_UP_TO = 2  # workers: up to this many, the client draws the previews and run logs (module notes)
-BACKLOG = 8  # designs waiting to be drawn beyond which the client's main thread draws too (module notes)
 
 _events = None  # in a worker: the queue to report (kind, pid, task index, time) on
 
@@ -53,9 +52,19 @@ def _init_worker(events, formats: tuple[str, ...], threads: int) -> None:
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.environ[THREADS_ENV] = str(threads)  # the restarts' threads: the cores are shared by the workers
+    atexit.register(_exit_at_once)
     _events = events
     warm_up(formats)
     events.put(("ready", os.getpid(), -1, time.time()))
+
+
+def _exit_at_once() -> None:
+    """A worker ends without the interpreter's teardown (~0.3 s of CPU with numba and the writers
+    loaded, which the end of every batch waited for): by then it has sent all it had (the pool's
+    queues are flushed before the exit handlers run) and it holds no files."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 def _run_reporting(task: Task) -> Outcome:
@@ -104,86 +113,29 @@ class _Generation:
         self.pool.shutdown(wait=True, cancel_futures=kill)
 
 
-class _Job:
-    """A finished design handed to the drawer; ``drawn``: its outcome once drawn (``done`` set)."""
-
-    def __init__(self, task: Task, outcome: Outcome) -> None:
-        self.task, self.outcome = task, outcome
-        self.drawn: Outcome | None = None
-        self.done = threading.Event()
-
-    def draw(self) -> None:
-        try:
-            self.drawn = finish(self.task, self.outcome)
-        except Exception as exc:  # noqa: BLE001 -- finish() catches the writers' errors; this is a bug's
-            self.drawn = failed(self.task, f"{type(exc).__name__}: {exc}")
-        self.done.set()
-
-
-def _lowest_priority() -> None:
-    """Linux: this thread runs only when a core would idle (nice 19; a thread's own nice value)."""
-    if sys.platform.startswith("linux"):
-        with suppress(OSError):
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
-
-
 class _Drawer:
-    """The client's drawing of finished designs' deferred formats (module notes): a background
-    thread at the lowest priority, and the main thread when more than BACKLOG wait or at the end."""
+    """The client's drawing thread: the deferred formats of finished designs, in turn (FIFO)."""
 
     def __init__(self, formats: tuple[str, ...]) -> None:
-        self.formats = formats
-        self.handed: deque[_Job] = deque()  # in the order handed over, until yielded
-        self.waiting: deque[_Job] = deque()  # not taken by a thread yet
-        self.turn = threading.Condition()
-        self.closed = False
-        threading.Thread(target=self._background, name="splinesynth-batch-draw", daemon=True).start()
-
-    def _background(self) -> None:
-        _lowest_priority()
-        warm_up_drawing(self.formats)  # its imports while the workers start
-        while (job := self._take(wait=True)) is not None:
-            job.draw()
-
-    def _take(self, wait: bool = False, beyond: int = 0) -> _Job | None:
-        """The oldest job not taken yet, when more than ``beyond`` wait (``wait``: until one does)."""
-        with self.turn:
-            while wait and not self.waiting and not self.closed:
-                self.turn.wait()
-            return self.waiting.popleft() if len(self.waiting) > beyond and not self.closed else None
+        self.threads = ThreadPoolExecutor(1, thread_name_prefix="splinesynth-batch-draw")
+        self.threads.submit(warm_up_drawing, formats)  # its imports while the workers start
+        self.pending: list[tuple[Future, Task]] = []
 
     def submit(self, task: Task, outcome: Outcome) -> None:
-        job = _Job(task, outcome)
-        with self.turn:
-            self.handed.append(job)
-            self.waiting.append(job)
-            self.turn.notify()
-
-    def catch_up(self) -> None:
-        """Draw here (the main thread) while more than BACKLOG designs wait."""
-        while (job := self._take(beyond=BACKLOG)) is not None:
-            job.draw()
+        self.pending.append((self.threads.submit(finish, task, outcome), task))
 
     def finished(self, wait_all: bool = False) -> Iterator[Outcome]:
-        """The outcomes drawn so far, in the order they were handed over (all of them: ``wait_all``,
-        drawing here what the background thread has not taken)."""
-        while self.handed:
-            if not self.handed[0].done.is_set():
-                if not wait_all:
-                    return
-                while (job := self._take()) is not None:
-                    job.draw()
-                self.handed[0].done.wait()
-            job = self.handed.popleft()
-            assert job.drawn is not None  # set before done
-            yield job.drawn
+        """The outcomes drawn so far, in the order they were handed over (all of them: ``wait_all``)."""
+        while self.pending and (wait_all or self.pending[0][0].done()):
+            future, task = self.pending.pop(0)
+            try:
+                yield future.result()
+            except Exception as exc:  # noqa: BLE001 -- finish() catches the writers' errors; this is a bug's
+                yield failed(task, f"{type(exc).__name__}: {exc}")
 
     def close(self) -> None:
         """Drop what is not drawn yet (an interruption): the thread finishes its current design only."""
-        with self.turn:
-            self.closed = True
-            self.waiting.clear()
-            self.turn.notify_all()
+        self.threads.shutdown(wait=False, cancel_futures=True)
 
 
 class _Backlog:
@@ -217,7 +169,6 @@ def _run_generation(
     to the client go to ``drawer``, and come out once drawn."""
     while True:
         if drawer is not None:
-            drawer.catch_up()
             yield from drawer.finished()
         while len(gen.futures) < capacity and (task := backlog.take(alone)) is not None:
             gen.submit(task)
@@ -288,6 +239,8 @@ def run_local(
                     yield from drawer.finished(wait_all=True)
             finally:
                 gen.close(kill=not gen.clean)
+        if drawer is not None:
+            yield from drawer.finished(wait_all=True)  # nothing, unless the last pool was not the one that ran out
     finally:
         if drawer is not None:
             drawer.close()

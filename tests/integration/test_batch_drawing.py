@@ -131,3 +131,21 @@ def test_the_local_pool_leaves_the_drawing_to_the_client_up_to_two_workers(tmp_p
     assert row["outputs"] == [f"brackets/bracket_a.{fmt}" for fmt in FORMATS]
     whole = run_design(dataclasses.replace(bracket_task(), path="brackets/bracket_a.dxf"))
     assert (tmp_path / "out" / "brackets" / "bracket_a.png").read_bytes() == whole.files["png"]
+
+
+@pytest.mark.subprocess
+def test_a_worker_ends_without_the_interpreters_teardown(tmp_path):
+    """``_exit_at_once`` (registered by every local worker): what was printed is flushed, the exit
+    status is 0, and nothing of the teardown runs (an object's finalizer at module teardown)."""
+    code = (
+        "import atexit\n"
+        "from splinesynth.batch.pool import _exit_at_once\n"
+        "class Noisy:\n"
+        "    def __del__(self):\n"
+        "        print(' and the teardown ran', end='')\n"
+        "kept = Noisy()\n"
+        "atexit.register(_exit_at_once)\n"
+        "print('all sent', end='')\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert (run.returncode, run.stdout) == (0, "all sent")
