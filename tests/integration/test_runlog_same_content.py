@@ -163,6 +163,25 @@ def test_where_the_package_is_not_writable_the_catalog_goes_to_the_users_cache(t
         new_process_catalog(None)
 
 
+class _Touches:
+    """Unpickled by a plain pickle.loads, it would create ``marker``."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.touch, (self.marker,))
+
+
+def test_a_catalog_file_that_is_not_plain_values_is_ignored_not_run(tmp_path, own_catalog):
+    marker = tmp_path / "ran"
+    own_catalog.write_bytes(pickle.dumps({("component", "Points2D", "positions"): _Touches(marker)}))
+    new_process_catalog(own_catalog)
+    assert_same(HAND_BUILT["planar"](), tmp_path)  # made again by rerun
+    assert not marker.exists()
+    assert ("component", "Points2D", "positions") in catalog.loads(own_catalog.read_bytes())  # and kept
+
+
 @pytest.mark.subprocess
 def test_a_process_with_the_catalog_kept_writes_without_importing_rerun(tmp_path):
     """The point of the catalog: once kept, a process writes run logs of every kind with rerun's

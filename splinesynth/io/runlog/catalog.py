@@ -8,10 +8,12 @@ modules and numba its kernels), or where that is not writable in the user's cach
 (``$XDG_CACHE_HOME/splinesynth``, default ``~/.cache/splinesynth``); the file is named by rerun's
 and pyarrow's versions and a digest of this folder's source, so any change to the writer or an
 upgrade of rerun starts a new one, and a later process loads the entries in a millisecond or two.
-``make setup`` fills it; with neither folder writable the entries are kept for the process only. Arrow arrays and types are kept in Arrow's
-own IPC format: pickling them loses the nullability of nested fields (pyarrow 26), which rerun
-records in the file.
-"""
+``make setup`` fills it; with neither folder writable the entries are kept for the process only.
+
+The file is a pickle of plain values (tuples, lists, dicts, strings, numbers) in which Arrow
+arrays and types are kept in Arrow's own IPC format (pickling them loses the nullability of nested
+fields, pyarrow 26, which rerun records in the file); it is read back without any class lookup,
+so a damaged or foreign file is only ever ignored, never run."""
 
 from __future__ import annotations
 
@@ -67,6 +69,9 @@ class _Pickler(pickle.Pickler):
 
 
 class _Unpickler(pickle.Unpickler):
+    def find_class(self, module: str, name: str) -> Any:
+        raise pickle.UnpicklingError(f"the catalog holds plain values only, not {module}.{name}")
+
     def persistent_load(self, pid: Any) -> Any:
         import pyarrow as pa
 
