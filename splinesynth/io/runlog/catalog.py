@@ -6,9 +6,10 @@ Each entry is made by rerun the first time a process asks for it (``import rerun
 CPU) and kept in a cache file beside this module, in its ``__pycache__`` (as Python keeps compiled
 modules and numba its kernels), or where that is not writable in the user's cache folder
 (``$XDG_CACHE_HOME/splinesynth``, default ``~/.cache/splinesynth``); the file is named by rerun's
-and pyarrow's versions and a digest of this folder's source, so any change to the writer or an
-upgrade of rerun starts a new one, and a later process loads the entries in a millisecond or two.
-``make setup`` fills it; with neither folder writable the entries are kept for the process only.
+and pyarrow's versions and a digest of splinesynth's version and this folder's source, so any
+change to the writer or an upgrade of rerun starts a new one, and a later process loads the
+entries in a millisecond or two. ``make setup`` fills it; with neither folder writable the
+entries are kept for the process only.
 
 The file is a pickle of plain values (tuples, lists, dicts, strings, numbers) in which Arrow
 arrays and types are kept in Arrow's own IPC format (pickling them loses the nullability of nested
@@ -43,7 +44,10 @@ def cache_files() -> list[Path]:
 
     if _file is not None:
         return [_file]
+    from splinesynth._version import __version__
+
     digest = hashlib.blake2b(digest_size=8)
+    digest.update(__version__.encode())  # for an install without the sources to digest
     for source in sorted(HERE.glob("*.py")):
         digest.update(source.name.encode() + b"\0" + source.read_bytes())
     name = f"rerun-catalog-{rerun_version()}-pyarrow{pa.__version__}-{digest.hexdigest()}.pickle"
