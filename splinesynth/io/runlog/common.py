@@ -103,16 +103,22 @@ def strip_batch(strips: Strips, dim: int) -> pa.Array:
     list of strips one strip at a time (0.2 s for a few thousand)."""
     import pyarrow as pa
 
+    from splinesynth.io.runlog.native import fixed_size_lists
+
     kind = component("LineStrips3D" if dim == 3 else "LineStrips2D", "strips")[1]
     points = np.asarray(strips.points)
     if points.shape[1] < dim:
         points = lift(points, dim)
-    values = pa.array(np.ascontiguousarray(points, dtype=np.float32).ravel())
     offsets = np.zeros(len(strips.lengths) + 1, dtype=np.int32)
     np.cumsum(strips.lengths, out=offsets[1:])
-    return pa.ListArray.from_arrays(
-        pa.array(offsets), pa.FixedSizeListArray.from_arrays(values, type=kind.value_type), type=kind
-    )
+    return pa.ListArray.from_arrays(pa.array(offsets), fixed_size_lists(points, kind.value_type), type=kind)
+
+
+def positions(points: np.ndarray, dim: int) -> pa.Array:
+    """Points (M, dim) as the positions component of Points2D/3D (float32, as rerun converts them)."""
+    from splinesynth.io.runlog.native import fixed_size_lists
+
+    return fixed_size_lists(points, component("Points3D" if dim == 3 else "Points2D", "positions")[1])
 
 
 def lift(points: np.ndarray, dim: int) -> np.ndarray:

@@ -54,6 +54,7 @@ from splinesynth.io.runlog.common import (
     descriptor,
     fixed,
     phase_messages,
+    positions,
     replayed,
     send_properties,
     send_series,
@@ -203,13 +204,6 @@ def _strips(strips: np.ndarray, dim: int) -> Any:
     return strip_batch(Strips(strips.reshape(-1, strips.shape[-1]), np.full(len(strips), strips.shape[1])), dim)
 
 
-def _positions(points: np.ndarray, dim: int) -> Any:
-    """Points (M, dim) as the positions component (float32, as rerun converts them)."""
-    from splinesynth.io.runlog.native import fixed_size_lists
-
-    return fixed_size_lists(points, component(_archetypes(dim)[1], "positions")[1])
-
-
 def _send_static(rec, result: Result, initial_curve: np.ndarray) -> None:
     """Obstacles (outlines with holes, convex pieces, tolerance band: one entity each, holding every
     obstacle's strips in one batch, each strip labelled with its obstacle) and the initial curve."""
@@ -227,7 +221,7 @@ def _send_static(rec, result: Result, initial_curve: np.ndarray) -> None:
     rec.log(
         "world/initial/control_points",
         [
-            described(descriptor(points, "positions"), _positions(initial.control_points, dim)),
+            described(descriptor(points, "positions"), positions(initial.control_points, dim)),
             *fixed(points, colors=COLORS["initial"], ui_radius=3.0),
         ],
         static=True,
@@ -315,11 +309,16 @@ def _send_trace(rec, result: Result, columns: dict[str, np.ndarray]) -> None:
         fixed(points, colors=COLORS["current"], ui_radius=3.0),
         static=True,
     )
-    positions = descriptor(points, "positions")
     rec.send_columns(
         "world/current/control_points",
         indexes=times,
-        columns=[column(positions, _positions(control.reshape(-1, dim), dim), np.full(count, control.shape[1]))],
+        columns=[
+            column(
+                descriptor(points, "positions"),
+                positions(control.reshape(-1, dim), dim),
+                np.full(count, control.shape[1]),
+            )
+        ],
     )
     last = time_columns(steps[-1:], evaluations)
     final = result.curve.control_points.astype(np.float32)

@@ -24,6 +24,7 @@ from splinesynth.io.runlog.common import (
     described,
     descriptor,
     fixed,
+    positions,
     send_series,
     send_text,
     strip_batch,
@@ -105,7 +106,6 @@ def send_surface(rec, result: SurfaceResult) -> None:
     the current surface (Mesh3D: triangles static, vertex positions and normals in columns), the
     current and best control nets (a strip per row and per column) and control points; the
     result surface and net on the last step; cost terms, schedule and the text log."""
-    from splinesynth.io.runlog.native import fixed_size_lists
     from splinesynth.io.tessellation import meshes_along
 
     trace, surface = result.trace, result.surface
@@ -154,10 +154,11 @@ def send_surface(rec, result: SurfaceResult) -> None:
         fixed("Points3D", colors=COLORS["current"], ui_radius=3.0),
         static=True,
     )
-    d, kind = component("Points3D", "positions")
-    positions = fixed_size_lists(np.asarray(trace.control_points).reshape(-1, 3), kind)
+    points = positions(np.asarray(trace.control_points).reshape(-1, 3), 3)
     rec.send_columns(
-        "world/current/control_points", indexes=times, columns=[column(d, positions, np.full(count, nu * nv))]
+        "world/current/control_points",
+        indexes=times,
+        columns=[column(descriptor("Points3D", "positions"), points, np.full(count, nu * nv))],
     )
     rec.set_time("step", sequence=int(steps[-1]))
     rec.set_time("evaluations", sequence=int(evaluations[-1]))
