@@ -239,8 +239,6 @@ def run_local(
                     yield from drawer.finished(wait_all=True)
             finally:
                 gen.close(kill=not gen.clean)
-        if drawer is not None:
-            yield from drawer.finished(wait_all=True)  # nothing, unless the last pool was not the one that ran out
     finally:
         if drawer is not None:
             drawer.close()
