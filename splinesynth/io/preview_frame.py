@@ -122,7 +122,7 @@ class PlotBox:
         w, h = PIXELS
         white = (255, 255, 255)
         for rect in ((0, 0, w, y0), (0, y1, w, h), (0, y0, x0, y1), (x1, y0, w, y1)):
-            canvas.rectangle((rect[0], rect[1], rect[2] - 1 / 3, rect[3] - 1 / 3), white, None)
+            canvas.rectangle(rect, white, None)
         canvas.strokes([np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])], BLACK, pt(0.8), closed=True)
         xs, ys, px, py = self.tick_pixels()
         digits = _decimals(float(xs[1] - xs[0]) if len(xs) > 1 else (float(ys[1] - ys[0]) if len(ys) > 1 else 1.0))

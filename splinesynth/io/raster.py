@@ -1,32 +1,51 @@
-"""The previews' canvas: filled rings, strokes, markers and text on a Pillow image drawn at
-SUPERSAMPLE times the picture's size and reduced by box averaging at the end (Pillow's polygons
-and lines are not antialiased; averaging 2 x 2 samples gives edges 5 levels of coverage).
+"""The previews' canvas: filled rings, strokes, markers and text, antialiased by AGG (aggdraw)
+at the picture's own size: exact coverage per pixel, nothing supersampled to be reduced.
 
-Coordinates are the picture's pixels (x right, y down, floats); widths and font sizes are in
-pixels too. Translucent layers are drawn whole into a coverage mask first and blended once, so
-overlapping rings or a polyline's joints are not blended twice. Text uses DejaVu Sans from
-matplotlib's data folder (found without importing matplotlib), else Pillow's own font.
+Coordinates are the picture's pixels (x right, y down, floats; pixel k spans [k, k + 1]); widths
+and font sizes are in pixels too. A translucent call's rings or lines are one path filled under
+the nonzero rule, every ring turned the same way (holes against their outer ring), so overlaps
+and a polyline's joints are blended once; opaque ones are drawn a shape or ring at a time (AGG
+fills many small paths faster than one large one). Text is drawn by aggdraw's FreeType in DejaVu
+Sans (from matplotlib's data folder, found without importing matplotlib) at whole pixel sizes,
+laid out as Pillow measures it (boxes kept per process: tick values and legend entries recur).
 
-Importing this module imports Pillow (~20 ms), not matplotlib.
+Importing this module imports Pillow and aggdraw (~20 ms), not matplotlib.
 """
 
 from __future__ import annotations
 
+import ctypes
 import importlib.util
 from collections.abc import Sequence
 from functools import lru_cache
 from pathlib import Path
 
+import aggdraw
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-SUPERSAMPLE = 2
 WHITE = (255, 255, 255)
-PIXEL_CENTRE = 0.5  # Pillow puts pixel k's centre at k; a picture coordinate puts it at k + 0.5
-TILE = 128  # supersampled pixels: the side of the tiles a translucent layer is blended in
-# points of a polyline drawn with round joints (a densely sampled curve's bends are too slight to show)
-JOINTS_UP_TO = 200
+# aggdraw fills a path grown by a quarter pixel (with a pen, by a quarter of its width, under it):
+# fill() gives it rings shrunk as much
+GROWTH = 0.25
+MARKER_SIDES = 24  # a round marker's polygon (a few pixels across: its area within 1 %)
+CORNER_SIDES = 8  # each rounded corner of a legend's frame
 Color = tuple[int, int, int]
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters (malloc.h)
+
+
+def keep_freed_memory() -> None:
+    """Have glibc's malloc keep freed memory (up to 256 MB) for the process instead of giving it
+    back at once, and serve blocks up to 32 MB from it: a picture's 3.3 MB buffers, made and freed
+    several times per preview, otherwise come back as fresh pages, and their page faults cost more
+    than the drawing (two reads of a picture and a copy: ~9.7 ms against 0.7 ms on the benchmark
+    machine). For a process's entry point; does nothing without glibc."""
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(M_MMAP_THRESHOLD, 32 << 20)
+        libc.mallopt(M_TRIM_THRESHOLD, 256 << 20)
+    except (OSError, AttributeError):
+        pass
 
 
 def rgb(color: str) -> Color:
@@ -40,123 +59,103 @@ def blend(color: Color, alpha: float, under: Color = WHITE) -> Color:
 
 
 @lru_cache(maxsize=1)
-def _font_path() -> str | None:
+def _font_path() -> str:
+    """DejaVu Sans from matplotlib's data folder (matplotlib is a dependency; not imported)."""
     spec = importlib.util.find_spec("matplotlib")
     for folder in spec.submodule_search_locations or [] if spec else []:
         path = Path(folder) / "mpl-data" / "fonts" / "ttf" / "DejaVuSans.ttf"
         if path.is_file():
             return str(path)
-    return None
+    raise FileNotFoundError("DejaVuSans.ttf not found in matplotlib's data folder (reinstall matplotlib)")
 
 
 @lru_cache(maxsize=32)
-def font(size: float) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
-    """The text font at ``size`` supersampled pixels (DejaVu Sans, else Pillow's default)."""
-    path = _font_path()
-    return ImageFont.truetype(path, round(size)) if path else ImageFont.load_default(round(size))
+def font(size: float) -> ImageFont.FreeTypeFont:
+    """The text font at ``size`` pixels, as Pillow measures it."""
+    return ImageFont.truetype(_font_path(), size)
 
 
 def text_size(text: str, size: float) -> tuple[float, float]:
-    """Width and height in picture pixels of ``text`` (lines joined by newlines) at ``size`` pixels."""
-    mask = _text_mask(text, round(size * SUPERSAMPLE), 0)
-    return mask.width / SUPERSAMPLE, mask.height / SUPERSAMPLE
+    """Width and height in pixels of ``text`` (lines joined by newlines) at ``size`` pixels."""
+    width, height, _ = _text_box(text, _font_size(size))
+    return float(width), float(height)
+
+
+def _font_size(size: float) -> int:
+    """A font size in whole pixels: aggdraw renders a fractional size at its integer part, and
+    Pillow measures the text at the size drawn."""
+    return max(round(size), 1)
 
 
 @lru_cache(maxsize=4096)
-def _text_mask(text: str, size: int, rotation: int) -> Image.Image:
-    """``text`` rendered once per process as a coverage mask (its box from the origin: the first
-    line's ascent included), ``rotation`` 0 or 90 degrees: tick values, legend entries and axis
-    labels recur from one preview to the next."""
+def _text_box(text: str, size: int) -> tuple[int, int, tuple[int, ...]]:
+    """The box of ``text`` at ``size`` pixels (width: the widest line as aggdraw advances or
+    Pillow inks it; height: from the origin, the first line's ascent included, as Pillow lays it
+    out) and where each line starts below the first. Kept per process: tick values, legend
+    entries and axis labels recur from one preview to the next."""
     face = font(size)
     spacing = round(0.2 * size)
     probe = ImageDraw.Draw(Image.new("L", (1, 1)))
     _, _, right, bottom = probe.multiline_textbbox((0, 0), text, font=face, spacing=spacing)
-    mask = Image.new("L", (max(int(right), 1), max(int(bottom), 1)), 0)
-    ImageDraw.Draw(mask).multiline_text((0, 0), text, fill=255, font=face, spacing=spacing)
-    return mask.transpose(Image.Transpose.ROTATE_90) if rotation == 90 else mask
+    lines = text.split("\n")
+    advance = max(_probe().textsize(line, _agg_font(WHITE, size))[0] for line in lines)
+    line = probe.textbbox((0, 0), "A", font=face)[3] + spacing  # Pillow's line spacing
+    rows = tuple(k * round(line) for k in range(len(lines)))
+    return max(int(np.ceil(max(right, advance))), 1), max(int(np.ceil(bottom)), 1), rows
+
+
+@lru_cache(maxsize=1)
+def _probe() -> aggdraw.Draw:
+    """A one-pixel drawing to measure text on."""
+    return aggdraw.Draw("RGB", (1, 1))
+
+
+@lru_cache(maxsize=64)
+def _agg_font(color: Color, size: int) -> aggdraw.Font:
+    """The text font as aggdraw draws it, in ``color`` at ``size`` pixels."""
+    return aggdraw.Font(color, _font_path(), size)
 
 
 class Canvas:
     """A white picture of ``width`` x ``height`` pixels to draw on; :meth:`pixels` gives the result."""
 
     def __init__(self, width: int, height: int) -> None:
-        self.image = Image.new("RGB", (width * SUPERSAMPLE, height * SUPERSAMPLE), WHITE)
-        self.draw = ImageDraw.Draw(self.image)
+        self.width, self.height = width, height
+        self.draw = aggdraw.Draw("RGB", (width, height))  # white
 
     def pixels(self) -> np.ndarray:
-        """The picture, (height, width, 3) uint8, read-only: the samples averaged."""
-        reduced = self.image.reduce(SUPERSAMPLE)
-        return np.frombuffer(reduced.tobytes(), dtype=np.uint8).reshape(reduced.height, reduced.width, 3)
+        """The picture, (height, width, 3) uint8, read-only."""
+        return np.frombuffer(self.draw.tobytes(), dtype=np.uint8).reshape(self.height, self.width, 3)
 
     def ink(self, step: int, darker_than: int = 200) -> np.ndarray:
-        """Which pixels, sampled every ``step`` picture pixels, are darker than ``darker_than``
-        (luminance 0-255): (height // step, width // step) bool."""
-        size = (self.image.width // (step * SUPERSAMPLE), self.image.height // (step * SUPERSAMPLE))
-        return np.asarray(self.image.resize(size, Image.Resampling.NEAREST).convert("L")) < darker_than
+        """Which pixels, sampled every ``step`` pixels, are darker than ``darker_than``
+        (luminance 0-255, Pillow's weights): (height // step, width // step) bool."""
+        rows, columns = self.height // step, self.width // step
+        sample = self.pixels()[step // 2 : rows * step : step, step // 2 : columns * step : step].astype(np.uint32)
+        luminance = (sample[..., 0] * 19595 + sample[..., 1] * 38470 + sample[..., 2] * 7471 + 0x8000) >> 16
+        return luminance < darker_than
 
     # -- shapes -------------------------------------------------------------------------------------
 
-    def _box(self, points: Sequence[np.ndarray], pad: float) -> tuple[int, int, int, int] | None:
-        """The supersampled pixel box around ``points`` (+ ``pad``), clipped to the canvas; None when empty."""
-        if not points:
-            return None
-        allp = np.concatenate([np.asarray(p, dtype=float).reshape(-1, 2) for p in points])
-        lo = np.floor(allp.min(axis=0) * SUPERSAMPLE - pad * SUPERSAMPLE) - 1
-        hi = np.ceil(allp.max(axis=0) * SUPERSAMPLE + pad * SUPERSAMPLE) + 2
-        x0, y0 = max(int(lo[0]), 0), max(int(lo[1]), 0)
-        x1, y1 = min(int(hi[0]), self.image.width), min(int(hi[1]), self.image.height)
-        return (x0, y0, x1, y1) if x1 > x0 and y1 > y0 else None
-
-    def _paint(self, mask: Image.Image, box: tuple[int, int, int, int], color: Color, tiles: set | None = None) -> None:
-        """Blend ``color`` through ``mask`` (coverage times alpha, drawn so: overlaps blend once)
-        into ``box``, a tile at a time, each cut to what it covers (a paste through a mask costs
-        per pixel of its box, and a thin curve across the picture covers few tiles); ``tiles``:
-        the (column, row) of the only tiles that can hold ink, when known."""
-        x0, y0 = box[:2]
-        every = ((tx, ty) for ty in range(0, mask.height, TILE) for tx in range(0, mask.width, TILE))
-        for tx, ty in every if tiles is None else sorted((c * TILE, r * TILE) for c, r in tiles):
-            if tx >= mask.width or ty >= mask.height:
-                continue
-            tile = mask.crop((tx, ty, min(tx + TILE, mask.width), min(ty + TILE, mask.height)))
-            inner = tile.getbbox()
-            if inner is None:
-                continue
-            tile = tile.crop(inner)
-            left, top = x0 + tx + inner[0], y0 + ty + inner[1]
-            self.image.paste(color, (left, top, left + tile.width, top + tile.height), tile)
-
     def fill(self, shapes: Sequence[tuple[np.ndarray, Sequence[np.ndarray]]], color: Color, alpha: float = 1.0) -> None:
         """Fill the union of ``shapes``, each an outer ring and its holes ((m, 2) pixel arrays), in
-        ``color`` at ``alpha`` (blended once where shapes overlap). Opaque shapes without holes
-        are drawn straight onto the picture; the others through a coverage mask of their box."""
-        shapes = [(outer, holes) for outer, holes in shapes if len(outer) >= 3]
-        cover = _cover(alpha)
-        origin = np.zeros(2)
-        if alpha >= 1.0:
-            for flat in _flats([outer for outer, holes in shapes if not holes], origin):
-                self.draw.polygon(flat, fill=color)
-            shapes = [(outer, holes) for outer, holes in shapes if holes]
-        box = self._box([outer for outer, _ in shapes], 0.0)
-        if box is None:
+        ``color`` at ``alpha`` (blended once where shapes overlap)."""
+        shapes = [(outer, [h for h in inner if len(h) >= 3]) for outer, inner in shapes if len(outer) >= 3]
+        if not shapes:
             return
-        x0, y0 = box[0], box[1]
-        mask, draw, offset = _mask(box)
-        for outer, holes in shapes:
-            if not holes:
-                draw.polygon(_flat(outer, offset), fill=cover)
-                continue
-            own = self._box([outer], 0.0)
-            if own is None:
-                continue
-            sub = Image.new("L", (own[2] - own[0], own[3] - own[1]), 0)
-            sub_draw = ImageDraw.Draw(sub)
-            own_offset = np.array(own[:2], dtype=float)
-            sub_draw.polygon(_flat(outer, own_offset), fill=255)
-            for hole in holes:
-                if len(hole) >= 3:
-                    sub_draw.polygon(_flat(hole, own_offset), fill=0)
-            mask.paste(cover, (own[0] - x0, own[1] - y0, own[2] - x0, own[3] - y0), sub)
-        self._paint(mask, box, color)
+        brush = aggdraw.Brush(color, _opacity(alpha))
+        if alpha >= 1.0:  # opaque: a shape at a time (AGG fills small paths faster than one large one)
+            plain = [outer for outer, inner in shapes if not inner]
+            if plain:
+                for flat in _ring_flats(plain, [False] * len(plain), GROWTH):
+                    self.draw.polygon(flat, None, brush)
+            shapes = [(outer, inner) for outer, inner in shapes if inner]
+            for outer, inner in shapes:
+                self.draw.path(_closed_path([outer, *inner], [False] + [True] * len(inner), GROWTH), None, brush)
+            return
+        rings = [ring for outer, inner in shapes for ring in (outer, *inner)]
+        holes = [hole for _, inner in shapes for hole in (False, *[True] * len(inner))]
+        self.draw.path(_closed_path(rings, holes, GROWTH), None, brush)
 
     def strokes(
         self,
@@ -167,31 +166,32 @@ class Canvas:
         closed: bool = False,
         dash: tuple[float, float] | None = None,
     ) -> None:
-        """Stroke each polyline of ``lines`` ((m, 2) pixels) ``width`` pixels wide, with round joints;
-        ``closed``: back to its first point; ``dash``: (on, off) lengths in pixels."""
-        lines = [np.asarray(line, dtype=float) for line in lines if len(line) >= 2]
+        """Stroke each polyline of ``lines`` ((m, 2) pixels) ``width`` pixels wide, with mitred
+        joints and butt ends; ``closed``: back to its first point; ``dash``: (on, off) lengths in pixels."""
+        lines = [np.asarray(line, dtype=float)[:, :2] for line in lines if len(line) >= 2]
         if not lines:
             return
-        close_flat = (
-            closed and alpha >= 1.0 and dash is None
-        )  # a sheet's thousands of rings: closed in their flat lists
-        if closed and not close_flat:
-            lines = [np.vstack([line, line[:1]]) for line in lines]
         if dash is not None:
+            if closed:
+                lines = [np.vstack([line, line[:1]]) for line in lines]
+                closed = False
             lines = [piece for line in lines for piece in _dashes(line, *dash)]
-        px = max(1, round(width * SUPERSAMPLE))
-        joint = "curve" if px > 2 and max(len(line) for line in lines) <= JOINTS_UP_TO else None
-        if alpha >= 1.0:  # opaque: straight onto the picture (a joint drawn twice looks the same)
-            for flat in _flats(lines, np.zeros(2)):
-                self.draw.line(flat + flat[:2] if close_flat else flat, fill=color, width=px, joint=joint)
-            return
-        box = self._box(lines, width)
-        if box is None:
-            return
-        mask, draw, offset = _mask(box)
-        for line in lines:
-            draw.line(_flat(line, offset), fill=_cover(alpha), width=px, joint=joint)
-        self._paint(mask, box, color, _tiles(lines, width, offset))
+        pen = aggdraw.Pen(color, width, _opacity(alpha))
+        if closed and alpha >= 1.0:  # a ring at a time (faster than one path), overlaps drawn over
+            for flat in _flats(lines):
+                self.draw.polygon(flat, pen)
+        elif closed:
+            self.draw.path(_closed_path(lines, [False] * len(lines)), pen, None)
+        elif alpha >= 1.0 or len(lines) == 1:
+            for flat in _flats(lines):
+                self.draw.line(flat, pen)
+        else:  # translucent lines that may cross: one path, blended once
+            path = aggdraw.Path()
+            for line in lines:
+                path.moveto(*line[0])
+                for x, y in line[1:].tolist():
+                    path.lineto(x, y)
+            self.draw.path(path, pen, None)
 
     def markers(
         self,
@@ -202,16 +202,20 @@ class Canvas:
         edge: Color,
         edge_width: float,
     ) -> None:
-        """A marker (``shape`` "o" circle or "s" square, ``size`` pixels across) at each point;
-        ``face`` None: hollow."""
-        half = size * SUPERSAMPLE / 2
-        width = max(1, round(edge_width * SUPERSAMPLE))
-        for x, y in np.asarray(points, dtype=float).reshape(-1, 2) * SUPERSAMPLE:
-            box = (x - half, y - half, x + half, y + half)
-            if shape == "o":
-                self.draw.ellipse(box, fill=face, outline=edge, width=width)
-            else:
-                self.draw.rectangle(box, fill=face, outline=edge, width=width)
+        """A marker (``shape`` "o" circle or "s" square, ``size`` pixels across, its edge inside
+        that size) at each point; ``face`` None: hollow."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        if not len(points):
+            return
+        half = size / 2 - edge_width / 2  # the edge's centre line
+        if shape == "o":
+            angles = np.linspace(0.0, 2 * np.pi, MARKER_SIDES, endpoint=False)
+            outline = half * np.column_stack([np.cos(angles), np.sin(angles)])
+        else:
+            outline = half * np.array([(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)])
+        rings = list(points[:, None, :] + outline[None])
+        brush = None if face is None else aggdraw.Brush(face)
+        self.draw.path(_closed_path(rings, [False] * len(rings)), aggdraw.Pen(edge, edge_width), brush)
 
     def polygons(
         self, polygons: Sequence[np.ndarray], colors: np.ndarray, alpha: float, edge: Color | None, edge_width: float
@@ -219,19 +223,26 @@ class Canvas:
         """Fill each polygon ((m, 2) pixels) in its own colour (``colors`` (n, 3)) at ``alpha``, one
         after the other (each blended over the ones before: the painter's order is the caller's),
         outlined in ``edge`` when given."""
-        draw = ImageDraw.Draw(self.image, "RGBA")
-        a = round(255 * alpha)
-        width = max(1, round(edge_width * SUPERSAMPLE))
-        outline = None if edge is None else (*edge, a)
-        for flat, color in zip(_flats(polygons, np.zeros(2)), np.asarray(colors, dtype=int).tolist()):
-            draw.polygon(flat, fill=(*color, a), outline=outline, width=width)
+        opacity = _opacity(alpha)
+        pen = None if edge is None else aggdraw.Pen(edge, edge_width, opacity)  # unedged: grown, no seams
+        brushes: dict[tuple[int, ...], aggdraw.Brush] = {}
+        for flat, color in zip(_flats(polygons), np.asarray(colors, dtype=int).tolist()):
+            key = tuple(color)
+            brush = brushes.get(key)
+            if brush is None:
+                brush = brushes[key] = aggdraw.Brush(key, opacity)
+            self.draw.polygon(flat, pen, brush)
 
     def rectangle(
         self, box: tuple[float, float, float, float], fill: Color | None, edge: Color | None, width: float = 1.0
     ) -> None:
-        """An axis-aligned rectangle (x0, y0, x1, y1 pixels), filled and/or outlined."""
-        scaled = tuple(v * SUPERSAMPLE for v in box)
-        self.draw.rectangle(scaled, fill=fill, outline=edge, width=max(1, round(width * SUPERSAMPLE)))
+        """An axis-aligned rectangle (x0, y0, x1, y1 pixels), filled and/or outlined (the edge
+        centred on its sides)."""
+        x0, y0, x1, y1 = box
+        ring = np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], dtype=float)
+        pen = None if edge is None else aggdraw.Pen(edge, width)
+        brush = None if fill is None else aggdraw.Brush(fill)
+        self.draw.polygon(_ring_flats([ring], [False], 0.0 if pen else GROWTH)[0], pen, brush)
 
     def panel(
         self,
@@ -243,26 +254,27 @@ class Canvas:
         radius: float,
     ) -> None:
         """A box with corners rounded by ``radius`` pixels (a legend's frame), filled at ``alpha``
-        over what is drawn, outlined ``width`` wide."""
-        x0, y0, x1, y1 = (round(v * SUPERSAMPLE) for v in box)
-        x0, y0 = max(x0, 0), max(y0, 0)
-        x1, y1 = min(x1, self.image.width), min(y1, self.image.height)
+        over what is drawn, outlined ``width`` wide inside the box."""
+        x0, y0, x1, y1 = (float(v) for v in box)
+        inset = width / 2
+        x0, y0, x1, y1 = x0 + inset, y0 + inset, x1 - inset, y1 - inset
         if x1 <= x0 or y1 <= y0:
             return
-        radius = min(round(radius * SUPERSAMPLE), (x1 - x0) // 2, (y1 - y0) // 2)
-        under = self.image.crop((x0, y0, x1, y1))
-        self.image.paste(Image.blend(under, Image.new("RGB", under.size, fill), alpha), (x0, y0))
-        if radius > 0:  # outside the rounded corners, what was there before (a paste through a mask costs per pixel)
-            outside = Image.new("L", (2 * radius, 2 * radius), 255)
-            ImageDraw.Draw(outside).ellipse((0, 0, 2 * radius - 1, 2 * radius - 1), fill=0)
-            w, h = x1 - x0, y1 - y0
-            for cx, cy in ((0, 0), (w - radius, 0), (0, h - radius), (w - radius, h - radius)):
-                qx, qy = (0 if cx == 0 else radius), (0 if cy == 0 else radius)
-                quarter = outside.crop((qx, qy, qx + radius, qy + radius))
-                self.image.paste(under.crop((cx, cy, cx + radius, cy + radius)), (x0 + cx, y0 + cy), quarter)
-        self.draw.rounded_rectangle(
-            (x0, y0, x1 - 1, y1 - 1), radius=radius, outline=edge, width=max(1, round(width * SUPERSAMPLE))
+        r = max(min(radius - inset, (x1 - x0) / 2, (y1 - y0) / 2), 0.0)
+        quarter = np.linspace(0.0, np.pi / 2, CORNER_SIDES + 1)
+        corners = [
+            (x1 - r, y1 - r, 0.0),
+            (x0 + r, y1 - r, np.pi / 2),
+            (x0 + r, y0 + r, np.pi),
+            (x1 - r, y0 + r, 1.5 * np.pi),
+        ]
+        ring = np.concatenate(
+            [
+                np.column_stack([cx + r * np.cos(start + quarter), cy + r * np.sin(start + quarter)])
+                for cx, cy, start in corners
+            ]
         )
+        self.draw.polygon(ring.ravel().tolist(), aggdraw.Pen(edge, width), aggdraw.Brush(fill, _opacity(alpha)))
 
     # -- text -------------------------------------------------------------------------------------------
 
@@ -280,58 +292,78 @@ class Canvas:
         """Draw ``text`` (``size`` pixels; lines joined by newlines) aligned at (x, y): ``ha``
         left/center/right, ``va`` top/center/bottom of its box; ``rotation`` 0 or 90 (reading
         upwards). Returns the box it covers (x0, y0, x1, y1 pixels)."""
-        mask = _text_mask(text, round(size * SUPERSAMPLE), rotation)
+        size = _font_size(size)
+        width, height, rows = _text_box(text, size)
         fx = {"left": 0.0, "center": 0.5, "right": 1.0}[ha]
         fy = {"top": 0.0, "center": 0.5, "bottom": 1.0}[va]
-        X, Y = round(x * SUPERSAMPLE - fx * mask.width), round(y * SUPERSAMPLE - fy * mask.height)
-        self.image.paste(color, (X, Y, X + mask.width, Y + mask.height), mask)
-        return X / SUPERSAMPLE, Y / SUPERSAMPLE, (X + mask.width) / SUPERSAMPLE, (Y + mask.height) / SUPERSAMPLE
+        face, lines = _agg_font(color, size), text.split("\n")
+        if rotation == 90:  # drawn upright at the origin, turned a quarter left into its box
+            left, top = round(x - fx * height), round(y - fy * width)
+            self.draw.settransform((0.0, 1.0, float(left), -1.0, 0.0, float(top + width)))
+            for line, row in zip(lines, rows):
+                self.draw.text((0.0, float(row)), line, face)
+            self.draw.settransform()
+            return float(left), float(top), float(left + height), float(top + width)
+        left, top = round(x - fx * width), round(y - fy * height)
+        for line, row in zip(lines, rows):
+            self.draw.text((float(left), float(top + row)), line, face)
+        return float(left), float(top), float(left + width), float(top + height)
 
 
-def _tiles(lines: Sequence[np.ndarray], width: float, offset: np.ndarray) -> set | None:
-    """The (column, row) of the TILE-sized tiles of a mask at ``offset`` that strokes of ``lines``
-    ``width`` wide can touch: the tiles of each segment's padded box (at most 2 x 2, as long as
-    every segment is shorter than a tile less the padding); None when one is longer (then every
-    tile is looked at)."""
-    pad = width * SUPERSAMPLE + 2
-    out: set = set()
-    for line in lines:
-        points = np.asarray(line, dtype=float)[:, :2] * SUPERSAMPLE - offset
-        if len(points) < 2:
-            continue
-        lo, hi = np.minimum(points[:-1], points[1:]) - pad, np.maximum(points[:-1], points[1:]) + pad
-        if (hi - lo).max() > TILE:
-            return None
-        first, last = np.maximum(np.floor(lo / TILE), 0).astype(int), np.maximum(np.floor(hi / TILE), 0).astype(int)
-        for column in (first[:, 0], last[:, 0]):
-            for row in (first[:, 1], last[:, 1]):
-                out.update(zip(column.tolist(), row.tolist()))
-    return out
-
-
-def _cover(alpha: float) -> int:
-    """The mask value that blends at ``alpha``."""
+def _opacity(alpha: float) -> int:
+    """AGG's opacity (0-255) for ``alpha``."""
     return max(0, min(255, round(255 * alpha)))
 
 
-def _mask(box: tuple[int, int, int, int]) -> tuple[Image.Image, ImageDraw.ImageDraw, np.ndarray]:
-    """An empty coverage mask of ``box`` (supersampled pixels), a pen on it, and its origin."""
-    mask = Image.new("L", (box[2] - box[0], box[3] - box[1]), 0)
-    return mask, ImageDraw.Draw(mask), np.array(box[:2], dtype=float)
+def _closed_path(rings: Sequence[np.ndarray], holes: Sequence[bool], inset: float = 0.0) -> aggdraw.Path:
+    """One path of closed ``rings`` (:func:`_ring_flats`): under the nonzero rule their union less
+    the holes, and the strokes of crossing rings add up instead of cancelling."""
+    path = aggdraw.Path()
+    for flat in _ring_flats(rings, holes, inset):
+        path.polygon(flat)
+    return path
 
 
-def _flats(lines: Sequence[np.ndarray], offset: np.ndarray) -> list[list[float]]:
-    """:func:`_flat` of each of ``lines``, converted in one go (a sheet has thousands of rings)."""
-    if not lines:
-        return []
-    flat = _flat(np.concatenate([np.asarray(line, dtype=float)[:, :2] for line in lines]), offset)
-    ends = 2 * np.cumsum([len(line) for line in lines])
+def _ring_flats(rings: Sequence[np.ndarray], holes: Sequence[bool], inset: float = 0.0) -> list[list[float]]:
+    """Closed ``rings`` ((m, 2) pixels) as flat lists, each turned counter-clockwise on the screen,
+    or clockwise where ``holes`` says so, and each shrunk by ``inset`` pixels (its vertices moved in
+    along their mitres, at most 4 insets: aggdraw grows every ring it fills that much)."""
+    points = np.concatenate([np.asarray(ring, dtype=float)[:, :2] for ring in rings])
+    counts = np.array([len(ring) for ring in rings])
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    ring = np.repeat(np.arange(len(rings)), counts)
+    following = np.arange(len(points)) + 1
+    following[starts + counts - 1] = starts  # each ring's last point is followed by its first
+    cross = points[:, 0] * points[following, 1] - points[following, 0] * points[:, 1]
+    area = np.add.reduceat(cross, starts)  # twice the signed area, y down: negative is counter-clockwise
+    if inset:
+        edge = points[following] - points
+        length = np.hypot(edge[:, 0], edge[:, 1])
+        inward = (
+            np.column_stack([-edge[:, 1], edge[:, 0]])
+            * (np.sign(area)[ring] / np.where(length > 0, length, 1.0))[:, None]
+        )
+        before = np.empty_like(inward)
+        before[following] = inward  # the normal of the edge that ends at each point
+        mitre = (before + inward) / np.maximum(1.0 + np.einsum("ij,ij->i", before, inward), 1e-12)[:, None]
+        reach = np.hypot(mitre[:, 0], mitre[:, 1])
+        points = points + inset * mitre * np.minimum(1.0, 4.0 / np.maximum(reach, 1e-12))[:, None]
+    flip = ((area > 0) != np.asarray(holes, dtype=bool))[ring]
+    index = np.arange(len(points))
+    index = np.where(flip, 2 * starts[ring] + counts[ring] - 1 - index, index)
+    flat = points[index].ravel().tolist()
+    ends = 2 * np.cumsum(counts)
     return [flat[a:b] for a, b in zip([0, *ends[:-1].tolist()], ends.tolist())]
 
 
-def _flat(points: np.ndarray, offset: np.ndarray) -> list[float]:
-    """Pixels (m, 2) as the flat supersampled list Pillow takes, relative to ``offset``."""
-    return (np.asarray(points, dtype=float)[:, :2] * SUPERSAMPLE - offset - PIXEL_CENTRE).ravel().tolist()
+def _flats(lines: Sequence[np.ndarray]) -> list[list[float]]:
+    """Each of ``lines`` ((m, 2) pixels) as the flat list AGG takes, converted in one go (a sheet
+    has thousands of rings)."""
+    if not lines:
+        return []
+    flat = np.concatenate([np.asarray(line, dtype=float)[:, :2] for line in lines]).ravel().tolist()
+    ends = 2 * np.cumsum([len(line) for line in lines])
+    return [flat[a:b] for a, b in zip([0, *ends[:-1].tolist()], ends.tolist())]
 
 
 def _dashes(line: np.ndarray, on: float, off: float) -> list[np.ndarray]:

@@ -116,7 +116,7 @@ def test_space_curve_is_refused_without_leaving_a_file(plain_result, tmp_path):
 
 @pytest.mark.subprocess
 def test_drawing_a_preview_imports_no_plotting_library(plain_result, tmp_path):
-    """Pillow draws the preview: neither matplotlib nor rerun is imported, even to write one."""
+    """aggdraw draws the preview: neither matplotlib nor rerun is imported, even to write one."""
     code = (
         "import sys, pickle, splinesynth as ss\n"
         f"result = pickle.load(open({str(tmp_path / 'r.pickle')!r}, 'rb'))\n"
@@ -244,7 +244,7 @@ def test_a_preview_drawn_ahead_is_the_same_picture(scene, cup_result, tmp_path):
 
 @pytest.mark.slow
 def test_the_text_cache_does_not_change_the_picture(cup_result, tmp_path):
-    """Texts are rendered once per process and kept: a preview drawn with the cache empty is the
+    """Text boxes are measured once per process and kept: a preview drawn with the cache empty is the
     one drawn from it, after other previews filled it (other units, limits, legends)."""
     from splinesynth.io import raster
     from tests.integration.test_output_overhead import sheet_obstacles, sheet_result
@@ -252,10 +252,10 @@ def test_the_text_cache_does_not_change_the_picture(cup_result, tmp_path):
     cup_mm = dataclasses.replace(cup_result, problem=dataclasses.replace(cup_result.problem, units="mm"))
     sheet = sheet_result(sheet_obstacles(6, 10))
     for first, second in ((cup_mm, sheet), (sheet, cup_mm)):
-        raster._text_mask.cache_clear()
+        raster._text_box.cache_clear()
         fresh = png_pixels(second, tmp_path / "fresh.png")
         png_pixels(first, tmp_path / "first.png")
-        assert raster._text_mask.cache_info().currsize > 10
+        assert raster._text_box.cache_info().currsize > 10
         assert np.array_equal(png_pixels(second, tmp_path / "again.png"), fresh)
 
 

@@ -1,4 +1,4 @@
-"""The previews' Pillow canvas: filled shapes cover the area shapely gives (holes open, overlaps
+"""The previews' canvas (aggdraw): filled shapes cover the area shapely gives (holes open, overlaps
 once), a stroke covers length x width, translucent layers blend once, dashes cover their share,
 and text boxes are where they are aligned."""
 
@@ -44,7 +44,7 @@ def test_a_stroke_covers_length_times_width():
     assert coverage(canvas).sum() == pytest.approx(260 * 4, rel=0.02)
     dashed = Canvas(300, 60)
     dashed.strokes([np.array([(20.0, 30.0), (280.0, 30.0)])], BLACK, 4.0, dash=(6.0, 4.0))
-    dashes = 26  # 6 on, 4 off along 260: each end may ink half a pixel more (Pillow's inclusive ends)
+    dashes = 26  # 6 on, 4 off along 260 (butt ends: each dash exactly 6 long)
     assert 0.98 * 6 * dashes * 4 <= coverage(dashed).sum() <= 1.02 * 6.5 * dashes * 4
 
 

@@ -191,10 +191,12 @@ def _stop(signum, frame) -> None:
 
 def warm_up_preview() -> None:
     """Import the preview's modules and draw a tiny picture with text (the font loaded): the
-    first preview then costs what any later one does."""
+    first preview then costs what any later one does; and keep freed memory for the pictures to come."""
     import splinesynth.io.png  # noqa: F401
     import splinesynth.io.preview  # noqa: F401
-    from splinesynth.io.raster import Canvas
+    from splinesynth.io.raster import Canvas, keep_freed_memory
+
+    keep_freed_memory()
 
     canvas = Canvas(8, 8)
     canvas.text(0, 0, "warm-up", 8.0, (0, 0, 0))
