@@ -1,4 +1,4 @@
-"""PNG preview of a result, drawn on :mod:`splinesynth.io.raster`'s Pillow canvas (no plotting
+"""PNG preview of a result, drawn on :mod:`splinesynth.io.raster`'s AGG canvas (no plotting
 library: a preview costs milliseconds and its imports ~20 ms, so a batch can draw one per design).
 
 Planar results (``io/preview_planar.py``): obstacles with their convex pieces, the tolerance
