@@ -224,9 +224,11 @@ class Canvas:
         after the other (each blended over the ones before: the painter's order is the caller's),
         outlined in ``edge`` when given."""
         opacity = _opacity(alpha)
-        pen = None if edge is None else aggdraw.Pen(edge, edge_width, opacity)  # unedged: grown, no seams
+        pen = None if edge is None else aggdraw.Pen(edge, edge_width, opacity)
+        # unedged: shrunk for aggdraw to grow back, so neighbours do not overlap (a darker seam at alpha)
+        flats = _flats(polygons) if pen is not None else _ring_flats(polygons, [False] * len(polygons), GROWTH)
         brushes: dict[tuple[int, ...], aggdraw.Brush] = {}
-        for flat, color in zip(_flats(polygons), np.asarray(colors, dtype=int).tolist()):
+        for flat, color in zip(flats, np.asarray(colors, dtype=int).tolist()):
             key = tuple(color)
             brush = brushes.get(key)
             if brush is None:

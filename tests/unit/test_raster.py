@@ -68,3 +68,18 @@ def test_text_boxes_are_aligned_where_asked():
         (columns >= up[0]) & (columns <= up[2]) & (rows >= up[1]) & (rows <= up[3])
     )
     assert len(rows) > 100 and inside.all()
+
+
+def test_translucent_neighbours_are_not_darker_along_their_shared_edge():
+    """A mesh's faces are filled one by one: two triangles of a rectangle blend once along the
+    diagonal they share (aggdraw grows every fill by a quarter pixel; the canvas gives it faces
+    shrunk as much), and together they cover the rectangle's area."""
+    first, second = (
+        np.array([(10.0, 10.0), (90.0, 10.0), (90.0, 50.0)]),
+        np.array([(10.0, 10.0), (90.0, 50.0), (10.0, 50.0)]),
+    )
+    canvas = Canvas(100, 60)
+    canvas.polygons([first, second], np.array([(0, 0, 255), (0, 0, 255)]), 0.5, None, 0.0)
+    red = canvas.pixels()[:, :, 0]
+    assert red.min() >= blend((0, 0, 255), 0.5)[0] - 1
+    assert coverage(canvas).sum() / 0.5 == pytest.approx(80 * 40, rel=0.01)
