@@ -237,7 +237,8 @@ class BSplineCurve:
         accepted: list[float] = []
         for _ in range(MAX_HALVINGS):
             mid = 0.5 * (a + b)
-            left, right = self._gauss_length(a, mid), self._gauss_length(mid, b)
+            halves = self._gauss_length(np.concatenate([a, mid]), np.concatenate([mid, b]))  # one basis for both
+            left, right = halves[: a.size], halves[a.size :]
             fine = left + right
             done = np.abs(fine - whole) <= budget * (b - a)
             accepted.extend(fine[done].tolist())
