@@ -182,14 +182,14 @@ class Canvas:
                 self.draw.polygon(flat, pen)
         elif closed:
             self.draw.path(_closed_path(lines, [False] * len(lines)), pen, None)
-        elif alpha >= 1.0 or len(lines) == 1:
-            for flat in _flats(lines):
-                self.draw.line(flat, pen)
-        else:  # translucent lines that may cross: one path, blended once
+        elif len(lines) == 1:
+            self.draw.line(lines[0].ravel().tolist(), pen)
+        else:  # one path: a call for all (dashes, grid lines), and translucent lines blend once
             path = aggdraw.Path()
             for line in lines:
-                path.moveto(*line[0])
-                for x, y in line[1:].tolist():
+                (x0, y0), *rest = line.tolist()
+                path.moveto(x0, y0)
+                for x, y in rest:
                     path.lineto(x, y)
             self.draw.path(path, pen, None)
 
@@ -213,9 +213,11 @@ class Canvas:
             outline = half * np.column_stack([np.cos(angles), np.sin(angles)])
         else:
             outline = half * np.array([(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)])
-        rings = list(points[:, None, :] + outline[None])
+        path = aggdraw.Path()
+        for ring in (points[:, None, :] + outline[None]).reshape(len(points), -1).tolist():
+            path.polygon(ring)  # all turned alike: overlapping markers add up
         brush = None if face is None else aggdraw.Brush(face)
-        self.draw.path(_closed_path(rings, [False] * len(rings)), aggdraw.Pen(edge, edge_width), brush)
+        self.draw.path(path, aggdraw.Pen(edge, edge_width), brush)
 
     def polygons(
         self, polygons: Sequence[np.ndarray], colors: np.ndarray, alpha: float, edge: Color | None, edge_width: float
@@ -241,10 +243,11 @@ class Canvas:
         """An axis-aligned rectangle (x0, y0, x1, y1 pixels), filled and/or outlined (the edge
         centred on its sides)."""
         x0, y0, x1, y1 = box
-        ring = np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], dtype=float)
         pen = None if edge is None else aggdraw.Pen(edge, width)
         brush = None if fill is None else aggdraw.Brush(fill)
-        self.draw.polygon(_ring_flats([ring], [False], 0.0 if pen else GROWTH)[0], pen, brush)
+        g = 0.0 if pen is not None else GROWTH  # the fill alone: shrunk for aggdraw to grow back
+        x0, y0, x1, y1 = min(x0, x1) + g, min(y0, y1) + g, max(x0, x1) - g, max(y0, y1) - g
+        self.draw.polygon((x0, y0, x1, y0, x1, y1, x0, y1), pen, brush)
 
     def panel(
         self,
@@ -376,4 +379,8 @@ def _dashes(line: np.ndarray, on: float, off: float) -> list[np.ndarray]:
     first = np.column_stack([np.interp(starts, along, line[:, k]) for k in range(2)])
     last = np.column_stack([np.interp(ends, along, line[:, k]) for k in range(2)])
     lo, hi = np.searchsorted(along, starts, side="right"), np.searchsorted(along, ends, side="left")
-    return [np.vstack([first[i : i + 1], line[lo[i] : hi[i]], last[i : i + 1]]) for i in range(len(starts))]
+    pieces = np.stack([first, last], axis=1)  # most dashes hold no vertex of the line: two points
+    return [
+        pieces[i] if lo[i] >= hi[i] else np.vstack([first[i : i + 1], line[lo[i] : hi[i]], last[i : i + 1]])
+        for i in range(len(starts))
+    ]
