@@ -30,6 +30,9 @@ WHITE = (255, 255, 255)
 GROWTH = 0.25
 MARKER_SIDES = 24  # a round marker's polygon (a few pixels across: its area within 1 %)
 CORNER_SIDES = 8  # each rounded corner of a legend's frame
+# pixels: AGG keeps coordinates in 24.8 fixed point (|x| < 8.4e6) and draws nothing right beyond;
+# shapes reaching further (a keep-in frame far outside what is zoomed on) are clipped to this square
+SAFE = 1.0e6
 Color = tuple[int, int, int]
 M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters (malloc.h)
 
@@ -148,7 +151,8 @@ class Canvas:
             plain = [outer for outer, inner in shapes if not inner]
             if plain:
                 for flat in _ring_flats(plain, [False] * len(plain), GROWTH):
-                    self.draw.polygon(flat, None, brush)
+                    if flat:
+                        self.draw.polygon(flat, None, brush)
             shapes = [(outer, inner) for outer, inner in shapes if inner]
             for outer, inner in shapes:
                 self.draw.path(_closed_path([outer, *inner], [False] + [True] * len(inner), GROWTH), None, brush)
@@ -171,17 +175,21 @@ class Canvas:
         lines = [np.asarray(line, dtype=float)[:, :2] for line in lines if len(line) >= 2]
         if not lines:
             return
+        if dash is not None and closed:
+            lines, closed = [np.vstack([line, line[:1]]) for line in lines], False
+        if not closed and np.abs(np.concatenate(lines)).max() > SAFE:
+            lines = [piece for line in lines for piece in _safe_pieces(line)]
         if dash is not None:
-            if closed:
-                lines = [np.vstack([line, line[:1]]) for line in lines]
-                closed = False
             lines = [piece for line in lines for piece in _dashes(line, *dash)]
         pen = aggdraw.Pen(color, width, _opacity(alpha))
         if closed and alpha >= 1.0:  # a ring at a time (faster than one path), overlaps drawn over
             for flat in _flats(lines):
-                self.draw.polygon(flat, pen)
+                if flat:
+                    self.draw.polygon(flat, pen)
         elif closed:
             self.draw.path(_closed_path(lines, [False] * len(lines)), pen, None)
+        elif not lines:
+            return
         elif len(lines) == 1:
             self.draw.line(lines[0].ravel().tolist(), pen)
         else:  # one path: a call for all (dashes, grid lines), and translucent lines blend once
@@ -205,6 +213,7 @@ class Canvas:
         """A marker (``shape`` "o" circle or "s" square, ``size`` pixels across, its edge inside
         that size) at each point; ``face`` None: hollow."""
         points = np.asarray(points, dtype=float).reshape(-1, 2)
+        points = points[np.all(np.abs(points) <= SAFE, axis=1)]  # the others are far off the picture
         if not len(points):
             return
         half = size / 2 - edge_width / 2  # the edge's centre line
@@ -225,12 +234,16 @@ class Canvas:
         """Fill each polygon ((m, 2) pixels) in its own colour (``colors`` (n, 3)) at ``alpha``, one
         after the other (each blended over the ones before: the painter's order is the caller's),
         outlined in ``edge`` when given."""
+        if not len(polygons):
+            return
         opacity = _opacity(alpha)
         pen = None if edge is None else aggdraw.Pen(edge, edge_width, opacity)
         # unedged: shrunk for aggdraw to grow back, so neighbours do not overlap (a darker seam at alpha)
         flats = _flats(polygons) if pen is not None else _ring_flats(polygons, [False] * len(polygons), GROWTH)
         brushes: dict[tuple[int, ...], aggdraw.Brush] = {}
         for flat, color in zip(flats, np.asarray(colors, dtype=int).tolist()):
+            if not flat:
+                continue
             key = tuple(color)
             brush = brushes.get(key)
             if brush is None:
@@ -315,6 +328,59 @@ class Canvas:
         return float(left), float(top), float(left + width), float(top + height)
 
 
+def _safe_ring(ring: np.ndarray) -> np.ndarray:
+    """A closed ring ((m, 2) pixels) clipped to the square of half side SAFE (Sutherland-Hodgman:
+    inside it, the same winding); the ring itself when it stays inside, as every ring but a far
+    frame's does."""
+    points = np.asarray(ring, dtype=float)[:, :2]
+    if not len(points) or np.abs(points).max() <= SAFE:
+        return points
+    for axis in (0, 1):
+        for side in (SAFE, -SAFE):
+            if not len(points):
+                return points
+            inside = points[:, axis] * np.sign(side) <= SAFE
+            kept: list[np.ndarray] = []
+            for k in range(len(points)):
+                p, q = points[k], points[(k + 1) % len(points)]
+                if inside[k]:
+                    kept.append(p)
+                if inside[k] != inside[(k + 1) % len(points)]:
+                    kept.append(p + (side - p[axis]) / (q[axis] - p[axis]) * (q - p))
+            points = np.array(kept).reshape(-1, 2)
+    return points
+
+
+def _safe_pieces(line: np.ndarray) -> list[np.ndarray]:
+    """An open polyline ((m, 2) pixels) clipped to the square of half side SAFE: the pieces of it
+    inside (Liang-Barsky per segment); the line itself when it stays inside."""
+    if np.abs(line).max() <= SAFE:
+        return [line]
+    pieces: list[list[np.ndarray]] = []
+    last_end: np.ndarray | None = None
+    for p, q in zip(line[:-1], line[1:]):
+        lo, hi, d = 0.0, 1.0, q - p
+        for axis in (0, 1):
+            for bound, sign in ((SAFE, 1.0), (-SAFE, -1.0)):
+                reach, start = sign * d[axis], sign * (bound - p[axis])
+                if reach == 0.0:
+                    if start < 0.0:
+                        lo, hi = 1.0, 0.0
+                elif reach > 0.0:
+                    hi = min(hi, start / reach)
+                else:
+                    lo = max(lo, start / reach)
+        if lo > hi:
+            last_end = None
+            continue
+        a, b = p + lo * d, p + hi * d
+        if last_end is None or lo > 0.0:
+            pieces.append([a])
+        pieces[-1].append(b)
+        last_end = b if hi >= 1.0 else None
+    return [np.array(piece) for piece in pieces if len(piece) >= 2]
+
+
 def _opacity(alpha: float) -> int:
     """AGG's opacity (0-255) for ``alpha``."""
     return max(0, min(255, round(255 * alpha)))
@@ -325,15 +391,26 @@ def _closed_path(rings: Sequence[np.ndarray], holes: Sequence[bool], inset: floa
     the holes, and the strokes of crossing rings add up instead of cancelling."""
     path = aggdraw.Path()
     for flat in _ring_flats(rings, holes, inset):
-        path.polygon(flat)
+        if flat:
+            path.polygon(flat)
     return path
 
 
 def _ring_flats(rings: Sequence[np.ndarray], holes: Sequence[bool], inset: float = 0.0) -> list[list[float]]:
     """Closed ``rings`` ((m, 2) pixels) as flat lists, each turned counter-clockwise on the screen,
     or clockwise where ``holes`` says so, and each shrunk by ``inset`` pixels (its vertices moved in
-    along their mitres, at most 4 insets: aggdraw grows every ring it fills that much)."""
+    along their mitres, at most 4 insets: aggdraw grows every ring it fills that much); a ring
+    reaching beyond SAFE is clipped first, and one left with no area is an empty list."""
     points = np.concatenate([np.asarray(ring, dtype=float)[:, :2] for ring in rings])
+    if np.abs(points).max() > SAFE:
+        rings = [_safe_ring(ring) for ring in rings]
+        kept = [k for k, ring in enumerate(rings) if len(ring) >= 3]
+        out: list[list[float]] = [[] for _ in rings]
+        if kept:
+            flats = _ring_flats([rings[k] for k in kept], [holes[k] for k in kept], inset)
+            for k, flat in zip(kept, flats):
+                out[k] = flat
+        return out
     counts = np.array([len(ring) for ring in rings])
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
     ring = np.repeat(np.arange(len(rings)), counts)
@@ -361,13 +438,18 @@ def _ring_flats(rings: Sequence[np.ndarray], holes: Sequence[bool], inset: float
     return [flat[a:b] for a, b in zip([0, *ends[:-1].tolist()], ends.tolist())]
 
 
-def _flats(lines: Sequence[np.ndarray]) -> list[list[float]]:
-    """Each of ``lines`` ((m, 2) pixels) as the flat list AGG takes, converted in one go (a sheet
-    has thousands of rings)."""
-    if not lines:
+def _flats(rings: Sequence[np.ndarray]) -> list[list[float]]:
+    """Each of the closed ``rings`` ((m, 2) pixels) as the flat list AGG takes, converted in one go
+    (a sheet has thousands of rings); clipped first where one reaches beyond SAFE (an empty list
+    when nothing is left)."""
+    if not rings:
         return []
-    flat = np.concatenate([np.asarray(line, dtype=float)[:, :2] for line in lines]).ravel().tolist()
-    ends = 2 * np.cumsum([len(line) for line in lines])
+    points = np.concatenate([np.asarray(ring, dtype=float)[:, :2] for ring in rings])
+    if np.abs(points).max() > SAFE:
+        clipped = [_safe_ring(ring) for ring in rings]
+        return [ring.ravel().tolist() if len(ring) >= 3 else [] for ring in clipped]
+    flat = points.ravel().tolist()
+    ends = 2 * np.cumsum([len(ring) for ring in rings])
     return [flat[a:b] for a, b in zip([0, *ends[:-1].tolist()], ends.tolist())]
 
 

@@ -83,3 +83,20 @@ def test_translucent_neighbours_are_not_darker_along_their_shared_edge():
     red = canvas.pixels()[:, :, 0]
     assert red.min() >= blend((0, 0, 255), 0.5)[0] - 1
     assert coverage(canvas).sum() / 0.5 == pytest.approx(80 * 40, rel=0.01)
+
+
+def test_shapes_reaching_far_off_the_picture_are_drawn_where_they_show():
+    """AGG draws nothing of a shape beyond ~8.4e6 pixels (24.8 fixed point): a keep-in frame far
+    outside a zoomed view, or a line to a far point, is clipped first and shows as it should."""
+    frame = Canvas(200, 100)
+    far = 1e9
+    window = np.array([(50.0, 25.0), (150.0, 25.0), (150.0, 75.0), (50.0, 75.0)])
+    frame.fill([(np.array([(-far, -far), (far, -far), (far, far), (-far, far)]), [window])], BLACK)
+    assert coverage(frame).sum() == pytest.approx(200 * 100 - 100 * 50, rel=1e-3)
+    assert coverage(frame)[50, 100] == 0.0 and coverage(frame)[10, 10] == 1.0
+    line = Canvas(200, 100)
+    line.strokes([np.array([(0.0, 0.0), (1e10, 1e10)])], BLACK, 2.0)  # the diagonal of the picture's left square
+    assert coverage(line).sum() == pytest.approx(2 * 100 * np.sqrt(2), rel=0.01)
+    ring = Canvas(200, 100)
+    ring.strokes([np.array([(-far, -far), (far, -far), (far, 50.0), (-far, 50.0)])], BLACK, 2.0, closed=True)
+    assert coverage(ring).sum() == pytest.approx(2 * 200, rel=0.01)  # its one side across the picture
