@@ -238,8 +238,10 @@ class Canvas:
             return
         opacity = _opacity(alpha)
         pen = None if edge is None else aggdraw.Pen(edge, edge_width, opacity)
-        # unedged: shrunk for aggdraw to grow back, so neighbours do not overlap (a darker seam at alpha)
-        flats = _flats(polygons) if pen is not None else _ring_flats(polygons, [False] * len(polygons), GROWTH)
+        # translucent and unedged: shrunk for aggdraw to grow back, so that neighbours do not overlap
+        # (blended twice: a dark seam); opaque ones keep the growth, which closes the seams
+        shrunk = pen is None and alpha < 1.0
+        flats = _ring_flats(polygons, [False] * len(polygons), GROWTH) if shrunk else _flats(polygons)
         brushes: dict[tuple[int, ...], aggdraw.Brush] = {}
         for flat, color in zip(flats, np.asarray(colors, dtype=int).tolist()):
             if not flat:

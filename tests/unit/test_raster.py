@@ -83,6 +83,9 @@ def test_translucent_neighbours_are_not_darker_along_their_shared_edge():
     red = canvas.pixels()[:, :, 0]
     assert red.min() >= blend((0, 0, 255), 0.5)[0] - 1
     assert coverage(canvas).sum() / 0.5 == pytest.approx(80 * 40, rel=0.01)
+    opaque = Canvas(100, 60)  # opaque ones keep aggdraw's growth: no light seam between them either
+    opaque.polygons([first, second], np.array([(0, 0, 255), (0, 0, 255)]), 1.0, None, 0.0)
+    assert opaque.pixels()[12:48, 12:88, 0].max() <= 10
 
 
 def test_shapes_reaching_far_off_the_picture_are_drawn_where_they_show():
