@@ -142,7 +142,9 @@ class Canvas:
 
     def fill(self, shapes: Sequence[tuple[np.ndarray, Sequence[np.ndarray]]], color: Color, alpha: float = 1.0) -> None:
         """Fill the union of ``shapes``, each an outer ring and its holes ((m, 2) pixel arrays), in
-        ``color`` at ``alpha`` (blended once where shapes overlap)."""
+        ``color`` at ``alpha`` (blended once where shapes overlap). Opaque shapes are filled one by
+        one: where two only touch along an edge, a hairline of what lies under shows there (the
+        previews outline every obstacle, which covers it)."""
         shapes = [(outer, [h for h in inner if len(h) >= 3]) for outer, inner in shapes if len(outer) >= 3]
         if not shapes:
             return
