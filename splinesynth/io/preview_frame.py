@@ -124,7 +124,7 @@ class PlotBox:
         outside = np.array([(-1.0, -1.0), (w + 1.0, -1.0), (w + 1.0, h + 1.0), (-1.0, h + 1.0)])
         inside = np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], dtype=float)
         canvas.fill([(outside, [inside])], white)  # one shape: no seam where blanks would meet
-        canvas.strokes([np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])], BLACK, pt(0.8), closed=True)
+        canvas.strokes([inside], BLACK, pt(0.8), closed=True)
         xs, ys, px, py = self.tick_pixels()
         digits = _decimals(float(xs[1] - xs[0]) if len(xs) > 1 else (float(ys[1] - ys[0]) if len(ys) > 1 else 1.0))
         tick, pad, size = pt(3.5), pt(3.5), pt(10)

@@ -254,18 +254,6 @@ class Canvas:
                 brush = brushes[key] = aggdraw.Brush(key, opacity)
             self.draw.polygon(flat, pen, brush)
 
-    def rectangle(
-        self, box: tuple[float, float, float, float], fill: Color | None, edge: Color | None, width: float = 1.0
-    ) -> None:
-        """An axis-aligned rectangle (x0, y0, x1, y1 pixels), filled and/or outlined (the edge
-        centred on its sides)."""
-        x0, y0, x1, y1 = box
-        pen = None if edge is None else aggdraw.Pen(edge, width)
-        brush = None if fill is None else aggdraw.Brush(fill)
-        g = 0.0 if pen is not None else GROWTH  # the fill alone: shrunk for aggdraw to grow back
-        x0, y0, x1, y1 = min(x0, x1) + g, min(y0, y1) + g, max(x0, x1) - g, max(y0, y1) - g
-        self.draw.polygon((x0, y0, x1, y0, x1, y1, x0, y1), pen, brush)
-
     def panel(
         self,
         box: tuple[float, float, float, float],
@@ -437,9 +425,7 @@ def _ring_flats(rings: Sequence[np.ndarray], holes: Sequence[bool], inset: float
     flip = ((area > 0) != np.asarray(holes, dtype=bool))[ring]
     index = np.arange(len(points))
     index = np.where(flip, 2 * starts[ring] + counts[ring] - 1 - index, index)
-    flat = points[index].ravel().tolist()
-    ends = 2 * np.cumsum(counts)
-    return [flat[a:b] for a, b in zip([0, *ends[:-1].tolist()], ends.tolist())]
+    return _split(points[index], counts)
 
 
 def _flats(rings: Sequence[np.ndarray]) -> list[list[float]]:
@@ -452,8 +438,14 @@ def _flats(rings: Sequence[np.ndarray]) -> list[list[float]]:
     if np.abs(points).max() > SAFE:
         clipped = [_safe_ring(ring) for ring in rings]
         return [ring.ravel().tolist() if len(ring) >= 3 else [] for ring in clipped]
+    return _split(points, [len(ring) for ring in rings])
+
+
+def _split(points: np.ndarray, counts: Sequence[int] | np.ndarray) -> list[list[float]]:
+    """Points (n, 2) of consecutive rings of ``counts`` points as one flat list per ring (one
+    conversion to Python floats for all)."""
     flat = points.ravel().tolist()
-    ends = 2 * np.cumsum([len(ring) for ring in rings])
+    ends = 2 * np.cumsum(counts)
     return [flat[a:b] for a, b in zip([0, *ends[:-1].tolist()], ends.tolist())]
 
 
