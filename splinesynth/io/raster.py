@@ -97,14 +97,32 @@ def _text_box(text: str, size: int) -> tuple[int, int, tuple[int, ...]]:
     out) and where each line starts below the first. Kept per process: tick values, legend
     entries and axis labels recur from one preview to the next."""
     face = font(size)
-    spacing = round(0.2 * size)
-    probe = ImageDraw.Draw(Image.new("L", (1, 1)))
-    _, _, right, bottom = probe.multiline_textbbox((0, 0), text, font=face, spacing=spacing)
     lines = text.split("\n")
+    if len(lines) == 1:  # what multiline_textbbox gives for one line, without its layout of lines
+        _, _, right, bottom = face.getbbox(text)
+    else:
+        _, _, right, bottom = _pillow_probe().multiline_textbbox((0, 0), text, font=face, spacing=_spacing(size))
     advance = max(_probe().textsize(line, _agg_font(WHITE, size))[0] for line in lines)
-    line = probe.textbbox((0, 0), "A", font=face)[3] + spacing  # Pillow's line spacing
+    line = _line_step(size)
     rows = tuple(k * round(line) for k in range(len(lines)))
     return max(int(np.ceil(max(right, advance))), 1), max(int(np.ceil(bottom)), 1), rows
+
+
+def _spacing(size: int) -> int:
+    """Pillow's spacing between lines of text at ``size`` pixels, as this module asks for it."""
+    return round(0.2 * size)
+
+
+@lru_cache(maxsize=64)
+def _line_step(size: int) -> float:
+    """From one line of text to the next at ``size`` pixels, as Pillow lays lines out."""
+    return _pillow_probe().textbbox((0, 0), "A", font=font(size))[3] + _spacing(size)
+
+
+@lru_cache(maxsize=1)
+def _pillow_probe() -> ImageDraw.ImageDraw:
+    """A one-pixel Pillow drawing to measure text on."""
+    return ImageDraw.Draw(Image.new("L", (1, 1)))
 
 
 @lru_cache(maxsize=1)
