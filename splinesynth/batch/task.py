@@ -141,22 +141,38 @@ def _relabel(problem, local: Path, local_config: Path | None, task: Task):
     return dataclasses.replace(problem, source=task.source, config=config, obstacles=obstacles)
 
 
-def _render(task: Task, local_result, result, folder: Path, formats: tuple[str, ...]) -> dict[str, bytes]:
-    """``formats`` as bytes. The DXF writer copies the input drawing from the problem's source,
-    so it gets the local copy; the others only name the source and get the user's name."""
-    from splinesynth.io.writers import write
-
+def _render(task: Task, local_result, result, folder: Path | None, formats: tuple[str, ...]) -> dict[str, bytes]:
+    """``formats`` as bytes. The preview and the run log (CLIENT_FORMATS) are made in memory; the
+    others are written into ``folder`` and read back (needed only for them). The DXF writer copies
+    the input drawing from the problem's source, so it gets the local copy; the others only name
+    the source and get the user's name."""
     files = {}
     for fmt in formats:
-        target = folder / "out" / f"{Path(task.source).stem}.{fmt}"
-        if fmt == RRD:
-            from splinesynth.io.runlog.curve import write_rrd
+        name = f"{Path(task.source).stem}.{fmt}"
+        if fmt in CLIENT_FORMATS:
+            files[fmt] = _drawn(result, fmt, name)
+            continue
+        from splinesynth.io.writers import write
 
-            write_rrd(result, target)
-        else:
-            write(local_result if fmt == "dxf" else result, target)
+        assert folder is not None  # only the client formats are made without one
+        target = folder / "out" / name
+        write(local_result if fmt == "dxf" else result, target)
         files[fmt] = target.read_bytes()
     return files
+
+
+def _drawn(result, fmt: str, name: str) -> bytes:
+    """The preview (png) or run log (rrd) of ``result`` as bytes; an ExportError names the file ``name``."""
+    try:
+        if fmt == RRD:
+            from splinesynth.io.runlog.curve import rrd_bytes
+
+            return rrd_bytes(result)
+        from splinesynth.io.preview import preview_png
+
+        return preview_png(result)
+    except ExportError as exc:
+        raise ExportError(f"{name}: {exc}") from None
 
 
 def tube_formats(formats: tuple[str, ...]) -> list[str]:
@@ -246,19 +262,17 @@ def finish(task: Task, outcome: Outcome) -> Outcome:
     if outcome.result is None:
         return outcome
     start = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="splinesynth-batch-") as tmp:
-        clean = _cleaner({os.path.join(tmp, "out", ""): ""})
-        error = None
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            try:
-                drawn = _render(task, outcome.result, outcome.result, Path(tmp), task.deferred)
-            except (InputError, ExportError) as exc:
-                error = clean(str(exc))
-            except Exception as exc:  # noqa: BLE001 -- a failing design must not stop the batch
-                error = clean(f"{type(exc).__name__}: {exc}")
-        earlier = outcome.row["notes"].split("; ") if outcome.row["notes"] else []
-        notes = list(dict.fromkeys(earlier + _notes(caught, clean)))  # joined again: the worker's string
+    error = None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            drawn = _render(task, outcome.result, outcome.result, None, task.deferred)  # in memory: no folder
+        except (InputError, ExportError) as exc:
+            error = str(exc)
+        except Exception as exc:  # noqa: BLE001 -- a failing design must not stop the batch
+            error = f"{type(exc).__name__}: {exc}"
+    earlier = outcome.row["notes"].split("; ") if outcome.row["notes"] else []
+    notes = list(dict.fromkeys(earlier + _notes(caught, str)))  # joined again: the worker's string
     wall = (outcome.row["wall_seconds"] or 0.0) + time.perf_counter() - start
     if error is not None:
         done = failed(task, error, wall)

@@ -93,12 +93,18 @@ def render(result: Result | SurfaceResult) -> np.ndarray:
     return _pixels(result, prepared=False)
 
 
-def write_preview(result: Result, path: Path) -> None:
-    """Render and save as PNG (``path`` may be a temporary name, whatever its extension), encoded
-    by :mod:`splinesynth.io.png`, with title and software in its text."""
+def preview_png(result: Result | SurfaceResult) -> bytes:
+    """The preview as the bytes of a PNG file (:mod:`splinesynth.io.png`), with title and software
+    in its text: what :func:`write_preview` writes, for a caller that keeps it in memory (a batch's
+    client, which writes every output of a design itself)."""
     from splinesynth._version import __version__
-    from splinesynth.io.png import write_png
+    from splinesynth.io.png import png_bytes
 
     pixels = _pixels(result, prepared=True)
     text = {"Title": title(result), "Software": f"splinesynth {__version__}"}
-    write_png(path, pixels, text, dpi=DPI)
+    return png_bytes(pixels, text, dpi=DPI)
+
+
+def write_preview(result: Result, path: Path) -> None:
+    """Render and save as PNG (``path`` may be a temporary name, whatever its extension)."""
+    Path(path).write_bytes(preview_png(result))

@@ -76,15 +76,12 @@ def test_the_client_draws_what_the_worker_would(tmp_path):
 
 @pytest.mark.slow
 def test_a_failing_writer_fails_the_design_as_in_the_worker(monkeypatch):
-    from splinesynth.io import writers
+    from splinesynth.io import preview
 
-    def refuse(result, path):
-        if Path(path).suffix == ".png":
-            raise ExportError(f"{path}: no room for a picture")
-        return real(result, path)
+    def refuse(result):
+        raise ExportError("no room for a picture")  # the batch names the file
 
-    real = writers.write
-    monkeypatch.setattr(writers, "write", refuse)
+    monkeypatch.setattr(preview, "preview_png", refuse)
     in_worker = run_design(bracket_task())
     deferred = bracket_task(("png", "rrd"))
     in_client = finish(deferred, run_design(deferred))

@@ -68,7 +68,16 @@ from splinesynth.model.result import COST_TERMS, is_surface_result
 if TYPE_CHECKING:
     from splinesynth.model.result import Result, SurfaceResult
 
-__all__ = ["APP_ID", "CURVE_SAMPLES", "SURFACE_GRID", "band_strips", "phase_messages", "recording_id_for", "write_rrd"]
+__all__ = [
+    "APP_ID",
+    "CURVE_SAMPLES",
+    "SURFACE_GRID",
+    "band_strips",
+    "phase_messages",
+    "recording_id_for",
+    "rrd_bytes",
+    "write_rrd",
+]
 
 APP_ID = "splinesynth"
 CURVE_SAMPLES = 200
@@ -120,18 +129,28 @@ def warm_up_imports() -> None:
 
 
 def write_rrd(result: Result | SurfaceResult, path: str | Path, *, recording_id: str | None = None) -> Path:
-    """Write the run log of ``result`` (its trace, obstacles and outcome) to ``path`` atomically.
+    """Write the run log of ``result`` (:func:`rrd_bytes`) to ``path`` atomically. No viewer is started."""
+    path = Path(path)
+    try:
+        data = rrd_bytes(result, recording_id=recording_id)
+    except ExportError as exc:
+        raise ExportError(f"{path}: {exc}") from None
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+    return path
+
+
+def rrd_bytes(result: Result | SurfaceResult, *, recording_id: str | None = None) -> bytes:
+    """The run log of ``result`` (its trace, obstacles and outcome) as the bytes of an ``.rrd`` file.
 
     The file carries a default blueprint (the curve in a 2D view, or 3D when ``curve.dim == 3``,
-    beside time-series panels and the text log) and its footer. It is encoded in memory and
-    written in one go. No viewer is started.
+    beside time-series panels and the text log) and its footer. It is encoded in memory.
     """
     from splinesynth.io.runlog.native import Recording
 
-    path = Path(path)
     columns = None if is_surface_result(result) else _columns(result)
     plan = _blueprint(result)
-    rec = Recording(APP_ID, recording_id or recording_id_for(result))  # the whole file in memory, written at the end
+    rec = Recording(APP_ID, recording_id or recording_id_for(result))  # the whole file in memory
     try:
         rec.send_blueprint(plan, make_active=False, make_default=True)  # what save(default_blueprint=...) sends
         rec.send_recording_name(_design_name(result))
@@ -147,10 +166,8 @@ def write_rrd(result: Result | SurfaceResult, path: str | Path, *, recording_id:
     catalog.save()  # what this write made by rerun, for the next processes
     data = rec.read()
     if data is None:
-        raise ExportError(f"{path}: cannot write the run log (rerun returned no data)")
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
-    return path
+        raise ExportError("cannot write the run log (rerun returned no data)")
+    return data
 
 
 def _settings(problem) -> dict:
