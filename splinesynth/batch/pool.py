@@ -17,7 +17,8 @@ interpreter's teardown (``_exit_at_once``): both would take the cores for ~0.3 s
 batch's end. (Drawing only while a core is free, or at a lower priority, measured no better on
 data/designs and worse on big drawings: the drawing then piles up for the end, and a thread at a
 lower priority holds the GIL while the busy cores keep it waiting.)
-More workers draw their own, as a Dask cluster's always do.
+More workers draw their own, as a Dask cluster's always do; a local one then keeps freed memory
+for its pictures (``raster.keep_freed_memory``), a Dask worker is left alone (Dask watches its memory).
 """
 
 from __future__ import annotations
@@ -54,6 +55,10 @@ def _init_worker(events, formats: tuple[str, ...], threads: int) -> None:
     os.environ[THREADS_ENV] = str(threads)  # the restarts' threads: the cores are shared by the workers
     atexit.register(_exit_at_once)
     _events = events
+    if "png" in formats:  # a worker that draws its own previews (more than CLIENT_DRAWS_UP_TO workers)
+        from splinesynth.io.raster import keep_freed_memory
+
+        keep_freed_memory()  # as the client's drawing thread does: ~12 ms a preview instead of ~16
     warm_up(formats)
     events.put(("ready", os.getpid(), -1, time.time()))
 

@@ -146,3 +146,39 @@ def test_a_worker_ends_without_the_interpreters_teardown(tmp_path):
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert (run.returncode, run.stdout) == (0, "all sent")
+
+
+@pytest.mark.subprocess
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt: Linux only")
+def test_a_worker_that_draws_previews_keeps_freed_memory():
+    """A local worker given the png format (more workers than the client draws for) keeps freed
+    memory as the client does: a picture-sized buffer made and freed again and again comes back
+    without page faults; a worker without png leaves malloc as it is (the faults are there)."""
+    code = (
+        "import resource, sys\n"
+        "import numpy as np\n"
+        "from splinesynth.batch import pool\n"
+        "pool.warm_up = lambda formats: None\n"
+        "class Events:\n"
+        "    def put(self, event): pass\n"
+        "pool._init_worker(Events(), tuple(sys.argv[1].split(',')), 1)\n"
+        "def faults():\n"
+        "    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+        "    for _ in range(20):\n"
+        "        picture = np.ones((900, 1200, 3), np.uint8)\n"
+        "        copy = picture.copy()\n"
+        "        del picture, copy\n"
+        "    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before\n"
+        "faults()\n"
+        "print(faults())\n"
+    )
+
+    def faults(formats: str) -> int:
+        run = subprocess.run(
+            [sys.executable, "-c", code, formats], capture_output=True, text=True, cwd=ROOT, timeout=120
+        )
+        assert run.returncode == 0, run.stderr
+        return int(run.stdout)
+
+    assert faults("dxf,json,png,rrd") < 100
+    assert faults("dxf,json") > 5000  # 20 rounds of two 3.2 MB buffers: ~790 pages each
