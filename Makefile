@@ -26,6 +26,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m compileall -q splinesynth  # bytecode even where PYTHONDONTWRITEBYTECODE is set (README: Developing)
 	touch $@
 
 $(BENCH_STAMP): $(STAMP) pyproject.toml
