@@ -11,6 +11,7 @@ index.html), progress (bar or plain lines).
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import signal
 import threading
@@ -162,11 +163,13 @@ def _task(index: int, design, root: Path, formats: tuple[str, ...], options: dic
 def plan(
     designs: list, root: Path, outdir: Path, formats: tuple[str, ...], options: dict, resume: bool
 ) -> tuple[dict[str, dict[str, Any]], list[tuple[int, Any]]]:
-    """Rows carried over by ``--resume`` (path -> row) and the designs to run (index, design).
-    A design that cannot be read is a failed row, not the end of the batch."""
+    """Rows carried over by ``--resume`` (path -> row) and the designs to run (index, design), in
+    the order to hand them out (:func:`longest_first`). A design that cannot be read is a failed
+    row, not the end of the batch."""
     from splinesynth.batch.report import read_previous
 
-    previous = read_previous(outdir) if resume else {}
+    earlier = read_previous(outdir)
+    previous = earlier if resume else {}
     rows, todo = {}, []
     for index, design in enumerate(designs):
         try:
@@ -179,7 +182,23 @@ def plan(
             rows[design.path] = {**old, "resumed": True}
         else:
             todo.append((index, design))
-    return rows, todo
+    return rows, longest_first(todo, earlier)
+
+
+def longest_first(todo: list[tuple[int, Any]], earlier: dict[str, dict[str, Any]]) -> list[tuple[int, Any]]:
+    """The designs in the order that leaves the workers least idle at the batch's end: the longest
+    first (a long design handed out last runs alone while the other workers wait). A design's
+    length is the wall time an earlier run into the same folder took (its summary.json); without
+    one, a mesh (3D: decomposed and annealed in space) comes before the drawings, which keep
+    their order after the designs with a time."""
+
+    def expected(item: tuple[int, Any]) -> float:
+        seconds = earlier.get(item[1].path, {}).get("wall_seconds")
+        if isinstance(seconds, (int, float)) and seconds >= 0:
+            return float(seconds)
+        return math.inf if Path(item[1].path).suffix.lower() != ".dxf" else -1.0
+
+    return sorted(todo, key=expected, reverse=True)  # stable: equal ones keep the discovery order
 
 
 def unreadable(index: int, design, formats: tuple[str, ...], exc: OSError) -> dict[str, Any]:
