@@ -16,7 +16,7 @@ share) and ``--formats dxf,json``, in wall and CPU seconds.
 Wall-clock times on a shared machine: the load average is printed.
 
     .venv/bin/python benchmarks/overhead.py [--repeat 3] [--synth-repeat 1] [--cli-repeat 1] [--batch]
-        [--batch-repeat 1] [--no-save]
+        [--batch-repeat 1] [--designs-repeat N] [--no-save]
 """
 
 from __future__ import annotations
@@ -204,7 +204,9 @@ def big_designs(folder: Path) -> Path:
 def batch_seconds(folder: Path, designs: Path, repeat: int = 1) -> dict:
     """``splinesynth batch DESIGNS`` with the default formats, without the previews, and with
     dxf,json (the three in turn, ``repeat`` rounds, medians): wall seconds, and the CPU seconds of
-    the command and its workers (``<label>_cpu``: steadier than the wall time on a shared machine)."""
+    the command and its workers (``<label>_cpu``: steadier than the wall time on a shared machine);
+    and the medians of each round's ratios (``<label>_over``, ``previews_over``: default against
+    no previews), which the machine's drift between rounds does not move as it moves the times."""
     runs: dict[str, list[float]] = {}
     for _ in range(repeat):
         for label, extra in (
@@ -222,21 +224,27 @@ def batch_seconds(folder: Path, designs: Path, repeat: int = 1) -> dict:
             after = resource.getrusage(resource.RUSAGE_CHILDREN)
             cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
             runs.setdefault(f"{label}_cpu", []).append(cpu)
-    return {key: statistics.median(values) for key, values in runs.items()}
+    out = {key: statistics.median(values) for key, values in runs.items()}
+    paired = {"default": "dxf_json", "no_png": "dxf_json", "default_cpu": "dxf_json_cpu", "previews": "no_png"}
+    for key, base in paired.items():  # each round against the same round's base: the machine's drift cancels
+        of = runs["default" if key == "previews" else key]
+        out[f"{key}_over"] = statistics.median(a / b - 1 for a, b in zip(of, runs[base]))
+    out["rounds"] = repeat
+    return out
 
 
 def batch_lines(title: str, batch: dict, limit: float) -> list[str]:
-    """The table of one folder's three batches."""
-    over = 100 * (batch["default"] / batch["dxf_json"] - 1)
+    """The table of one folder's three batches: medians of the times, and of each round's ratios."""
+    over = 100 * batch["default_over"]
     return [
         "",
-        f"| {title} | seconds | CPU seconds (command and workers) |",
+        f"| {title} ({batch['rounds']} rounds) | seconds | CPU seconds (command and workers) |",
         "|---|---:|---:|",
-        f"| default formats (dxf, json, png, rrd) | {batch['default']:.1f} ({over:+.0f} % over dxf,json"
+        f"| default formats (dxf, json, png, rrd) | {batch['default']:.1f} ({over:+.1f} % over dxf,json"
         f"{'' if over <= limit else ', over ' + format(limit, 'g')}) "
-        f"| {batch['default_cpu']:.1f} ({100 * (batch['default_cpu'] / batch['dxf_json_cpu'] - 1):+.0f} %) |",
+        f"| {batch['default_cpu']:.1f} ({100 * batch['default_cpu_over']:+.1f} %) |",
         f"| `--formats dxf,json,rrd` (no previews) | {batch['no_png']:.1f} "
-        f"(the previews: {100 * (batch['default'] / batch['no_png'] - 1):+.0f} %) | {batch['no_png_cpu']:.1f} |",
+        f"(the previews: {100 * batch['previews_over']:+.1f} %) | {batch['no_png_cpu']:.1f} |",
         f"| `--formats dxf,json` | {batch['dxf_json']:.1f} | {batch['dxf_json_cpu']:.1f} |",
     ]
 
@@ -248,6 +256,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cli-repeat", type=int, default=1, help="end-to-end repetitions (0: skip)")
     parser.add_argument("--batch", action="store_true", help="also time batches of data/designs and of big drawings")
     parser.add_argument("--batch-repeat", type=int, default=1, help="rounds of the three batches (median)")
+    parser.add_argument(
+        "--designs-repeat", type=int, default=None, help="rounds for data/designs (default: --batch-repeat)"
+    )
     parser.add_argument("--limit", type=float, default=10.0, help="allowed cost of log and preview, percent")
     parser.add_argument("--no-save", action="store_true", help="print the tables only (no results.json, no README)")
     args = parser.parse_args(argv)
@@ -259,7 +270,8 @@ def main(argv: list[str] | None = None) -> int:
             rows[name] = measure_drawing(name, Path(tmp), args.repeat, args.synth_repeat, args.cli_repeat)
         batch = {}
         if args.batch:
-            batch["designs"] = batch_seconds(Path(tmp), ROOT / "data/designs", args.batch_repeat)
+            designs_repeat = args.designs_repeat or args.batch_repeat  # its batches take ~3 s: more rounds
+            batch["designs"] = batch_seconds(Path(tmp), ROOT / "data/designs", designs_repeat)
             batch["big"] = batch_seconds(Path(tmp), big_designs(Path(tmp) / "big"), args.batch_repeat)
 
     def share(seconds: float, of: float) -> str:
