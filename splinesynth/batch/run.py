@@ -192,11 +192,13 @@ def longest_first(todo: list[tuple[int, Any]], earlier: dict[str, dict[str, Any]
     one, a mesh (3D: decomposed and annealed in space) comes before the drawings, which keep
     their order after the designs with a time."""
 
+    from splinesynth.io.readers import MESH_SUFFIXES
+
     def expected(item: tuple[int, Any]) -> float:
         seconds = earlier.get(item[1].path, {}).get("wall_seconds")
         if isinstance(seconds, (int, float)) and seconds >= 0:
             return float(seconds)
-        return math.inf if Path(item[1].path).suffix.lower() != ".dxf" else -1.0
+        return math.inf if Path(item[1].path).suffix.lower() in MESH_SUFFIXES else -1.0
 
     return sorted(todo, key=expected, reverse=True)  # stable: equal ones keep the discovery order
 
