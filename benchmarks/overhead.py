@@ -225,10 +225,14 @@ def batch_seconds(folder: Path, designs: Path, repeat: int = 1) -> dict:
             cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
             runs.setdefault(f"{label}_cpu", []).append(cpu)
     out = {key: statistics.median(values) for key, values in runs.items()}
-    paired = {"default": "dxf_json", "no_png": "dxf_json", "default_cpu": "dxf_json_cpu", "previews": "no_png"}
-    for key, base in paired.items():  # each round against the same round's base: the machine's drift cancels
-        of = runs["default" if key == "previews" else key]
-        out[f"{key}_over"] = statistics.median(a / b - 1 for a, b in zip(of, runs[base]))
+    paired = (  # (name, measured, base): each round against the same round's base, so the drift cancels
+        ("default", "default", "dxf_json"),
+        ("no_png", "no_png", "dxf_json"),
+        ("default_cpu", "default_cpu", "dxf_json_cpu"),
+        ("previews", "default", "no_png"),
+    )
+    for name, measured, base in paired:
+        out[f"{name}_over"] = statistics.median(a / b - 1 for a, b in zip(runs[measured], runs[base]))
     out["rounds"] = repeat
     return out
 
