@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -248,6 +250,24 @@ def test_batch_of_designs_gets_distinct_recording_ids(tmp_path: Path) -> None:
     assert RrdReader(again).recordings()[0].recording_id == ids[0]  # deterministic per design
     chosen = write_rrd(designs[0], tmp_path / "chosen.rrd", recording_id="my-run")
     assert RrdReader(chosen).recordings()[0].recording_id == "my-run"
+
+
+def _threads() -> int:
+    return len(os.listdir("/proc/self/task"))
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="counts this process's threads in /proc (Linux)")
+def test_a_written_log_leaves_no_thread_behind(result: Result, tmp_path: Path) -> None:
+    """Each log's recording and its blueprint's (a batcher and a sender thread each, ~2 MiB) end
+    with the write: a batch's client writes one for every design (it had kept four threads a design)."""
+    write_rrd(result, tmp_path / "first.rrd")
+    before = _threads()
+    for i in range(5):
+        write_rrd(result, tmp_path / f"{i}.rrd")
+    deadline = time.monotonic() + 5.0
+    while _threads() > before and time.monotonic() < deadline:  # a thread may take a moment to exit
+        time.sleep(0.05)
+    assert _threads() <= before
 
 
 def test_three_dimensional_problem(tmp_path: Path) -> None:

@@ -150,21 +150,21 @@ def rrd_bytes(result: Result | SurfaceResult, *, recording_id: str | None = None
 
     columns = None if is_surface_result(result) else _columns(result)
     plan = _blueprint(result)
-    rec = Recording(APP_ID, recording_id or recording_id_for(result))  # the whole file in memory
-    try:
-        rec.send_blueprint(plan, make_active=False, make_default=True)  # what save(default_blueprint=...) sends
-        rec.send_recording_name(_design_name(result))
-        send_properties(rec, result)
-        if is_surface_result(result):
-            send_surface(rec, result)
-        else:
-            assert columns is not None  # made above for every curve result
-            _send_static(rec, result, columns["initial"])
-            _send_trace(rec, result, columns)
-    finally:
-        rec.disconnect()  # ends the stream: its footer (the manifest of every chunk) is written
+    with Recording(APP_ID, recording_id or recording_id_for(result)) as rec:  # the whole file in memory
+        try:
+            rec.send_blueprint(plan, make_active=False, make_default=True)  # what save(default_blueprint=...) sends
+            rec.send_recording_name(_design_name(result))
+            send_properties(rec, result)
+            if is_surface_result(result):
+                send_surface(rec, result)
+            else:
+                assert columns is not None  # made above for every curve result
+                _send_static(rec, result, columns["initial"])
+                _send_trace(rec, result, columns)
+        finally:
+            rec.disconnect()  # ends the stream: its footer (the manifest of every chunk) is written
+        data = rec.read()
     catalog.save()  # what this write made by rerun, for the next processes
-    data = rec.read()
     if data is None:
         raise ExportError("cannot write the run log (rerun returned no data)")
     return data

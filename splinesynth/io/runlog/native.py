@@ -71,7 +71,8 @@ def rgba(color: Sequence[int]) -> int:
 
 class Recording:
     """One recording stream encoded in memory (rerun's binary stream): :meth:`read` gives the
-    file's bytes once :meth:`disconnect` has ended the stream (written its footer)."""
+    file's bytes once :meth:`disconnect` has ended the stream (written its footer). Use it as a
+    context manager: leaving it frees the recording (:meth:`close`)."""
 
     def __init__(self, application_id: str, recording_id: str) -> None:
         self.application_id = application_id
@@ -115,9 +116,24 @@ class Recording:
         storage = rb.memory_recording(recording=stream)
         assert storage is not None  # as for the binary stream
         rb.send_blueprint(storage, make_active, make_default, recording=self.native)
+        rb.disconnect(recording=stream)  # its threads end (see close)
 
     def disconnect(self) -> None:
         rb.disconnect(recording=self.native)
 
     def read(self) -> bytes | None:
         return self.storage.read(flush=True, flush_timeout_sec=math.inf)
+
+    def close(self) -> None:
+        """Free the recording: rerun keeps a dropped one (its batcher and sender threads, ~2 MiB)
+        until orphaned recordings are cleaned up, which its Python package does when its
+        ``RecordingStream`` is collected; without this a batch's client kept four threads and
+        ~2 MiB for every run log it had written."""
+        del self.storage, self.native
+        rb.flush_and_cleanup_orphaned_recordings()
+
+    def __enter__(self) -> Recording:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
