@@ -143,6 +143,34 @@ def basis_derivatives(knots: np.ndarray, degree: int, spans: np.ndarray, u: np.n
     return ders
 
 
+class _DerivativePieces:
+    """P' of a curve as a polynomial on each knot span, in the span's own coordinate t in [-1, 1]:
+    its coefficients (lowest power first) interpolate P' at Chebyshev nodes of the span (exact:
+    P' has degree k-2 there), so that quadratures evaluate a few multiply-adds per point."""
+
+    def __init__(self, curve: BSplineCurve, breaks: np.ndarray) -> None:
+        count = max(curve.degree, 1)  # coefficients of P' (degree k-2; a constant for order 2)
+        t = np.cos(np.pi * (np.arange(count) + 0.5) / count)
+        self.middle, self.half = 0.5 * (breaks[:-1] + breaks[1:]), 0.5 * (breaks[1:] - breaks[:-1])
+        u = self.middle[:, None] + self.half[:, None] * t[None, :]  # inside each span
+        values = (curve.basis_matrix(u.ravel(), 1) @ curve.control_points).reshape(breaks.size - 1, count, -1)
+        inverse = np.linalg.inv(np.vander(t, count, increasing=True))
+        self.coefficients = np.einsum("kj,sjd->skd", inverse, values)  # (spans, count, dim)
+
+    def gauss_length(self, a: np.ndarray, b: np.ndarray, span: np.ndarray) -> np.ndarray:
+        """Gauss-Legendre estimates (len(a),) of the arc length over [a_i, b_i] inside span ``span[i]``."""
+        if not a.size:
+            return np.zeros(0)
+        nodes, weights = _gauss_legendre(GAUSS_POINTS)
+        half = 0.5 * (b - a)
+        t = ((0.5 * (a + b) - self.middle[span]) / self.half[span])[:, None] + (half / self.half[span])[:, None] * nodes
+        coefficients = self.coefficients[span]  # (m, count, dim)
+        velocity = np.zeros((*t.shape, coefficients.shape[2]))
+        for k in range(coefficients.shape[1] - 1, -1, -1):  # Horner
+            velocity = velocity * t[:, :, None] + coefficients[:, None, k, :]
+        return half * (np.sqrt(np.einsum("mgd,mgd->mg", velocity, velocity)) @ weights)
+
+
 class BSplineCurve:
     """A clamped B-spline curve ``P(u) = sum_i p_i N_{i,k}(u)``.
 
@@ -229,35 +257,31 @@ class BSplineCurve:
         """Arc length ``integral |P'(u)| du`` over the domain: Gauss-Legendre (GAUSS_POINTS nodes)
         on every knot span, each span halved until the halves agree with the whole within its share
         of ``rtol`` times the length (|P'| is smooth inside a span, so this converges fast; near a
-        stop of the curve the halving goes on until the share is met or MAX_HALVINGS is reached)."""
+        stop of the curve the halving goes on until the share is met or MAX_HALVINGS is reached).
+        P' is a polynomial on each span: its coefficients come from one basis evaluation, and the
+        halvings evaluate them (half the time of a basis evaluation at every halving)."""
         breaks = np.unique(self.knots)
-        a, b = breaks[:-1], breaks[1:]
-        whole = self._gauss_length(a, b)
+        pieces = _DerivativePieces(self, breaks)
+        a, b, span = breaks[:-1], breaks[1:], np.arange(breaks.size - 1)
+        whole = pieces.gauss_length(a, b, span)
         budget = rtol * float(whole.sum()) / (breaks[-1] - breaks[0])  # allowed error per parameter unit
         accepted: list[float] = []
         for _ in range(MAX_HALVINGS):
             mid = 0.5 * (a + b)
-            halves = self._gauss_length(np.concatenate([a, mid]), np.concatenate([mid, b]))  # one basis for both
+            halves = pieces.gauss_length(
+                np.concatenate([a, mid]), np.concatenate([mid, b]), np.concatenate([span, span])
+            )
             left, right = halves[: a.size], halves[a.size :]
             fine = left + right
             done = np.abs(fine - whole) <= budget * (b - a)
             accepted.extend(fine[done].tolist())
             todo = ~done
             a, b = np.concatenate([a[todo], mid[todo]]), np.concatenate([mid[todo], b[todo]])
+            span = np.concatenate([span[todo], span[todo]])
             whole = np.concatenate([left[todo], right[todo]])
             if not a.size:
                 break
         return math.fsum(accepted + whole.tolist())
-
-    def _gauss_length(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Gauss-Legendre estimates (len(a),) of the arc length over the intervals [a_i, b_i]."""
-        if not a.size:
-            return np.zeros(0)
-        nodes, weights = _gauss_legendre(GAUSS_POINTS)
-        half = 0.5 * (b - a)
-        u = (0.5 * (a + b))[:, None] + half[:, None] * nodes[None, :]
-        speed = np.linalg.norm(self.basis_matrix(u.ravel(), 1) @ self.control_points, axis=1)
-        return half * (speed.reshape(u.shape) @ weights)
 
     def curvature(self, u: float | np.ndarray | Sequence[float]) -> np.ndarray:
         """Curvature ``|P' x P''| / |P'|**3`` at u (2D and 3D): a float for a scalar u, ``(len(u),)``
