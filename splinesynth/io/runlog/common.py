@@ -292,10 +292,21 @@ def _any_array(value: Any) -> pa.Array:
 
     if isinstance(value, (list, tuple)):
         return pa.array(value)
-    for kind, arrow in ((bool, pa.bool_()), (int, pa.int64()), (float, pa.float64()), (str, pa.string())):
+    for kind in (bool, int, float, str):
         if isinstance(value, kind):  # bool before int: a bool is an int
-            return pa.array([value], arrow)
+            return _scalar_array(kind, value, repr(value) if kind is float else "")  # repr: -0.0 == 0.0
     return pa.array([pa.scalar(value)])
+
+
+@functools.lru_cache(maxsize=1024)
+def _scalar_array(kind: type, value: Any, spelling: str) -> pa.Array:
+    """A one-value arrow array of ``value`` as a ``kind`` (bool, int, float or str; in the key, as
+    1 == 1.0 == True; a float's ``spelling`` too, as -0.0 == 0.0), kept: most settings recur from
+    one run log to the next, and arrow arrays do not change."""
+    import pyarrow as pa
+
+    arrow = {bool: pa.bool_(), int: pa.int64(), float: pa.float64(), str: pa.string()}[kind]
+    return pa.array([value], arrow)
 
 
 # --- blueprints: rerun's own, made once for each kind of run (the catalog), replayed for every run ---------------
