@@ -273,18 +273,23 @@ def best_place(
     already on ``canvas`` (obstacles, outlines: darker than the band and the grid) and the text
     ``boxes`` it would cover; on ties, matplotlib's order of preference."""
     weighed = [(_resampled(np.asarray(line, dtype=float).reshape(-1, 2), 3.0), w) for line, w in lines if len(line)]
+    points = np.concatenate([p for p, _ in weighed]) if weighed else np.zeros((0, 2))
+    weights = np.concatenate([np.full(len(p), float(w)) for p, w in weighed]) if weighed else np.zeros(0)
     ink = canvas.ink(INK_STEP)
+    places = [corner(box, size, where, pad) for where in PLACES]
+    x, y = (np.array(values) for values in zip(*places))
+    x1, y1 = x + size[0], y + size[1]
+    px, py = points[:, 0], points[:, 1]
+    inside = (px >= x[:, None]) & (px <= x1[:, None]) & (py >= y[:, None]) & (py <= y1[:, None])
+    covered = inside @ weights  # every place's weighed points at once
     best, fewest = next(iter(PLACES)), None
-    for where in PLACES:
-        x, y = corner(box, size, where, pad)
-        x1, y1 = x + size[0], y + size[1]
-        rows = slice(int(y // INK_STEP), int(y1 // INK_STEP) + 1)
-        columns = slice(int(x // INK_STEP), int(x1 // INK_STEP) + 1)
-        badness = float(np.count_nonzero(ink[rows, columns]))
-        for points, weight in weighed:
-            inside = (points[:, 0] >= x) & (points[:, 0] <= x1) & (points[:, 1] >= y) & (points[:, 1] <= y1)
-            badness += weight * int(np.count_nonzero(inside))
-        badness += BOX_WEIGHT * sum(b[0] < x1 and x < b[2] and b[1] < y1 and y < b[3] for b in boxes)
+    for k, where in enumerate(PLACES):
+        left, top = places[k]
+        right, bottom = left + size[0], top + size[1]
+        rows = slice(int(top // INK_STEP), int(bottom // INK_STEP) + 1)
+        columns = slice(int(left // INK_STEP), int(right // INK_STEP) + 1)
+        badness = float(np.count_nonzero(ink[rows, columns])) + float(covered[k])
+        badness += BOX_WEIGHT * sum(b[0] < right and left < b[2] and b[1] < bottom and top < b[3] for b in boxes)
         if fewest is None or badness < fewest:
             best, fewest = where, badness
     return best

@@ -215,10 +215,11 @@ class PlanarSketch:
         """Take the result to draw: its curves, polygon and clearance mark set the limits."""
         self.result = result
         curve = result.curve
-        self.points = curve.evaluate(curve.sample_parameters(CURVE_SAMPLES))[:, :2]
+        basis = curve.basis_matrix(curve.sample_parameters(CURVE_SAMPLES))
+        self.points = (basis @ curve.control_points)[:, :2]  # what curve.evaluate computes
         self.final = np.asarray(curve.control_points, dtype=float)[:, :2]
         self.others = [a for a in result.alternatives if not _same_curve(a.curve, curve)]
-        self.other_points = [a.curve.evaluate(a.curve.sample_parameters(CURVE_SAMPLES))[:, :2] for a in self.others]
+        self.other_points = [_samples(a.curve, curve, basis) for a in self.others]
         self.gap = None
         if result.clearance_obstacle >= 0 and math.isfinite(result.clearance_parameter):
             point = curve.evaluate(result.clearance_parameter)[:2]
@@ -334,6 +335,14 @@ class PlanarSketch:
                         "bottom" if up else "top")  # fmt: skip
 
         return draw, box
+
+
+def _samples(curve, like, basis: np.ndarray) -> np.ndarray:
+    """CURVE_SAMPLES points (m, 2) of ``curve``: from ``basis``, the samples' basis of the curve
+    ``like``, when the two share order and knots (the other routes mostly do), else evaluated."""
+    if curve.order == like.order and np.array_equal(curve.knots, like.knots):
+        return (basis @ curve.control_points)[:, :2]
+    return curve.evaluate(curve.sample_parameters(CURVE_SAMPLES))[:, :2]
 
 
 def _same_curve(a, b) -> bool:
