@@ -260,35 +260,47 @@ INK_STEP = 4  # pixels between the picture's samples when weighing where a legen
 BOX_WEIGHT = 10**6  # a legend over a text box (the clearance's value) is worse than anything else
 
 
+class Hiding:
+    """What a box put on the picture would hide: the points of the drawn ``lines`` (pixels, every
+    ~3 pixels along each, weighed as given: integer weights, so sums are exact in any order) and
+    the inked pixels already on ``canvas`` (obstacles, outlines: darker than the band and the
+    grid), sampled once for every box weighed."""
+
+    def __init__(self, lines: Sequence[tuple[np.ndarray, float]], canvas: Canvas) -> None:
+        weighed = [(_resampled(np.asarray(line, dtype=float).reshape(-1, 2), 3.0), w) for line, w in lines if len(line)]
+        self.points = np.concatenate([p for p, _ in weighed]) if weighed else np.zeros((0, 2))
+        self.weights = np.concatenate([np.full(len(p), float(w)) for p, w in weighed]) if weighed else np.zeros(0)
+        self.ink = canvas.ink(INK_STEP)
+
+    def of(self, boxes: Sequence[tuple[float, float, float, float]]) -> np.ndarray:
+        """The weight hidden under each of ``boxes`` (x0, y0, x1, y1): inked samples plus weighed points."""
+        x0, y0, x1, y1 = (np.array(values, dtype=float) for values in zip(*boxes))
+        px, py = self.points[:, 0], self.points[:, 1]
+        inside = (px >= x0[:, None]) & (px <= x1[:, None]) & (py >= y0[:, None]) & (py <= y1[:, None])
+        covered = inside @ self.weights  # every box's weighed points at once
+        ink = [
+            np.count_nonzero(self.ink[int(b[1] // INK_STEP) : int(b[3] // INK_STEP) + 1, int(b[0] // INK_STEP) : int(b[2] // INK_STEP) + 1])
+            for b in boxes
+        ]  # fmt: skip
+        return np.asarray(ink, dtype=float) + covered
+
+
 def best_place(
     size: tuple[float, float],
     pad: float,
     box: tuple[float, float, float, float],
-    lines: Sequence[tuple[np.ndarray, float]],
-    canvas: Canvas,
+    hiding: Hiding,
     boxes: Sequence[tuple[float, float, float, float]] = (),
 ) -> str:
-    """Where in ``box`` a legend of ``size`` (``pad`` from the edges) hides least: the points of
-    the drawn ``lines`` (pixels, every ~3 pixels along each, weighed as given), the inked pixels
-    already on ``canvas`` (obstacles, outlines: darker than the band and the grid) and the text
-    ``boxes`` it would cover; on ties, matplotlib's order of preference."""
-    weighed = [(_resampled(np.asarray(line, dtype=float).reshape(-1, 2), 3.0), w) for line, w in lines if len(line)]
-    points = np.concatenate([p for p, _ in weighed]) if weighed else np.zeros((0, 2))
-    weights = np.concatenate([np.full(len(p), float(w)) for p, w in weighed]) if weighed else np.zeros(0)
-    ink = canvas.ink(INK_STEP)
+    """Where in ``box`` a legend of ``size`` (``pad`` from the edges) hides least: what ``hiding``
+    weighs and the text ``boxes`` it would cover; on ties, matplotlib's order of preference."""
     places = [corner(box, size, where, pad) for where in PLACES]
-    x, y = (np.array(values) for values in zip(*places))
-    x1, y1 = x + size[0], y + size[1]
-    px, py = points[:, 0], points[:, 1]
-    inside = (px >= x[:, None]) & (px <= x1[:, None]) & (py >= y[:, None]) & (py <= y1[:, None])
-    covered = inside @ weights  # every place's weighed points at once
+    hidden = hiding.of([(x, y, x + size[0], y + size[1]) for x, y in places])
     best, fewest = next(iter(PLACES)), None
     for k, where in enumerate(PLACES):
         left, top = places[k]
         right, bottom = left + size[0], top + size[1]
-        rows = slice(int(top // INK_STEP), int(bottom // INK_STEP) + 1)
-        columns = slice(int(left // INK_STEP), int(right // INK_STEP) + 1)
-        badness = float(np.count_nonzero(ink[rows, columns])) + float(covered[k])
+        badness = float(hidden[k])
         badness += BOX_WEIGHT * sum(b[0] < right and left < b[2] and b[1] < bottom and top < b[3] for b in boxes)
         if fewest is None or badness < fewest:
             best, fewest = where, badness

@@ -22,7 +22,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from splinesynth.io.preview_frame import DPI, PIXELS, PLACES, SIZE, Entry, Legend, PlotBox, best_place, corner, pt
+from splinesynth.io.preview_frame import (
+    DPI,
+    PIXELS,
+    PLACES,
+    SIZE,
+    Entry,
+    Hiding,
+    Legend,
+    PlotBox,
+    best_place,
+    corner,
+    pt,
+)
 from splinesynth.io.raster import Canvas, blend, rgb, text_size
 from splinesynth.io.runlog.band import offset_rings
 
@@ -263,8 +275,9 @@ class PlanarSketch:
         frame.draw_frame(canvas, *labels, title(result))
         drawn = [(curve, CURVE_WEIGHT), (final, POLYGON_WEIGHT), (frame.to_pixels(self.initial), POLYGON_WEIGHT)]
         drawn += [(frame.to_pixels(p), ALTERNATIVE_WEIGHT) for p in self.other_points]
-        label = None if gap is None else self._clearance_label(canvas, gap[0], result)
-        self._draw_legends(canvas, drawn, [label[1]] if label else [])
+        hiding = Hiding(drawn, canvas)
+        label = None if gap is None else self._clearance_label(canvas, gap[0], result, hiding)
+        self._draw_legends(canvas, hiding, [label[1]] if label else [])
         if label is not None:
             label[0]()
         return canvas.pixels()
@@ -286,7 +299,7 @@ class PlanarSketch:
             entries.append(Entry("minimum clearance", red, 0.0, marker="o", marker_size=pt(6), marker_face=red))
         return entries
 
-    def _draw_legends(self, canvas: Canvas, drawn: list[tuple[np.ndarray, float]], boxes: list) -> None:
+    def _draw_legends(self, canvas: Canvas, hiding: Hiding, boxes: list) -> None:
         """The main legend and, stacked against it, the other routes' small one, together where
         they hide least (the small one below the main one in the upper half, above it in the lower)."""
         legend = Legend(self._entries())
@@ -301,7 +314,7 @@ class PlanarSketch:
         sizes = [item.size() for item in self.legends]
         size = (max(w for w, _ in sizes), sum(h for _, h in sizes))
         box, pad = self.frame.box, 0.5 * legend.font
-        where = best_place(size, pad, box, drawn, canvas, boxes)
+        where = best_place(size, pad, box, hiding, boxes)
         x, y = corner(box, size, where, pad)
         vertical, horizontal = PLACES[where]
         for item in self.legends if vertical != "lower" else self.legends[::-1]:
@@ -311,22 +324,35 @@ class PlanarSketch:
         for item in self.legends:
             item.draw(canvas)
 
-    def _clearance_label(self, canvas: Canvas, point: np.ndarray, result: Result):
-        """The minimum clearance's value by its mark, with a leader to the text's nearest corner
-        (up and right of the mark, turned to the left or down where the text would leave the plot
-        box): a function that draws it, and the box it covers."""
+    def _clearance_label(self, canvas: Canvas, point: np.ndarray, result: Result, hiding: Hiding):
+        """The minimum clearance's value by its mark, with a leader to the text's nearest corner:
+        up and right of the mark, or up-left, down-right or down-left, whichever of those inside
+        the plot box hides least of the curves and the obstacles (on ties, that order); when none
+        fits, the one turned left or down from up-right where the text would leave the box. A
+        function that draws it, and the box it covers."""
         units = "" if result.problem.units == "unitless" else f" {result.problem.units}"
         text = f"clearance {result.clearance:.4g}{units}\nat u = {result.clearance_parameter:.4g}"
         red = rgb(COLORS["clearance"])
         size = pt(9)
         w, h = text_size(text, size)
         bx0, by0, bx1, by1 = self.frame.box
-        right = point[0] + pt(18) + w <= bx1 or point[0] - pt(18) - w < bx0
-        up = point[1] - pt(18) - h >= by0 or point[1] + pt(18) + h > by1
-        corner_xy = point + np.array([pt(18) if right else -pt(18), -pt(18) if up else pt(18)])
-        x0 = float(corner_xy[0]) if right else float(corner_xy[0]) - w
-        y0 = float(corner_xy[1]) - h if up else float(corner_xy[1])
-        box = (x0, y0, x0 + w, y0 + h)
+
+        def placed(right: bool, up: bool) -> tuple[np.ndarray, tuple[float, float, float, float]]:
+            corner_xy = point + np.array([pt(18) if right else -pt(18), -pt(18) if up else pt(18)])
+            x0 = float(corner_xy[0]) if right else float(corner_xy[0]) - w
+            y0 = float(corner_xy[1]) - h if up else float(corner_xy[1])
+            return corner_xy, (x0, y0, x0 + w, y0 + h)
+
+        ways = [placed(right, up) for right, up in ((True, True), (False, True), (True, False), (False, False))]
+        fits = [k for k, (_, b) in enumerate(ways) if bx0 <= b[0] and b[2] <= bx1 and by0 <= b[1] and b[3] <= by1]
+        if fits:
+            hidden = hiding.of([ways[k][1] for k in fits])
+            k = fits[int(np.argmin(hidden))]  # the first of the least
+            right, up = k in (0, 2), k in (0, 1)
+        else:
+            right = point[0] + pt(18) + w <= bx1 or point[0] - pt(18) - w < bx0
+            up = point[1] - pt(18) - h >= by0 or point[1] + pt(18) + h > by1
+        corner_xy, box = placed(right, up)
         self.clearance_box = box
 
         def draw() -> None:

@@ -275,9 +275,10 @@ def test_the_legend_keeps_off_the_curve(cup_result):
 
 
 @pytest.mark.slow
-def test_the_clearance_value_stays_in_the_plot(cup_result):
-    """The minimum clearance's value sits up and right of its mark, and turns left or down where
-    it would leave the plot box: marks at both ends and in the middle of the cup's route."""
+def test_the_clearance_value_stays_in_the_plot_and_off_the_curve(cup_result):
+    """The minimum clearance's value sits at one of the four diagonals of its mark, inside the
+    plot box, and none of the result's curve lies under it: marks at both ends and in the middle
+    of the cup's route (the middle's up-right place is on the curve's far side of the cup)."""
     lo, hi = cup_result.curve.domain
     for u in (lo, 0.5 * (lo + hi), hi):
         result = dataclasses.replace(cup_result, clearance_parameter=u)
@@ -285,6 +286,9 @@ def test_the_clearance_value_stays_in_the_plot(cup_result):
         x0, y0, x1, y1 = sketch.clearance_box
         bx0, by0, bx1, by1 = sketch.frame.box
         assert bx0 <= x0 < x1 <= bx1 and by0 <= y0 < y1 <= by1, u
+        points = sketch.frame.to_pixels(result.curve.evaluate(result.curve.sample_parameters(2000)))
+        inside = (points[:, 0] > x0) & (points[:, 0] < x1) & (points[:, 1] > y0) & (points[:, 1] < y1)
+        assert not inside.any(), u
 
 
 def test_nearest_points_of_triangles_match_trimesh():
