@@ -74,7 +74,7 @@ fuzz: $(STAMP) ## fuzz the readers longer (FUZZ_EXAMPLES=5000 per test) and repo
 bench: $(BENCH_STAMP) ## run the benchmarks and print their tables
 	$(BIN)/python benchmarks/paper_table1.py
 	$(BIN)/python benchmarks/runlog_overhead.py
-	$(BIN)/python benchmarks/overhead.py --batch --batch-repeat 5 --designs-repeat 12 --repeat 5 --cli-repeat 3
+	$(BIN)/python benchmarks/overhead.py --batch --batch-repeat 5 --designs-repeat 12 --real-repeat 3 --repeat 5 --cli-repeat 3
 	$(BIN)/python benchmarks/improvements.py
 	$(BIN)/python benchmarks/scaling.py
 	$(BIN)/python benchmarks/peers.py

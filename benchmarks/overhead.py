@@ -10,13 +10,14 @@ and what the command waits for after the result when the writer process writes t
 .rrd and the .png (as ``synth`` does: handed the problem first, the result at the end); each as a
 share of the synthesis (target: at most ``--limit`` %). Then end to end in fresh processes,
 ``splinesynth synth`` with ``--no-rrd``, with the run log (the default) and with the run log and a
-PNG. With ``--batch``, also ``splinesynth batch`` of data/designs and of a folder of six drawings of
-the 1,000-piece class with the default formats against ``--formats dxf,json,rrd`` (the previews'
-share) and ``--formats dxf,json``, in wall and CPU seconds.
+PNG. With ``--batch``, also ``splinesynth batch`` of data/designs, of a folder of six drawings of
+the 1,000-piece class and (when ../shared/corpus is there) of the corpus's realistic drawings with a
+route drawn on each (REAL), with the default formats against ``--formats dxf,json,rrd`` (the
+previews' share) and ``--formats dxf,json``, in wall and CPU seconds.
 Wall-clock times on a shared machine: the load average is printed.
 
     .venv/bin/python benchmarks/overhead.py [--repeat 3] [--synth-repeat 1] [--cli-repeat 1] [--batch]
-        [--batch-repeat 1] [--designs-repeat N] [--no-save]
+        [--batch-repeat 1] [--designs-repeat N] [--real-repeat N] [--no-save]
 """
 
 from __future__ import annotations
@@ -201,6 +202,42 @@ def big_designs(folder: Path) -> Path:
     return folder
 
 
+CORPUS = ROOT.parent / "shared" / "corpus" / "dxf"
+# realistic drawings of the corpus, each with a drawn route and its settings: the first two as
+# tests/integration/test_dxf_route.py routes them, the others between points outside the part
+REAL = {
+    "trimesh_1002_tray_bottom.dxf": (
+        [(12.0, 11.0), (13, 26), (30, 26), (31.5, 24.0)],
+        "[curve]\norder = 4\ncontrol_points = 7\n[cost]\ntolerance = 0.25\n[anneal]\nseed = 12345678\n",
+    ),
+    "ezdxf_forms.dxf": (
+        [(-260, -647), (-150, -647), (-95, -647), (-65, -620), (-40, -585), (50, -585), (150, -575), (250, -572)]
+        + [(350, -572), (450, -572), (550, -572), (650, -572), (800, -572)],
+        '[cost]\ntolerance = 2.0\n[anneal]\nseed = 12345678\neps_max = "0.5%"\n',
+    ),
+    "trimesh_LM2_plate.dxf": ([(-215, -60), (-215, 215), (215, 215), (215, 60)], "[cost]\ntolerance = 3.0\n"),
+    "trimesh_wrench.dxf": ([(2.85, 4.35), (6.3, 4.35), (6.3, 5.45)], "[cost]\ntolerance = 0.03\n"),
+    "openscad_polygon-many-holes.dxf": ([(20, 15), (13, 60), (20, 118)], "[cost]\ntolerance = 0.5\n"),
+}
+
+
+def real_designs(folder: Path) -> Path | None:
+    """A design folder of the corpus's realistic drawings (REAL: read in place, written here with
+    their PATH added, seed 1 unless given), or None when the corpus is not next to the repository."""
+    import ezdxf
+
+    if not all((CORPUS / name).is_file() for name in REAL):
+        return None
+    folder.mkdir()
+    for name, (path, settings) in REAL.items():
+        doc = ezdxf.readfile(CORPUS / name)
+        doc.modelspace().add_lwpolyline(path, dxfattribs={"layer": "PATH"})
+        doc.saveas(folder / name)
+        seed = "" if "seed" in settings else "[anneal]\nseed = 1\n"
+        (folder / name).with_suffix(".toml").write_text(settings + seed)
+    return folder
+
+
 def batch_seconds(folder: Path, designs: Path, repeat: int = 1) -> dict:
     """``splinesynth batch DESIGNS`` with the default formats, without the previews, and with
     dxf,json (the three in turn, ``repeat`` rounds, medians): wall seconds, and the CPU seconds of
@@ -263,6 +300,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--designs-repeat", type=int, default=None, help="rounds for data/designs (default: --batch-repeat)"
     )
+    parser.add_argument(
+        "--real-repeat", type=int, default=None, help="rounds for the corpus drawings (default: --batch-repeat)"
+    )
     parser.add_argument("--limit", type=float, default=10.0, help="allowed cost of log and preview, percent")
     parser.add_argument("--no-save", action="store_true", help="print the tables only (no results.json, no README)")
     args = parser.parse_args(argv)
@@ -277,6 +317,9 @@ def main(argv: list[str] | None = None) -> int:
             designs_repeat = args.designs_repeat or args.batch_repeat  # its batches take ~3 s: more rounds
             batch["designs"] = batch_seconds(Path(tmp), ROOT / "data/designs", designs_repeat)
             batch["big"] = batch_seconds(Path(tmp), big_designs(Path(tmp) / "big"), args.batch_repeat)
+            real = real_designs(Path(tmp) / "real")
+            if real is not None:
+                batch["real"] = batch_seconds(Path(tmp), real, args.real_repeat or args.batch_repeat)
 
     def share(seconds: float, of: float) -> str:
         percent = 100.0 * seconds / of
@@ -320,6 +363,9 @@ def main(argv: list[str] | None = None) -> int:
     if batch:
         lines += batch_lines("`splinesynth batch data/designs` (15 small designs)", batch["designs"], args.limit)
         lines += batch_lines("a batch of 6 drawings of the 1,000-piece class", batch["big"], args.limit)
+        if "real" in batch:
+            title = f"a batch of the corpus's {len(REAL)} realistic drawings, a route drawn on each"
+            lines += batch_lines(title, batch["real"], args.limit)
     if args.no_save:
         print(f"Machine: {report.machine()}\n\n" + "\n".join(lines))
         return 0
