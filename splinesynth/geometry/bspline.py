@@ -16,6 +16,8 @@ from splinesynth.errors import InputError
 MIN_ORDER, MAX_ORDER = 2, 10
 GAUSS_POINTS = 8  # Gauss-Legendre nodes per interval of BSplineCurve.length (exact for degree 15)
 MAX_HALVINGS = 40  # halvings of an interval before length() takes the estimate it has
+MAX_INTERVALS = 1 << 16  # intervals length() refines at once at most (then it takes the estimates it has)
+ROUNDING = 64 * np.finfo(float).eps  # what two estimates of an interval may differ by from rounding alone
 
 
 @cache
@@ -256,10 +258,11 @@ class BSplineCurve:
     def length(self, rtol: float = 1e-12) -> float:
         """Arc length ``integral |P'(u)| du`` over the domain: Gauss-Legendre (GAUSS_POINTS nodes)
         on every knot span, each span halved until the halves agree with the whole within its share
-        of ``rtol`` times the length (|P'| is smooth inside a span, so this converges fast; near a
-        stop of the curve the halving goes on until the share is met or MAX_HALVINGS is reached).
-        P' is a polynomial on each span: its coefficients come from one basis evaluation, and the
-        halvings evaluate them (half the time of a basis evaluation at every halving)."""
+        of ``rtol`` times the length, or within rounding (ROUNDING of their value: a span far
+        shorter than the others that the curve crosses fast cannot meet a share of its width), or
+        MAX_HALVINGS or MAX_INTERVALS is reached (|P'| is smooth inside a span, so this converges
+        fast; near a stop of the curve the halving goes on longest). P' is a polynomial on each
+        span: its coefficients come from one basis evaluation, and the halvings evaluate them."""
         breaks = np.unique(self.knots)
         pieces = _DerivativePieces(self, breaks)
         a, b, span = breaks[:-1], breaks[1:], np.arange(breaks.size - 1)
@@ -273,7 +276,9 @@ class BSplineCurve:
             )
             left, right = halves[: a.size], halves[a.size :]
             fine = left + right
-            done = np.abs(fine - whole) <= budget * (b - a)
+            done = np.abs(fine - whole) <= np.maximum(budget * (b - a), ROUNDING * np.abs(fine))
+            if 2 * np.count_nonzero(~done) > MAX_INTERVALS:
+                done[:] = True
             accepted.extend(fine[done].tolist())
             todo = ~done
             a, b = np.concatenate([a[todo], mid[todo]]), np.concatenate([mid[todo], b[todo]])

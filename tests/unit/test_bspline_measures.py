@@ -65,3 +65,20 @@ def test_curvature_of_a_line_is_zero_and_of_a_stop_is_infinite():
     assert np.array_equal(line.curvature([0.0, 0.5, 1.0]), np.zeros(3))
     stop = BSplineCurve(CUSP, 4, "bezier")
     assert stop.curvature(0.5) == np.inf and np.isfinite(stop.curvature(0.4))
+
+
+@pytest.mark.parametrize(
+    "order, knots",
+    [
+        (4, [0, 0, 0, 0, 1, 1, 1, 2, 3, 3, 3, 3]),  # a knot of multiplicity k-1: a corner at u = 1
+        (3, [0, 0, 0, 1e-6, 2, 2, 5, 5, 5]),  # a span a millionth of the others, then a corner
+        (5, [0, 0, 0, 0, 0, 0.5, 0.5000001, 4, 4, 4, 4, 4]),  # two knots 1e-7 apart
+    ],
+)
+def test_length_matches_quad_across_corners_and_tiny_spans(order, knots):
+    """Spans of very different widths and knots of high multiplicity (|P'| jumps at a corner):
+    each span is integrated on its own, against QUADPACK span by span."""
+    n_control = len(knots) - order
+    points = np.random.default_rng(len(knots) * order).normal(scale=5.0, size=(n_control, 2))
+    curve = BSplineCurve(points, order, np.asarray(knots, dtype=float))
+    assert curve.length() == pytest.approx(quad_length(curve), rel=1e-11)
