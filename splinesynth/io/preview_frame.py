@@ -256,7 +256,7 @@ def corner(box: tuple[float, float, float, float], size: tuple[float, float], wh
     return x, y
 
 
-INK_STEP = 4  # pixels between the picture's samples when weighing where a legend goes
+INK_STEP = 4  # pixels between the picture's samples when weighing where a legend or a label goes
 BOX_WEIGHT = 10**6  # a legend over a text box (the clearance's value) is worse than anything else
 
 
@@ -273,16 +273,19 @@ class Hiding:
         self.ink = canvas.ink(INK_STEP)
 
     def of(self, boxes: Sequence[tuple[float, float, float, float]]) -> np.ndarray:
-        """The weight hidden under each of ``boxes`` (x0, y0, x1, y1): inked samples plus weighed points."""
+        """The weight hidden under each of ``boxes`` (x0, y0, x1, y1, inside the picture): inked
+        samples plus weighed points."""
         x0, y0, x1, y1 = (np.array(values, dtype=float) for values in zip(*boxes))
         px, py = self.points[:, 0], self.points[:, 1]
         inside = (px >= x0[:, None]) & (px <= x1[:, None]) & (py >= y0[:, None]) & (py <= y1[:, None])
         covered = inside @ self.weights  # every box's weighed points at once
-        ink = [
-            np.count_nonzero(self.ink[int(b[1] // INK_STEP) : int(b[3] // INK_STEP) + 1, int(b[0] // INK_STEP) : int(b[2] // INK_STEP) + 1])
-            for b in boxes
-        ]  # fmt: skip
-        return np.asarray(ink, dtype=float) + covered
+        return np.array([self._inked(box) for box in boxes], dtype=float) + covered
+
+    def _inked(self, box: tuple[float, float, float, float]) -> int:
+        x0, y0, x1, y1 = box
+        rows = slice(int(y0 // INK_STEP), int(y1 // INK_STEP) + 1)
+        columns = slice(int(x0 // INK_STEP), int(x1 // INK_STEP) + 1)
+        return int(np.count_nonzero(self.ink[rows, columns]))
 
 
 def best_place(
