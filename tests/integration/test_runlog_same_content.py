@@ -253,3 +253,39 @@ def test_properties_are_the_arrays_any_values_makes(case):
         for descriptor, array in got.items():
             assert descriptor == (descriptor[0], None, None)  # no archetype, no component type
             assert array.type == want[descriptor[0]].type and array.equals(want[descriptor[0]])
+
+
+def test_a_new_catalog_removes_the_older_ones_beside_the_writer_only(tmp_path, monkeypatch):
+    """Writing the catalog into the package's __pycache__ removes the catalogs of earlier sources
+    there (one left per change to the writer); in the user's cache folder, which several installs
+    may share, the others stay."""
+    package, user = tmp_path / "runlog", tmp_path / "cache"
+    (package / "__pycache__").mkdir(parents=True)
+    monkeypatch.setattr(catalog, "HERE", package)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(user))
+    old = package / "__pycache__" / "rerun-catalog-0.1.0-pyarrow1.0-0123456789abcdef.pickle"
+    other = package / "__pycache__" / "catalog.cpython-311.pyc"
+    for path in (old, other):
+        path.write_bytes(b"x")
+    try:
+        new_process_catalog(None)
+        catalog.entry(("test", 1), lambda: [1, 2, 3])
+        catalog.save()
+        here = catalog.cache_files()[0]
+        assert catalog.loads(here.read_bytes()) == {("test", 1): [1, 2, 3]}
+        assert not old.exists() and other.exists()
+
+        (user / "splinesynth").mkdir(parents=True)
+        kept = user / "splinesynth" / old.name
+        kept.write_bytes(b"x")
+        for path in (package / "__pycache__").iterdir():
+            path.unlink()
+        (package / "__pycache__").rmdir()
+        (package / "__pycache__").write_bytes(b"")  # not a folder: the user's cache folder takes it
+        new_process_catalog(None)
+        catalog.entry(("test", 2), lambda: "two")
+        catalog.save()
+        assert catalog.loads((user / "splinesynth" / here.name).read_bytes()) == {("test", 2): "two"}
+        assert kept.exists()
+    finally:
+        new_process_catalog(None)
