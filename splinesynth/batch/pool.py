@@ -59,7 +59,7 @@ def _init_worker(events, formats: tuple[str, ...], threads: int) -> None:
     if "png" in formats:  # a worker that draws its own previews (more than CLIENT_DRAWS_UP_TO workers)
         from splinesynth.io.raster import keep_freed_memory
 
-        keep_freed_memory()  # as the client's drawing thread does: ~12 ms a preview instead of ~16
+        keep_freed_memory()  # as the client's drawing thread does: ~10.5 ms a preview instead of ~15
     warm_up(formats)
     events.put(("ready", os.getpid(), -1, time.time()))
 
