@@ -94,7 +94,9 @@ class Result:
     stopped : why the run stopped early ("" when it did not: ``[limits] time`` reached).
     alternatives : the best curve of each of the top route classes (up to ``[anneal] routes``),
         cheapest valid first; the result's own curve is the first when it keeps the tolerance.
-    route : the start the result was annealed from; infeasibility : why no curve keeps the
+    route : the start the result was annealed from; trace_route : the start the anneal of
+        ``trace`` ran from when that is another start than ``route`` ("" when it is the same or
+        there is none); infeasibility : why no curve keeps the
         tolerance ("" when one does): a proof (no route exists, the widest passage) or the
         escalation steps tried; search_log : one line per search round (starts, anneals, outcome).
     through : how the continuous curve passes each ``[curve] through`` waypoint
@@ -123,6 +125,7 @@ class Result:
     stopped: str = ""
     alternatives: tuple[Alternative, ...] = ()
     route: str = ""
+    trace_route: str = ""
     infeasibility: str = ""
     search_log: tuple[str, ...] = ()
     through: tuple[WaypointHit, ...] = ()

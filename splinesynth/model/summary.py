@@ -49,6 +49,7 @@ def _search(result: Any) -> dict[str, Any]:
     return {
         "evaluations": int(result.evaluations),
         "outer_loops": len(result.trace),
+        "anneal_from": getattr(result, "trace_route", "") or None,  # the trace's start, when not the route's
         "stop_reason": result.trace.stop_reason,
         "seconds": float(result.seconds),
         "seed": int(result.seed),
@@ -240,8 +241,9 @@ def _tolerance_text(record: dict[str, Any], unit: str) -> str:
 
 
 def _search_text(search: dict[str, Any]) -> str:
+    source = f" of the anneal from the {search['anneal_from']}" if search.get("anneal_from") else ""
     return (
-        f"search    {search['evaluations']} evaluations, {search['outer_loops']} outer loops "
+        f"search    {search['evaluations']} evaluations, {search['outer_loops']} outer loops{source} "
         f"({search['stop_reason']}), {search['seconds'] * 1e3:.1f} ms, seed {search['seed']}"
     )
 

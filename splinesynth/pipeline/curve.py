@@ -203,15 +203,19 @@ def _rescue(c: Candidate, k: KernelInputs, deadline: float) -> Candidate:
     return rescue_candidate(c, k, deadline, curve_basis, curve_guarantee, _clearance_for)
 
 
-def _shown_anneal(outcome: SearchOutcome) -> AnnealRun | None:
+def _shown_anneal(outcome: SearchOutcome) -> tuple[AnnealRun | None, str]:
     """The anneal the result shows (its trace, its cost before the polish): the winner's own, or
     when the winner is a route class's simplex that needed none, the run's best anneal at the
-    same control points (the drawn path's, in round 1); None when there is none."""
+    same control points (the drawn path's, in round 1); None when there is none. And the start
+    that anneal ran from when it is another start than the winner's ("" when it is the same)."""
     if outcome.best.best is not None:
-        return outcome.best.best
+        return outcome.best.best, ""
     n = outcome.best.curve.n_control
-    runs = [r for c in outcome.candidates if c.curve.n_control == n for r in c.runs]
-    return min(runs, key=lambda r: r.total) if runs else None
+    runs = [(r, c.start.label) for c in outcome.candidates if c.curve.n_control == n for r in c.runs]
+    if not runs:
+        return None, ""
+    run, label = min(runs, key=lambda shown: shown[0].total)
+    return run, "" if label == outcome.best.start.label else label
 
 
 def through_hits(problem: Problem, curve: BSplineCurve) -> tuple[WaypointHit, ...]:
@@ -282,7 +286,7 @@ def run(problem: Problem, seed: int | None = None) -> Result:
     outcome = search_starts(inner, kernel_inputs, _refine, seed, deadline, _finish, _rescue)
     best = outcome.best
     runs = [r for c in outcome.candidates for r in c.runs]
-    shown = _shown_anneal(outcome)
+    shown, shown_from = _shown_anneal(outcome)
     tolerance = float(problem.cost.tolerance)
     packed = pack_obstacles(problem.obstacles, tolerance, problem.dim)  # in drawing coordinates
     ends = problem.initial_curve.control_points
@@ -317,6 +321,7 @@ def run(problem: Problem, seed: int | None = None) -> Result:
         stopped=stopped,
         alternatives=alternatives,
         route=best.start.label,
+        trace_route=shown_from,
         infeasibility="; ".join(text for text in (why, misses) if text),
         search_log=outcome.log,
         through=hits,

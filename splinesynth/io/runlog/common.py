@@ -161,7 +161,7 @@ def _send_scalars(rec, entity: str, label: str, values: np.ndarray, times: dict[
 def phase_messages(result: Result | SurfaceResult) -> list[tuple[int, str, str]]:
     """The text log as ``(step, level, text)``: the melting result, which cost term leads each
     phase of the search (runs of at least 3 outer loops), when the obstacle term reaches 0, why the
-    loop stopped and the final summary."""
+    loop stopped, whose anneal this is when it is not the result's start's, and the final summary."""
     trace = result.trace
     last = max(len(trace) - 1, 0)
     out = [
@@ -195,6 +195,17 @@ def phase_messages(result: Result | SurfaceResult) -> list[tuple[int, str, str]]
         if clear.size and clear[0] > 0:
             out.append((int(clear[0]), "INFO", f"obstacle term reached 0 at outer loop {int(clear[0])}"))
     out.append((last, "INFO", f"stopped after {len(trace)} outer loops: {trace.stop_reason}"))
+    shown_from = getattr(result, "trace_route", "")
+    if shown_from:
+        out.append(
+            (
+                0,
+                "INFO",
+                f"this anneal ran from the {shown_from}, not the result's start: the result, from the "
+                f"{getattr(result, 'route', '')}, needed no anneal of its own (its route's simplex kept the tolerance), "
+                "so its curve is world/result and not the anneal's best",
+            )
+        )
     level = "INFO" if result.feasible else "WARN"
     out.extend((last, level, line) for line in result.summary().splitlines())
     return sorted(out, key=lambda m: m[0])
