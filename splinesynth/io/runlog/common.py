@@ -202,8 +202,8 @@ def phase_messages(result: Result | SurfaceResult) -> list[tuple[int, str, str]]
                 0,
                 "INFO",
                 f"this anneal ran from the {shown_from}, not the result's start: the result, from the "
-                f"{getattr(result, 'route', '')}, needed no anneal of its own (its route's simplex kept the tolerance), "
-                "so its curve is world/result and not the anneal's best",
+                f"{getattr(result, 'route', '')}, was refined from its route by the simplex alone, without an "
+                "anneal of its own, so its curve is world/result and not the anneal's best",
             )
         )
     level = "INFO" if result.feasible else "WARN"
