@@ -151,7 +151,7 @@ class _DerivativePieces:
     P' has degree k-2 there), so that quadratures evaluate a few multiply-adds per point."""
 
     def __init__(self, curve: BSplineCurve, breaks: np.ndarray) -> None:
-        count = max(curve.degree, 1)  # coefficients of P' (degree k-2; a constant for order 2)
+        count = curve.degree  # coefficients of P' (degree k-2: one, a constant, for order 2)
         t = np.cos(np.pi * (np.arange(count) + 0.5) / count)
         self.middle, self.half = 0.5 * (breaks[:-1] + breaks[1:]), 0.5 * (breaks[1:] - breaks[:-1])
         u = self.middle[:, None] + self.half[:, None] * t[None, :]  # inside each span

@@ -7,6 +7,7 @@ from scipy.integrate import quad
 from scipy.interpolate import BSpline
 
 from splinesynth import BSplineCurve
+from splinesynth.geometry import bspline
 
 CUSP = [[0.0, 0.0], [1.0, 1.0], [0.0, 1.0], [1.0, 0.0]]  # a Bezier whose P'(1/2) = 0: a cusp
 
@@ -75,10 +76,39 @@ def test_curvature_of_a_line_is_zero_and_of_a_stop_is_infinite():
         (5, [0, 0, 0, 0, 0, 0.5, 0.5000001, 4, 4, 4, 4, 4]),  # two knots 1e-7 apart
     ],
 )
-def test_length_matches_quad_across_corners_and_tiny_spans(order, knots):
+def test_length_matches_quad_across_corners_and_tiny_spans(order, knots, monkeypatch):
     """Spans of very different widths and knots of high multiplicity (|P'| jumps at a corner):
-    each span is integrated on its own, against QUADPACK span by span."""
+    each span is integrated on its own, against QUADPACK span by span, in a few thousand
+    Gauss intervals (a span far shorter than the others once took millions: its share of rtol is
+    below the rounding of its estimates)."""
     n_control = len(knots) - order
     points = np.random.default_rng(len(knots) * order).normal(scale=5.0, size=(n_control, 2))
     curve = BSplineCurve(points, order, np.asarray(knots, dtype=float))
+    intervals = count_intervals(monkeypatch)
     assert curve.length() == pytest.approx(quad_length(curve), rel=1e-11)
+    assert 0 < sum(intervals) < 5_000
+
+
+def count_intervals(monkeypatch) -> list[int]:
+    """The number of intervals of each Gauss quadrature length() asks for, as it asks."""
+    counts: list[int] = []
+    quadrature = bspline._DerivativePieces.gauss_length
+
+    def counted(self, a, b, span):
+        counts.append(len(a))
+        return quadrature(self, a, b, span)
+
+    monkeypatch.setattr(bspline._DerivativePieces, "gauss_length", counted)
+    return counts
+
+
+def test_length_refines_at_most_max_intervals_at_once(monkeypatch):
+    """Without the rounding floor the tiny span never converges: the cap stops the refinement
+    (at most MAX_INTERVALS intervals, halved into twice as many Gauss intervals) and the length
+    is still the estimate it has."""
+    curve = BSplineCurve(np.random.default_rng(27).normal(scale=5.0, size=(6, 2)), 3, [0, 0, 0, 1e-6, 2, 2, 5, 5, 5])
+    monkeypatch.setattr(bspline, "ROUNDING", 0.0)
+    monkeypatch.setattr(bspline, "MAX_INTERVALS", 64)
+    intervals = count_intervals(monkeypatch)
+    assert curve.length() == pytest.approx(quad_length(curve), rel=1e-11)
+    assert max(intervals) <= 2 * 64 and len(intervals) < bspline.MAX_HALVINGS
