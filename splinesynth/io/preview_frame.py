@@ -273,8 +273,10 @@ class Hiding:
         self.ink = canvas.ink(INK_STEP)
 
     def of(self, boxes: Sequence[tuple[float, float, float, float]]) -> np.ndarray:
-        """The weight hidden under each of ``boxes`` (x0, y0, x1, y1, inside the picture): inked
-        samples plus weighed points."""
+        """The weight hidden under each of ``boxes`` (x0, y0, x1, y1; the part inside the picture
+        counts): inked samples plus weighed points."""
+        if not boxes:
+            return np.zeros(0)
         x0, y0, x1, y1 = (np.array(values, dtype=float) for values in zip(*boxes))
         px, py = self.points[:, 0], self.points[:, 1]
         inside = (px >= x0[:, None]) & (px <= x1[:, None]) & (py >= y0[:, None]) & (py <= y1[:, None])
@@ -283,8 +285,8 @@ class Hiding:
 
     def _inked(self, box: tuple[float, float, float, float]) -> int:
         x0, y0, x1, y1 = box
-        rows = slice(int(y0 // INK_STEP), int(y1 // INK_STEP) + 1)
-        columns = slice(int(x0 // INK_STEP), int(x1 // INK_STEP) + 1)
+        rows = slice(max(int(y0 // INK_STEP), 0), max(int(y1 // INK_STEP) + 1, 0))  # not from the far end
+        columns = slice(max(int(x0 // INK_STEP), 0), max(int(x1 // INK_STEP) + 1, 0))
         return int(np.count_nonzero(self.ink[rows, columns]))
 
 

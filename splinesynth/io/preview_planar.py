@@ -343,12 +343,14 @@ class PlanarSketch:
             y0 = float(corner_xy[1]) - h if up else float(corner_xy[1])
             return corner_xy, (x0, y0, x0 + w, y0 + h)
 
-        ways = [placed(right, up) for right, up in ((True, True), (False, True), (True, False), (False, False))]
-        fits = [k for k, (_, b) in enumerate(ways) if bx0 <= b[0] and b[2] <= bx1 and by0 <= b[1] and b[3] <= by1]
-        if fits:
-            hidden = hiding.of([ways[k][1] for k in fits])
-            k = fits[int(np.argmin(hidden))]  # the first of the least
-            right, up = k in (0, 2), k in (0, 1)
+        def fits(box: tuple[float, float, float, float]) -> bool:
+            return bx0 <= box[0] and box[2] <= bx1 and by0 <= box[1] and box[3] <= by1
+
+        sides = [(True, True), (False, True), (True, False), (False, False)]  # (right, up), in order of preference
+        boxes = {side: placed(*side)[1] for side in sides}
+        fitting = [side for side in sides if fits(boxes[side])]
+        if fitting:
+            right, up = fitting[int(np.argmin(hiding.of([boxes[side] for side in fitting])))]  # the first of the least
         else:
             right = point[0] + pt(18) + w <= bx1 or point[0] - pt(18) - w < bx0
             up = point[1] - pt(18) - h >= by0 or point[1] + pt(18) + h > by1

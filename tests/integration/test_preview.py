@@ -25,6 +25,7 @@ from splinesynth.io.preview import (
     band_rings,
     nearest_on_rings,
 )
+from splinesynth.io.preview_frame import pt
 
 # an L-shaped obstacle with a square hole, split by hand into convex pieces (no decomposer needed)
 L_OUTLINE = np.array([(0, 0), (6, 0), (6, 2), (2, 2), (2, 5), (0, 5)], dtype=float)
@@ -289,6 +290,23 @@ def test_the_clearance_value_stays_in_the_plot_and_off_the_curve(cup_result):
         points = sketch.frame.to_pixels(result.curve.evaluate(result.curve.sample_parameters(2000)))
         inside = (points[:, 0] > x0) & (points[:, 0] < x1) & (points[:, 1] > y0) & (points[:, 1] < y1)
         assert not inside.any(), u
+        mark, away = sketch.frame.to_pixels(sketch.gap)[0], pt(18)  # the text's nearest corner: a diagonal
+        assert min(abs(x0 - (mark[0] + away)), abs(x1 - (mark[0] - away))) < 1e-9, u
+        assert min(abs(y1 - (mark[1] - away)), abs(y0 - (mark[1] + away))) < 1e-9, u
+
+
+def test_what_a_box_hides_counts_only_its_part_inside_the_picture():
+    """The inked samples under a box that starts left of or above the picture are those of its
+    part inside it (not counted from the far end of the picture); no boxes, no weights."""
+    from splinesynth.io.preview_frame import Hiding
+    from splinesynth.io.raster import Canvas
+
+    canvas = Canvas(200, 120)
+    canvas.fill([(np.array([(-5.0, -5.0), (205.0, -5.0), (205.0, 125.0), (-5.0, 125.0)]), [])], (0, 0, 0))
+    hiding = Hiding([], canvas)
+    inside, over_the_corner, beyond = hiding.of([(0, 0, 40, 40), (-30, -30, 40, 40), (-60, -60, -20, -20)])
+    assert inside == over_the_corner > 0 and beyond == 0
+    assert hiding.of([]).shape == (0,)
 
 
 def test_nearest_points_of_triangles_match_trimesh():
