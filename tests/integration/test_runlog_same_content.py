@@ -14,6 +14,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+import pyarrow as pa
 import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
@@ -257,23 +258,27 @@ def test_properties_are_the_arrays_any_values_makes(case):
 
 def test_a_new_catalog_removes_the_older_ones_beside_the_writer_only(tmp_path, monkeypatch):
     """Writing the catalog into the package's __pycache__ removes the catalogs of earlier sources
-    there (one left per change to the writer); in the user's cache folder, which several installs
-    may share, the others stay."""
+    there for the same rerun and pyarrow (one left per change to the writer), not those of other
+    versions (another environment on the same source tree); in the user's cache folder, which
+    several installs may share, the others stay."""
     package, user = tmp_path / "runlog", tmp_path / "cache"
     (package / "__pycache__").mkdir(parents=True)
     monkeypatch.setattr(catalog, "HERE", package)
     monkeypatch.setenv("XDG_CACHE_HOME", str(user))
-    old = package / "__pycache__" / "rerun-catalog-0.1.0-pyarrow1.0-0123456789abcdef.pickle"
+    versions = f"rerun-catalog-{rr.__version__}-pyarrow{pa.__version__}"
+    old = package / "__pycache__" / f"{versions}-0123456789abcdef.pickle"
+    other_versions = package / "__pycache__" / "rerun-catalog-0.1.0-pyarrow1.0-0123456789abcdef.pickle"
     other = package / "__pycache__" / "catalog.cpython-311.pyc"
-    for path in (old, other):
+    for path in (old, other_versions, other):
         path.write_bytes(b"x")
     try:
         new_process_catalog(None)
         catalog.entry(("test", 1), lambda: [1, 2, 3])
         catalog.save()
         here = catalog.cache_files()[0]
+        assert here.name.startswith(versions) and here != old
         assert catalog.loads(here.read_bytes()) == {("test", 1): [1, 2, 3]}
-        assert not old.exists() and other.exists()
+        assert not old.exists() and other_versions.exists() and other.exists()
 
         (user / "splinesynth").mkdir(parents=True)
         kept = user / "splinesynth" / old.name

@@ -7,8 +7,8 @@ CPU) and kept in a cache file beside this module, in its ``__pycache__`` (as Pyt
 modules and numba its kernels), or where that is not writable in the user's cache folder
 (``$XDG_CACHE_HOME/splinesynth``, default ``~/.cache/splinesynth``); the file is named by rerun's
 and pyarrow's versions and a digest of splinesynth's version and this folder's source, so any
-change to the writer or an upgrade of rerun starts a new one (the older ones in ``__pycache__``
-are removed when it is written), and a later process loads the entries in a millisecond or two.
+change to the writer or an upgrade of rerun starts a new one (the older ones of the same rerun
+and pyarrow in ``__pycache__`` are removed when it is written), and a later process loads the entries in a millisecond or two.
 ``make setup`` fills it; with neither folder writable the entries are kept for the process only.
 
 The file is a pickle of plain values (tuples, lists, dicts, strings, numbers) in which Arrow
@@ -145,10 +145,12 @@ def save() -> None:
 
 
 def _prune(kept: Path) -> None:
-    """Remove the catalogs of earlier sources (or an earlier rerun or pyarrow) beside ``kept`` in
-    this package's own ``__pycache__``, which serves one source: each change to the writer left one
-    there (~0.1 MB). The user's cache folder, which several installs may share, is left alone."""
-    for old in kept.parent.glob("rerun-catalog-*.pickle"):
+    """Remove the catalogs of earlier sources beside ``kept`` in this package's own
+    ``__pycache__`` (each change to the writer left one there, ~0.1 MB): those of the same rerun
+    and pyarrow only, as environments with other versions may share this source tree (an
+    editable install). The user's cache folder, which several installs may share, is left alone."""
+    versions = kept.name.rsplit("-", 1)[0]  # rerun-catalog-<rerun>-pyarrow<version>
+    for old in kept.parent.glob(f"{versions}-*.pickle"):
         if old != kept:
             try:
                 old.unlink()
