@@ -215,15 +215,21 @@ REAL = {
         + [(350, -572), (450, -572), (550, -572), (650, -572), (800, -572)],
         '[cost]\ntolerance = 2.0\n[anneal]\nseed = 12345678\neps_max = "0.5%"\n',
     ),
-    "trimesh_LM2_plate.dxf": ([(-215, -60), (-215, 215), (215, 215), (215, 60)], "[cost]\ntolerance = 3.0\n"),
-    "trimesh_wrench.dxf": ([(2.85, 4.35), (6.3, 4.35), (6.3, 5.45)], "[cost]\ntolerance = 0.03\n"),
-    "openscad_polygon-many-holes.dxf": ([(20, 15), (13, 60), (20, 118)], "[cost]\ntolerance = 0.5\n"),
+    "trimesh_LM2_plate.dxf": (
+        [(-215, -60), (-215, 215), (215, 215), (215, 60)],
+        "[cost]\ntolerance = 3.0\n[anneal]\nseed = 1\n",
+    ),
+    "trimesh_wrench.dxf": ([(2.85, 4.35), (6.3, 4.35), (6.3, 5.45)], "[cost]\ntolerance = 0.03\n[anneal]\nseed = 1\n"),
+    "openscad_polygon-many-holes.dxf": (
+        [(20, 15), (13, 60), (20, 118)],
+        "[cost]\ntolerance = 0.5\n[anneal]\nseed = 1\n",
+    ),
 }
 
 
 def real_designs(folder: Path) -> Path | None:
     """A design folder of the corpus's realistic drawings (REAL: read in place, written here with
-    their PATH added, seed 1 unless given), or None when the corpus is not next to the repository."""
+    their PATH and settings added), or None when the corpus is not next to the repository."""
     import ezdxf
 
     if not all((CORPUS / name).is_file() for name in REAL):
@@ -233,8 +239,7 @@ def real_designs(folder: Path) -> Path | None:
         doc = ezdxf.readfile(CORPUS / name)
         doc.modelspace().add_lwpolyline(path, dxfattribs={"layer": "PATH"})
         doc.saveas(folder / name)
-        seed = "" if "seed" in settings else "[anneal]\nseed = 1\n"
-        (folder / name).with_suffix(".toml").write_text(settings + seed)
+        (folder / name).with_suffix(".toml").write_text(settings)
     return folder
 
 
