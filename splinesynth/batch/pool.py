@@ -10,8 +10,8 @@ is known and fails alone ("worker process died").
 With at most CLIENT_DRAWS_UP_TO workers, the previews and run logs (``task.CLIENT_FORMATS``) are
 drawn by a thread of the client from the results the workers send back, one design after another
 while the workers run the next ones: the drawing's imports and caches are then paid once for the
-batch, not in every worker, and one thread keeps pace with two workers (~25 ms of CPU to draw a
-small design's preview and log in a warm process, ~35 ms beside two busy workers, against the
+batch, not in every worker, and one thread keeps pace with two workers (~21 ms of CPU to draw a
+small design's preview and log in a warm process, ~27 ms beside two busy workers, against the
 ~0.1 s or more it takes to run). What is left to draw when
 the last design is in is drawn before the workers are shut down, and a worker ends without the
 interpreter's teardown (``_exit_at_once``): both would take the cores for ~0.3 s at every

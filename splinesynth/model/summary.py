@@ -241,7 +241,7 @@ def _tolerance_text(record: dict[str, Any], unit: str) -> str:
 
 
 def _search_text(search: dict[str, Any]) -> str:
-    source = f" of the anneal from the {search['anneal_from']}" if search.get("anneal_from") else ""
+    source = f" of the anneal from the {search['anneal_from']}" if search["anneal_from"] else ""
     return (
         f"search    {search['evaluations']} evaluations, {search['outer_loops']} outer loops{source} "
         f"({search['stop_reason']}), {search['seconds'] * 1e3:.1f} ms, seed {search['seed']}"

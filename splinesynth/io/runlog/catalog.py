@@ -8,8 +8,9 @@ modules and numba its kernels), or where that is not writable in the user's cach
 (``$XDG_CACHE_HOME/splinesynth``, default ``~/.cache/splinesynth``); the file is named by rerun's
 and pyarrow's versions and a digest of splinesynth's version and this folder's source, so any
 change to the writer or an upgrade of rerun starts a new one (the older ones of the same rerun
-and pyarrow in ``__pycache__`` are removed when it is written), and a later process loads the entries in a millisecond or two.
-``make setup`` fills it; with neither folder writable the entries are kept for the process only.
+and pyarrow in ``__pycache__`` are removed when it is written), and a later process loads the
+entries in a millisecond or two. ``make setup`` fills it; with neither folder writable the
+entries are kept for the process only.
 
 The file is a pickle of plain values (tuples, lists, dicts, strings, numbers) in which Arrow
 arrays and types are kept in Arrow's own IPC format (pickling them loses the nullability of nested
