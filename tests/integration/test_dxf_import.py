@@ -215,6 +215,26 @@ def test_hatch_with_clockwise_and_shuffled_edges(tmp_path):
     assert obstacle.area == pytest.approx(100 + math.pi * 25 / 2 - math.pi * 4, rel=1e-4)
 
 
+def test_a_nearly_straight_bulge_keeps_the_default_tolerances(tmp_path):
+    """A plate edge with bulge 7e-6 (an arc of radius ~7,000 km): the drawing's extent, and the
+    default gap and chord tolerances that are shares of it, are those of the straight plate; they
+    were once taken from the arc's whole circle, and a 10 x 10 part beside the plate vanished."""
+
+    def build(bulge):
+        def draw(msp):
+            plate = [(0, 0, 0), (200, 0, 0), (200, 40, bulge), (200, 60, 0), (200, 100, 0), (0, 100, 0)]
+            msp.add_lwpolyline(plate, format="xyb", close=True)
+            msp.add_lwpolyline([(250, 45), (260, 45), (260, 55), (250, 55)], close=True)
+
+        return draw
+
+    straight, _ = read(save(tmp_path, build(0.0), name="straight.dxf"))
+    bulged, _ = read(save(tmp_path, build(7e-6), name="bulged.dxf"))
+    assert bulged.gap_tolerance == pytest.approx(straight.gap_tolerance, rel=1e-6)
+    assert bulged.chord_tolerance == pytest.approx(straight.chord_tolerance, rel=1e-6)
+    assert sorted(o.area for o in bulged.obstacles) == pytest.approx([100.0, 20000.0], rel=1e-6)
+
+
 def test_solid_vertex_order_and_flat_3dface(tmp_path):
     def build(msp):
         msp.add_solid([(0, 0), (4, 0), (0, 3), (4, 3)])  # DXF order: a rectangle, not a bow tie

@@ -168,6 +168,23 @@ SQUARE = [(0, 0), (10, 0), (10, 10), (0, 10)]
 # --- straight drawings --------------------------------------------------------------------
 
 
+def test_an_elliptic_arcs_hull_holds_it_and_no_more():
+    """The hull points' box is the arc's own (the box of dense samples, to their spacing), for
+    arcs of affine ellipses in either direction, up to more than a turn."""
+    rng = np.random.default_rng(7)
+    for _ in range(500):
+        c, u, v = rng.normal(size=(3, 2))
+        t0 = rng.uniform(-10, 10)
+        t1 = t0 + rng.choice([-1, 1]) * rng.uniform(0, 7)
+        piece = EllipticArc(c, u, v, t0, t1)
+        box = piece.hull()
+        samples = piece.point(np.linspace(t0, t1, 20001))
+        assert np.all(samples >= box.min(axis=0) - 1e-12) and np.all(samples <= box.max(axis=0) + 1e-12)
+        spacing = abs(t1 - t0) / 20000 * (np.hypot(*u) + np.hypot(*v))
+        assert np.all(np.abs(samples.min(axis=0) - box.min(axis=0)) <= spacing**2 + 1e-12)
+        assert np.all(np.abs(samples.max(axis=0) - box.max(axis=0)) <= spacing**2 + 1e-12)
+
+
 def test_a_clean_polyline_ring_passes_through_vertex_for_vertex():
     ring = np.array([(0, 0), (4, 0), (7, 0), (9, 2.5), (6, 6), (2.5, 5), (0, 3)], dtype=float)  # (4, 0) collinear
     region = one(material_regions([Drawn(lines(ring), "curve", "LWPOLYLINE #A")], 1e-6, 1e-3))

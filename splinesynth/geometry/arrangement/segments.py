@@ -94,8 +94,15 @@ class EllipticArc:
         return EllipticArc(self.center, self.u, self.v, self.t1, self.t0)
 
     def hull(self) -> np.ndarray:
-        radius = float(np.linalg.norm(np.column_stack([self.u, self.v]), 2))
-        return self.center + radius * np.array([[-1.0, -1.0], [1.0, 1.0]])
+        """The arc's ends and the points where x or y turns within its sweep: their box is the
+        arc's (the whole ellipse's box would make a nearly straight arc of huge radius span the
+        drawing's extent, and the default gap tolerance with it)."""
+        lo, hi = sorted((self.t0, self.t1))
+        turns = np.arctan2(self.v, self.u)  # x (resp. y) is extreme where -u sin t + v cos t = 0
+        t = np.concatenate([turns, turns + math.pi])
+        t = lo + np.mod(t - lo, 2.0 * math.pi)  # each turn's first parameter from lo on
+        inside = t[t <= hi]
+        return self.point(np.concatenate([[self.t0, self.t1], inside]))
 
     def midpoint(self) -> np.ndarray:
         return self.point(0.5 * (self.t0 + self.t1))
