@@ -215,6 +215,21 @@ def test_hatch_with_clockwise_and_shuffled_edges(tmp_path):
     assert obstacle.area == pytest.approx(100 + math.pi * 25 / 2 - math.pi * 4, rel=1e-4)
 
 
+@pytest.mark.parametrize("style, area", [(0, 100 - 36 + 4), (1, 100 - 36 + 4), (2, 100)])
+def test_hatch_styles_fill_at_least_what_they_show(tmp_path, style, area):
+    """A hatch of a square with an island holding an island: styles normal and outer leave the
+    first island unfilled (outer also the second, read as filled: more material, never less);
+    style ignore fills the whole square."""
+
+    def build(msp):
+        hatch = msp.add_hatch(dxfattribs={"hatch_style": style})
+        for ring in (SQUARE, [(2, 2), (8, 2), (8, 8), (2, 8)], [(4, 4), (6, 4), (6, 6), (4, 6)]):
+            hatch.paths.add_polyline_path(ring, is_closed=True)
+
+    drawing, _ = read(save(tmp_path, build))
+    assert shape(drawing).area == pytest.approx(area)
+
+
 def test_a_nearly_straight_bulge_keeps_the_default_tolerances(tmp_path):
     """A plate edge with bulge 7e-6 (an arc of radius ~7,000 km): the drawing's extent, and the
     default gap and chord tolerances that are shares of it, are those of the straight plate; they

@@ -364,21 +364,27 @@ def _face(e) -> list[Shape]:
     return _fill(polyline_segments(pts, np.zeros(len(pts)), True))
 
 
+HATCH_IGNORE = 2  # hatch style "ignore": the whole of the outermost boundary is filled, islands too
+
+
 @converter("HATCH", "MPOLYGON")
 def _hatch(e) -> list[Shape]:
     """Every boundary path, a fill: polyline paths with bulges, edge paths of lines, arcs,
     ellipses and splines in whatever order and orientation the edges come (the arrangement does
-    not need them joined end to end). The paths of one hatch fill together even-odd."""
+    not need them joined end to end). The paths of one hatch fill together even-odd (hatch styles
+    normal and outer; outer leaves islands in islands unfilled, so even-odd reads more material,
+    never less), or each on its own in style ignore, which fills its islands too."""
     m = planar(e)
+    each = int(e.dxf.get("hatch_style", 0)) == HATCH_IGNORE
     shapes: list[Shape] = []
-    for path in e.paths:
+    for k, path in enumerate(e.paths):
         if path.type.name == "POLYLINE":
             pts = np.asarray([tuple(v)[:3] for v in path.vertices], dtype=float).reshape(-1, 3)
             segs = [to_wcs(s, m) for s in polyline_segments(pts[:, :2], pts[:, 2], True)]
         else:
             segs = [to_wcs(s, m) for edge in path.edges for s in _hatch_edge(edge)]
         if segs:
-            shapes.append(Shape(tuple(segs), True, fill=True))
+            shapes.append(Shape(tuple(segs), True, fill=True, part=k if each else 0))
     if not shapes:
         raise Skip("no boundary paths")
     return shapes
