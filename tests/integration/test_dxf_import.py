@@ -198,6 +198,30 @@ def test_blocks_nested_mirrored_and_minsert(tmp_path):
     assert sum(o.area for o in drawing.obstacles if o.layer == "L2") == pytest.approx(12.0)
 
 
+def test_a_rotated_block_inside_a_non_uniformly_scaled_one_is_sheared(tmp_path):
+    """A rectangle and a circle in a block inserted rotated by 30 degrees and mirrored, inside a
+    block inserted with scale (1, -2) and rotated by 10: the composed map shears them, which an
+    INSERT cannot say; they are placed by the composed matrix (ezdxf's), the circle an ellipse."""
+
+    def build(msp):
+        inner = msp.doc.blocks.new("IN")
+        inner.add_lwpolyline([(0, 0), (4, 0), (4, 3), (0, 3)], close=True)
+        inner.add_circle((8, 1), 1)
+        outer = msp.doc.blocks.new("OUT")
+        outer.add_blockref("IN", (10, 0), dxfattribs={"xscale": -1, "rotation": 30})
+        msp.add_blockref("OUT", (0, 0), dxfattribs={"yscale": -2, "rotation": 10, "layer": "PART"})
+
+    path = save(tmp_path, build)
+    doc = ezdxf.readfile(path)
+    m = doc.blocks.get("OUT").query("INSERT")[0].matrix44() @ doc.modelspace().query("INSERT")[0].matrix44()
+    t = np.linspace(0, 2 * math.pi, 20001)
+    rings = [[(0, 0), (4, 0), (4, 3), (0, 3)], np.column_stack([8 + np.cos(t), 1 + np.sin(t)])]
+    true = shapely.union_all([shapely.Polygon([tuple(m.transform((x, y, 0)))[:2] for x, y in r]) for r in rings])
+    drawing, said = read(path, chord_tolerance=1e-4)
+    assert not said and all(o.layer == "PART" for o in drawing.obstacles)
+    assert true.difference(shape(drawing)).area < 1e-6 and shape(drawing).difference(true).area < 1e-2
+
+
 def test_hatch_with_clockwise_and_shuffled_edges(tmp_path):
     def build(msp):
         hatch = msp.add_hatch()

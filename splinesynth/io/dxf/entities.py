@@ -148,19 +148,89 @@ def walk(
             continue
         name = entity.dxf.get("name", "")
         where = label or f"INSERT #{handle} (block {name!r})"
-        if name in blocks or len(blocks) >= MAX_BLOCK_DEPTH:
-            skipped(found, Skip(f"block {name!r} refers to itself or nests deeper than {MAX_BLOCK_DEPTH}"))
-            continue
+        lost: list[str] = []
         try:
-            inserts = list(entity.multi_insert()) if entity.mcount > 1 else [entity]
-            content = [sub for ins in inserts for sub in ins.virtual_entities()]
+            content = _block_content(entity, blocks, lost)
+        except _Nesting as deep:
+            skipped(found, Skip(f"block {deep.name!r} refers to itself or nests deeper than {MAX_BLOCK_DEPTH}"))
+            continue
         except Exception as exc:  # noqa: BLE001 -- ezdxf raises many types on broken blocks
             skipped(found, Skip(f"block {name!r} cannot be expanded ({one_line(exc)})"))
             continue
+        for what in dict.fromkeys(lost):
+            skipped(found, Skip(f"block {name!r}: a {what} in it cannot be transformed as the block is placed"))
         expanded(
             found, f"XCLIP boundary of block {name!r} ignored: the whole block is read" if _clipped(entity) else None
         )
         yield from walk(content, skipped, expanded, layer=eff, label=where, blocks=blocks + (name,))
+
+
+class _Nesting(Exception):
+    """A block that refers to itself, or nests deeper than MAX_BLOCK_DEPTH."""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.name = name
+
+
+def _block_content(insert, blocks: tuple[str, ...], lost: list[str]) -> list:
+    """The entities of an INSERT (or each of a MINSERT's), placed: copies transformed by its
+    matrix. Nested block references are placed here too, their content transformed by the
+    composed matrices: an INSERT cannot carry a shear, which a rotated reference inside a
+    non-uniformly scaled one has, and ezdxf's transformed INSERT would silently drop it. Entities
+    on layer 0 of a nested block take its reference's layer, as on the way down; ``lost``
+    collects the types that could not be transformed."""
+    name = insert.dxf.get("name", "")
+    if name in blocks or len(blocks) >= MAX_BLOCK_DEPTH:
+        raise _Nesting(name)
+    out: list = []
+    for placed in list(insert.multi_insert()) if insert.mcount > 1 else [insert]:
+        block = placed.block()
+        if block is None:
+            raise ValueError(f"block {name!r} is not defined")
+        m = placed.matrix44()
+        for e in block:
+            kind = e.dxftype()
+            if kind == "ATTDEF":
+                continue
+            if kind == "INSERT":
+                inner = _block_content(e, blocks + (name,), lost)
+                layer = e.dxf.get("layer", "0") or "0"
+                for sub in inner:
+                    if (sub.dxf.get("layer", "0") or "0") == "0":
+                        sub.dxf.layer = layer
+                out += _transformed(inner, m, lost)
+            else:
+                try:
+                    copy = e.copy()
+                except Exception:  # noqa: BLE001 -- ezdxf: CopyNotSupported, then its parts
+                    copy = None
+                out += _transformed([copy] if copy is not None else list(e.virtual_entities()), m, lost)
+    return out
+
+
+def _transformed(entities: list, m, lost: list[str]) -> list:
+    """``entities`` transformed by ``m`` in place, as ezdxf places a block's entities: a circle or
+    arc scaled non-uniformly becomes an ellipse, a polyline with arcs its lines and arcs."""
+    from ezdxf.entities import Ellipse
+    from ezdxf.math.transformtools import NonUniformScalingError
+
+    out = []
+    for entity in entities:
+        try:
+            out.append(entity.transform(m))
+        except NonUniformScalingError:
+            kind = entity.dxftype()
+            if kind in ("ARC", "CIRCLE") and abs(entity.dxf.radius) > 0:
+                out.append(Ellipse.from_arc(entity).transform(m))
+            elif kind in ("LWPOLYLINE", "POLYLINE"):
+                out += _transformed(list(entity.virtual_entities()), m, lost)
+            elif kind not in ANNOTATION:
+                lost.append(kind)
+        except NotImplementedError:
+            if entity.dxftype() not in ANNOTATION:
+                lost.append(entity.dxftype())
+    return out
 
 
 def _clipped(insert) -> bool:
