@@ -17,6 +17,7 @@ from splinesynth.io.dxf.waypoints import THROUGH_LAYER, waypoint_location
 from splinesynth.model.settings import LimitsSettings, check
 
 LARGEST = 1e12  # coordinates beyond this (or NaN) mark a damaged entity
+DAMAGED = f"coordinates beyond +-{LARGEST:g} or not finite"
 
 
 class Collected:
@@ -24,7 +25,8 @@ class Collected:
     pieces (WCS (m, 3)), solid meshes (vertices, triangles, entity), entities per layer, and the
     open curves on other layers (for the hint when the path is missing)."""
 
-    def __init__(self, path_layer: str, keep_in_layer: str | None, is_obstacle):
+    def __init__(self, path_layer: str, keep_in_layer: str | None, is_obstacle, accept_damaged: bool = False):
+        self.accept_damaged = accept_damaged
         self.path_key = path_layer.casefold()
         self.keep_key = keep_in_layer.casefold() if keep_in_layer else None
         self.keep_in_name = keep_in_layer
@@ -63,7 +65,7 @@ class Collected:
                 try:
                     V, F = mesh_arrays(found)
                 except Skip as reason:
-                    tally.skip(found, reason)
+                    self._left_out(found, reason, tally)
                     continue
                 meshed += len(V)
                 check(limits, "vertices", meshed, str(tally.path), "the obstacle meshes' vertices")
@@ -72,7 +74,7 @@ class Collected:
             if found.dxftype in ("LWPOLYLINE", "POLYLINE"):
                 drawn += len(found.entity)
                 check(limits, "vertices", drawn, str(tally.path), "the obstacle polylines' vertices")
-            for shape in _shapes(found, tally):
+            for shape in self._shapes(found, tally):
                 (self.keep_in if keep else self.shapes).append((shape, found))
         if self.keep_key is not None and not keep_seen:
             raise InputError(
@@ -80,14 +82,44 @@ class Collected:
                 f"(entities): {', '.join(f'{n} ({c})' for n, c in sorted(self.layers.items())) or 'none'}"
             )
 
+    def _shapes(self, found: Found, tally: Tally) -> list[Shape]:
+        """The converted shapes of an entity, or [] (skipped with the reason)."""
+        import ezdxf
+
+        try:
+            shapes = convert(found)
+        except Skip as reason:
+            tally.skip(found, reason)
+            return []
+        except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError, ezdxf.DXFError) as exc:
+            tally.skip(found, Skip(f"unreadable ({one_line(exc)})"))
+            return []
+        extent = np.concatenate([seg.hull() for shape in shapes for seg in shape.segments])
+        if not np.all(np.abs(extent) < LARGEST):
+            self._left_out(found, Skip(DAMAGED), tally)
+            return []
+        tally.outcome(found, "shape")
+        return shapes
+
+    def _left_out(self, found: Found, reason: Skip, tally: Tally) -> None:
+        """Skip an entity; one with damaged coordinates (a number written as nan, inf or 1e999)
+        refuses the drawing unless damage is accepted: what it drew is unknown, and a curve could
+        be certified through a part that was left out."""
+        if reason.reason == DAMAGED and not self.accept_damaged:
+            raise InputError(
+                f"{tally.path}: {found.label} on layer {found.layer} has {DAMAGED} (a damaged number): what it "
+                f"draws is unknown, so the drawing is refused (--accept-damaged leaves the entity out)"
+            )
+        tally.skip(found, reason)
+
     def _path_piece(self, found: Found, tally: Tally) -> None:
         try:
             vertices = path_vertices(found)
             if not np.all(np.abs(vertices) < LARGEST):
-                raise Skip(f"coordinates beyond +-{LARGEST:g} or not finite")
+                raise Skip(DAMAGED)
             self.paths.append((vertices, found))
         except Skip as reason:
-            tally.skip(found, reason)
+            self._left_out(found, reason, tally)
         except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError) as exc:
             tally.skip(found, Skip(f"unreadable ({one_line(exc)})"))
 
@@ -95,33 +127,13 @@ class Collected:
         try:
             location = waypoint_location(found)
             if not np.all(np.abs(location) < LARGEST):
-                raise Skip(f"coordinates beyond +-{LARGEST:g} or not finite")
+                raise Skip(DAMAGED)
             self.waypoints.append((location, found))
             tally.outcome(found, "waypoint")
         except Skip as reason:
-            tally.skip(found, reason)
+            self._left_out(found, reason, tally)
         except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError) as exc:
             tally.skip(found, Skip(f"unreadable ({one_line(exc)})"))
-
-
-def _shapes(found: Found, tally: Tally) -> list[Shape]:
-    """The converted shapes of an entity, or [] (skipped with the reason)."""
-    import ezdxf
-
-    try:
-        shapes = convert(found)
-    except Skip as reason:
-        tally.skip(found, reason)
-        return []
-    except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError, ezdxf.DXFError) as exc:
-        tally.skip(found, Skip(f"unreadable ({one_line(exc)})"))
-        return []
-    extent = np.concatenate([seg.hull() for shape in shapes for seg in shape.segments])
-    if not np.all(np.abs(extent) < LARGEST):
-        tally.skip(found, Skip(f"coordinates beyond +-{LARGEST:g} or not finite"))
-        return []
-    tally.outcome(found, "shape")
-    return shapes
 
 
 def _is_open_curve(found: Found) -> bool:

@@ -195,7 +195,9 @@ def _read_drawing(
         msp = doc.modelspace()
     except Exception as exc:  # noqa: BLE001 -- a recovered file may have lost its layouts
         raise InputError(f"{path}: no modelspace in the drawing ({one_line(exc)})") from None
-    found = Collected(path_layer, keep_in_layer, _layer_matcher(obstacle_layers, path_layer, keep_in_layer))
+    found = Collected(
+        path_layer, keep_in_layer, _layer_matcher(obstacle_layers, path_layer, keep_in_layer), accept_damaged
+    )
     found.walk(msp, tally, limits)
     layer_notes, obstacle_hint = _layer_check(found, obstacle_layers, path, path_layer, keep_in_layer)
     hull = [s.hull() for shape, _ in found.shapes + found.keep_in for s in shape.segments]  # the obstacles' extent

@@ -71,7 +71,7 @@ def mesh_arrays(found: Found) -> tuple[np.ndarray, np.ndarray]:
     except Exception as exc:  # noqa: BLE001 -- damaged entities fail in ezdxf in many ways
         raise Skip(f"unreadable mesh ({one_line(exc)})") from None
     if not np.all(np.abs(V) < LARGEST):
-        raise Skip(f"coordinates beyond +-{LARGEST:g} or not finite")
+        raise Skip(f"coordinates beyond +-{LARGEST:g} or not finite")  # collect.DAMAGED: refused unless accepted
     F = fan_triangles(faces, len(V))
     if not len(F):
         raise Skip("a mesh without faces")
