@@ -72,8 +72,10 @@ def reference_material(items, step: float = 1e-2, precision: float = 1e-9, reach
     x the drawing's size past their ends, so that an end drawn on a curve crosses its sampled
     polyline; coordinates rounded to about ``precision`` x the size); faces whose exteriors touch
     belong to one component, whose region is the union of its faces (holes filled); regions nest
-    even-odd (a point is material when an odd number of component regions hold it: their
-    symmetric difference); each fill entity is the even-odd union of its paths; all unioned."""
+    even-odd: a point is material when the innermost region holding it lies inside an even number
+    of others, or inside an odd number (a hole) that its lines divide into two or more faces wider
+    than the gap (area > gap x perimeter), none in a fill; each fill entity is the even-odd union of
+    its paths; all unioned."""
     drawn = [sampled(it.segments, step) for it in items]
     size = float(np.ptp(np.concatenate(drawn), axis=0).max())
     tree = shapely.STRtree([shapely.LineString(pts) for pts in drawn])
@@ -107,17 +109,37 @@ def reference_material(items, step: float = 1e-2, precision: float = 1e-9, reach
     for i, f in enumerate(faces):
         for j in tree.query(f.exterior, predicate="intersects"):
             label[root(i)] = root(int(j))
-    components: dict[int, list] = {}
-    for i, f in enumerate(faces):
-        components.setdefault(root(i), []).append(shapely.Polygon(f.exterior))
-    regions = [shapely.union_all(fs) for fs in components.values()]
-    material = reduce(shapely.symmetric_difference, regions, shapely.Polygon())
     fills: dict[str, list] = {}
     for it, pts in zip(items, drawn):
         if it.kind == "fill":
             ring = shapely.set_precision(shapely.LinearRing(pts), grid)  # the same rounding as the lines
             fills.setdefault(it.source, []).append(shapely.make_valid(shapely.Polygon(ring)))
-    out = shapely.union_all([material, *(reduce(shapely.symmetric_difference, ps) for ps in fills.values())])
+    filled = shapely.union_all(
+        [reduce(shapely.symmetric_difference, ps) for ps in fills.values()] + [shapely.Polygon()]
+    )
+    components: dict[int, list] = {}
+    for i, f in enumerate(faces):
+        components.setdefault(root(i), []).append(f)
+    regions = [shapely.union_all([shapely.Polygon(f.exterior) for f in fs]) for fs in components.values()]
+    corner = [shapely.Point(shapely.get_coordinates(r)[0]) for r in regions]  # components never touch
+    inside = [
+        [d for d, other in enumerate(regions) if d != c and other.contains(corner[c])] for c in range(len(regions))
+    ]
+    depth = [len(holders) for holders in inside]
+    least = max(gap, 1e-9 * size)
+
+    def divided(fs) -> bool:
+        wide = [f for f in fs if shapely.Polygon(f.exterior).area > least * f.exterior.length]
+        return len(wide) > 1 and not any(filled.contains(f.point_on_surface()) for f in fs)
+
+    parts = []
+    for c, fs in enumerate(components.values()):
+        if depth[c] % 2 == 0 or divided(fs):
+            children = [d for d in range(len(regions)) if c in inside[d] and depth[d] == depth[c] + 1]
+            parts.append(
+                shapely.difference(regions[c], shapely.union_all([regions[d] for d in children] + [shapely.Polygon()]))
+            )
+    out = shapely.union_all(parts + [filled])
     return shapely.union_all([p for p in shapely.get_parts(out) if p.geom_type == "Polygon"] + [shapely.Polygon()])
 
 
@@ -242,6 +264,69 @@ def test_a_circle_inside_a_plate_is_a_hole_but_t_junction_lines_are_not():
     )
     assert len(one(plate).holes) == 1 and one(plate).hole_items == (1,)
     assert one(material_regions(t_part(), 1e-6, 1e-3)).holes == ()
+
+
+def window_with_a_bar(hatched: bool = False) -> list[Drawn]:
+    """A 30 x 20 plate with a 20 x 10 window and a 2 mm bar across it drawn as two LINEs that end
+    on the window's edges (T-junctions inside a hole); ``hatched``: the bar also as a SOLID."""
+    items = [
+        Drawn(lines([(0, 0), (30, 0), (30, 20), (0, 20)]), "curve", "plate"),
+        Drawn(lines([(5, 5), (25, 5), (25, 15), (5, 15)]), "curve", "window"),
+        Drawn(lines([(14, 5), (14, 15)], closed=False), "curve", "LINE #1"),
+        Drawn(lines([(16, 5), (16, 15)], closed=False), "curve", "LINE #2"),
+    ]
+    return items + [Drawn(lines([(14, 5), (16, 5), (16, 15), (14, 15)]), "fill", "SOLID #3")] if hatched else items
+
+
+def test_a_divided_hole_is_read_as_material_with_a_warning():
+    """Lines that divide a hole (a bar across a window, a pin resting on a bore's wall, spokes)
+    do not say which faces are parts: all of it is material, so no curve is certified through the
+    bar; a warning says where and why. The bar alone hatched says it: the window's rest is a hole."""
+    items = window_with_a_bar()
+    material = material_regions(items, 1e-6, 1e-3)
+    region = one(material)
+    assert region.holes == () and shapely.Polygon(region.outline).area == pytest.approx(600.0)
+    (said,) = material.warnings
+    assert said.startswith("window, LINE #1 and 1 more: the hole around (15, 10) is divided into 3 faces")
+    assert "all of it read as material" in said and "--separate-layers" in said
+    assert_exact(material, items)
+    hatched = window_with_a_bar(hatched=True)
+    material = material_regions(hatched, 1e-6, 1e-3)
+    assert not material.warnings
+    assert ours(material).equals(
+        shapely.box(0, 0, 30, 20).difference(shapely.box(5, 5, 25, 15)).union(shapely.box(14, 5, 16, 15))
+    )
+    assert_exact(material, hatched)
+
+
+def test_a_pin_resting_on_a_bore_wall_and_spokes_are_not_read_as_void():
+    plate = Drawn(lines([(-20, -20), (20, -20), (20, 20), (-20, 20)]), "curve", "plate")
+    pin = [plate, Drawn(circle((0, 0), 10), "curve", "bore"), Drawn(circle((-7, 0), 3, math.pi), "curve", "pin")]
+    material = material_regions(pin, 1e-6, 1e-3)
+    assert one(material).holes == () and "divided into 2 faces" in material.warnings[0]
+    assert_conservative(material, pin, 1e-3)
+    spokes = [plate, Drawn(circle((0, 0), 15), "curve", "rim"), Drawn(circle((0, 0), 5), "curve", "hub")]
+    for k in range(4):
+        a = k * math.pi / 2
+        for side in (-1, 1):
+            d, n = np.array([math.cos(a), math.sin(a)]), side * 0.8 * np.array([-math.sin(a), math.cos(a)])
+            inner, outer = d * math.sqrt(25 - 0.64) + n, d * math.sqrt(225 - 0.64) + n
+            spokes.append(Drawn([Line(inner, outer)], "curve", f"spoke {k}{side:+d}"))
+    material = material_regions(spokes, 1e-6, 1e-3)
+    assert one(material).holes == () and "divided into 9 faces" in material.warnings[0]
+    assert_conservative(material, spokes, 1e-3)
+
+
+def test_a_sliver_does_not_divide_a_hole():
+    """A hole drawn with its last edge a hair off its first (a sliver face thinner than the gap
+    tolerance) is still one hole."""
+    items = [
+        Drawn(lines(SQUARE), "curve", "plate"),
+        Drawn(lines([(3, 3), (7, 3), (7, 7), (3, 7), (3, 3.0000001)], closed=False), "curve", "hole"),
+        Drawn(lines([(3.0000005, 3.0000001), (3.0000005, 6)], closed=False), "curve", "overdrawn"),
+    ]
+    material = material_regions(items, 1e-6, 1e-3)
+    assert len(one(material).holes) == 1 and not any("divided" in w for w in material.warnings)
 
 
 def test_duplicated_and_overlapping_edges_count_once():
@@ -556,7 +641,9 @@ def test_pieces_without_size_are_said_and_bad_arguments_refused():
 
 def test_a_few_thousand_segments_take_well_under_a_second():
     """A facade-like drawing: 600 window frames of 4 LINEs each with 2 crossing muntins ending at
-    their frames (T-junctions), a wall polyline around them and 60 circles: 3,664 pieces."""
+    their frames (T-junctions), a wall polyline around them and 60 circles: 3,664 pieces. The
+    muntins divide the windows, so they are read as material (three warnings say so, the last
+    with how many more); the circles stay holes."""
     items = [Drawn(lines([(-1, -1), (121, -1), (121, 61), (-1, 61)]), "curve", "wall")]
     for i in range(30):
         for j in range(20):
@@ -570,7 +657,10 @@ def test_a_few_thousand_segments_take_well_under_a_second():
     material = material_regions(items, 1e-6, 1e-3)
     seconds = time.perf_counter() - start
     region = one(material)
-    assert len(region.holes) == 600 + 60 and not material.dangling
+    assert len(region.holes) == 60 and not material.dangling
+    assert len(material.warnings) == 3 and material.warnings[-1].endswith(
+        "(597 more holes are divided and read so too)"
+    )
     assert seconds < 1.5, f"{seconds:.2f} s"
 
 

@@ -4,7 +4,10 @@
 region, the union of its bounded faces: edges inside a component (the lines of a T-junction, a
 circle overlapping a slot) never make holes. Components nest even-odd by containment: a component
 inside an odd number of others is a hole (a circle drawn inside a plate), inside an even number an
-island again. **Fill rule.** A fill (one closed boundary path of a HATCH, SOLID or filled
+island again. A hole whose lines divide it into faces (a bar drawn across a window, a pin resting
+on a bore's wall, a wheel's spokes, a bore's centre lines), none of them filled, does not say which
+faces are parts: it is read as material, with a warning, so that no curve is certified through a
+part. **Fill rule.** A fill (one closed boundary path of a HATCH, SOLID or filled
 polyline) is material wherever an odd number of the paths of its entity surround a face, so its
 islands are holes in it; fills are unioned with everything else, never a hole in an outline on
 the same boundary. A face is material when either rule says so. Fill boundaries are drawn lines
@@ -131,7 +134,7 @@ def material_regions(items: Sequence[Drawn | tuple], gap: float, chord: float) -
     length: dict = {}
     for group, index in groups.items():
         found, loose, said, length[group] = _group(
-            drawn, index, flat[group], group, max(gap, FLOOR * diag), NOISE * diag
+            drawn, index, flat[group], group, max(gap, FLOOR * diag), NOISE * diag, chord
         )
         regions += found
         dangling += loose
@@ -139,9 +142,9 @@ def material_regions(items: Sequence[Drawn | tuple], gap: float, chord: float) -
     return Material(tuple(regions), tuple(dangling), tuple(warnings), length)
 
 
-def _group(drawn: list[Drawn], index: list[int], flat, group: Hashable, tol: float, noise: float):
+def _group(drawn: list[Drawn], index: list[int], flat, group: Hashable, tol: float, noise: float, chord: float):
     """(regions, dangling, warnings, drawn length) of the items ``index`` of one group, whose
-    flattened chords are ``flat`` (points, rows, items that failed)."""
+    flattened chords are ``flat`` (points, rows, items that failed; ``chord``: their tolerance)."""
     points, rows, failed = flat
     said = [f"{drawn[index[k]].source}: no size (zero-length or degenerate pieces); not read" for k in failed]
     if not len(rows.u):
@@ -156,7 +159,8 @@ def _group(drawn: list[Drawn], index: list[int], flat, group: Hashable, tol: flo
     said += [
         f"{s}: fill boundary does not close within the gap tolerance {tol:.3g}; read as drawn lines" for s in opened
     ]
-    material = _classify(noded, faces, fills)
+    material, divided = _classify(noded, faces, fills, max(tol, chord))
+    said += _divided_warnings(drawn, noded, faces, divided)
     regions = _conservative(_pieces(noded, faces, material, noise))
     named = [
         MaterialRegion(
@@ -184,6 +188,36 @@ def _crossing_warnings(drawn: list[Drawn], crossings) -> list[str]:
             f"{drawn[item].source}: crosses itself at ({pts[0][0]:.6g}, {pts[0][1]:.6g}){more}; "
             f"read as the union of the faces it encloses"
         )
+    return out
+
+
+SAID_DIVIDED = 3  # divided holes described one by one; more are counted in the last warning
+
+
+def _divided_warnings(drawn: list[Drawn], noded: Noded, faces: Faces, divided: dict[int, int]) -> list[str]:
+    """A warning per divided hole (``_divided_holes``; the first SAID_DIVIDED, then how many more):
+    its entities, where it is, how many faces."""
+    if not len(divided):
+        return []
+    component_of_edge = np.full(len(noded.edges), -1)
+    component_of_edge[faces.kept] = faces.component[faces.cycle[0::2]]
+    out = []
+    for c, n_faces in list(divided.items())[:SAID_DIVIDED]:
+        edges = np.flatnonzero(component_of_edge == c)
+        rows = component_of_edge[noded.origin_edge] == c
+        names = [drawn[k].source for k in sorted({int(k) for k in noded.origin_item[rows]})]
+        xy = faces.points[noded.edges[edges].ravel()]
+        grid = 10.0 ** np.floor(np.log10(max(float(np.ptp(xy, axis=0).max()), 1e-300) * 1e-4))
+        at = np.round(0.5 * (xy.min(axis=0) + xy.max(axis=0)) / grid) * grid + 0.0  # the box's middle, no -0
+        more = f" and {len(names) - 2} more" if len(names) > 2 else ""
+        out.append(
+            f"{', '.join(names[:2])}{more}: the hole around ({at[0]:.6g}, {at[1]:.6g}) is divided into {n_faces} "
+            f"faces by lines inside it, and which of them are parts is not drawn: all of it read as material. "
+            f"Draw a part inside a hole clear of its edge, hatch it, or give it its own layer (--separate-layers); "
+            f"leave construction lines out (--obstacle-layers)"
+        )
+    if len(divided) > SAID_DIVIDED:
+        out[-1] += f" ({len(divided) - SAID_DIVIDED} more holes are divided and read so too)"
     return out
 
 
@@ -225,21 +259,48 @@ def _fills(drawn, noded: Noded) -> tuple[dict[int, int], list[str]]:
     return closed, list(dict.fromkeys(opened))
 
 
-def _classify(noded: Noded, faces: Faces, fills: dict[int, int]) -> np.ndarray:
-    """Material flag per face ((C + 1,), the last one the unbounded face): the region rule (a
-    bounded face of a component at even depth), or some fill entity's paths surrounding it an odd
-    number of times."""
-    material = np.zeros(faces.unbounded + 1, dtype=bool)
-    material[:-1] = ~faces.outer & (faces.depth[faces.component] % 2 == 0)
+def _classify(noded: Noded, faces: Faces, fills: dict[int, int], thin: float) -> tuple[np.ndarray, dict[int, int]]:
+    """(material flag per face ((C + 1,), the last one the unbounded face), the divided holes and
+    their faces' count):
+    the region rule (a bounded face of a component at even depth, or of a divided hole), or some
+    fill entity's paths surrounding it an odd number of times."""
+    bounded = ~faces.outer
+    filled: np.ndarray = np.zeros(faces.unbounded + 1, dtype=bool)
     entity = np.array([fills.get(int(k), -1) for k in noded.origin_item])
     position = np.full(len(noded.edges), -1)
     position[faces.kept] = np.arange(len(faces.kept))
     on = (entity >= 0) & (position[noded.origin_edge] >= 0)
-    if not on.any():
-        return material
-    toggle = np.zeros((len(faces.kept), max(fills.values()) + 1), dtype=bool)
-    np.logical_xor.at(toggle, (position[noded.origin_edge[on]], entity[on]), True)
-    return material | face_parity(faces, toggle).any(axis=1)
+    if on.any():
+        toggle = np.zeros((len(faces.kept), max(fills.values()) + 1), dtype=bool)
+        np.logical_xor.at(toggle, (position[noded.origin_edge[on]], entity[on]), True)
+        filled = np.asarray(face_parity(faces, toggle).any(axis=1))
+    divided = _divided_holes(faces, filled, thin)
+    material = np.zeros(faces.unbounded + 1, dtype=bool)
+    is_material = (faces.depth % 2 == 0) | np.isin(np.arange(len(faces.depth)), list(divided))
+    material[:-1] = bounded & is_material[faces.component]
+    return material | filled, divided
+
+
+def _divided_holes(faces: Faces, filled: np.ndarray, thin: float) -> dict[int, int]:
+    """The components at odd depth (holes) whose lines divide them into two or more faces wider
+    than ``thin`` (the gap or the chord tolerance: thinner ones are slivers of the drawing or of
+    its chords), none of them filled (component -> that count). Which of those faces are parts is not drawn: a bar
+    across a window, a pin resting on a bore's wall, a wheel's spokes all look like this, and so do
+    the centre lines of a bore. Reading them all as material is the only reading that never
+    certifies a curve through a part (and a hole's inside is reached only by a path that starts
+    there)."""
+    bounded = np.flatnonzero(~faces.outer)
+    if not len(bounded):
+        return {}
+    lengths = np.hypot(*(faces.points[faces.dest] - faces.points[faces.origin]).T)
+    perimeter = np.bincount(faces.cycle, lengths, minlength=faces.unbounded)
+    wide = bounded[faces.area[bounded] > thin * perimeter[bounded]]  # not a sliver
+    n_comp = len(faces.depth)
+    count = np.bincount(faces.component[wide], minlength=n_comp)
+    any_filled = np.zeros(n_comp, dtype=bool)
+    np.logical_or.at(any_filled, faces.component[bounded], filled[bounded])
+    divided = np.flatnonzero((faces.depth % 2 == 1) & (count > 1) & ~any_filled)
+    return {int(c): int(count[c]) for c in divided}
 
 
 @dataclass
