@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from splinesynth.errors import InputError
-from splinesynth.geometry.polygon import clean_ring, is_convex, signed_area  # noqa: F401  (re-exported)
+from splinesynth.geometry.polygon import clean_ring, is_convex, signed_area, turns  # noqa: F401  (re-exported)
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,9 @@ class Obstacle:
         where = source or "obstacle"
         outer = clean_ring(outline, ccw=True, what=where)
         inner = tuple(clean_ring(h, ccw=False, what=f"{where} (hole)") for h in holes)
+        for ring, what in [(outer, "outline"), *((h, "hole") for h in inner)]:
+            if abs(abs(turns(ring)) - 1.0) > 1e-9:  # a simple ring turns once; this test misses some crossings
+                raise InputError(f"{where}: its {what} crosses itself (it turns {turns(ring):.3g} times around)")
         if not inner and is_convex(outer):
             pieces: tuple[np.ndarray, ...] = (outer,)
         else:
@@ -191,6 +194,37 @@ def hull_triangles(points: np.ndarray, where: str = "piece") -> tuple[np.ndarray
     return np.ascontiguousarray(tri.reshape(-1, 3)), np.ascontiguousarray(planes)
 
 
+def _check_convex(obstacles: Sequence[Obstacle], vertices: np.ndarray, piece_start: np.ndarray) -> None:
+    """InputError unless every planar piece is a convex counter-clockwise polygon of 3 or more
+    finite vertices, turning once around: the kernels' bounds and distances hold only for those
+    (a piece given clockwise, self-crossing or with a NaN would be passed over or never bounded)."""
+    sizes = np.diff(piece_start)  # >= 3 each (pack_obstacles refused smaller pieces)
+    first = np.repeat(piece_start[:-1], sizes)
+    at = np.arange(len(vertices))
+    nxt = np.where(at + 1 == np.repeat(piece_start[1:], sizes), first, at + 1)
+    prv = np.where(at == first, np.repeat(piece_start[1:] - 1, sizes), at - 1)
+    a, b = vertices - vertices[prv], vertices[nxt] - vertices
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    turning = np.add.reduceat(np.arctan2(cross, np.einsum("ij,ij->i", a, b)), piece_start[:-1])  # pieces: >= 1
+    scale = np.hypot(*a.T) * np.hypot(*b.T)
+    left = np.logical_and.reduceat(cross >= -1e-9 * scale, piece_start[:-1])  # rounding of a straight vertex
+    bad = ~left | ~(np.abs(turning - 2 * np.pi) < 1e-6)
+    bad |= ~np.logical_and.reduceat(np.isfinite(vertices).all(axis=1), piece_start[:-1])
+    if bad.any():
+        _refuse_piece(obstacles, int(np.flatnonzero(bad)[0]), sizes)
+
+
+def _refuse_piece(obstacles: Sequence[Obstacle], k: int, sizes: np.ndarray) -> None:
+    counts = np.cumsum([len(o.pieces) for o in obstacles])
+    owner = int(np.searchsorted(counts, k, side="right"))
+    index = k - (int(counts[owner - 1]) if owner else 0)
+    where = obstacles[owner].source or f"obstacle {owner + 1}"
+    raise InputError(
+        f"{where}: convex piece {index + 1} is not a convex counter-clockwise polygon of 3 or more finite "
+        f"vertices turning once around ({int(sizes[k])} vertices); Obstacle.from_polygon makes valid pieces"
+    )
+
+
 def pack_obstacles(obstacles: Sequence[Obstacle], tolerance: float, dim: int | None = None) -> PackedObstacles:
     """Flatten the convex pieces of every obstacle; boxes grown by ``tolerance``; the grid.
     Solid obstacles (3D pieces) are packed as their hulls' triangles (see PackedObstacles);
@@ -209,12 +243,21 @@ def pack_obstacles(obstacles: Sequence[Obstacle], tolerance: float, dim: int | N
             else:
                 edge = np.roll(piece, -1, axis=0) - piece
                 length = np.linalg.norm(edge, axis=1)
+                if not np.all(length > 0):  # a repeated vertex (a ring given with its closing copy)
+                    piece = piece[length > 0]
+                    edge = np.roll(piece, -1, axis=0) - piece
+                    length = np.linalg.norm(edge, axis=1)
+                if len(piece) < 3:
+                    _refuse_piece(obstacles, len(piece_start) - 1, np.append(np.diff(piece_start), len(piece)))
                 verts.append(piece)
-                normals.append(np.column_stack([edge[:, 1] / length, -edge[:, 0] / length, length]))
+                with np.errstate(invalid="ignore", divide="ignore"):  # a bad piece is refused below
+                    normals.append(np.column_stack([edge[:, 1] / length, -edge[:, 0] / length, length]))
                 piece_start.append(piece_start[-1] + len(piece))
             boxes.append(np.r_[piece.min(axis=0) - tolerance, piece.max(axis=0) + tolerance])
         obstacle_start.append(obstacle_start[-1] + len(obstacle.pieces))
     dim = 3 if solid else 2
+    if not solid and verts:
+        _check_convex(obstacles, np.concatenate(verts), np.asarray(piece_start, dtype=np.int64))
     boxes_array = np.asarray(boxes, dtype=float).reshape(-1, 2 * dim)
     grid, cell_start, cell_pieces = build_grid(boxes_array)
     return PackedObstacles(

@@ -4,11 +4,14 @@ importer's geometry."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from splinesynth.errors import InputError
+
+EPS = float(np.finfo(float).eps)
 
 
 def signed_area(ring: np.ndarray) -> float:
@@ -26,8 +29,12 @@ def clean_ring(ring: np.ndarray | Sequence, *, ccw: bool = True, what: str = "co
     pts = pts[:, :2]
     if not np.all(np.isfinite(pts)):
         raise InputError(f"{what}: coordinates hold NaN or infinite values")
-    scale = max(float(np.abs(pts).max(initial=0.0)), 1e-300)
-    keep = np.linalg.norm(pts - np.roll(pts, 1, axis=0), axis=1) > 1e-12 * scale
+    # a vertex this close to its neighbour, or to the chord of its two, is repeated or collinear:
+    # a share of the ring's own size plus a few ulps of its coordinates (a share of |x| alone
+    # would cut real tips off a ring far from the origin)
+    size, far = float(np.ptp(pts, axis=0).max(initial=0.0)), float(np.abs(pts).max(initial=0.0))
+    near = max(1e-12 * size + 16 * EPS * far, 1e-300)
+    keep = np.linalg.norm(pts - np.roll(pts, 1, axis=0), axis=1) > near
     pts = pts[keep]
     changed = True
     while changed and len(pts) >= 3:
@@ -36,7 +43,7 @@ def clean_ring(ring: np.ndarray | Sequence, *, ccw: bool = True, what: str = "co
             nxt[:, 0] - prev[:, 0]
         )
         span = np.linalg.norm(nxt - prev, axis=1)
-        collinear = np.abs(cross) <= 1e-12 * scale * np.maximum(span, 1e-300)
+        collinear = np.abs(cross) <= near * np.maximum(span, 1e-300)
         changed = bool(collinear.any())
         if changed:  # not two neighbours at once: a near-duplicate pair at a corner would cut the corner off
             pts = pts[~(collinear if collinear.all() else collinear & ~np.roll(collinear, 1))]
@@ -50,11 +57,22 @@ def clean_ring(ring: np.ndarray | Sequence, *, ccw: bool = True, what: str = "co
     return pts
 
 
-def is_convex(ring: np.ndarray) -> bool:
-    """True when a counter-clockwise ring turns left (or goes straight) at every vertex."""
+def turns(ring: np.ndarray) -> float:
+    """How many times a ring turns around (its exterior angles over 2 pi): +1 for a simple
+    counter-clockwise ring, -1 clockwise; a pentagram turns twice, a bow tie not at all."""
     prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
-    cross = (ring[:, 0] - prev[:, 0]) * (nxt[:, 1] - ring[:, 1]) - (ring[:, 1] - prev[:, 1]) * (nxt[:, 0] - ring[:, 0])
-    return bool(np.all(cross >= 0))
+    a, b = ring - prev, nxt - ring
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return float(np.arctan2(cross, np.einsum("ij,ij->i", a, b)).sum()) / (2 * math.pi)
+
+
+def is_convex(ring: np.ndarray) -> bool:
+    """True when a counter-clockwise ring turns left (or goes straight) at every vertex and once
+    around in all (a pentagram turns left everywhere, twice around)."""
+    prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+    a, b = ring - prev, nxt - ring
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return bool(np.all(cross >= 0)) and abs(turns(ring) - 1.0) < 1e-9
 
 
 def points_inside(points: np.ndarray, rings: Sequence[np.ndarray]) -> np.ndarray:

@@ -13,6 +13,7 @@ import pytest
 import shapely
 from scipy.interpolate import BSpline
 
+from splinesynth.errors import InputError
 from splinesynth.geometry.bspline import BSplineCurve
 from splinesynth.geometry.clearance import _certify, bezier_segments, certified_clearance
 from splinesynth.geometry.obstacles import Obstacle, pack_obstacles
@@ -135,3 +136,37 @@ def test_3d_a_start_on_the_seam_of_a_box_cut_in_two_is_as_deep_as_in_the_box():
     c = certified_clearance_3d(curve, packed)
     assert c.distance <= -depth + 1e-12 and c.distance == pytest.approx(-depth, abs=1e-4)  # the samples: a V-shaped min
     assert c.upper_bound >= c.distance
+
+
+def test_pieces_given_by_hand_are_cleaned_or_refused():
+    """A piece given with its ring's closing copy had a zero-length edge, whose NaN normal made
+    the piece's lower bound +inf: the search passed over it and certified +0.3 for a line through
+    a 0.4-wide box (true: -0.2). The repeated vertex is now dropped; a clockwise, self-crossing
+    or non-finite piece is refused, and so is a self-crossing outline."""
+    box = np.array([(0, -1), (0.4, -1), (0.4, 1), (0, 1)], dtype=float)
+    line = BSplineCurve([(-1, 0), (0.2, 0.0), (1.4, 0)], 2)
+    closed = Obstacle(box, (), (np.vstack([box, box[:1]]),))
+    c = certified_clearance(line, pack_obstacles([closed], 0.1))
+    depth, _ = reference(line, [shapely.Polygon(box)])
+    assert depth == pytest.approx(-0.2, abs=1e-9) and c.distance <= depth + 1e-12
+    assert c.distance == pytest.approx(-0.2, abs=1e-8)
+    star = 10 * np.column_stack(
+        [np.cos(np.pi / 2 + 4 * np.pi * np.arange(5) / 5), np.sin(np.pi / 2 + 4 * np.pi * np.arange(5) / 5)]
+    )
+    for piece in (box[::-1], star, np.array([(0, 0), (1, 0), (np.nan, 1)])):
+        with pytest.raises(InputError, match="convex piece 1 is not a convex counter-clockwise polygon"):
+            pack_obstacles([Obstacle(box, (), (piece,), source="hand")], 0.1)
+    with pytest.raises(InputError, match=r"its outline crosses itself \(it turns 2 times around\)"):
+        Obstacle.from_polygon(star)
+
+
+def test_cleaning_keeps_a_small_tip_far_from_the_origin():
+    """Collinearity is judged against the ring's own size (and a few ulps), not against |x|: a tip
+    0.9e-6 high on a 10-wide ring at x = 1e6 was cut off, and the certified clearance was 9e-7
+    too high."""
+    ring = np.array([(1e6, 0), (1e6 + 5, 0.9e-6), (1e6 + 10, 0), (1e6 + 10, -5), (1e6, -5)])
+    obstacle = Obstacle.from_polygon(ring)
+    assert len(obstacle.outline) == 5
+    line = BSplineCurve([(1e6 - 1, 1e-6), (1e6 + 11, 1e-6)], 2)
+    c = certified_clearance(line, pack_obstacles([obstacle], 0.1))
+    assert c.distance == pytest.approx(1e-7, abs=1e-9)
