@@ -29,13 +29,16 @@ def clean_ring(ring: np.ndarray | Sequence, *, ccw: bool = True, what: str = "co
     pts = pts[:, :2]
     if not np.all(np.isfinite(pts)):
         raise InputError(f"{what}: coordinates hold NaN or infinite values")
-    # a vertex this close to its neighbour, or to the chord of its two, is repeated or collinear:
-    # a share of the ring's own size plus a few ulps of its coordinates (a share of |x| alone
-    # would cut real tips off a ring far from the origin)
+    # a vertex this close to its neighbour, or to the chord of its two, is repeated or collinear;
+    # a share of |x| (what rounding can do far from the origin) when dropping it adds material (a
+    # dent of an outline, a bump into a hole), a share of the ring's own size plus a few ulps when
+    # it takes material away: far from the origin a share of |x| would cut real tips off
     size, far = float(np.ptp(pts, axis=0).max(initial=0.0)), float(np.abs(pts).max(initial=0.0))
     near = max(1e-12 * size + 16 * EPS * far, 1e-300)
+    loose = max(near, 1e-12 * far)
     keep = np.linalg.norm(pts - np.roll(pts, 1, axis=0), axis=1) > near
     pts = pts[keep]
+    material_left = (signed_area(pts) > 0) == ccw if len(pts) >= 3 else True  # outlines: inside; holes: outside
     changed = True
     while changed and len(pts) >= 3:
         prev, nxt = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
@@ -43,7 +46,8 @@ def clean_ring(ring: np.ndarray | Sequence, *, ccw: bool = True, what: str = "co
             nxt[:, 0] - prev[:, 0]
         )
         span = np.linalg.norm(nxt - prev, axis=1)
-        collinear = np.abs(cross) <= near * np.maximum(span, 1e-300)
+        takes = (cross > 0) == material_left  # dropping a vertex that turns toward the material cuts it off
+        collinear = np.abs(cross) <= np.where(takes, near, loose) * np.maximum(span, 1e-300)
         changed = bool(collinear.any())
         if changed:  # not two neighbours at once: a near-duplicate pair at a corner would cut the corner off
             pts = pts[~(collinear if collinear.all() else collinear & ~np.roll(collinear, 1))]
