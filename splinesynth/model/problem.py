@@ -36,7 +36,7 @@ class Problem:
     """Everything a run needs. ``cost.tolerance`` and ``anneal.eps_max`` are resolved to lengths;
     start_tangent / end_tangent are unit vectors (the curve's direction at its ends) or None;
     through (w, dim) the waypoints the curve must pass in order (None: none) within
-    through_tolerance (a length)."""
+    through_tolerance (a length); knots_given: the knots were named or listed, not the default."""
 
     obstacles: tuple[Obstacle, ...]
     initial_curve: BSplineCurve
@@ -53,6 +53,7 @@ class Problem:
     limits: LimitsSettings = field(default_factory=LimitsSettings)
     through: np.ndarray | None = None
     through_tolerance: float = 0.0
+    knots_given: bool = False  # [curve] knots named ("bezier") or listed: escalation keeps their count
 
     @property
     def chord(self) -> float:
@@ -186,6 +187,7 @@ def make_problem(
         LimitsSettings(**settings.get("limits", {})),
         through=through,
         through_tolerance=through_tolerance,
+        knots_given=curve_s.knots != "clamped",
     )
 
 

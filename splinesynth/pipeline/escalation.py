@@ -35,11 +35,12 @@ PUSH_CLEARANCE = 0.5  # ... while the fit comes closer than this share of t to a
 
 
 def more_control_points(problem: Problem, factor: float) -> Problem | None:
-    """The problem with ``factor`` x the control points (uniform clamped knots only; None when its
-    knots are another kind, or the count would not grow or pass MAX_CONTROL_POINTS)."""
+    """The problem with ``factor`` x the control points (the default uniform clamped knots only, a
+    Bézier's of order control points too; None when the knots were named or listed, or the count
+    would not grow or pass MAX_CONTROL_POINTS)."""
     curve = problem.initial_curve
     n, order = curve.n_control, curve.order
-    if not np.array_equal(curve.knots, clamped_uniform_knots(n, order)) or n == order:
+    if problem.knots_given or not np.array_equal(curve.knots, clamped_uniform_knots(n, order)):
         return None
     count = min(MAX_CONTROL_POINTS, int(round(n * factor)))
     if count <= n:

@@ -23,7 +23,7 @@ from splinesynth.pipeline.routes3d import SolidScene, end_clearance_3d, route_cl
 from splinesynth.pipeline.routes_scene import KEEP_IN, RouteScene, reachable_scene
 from splinesynth.pipeline.routes_widest import Passage, widest_passage
 
-ROUTE_MARGIN = 1.25  # routes are searched this x t from the obstacles when the free space allows it
+ROUTE_MARGIN = 1.25  # a class's route is laid this x t from the obstacles where the class is open there
 CANDIDATES = 6  # route classes enumerated: [anneal] routes get anneals first, the rest on escalation
 MAX_PIECES = 20_000  # route classes in space are searched among at most this many convex pieces: the
 # roadmap's tests go through a grid of the grown pieces' boxes (routes3d_grid), so its cost grows about
@@ -189,13 +189,20 @@ def _signature(scene: RouteScene | None, path: np.ndarray, at: float, rank: int)
 
 
 def _classes_2d(problem: Problem, scene: RouteScene, t: float) -> tuple[list[RouteClass], float]:
-    """The route classes at ROUTE_MARGIN x t if the free space is open there, else at t."""
+    """The route classes that keep t, each class's route taken at ROUTE_MARGIN x t where it is
+    open there (room for the anneal), else at t. Classes are found at t: a passage between 2 t
+    and 2 ROUTE_MARGIN t wide is closed at the margin, and searching there first hid it whenever
+    any route was open at the margin (a detour 28 % longer won). Signatures are at t."""
     P = problem.initial_curve.control_points
-    for at in (ROUTE_MARGIN * t, t):
-        classes = route_classes(scene, P[0], P[-1], at, k=CANDIDATES)
-        if classes:
-            return classes, at
-    return [], t
+    classes = route_classes(scene, P[0], P[-1], t, k=CANDIDATES)
+    if not classes:
+        return [], t
+    by_signature = {c.signature: c for c in classes}
+    for roomy in route_classes(scene, P[0], P[-1], ROUTE_MARGIN * t, k=CANDIDATES):
+        signature = route_signature(scene, roomy.path, t)
+        if signature in by_signature:
+            by_signature[signature] = RouteClass(roomy.path, roomy.length, signature)
+    return sorted(by_signature.values(), key=lambda c: c.length), t
 
 
 def drawn_start(problem: Problem) -> Start:

@@ -152,7 +152,8 @@ def route_classes(
 ) -> list[RouteClass]:
     """The shortest routes of the (up to) k cheapest homotopy classes from start to end that keep
     the tolerance t (with the conservative circumscribed growth), sorted by length; classes longer
-    than ``ratio`` x the shortest are not searched. [] when no route exists in the grown free
+    than ``ratio`` x the shortest are not searched (the search goes as far as the shortest takes,
+    ratio x the chord first, then twice as far each time). [] when no route exists in the grown free
     space (see :func:`routes_widest.widest_passage` for why); when only the bulge of the
     ``sides``-gon closes the passage (t within 2 % below t*), the search reruns with FINE_SIDES.
     ``max_pieces``: the cap (module docstring); ``max_states``: popped search states at most (a
@@ -177,8 +178,10 @@ def route_classes(
         classes = _search(graph, k, ratio, simple, max_states)
         if classes:
             target = ratio * classes[0].length
-        if len(classes) >= k or graph.reach >= target * (1 - 1e-12):
+        if len(classes) >= k or (classes and graph.reach >= target * (1 - 1e-12)):
             return classes
+        if not classes and graph.reach >= target * (1 - 1e-12):
+            target *= 2  # the ends are connected: the shortest route is longer than ratio x the chord
         if graph.reach < bound:  # the cap holds the bound down
             if classes and cap >= 4 * max_pieces:
                 return classes

@@ -108,7 +108,54 @@ def test_more_control_points_for_escalation():
     assert np.array_equal(more.initial_curve.control_points[[0, -1]], p.initial_curve.control_points[[0, -1]])
     assert more_control_points(p, 100.0).initial_curve.n_control == MAX_CONTROL_POINTS
     bezier = problem([CUP], [(0, 0), (24, 0)], curve={"control_points": 4, "knots": "bezier"})
-    assert more_control_points(bezier, 2.0) is None  # other knots than uniform: the count is theirs
+    assert more_control_points(bezier, 2.0) is None  # knots named (or listed): the count is theirs
+    default = problem([CUP], [(0, 0), (24, 0)])  # a chord: a cubic of 4 control points, uniform knots
+    assert default.initial_curve.n_control == default.initial_curve.order == 4
+    assert more_control_points(default, 1.5).initial_curve.n_control == 6  # escalates, as a Bézier once did not
+
+
+def rect(x0: float, y0: float, x1: float, y1: float) -> list[tuple[float, float]]:
+    return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+
+
+def test_a_passage_open_at_t_but_not_at_the_search_margin_is_taken():
+    """A wall across the chord with a gap 2.2 t wide off the chord (closed at the 1.25 t the
+    routes are laid at): the classes are found at t, so the curve goes through the gap (~22.5)
+    instead of round the wall's end (> 28, which alone was found before)."""
+    walls = [rect(9.5, -9, 10.5, 4.0), rect(9.5, 6.2, 10.5, 100)]
+    result = ss.synthesize(problem(walls, [(0, 0), (20, 0)], cost={"tolerance": 1.0}), seed=1)
+    assert result.feasible and dense_clearance(result, walls) >= 1.0 - 1e-9
+    assert result.curve.length() < 23.0
+
+
+def test_a_route_longer_than_two_and_a_half_chords_is_found():
+    """The route classes were searched up to 2.5 x the chord only, and none found meant only the
+    straight start: "infeasible" round a wall whose way round is 2.9 chords. Reference: the exact
+    shortest route round the wall's end grown by t (tangents and arcs of radius t)."""
+    t, wall = 0.5, rect(-5, -0.5, 3, 0.5)
+    result = ss.synthesize(problem([wall], [(0, -1.5), (0, 1.5)], cost={"tolerance": t}), seed=1)
+    assert result.feasible and dense_clearance(result, [wall]) >= t - 1e-9
+    corner, start = np.array([3.0, -0.5]), np.array([0.0, -1.5])
+    d = np.linalg.norm(start - corner)
+    away = np.arctan2(*(start - corner)[::-1])
+    touch = away + np.arccos(t / d)  # the tangent's point on the circle round the corner, below it
+    quarter = np.sqrt(d * d - t * t) + t * ((0.0 - touch) % (2 * np.pi))  # tangent, then arc to the end
+    reference = 2 * quarter + 1.0  # and the wall's end, 1 long
+    assert reference == pytest.approx(8.6526, abs=1e-3)
+    assert reference <= result.curve.length() < 1.06 * reference
+
+
+def test_escalation_gives_a_chords_cubic_more_control_points():
+    """Four alternating walls between two points given as ends only: the start is a cubic of 4
+    control points, which cannot weave them; escalation (1.5x, 2x, 3x) now applies to it too."""
+    walls = []
+    for i, x in enumerate([2, 4, 6, 8]):
+        walls.append(rect(x - 0.15, -50, x + 0.15, 1.0) if i % 2 == 0 else rect(x - 0.15, -1.0, x + 0.15, 50))
+    p = problem(walls, [(0, 0), (10, 0)], cost={"tolerance": 0.3})
+    assert p.initial_curve.n_control == 4
+    result = ss.synthesize(p, seed=1)
+    assert result.feasible and dense_clearance(result, walls) >= 0.3 - 1e-9
+    assert result.curve.n_control > 4
 
 
 def alternating_walls(count: int, width: float = 0.4) -> list[list[tuple[float, float]]]:
