@@ -207,7 +207,7 @@ def _check_convex(obstacles: Sequence[Obstacle], vertices: np.ndarray, piece_sta
     cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
     turning = np.add.reduceat(np.arctan2(cross, np.einsum("ij,ij->i", a, b)), piece_start[:-1])  # pieces: >= 1
     scale = np.hypot(*a.T) * np.hypot(*b.T)
-    left = np.logical_and.reduceat(cross >= -1e-9 * scale, piece_start[:-1])  # rounding of a straight vertex
+    left = np.logical_and.reduceat(cross >= -1e-6 * scale, piece_start[:-1])  # a straight vertex, rounded
     bad = ~left | ~(np.abs(turning - 2 * np.pi) < 1e-6)
     bad |= ~np.logical_and.reduceat(np.isfinite(vertices).all(axis=1), piece_start[:-1])
     if bad.any():
