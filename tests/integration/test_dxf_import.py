@@ -131,6 +131,22 @@ def test_gap_tolerance(tmp_path):
         read_drawing(path, chord_tolerance=0)
 
 
+def test_a_part_smaller_than_a_few_gap_tolerances_is_warned_of(tmp_path):
+    """--gap-tolerance 20 beside a 10 x 10 part: the snapping merges the part's vertices (it was
+    read "inside a hole", the plate 1,200 larger) without a word; now a warning names it."""
+
+    def build(msp):
+        msp.add_lwpolyline([(0, 0), (200, 0), (200, 100), (0, 100)], close=True)
+        msp.add_lwpolyline([(250, 45), (260, 45), (260, 55), (250, 55)], close=True, dxfattribs={"layer": "PART"})
+
+    path = save(tmp_path, build)
+    _, said = read(path, gap_tolerance=20)
+    (warning,) = [w for w in said if "across" in w]
+    assert "LWPOLYLINE #" in warning and "on layer PART: 10 across, less than 4 x the gap tolerance 20" in warning
+    _, said = read(path, gap_tolerance=1)
+    assert not any("across" in w for w in said)
+
+
 def test_lines_and_arcs_in_any_order_and_direction(tmp_path):
     def build(msp):  # a slot: two lines and two half circles, one line and one arc drawn backwards
         msp.add_line((0, 0), (10, 0))

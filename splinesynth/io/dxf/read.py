@@ -133,6 +133,28 @@ def _layer_matcher(patterns: Sequence[str], path_layer: str, keep_in_layer: str 
     return is_obstacle
 
 
+SMALL_BESIDE_GAP = 4.0  # a shape less than this x the gap tolerance across is collapsed by the snapping
+
+
+def _small_beside_the_gap(shapes, gap: float, scale: float, tally: Tally) -> None:
+    """Warn of closed shapes less than SMALL_BESIDE_GAP x a given gap tolerance across: vertices
+    closer than the gap become one, so such a part is merged, moved or lost without another word."""
+    small = []
+    for shape, found in shapes:
+        if shape.closed:
+            size = float(np.ptp(np.concatenate([s.hull() for s in shape.segments]), axis=0).max())
+            if size < SMALL_BESIDE_GAP * gap:
+                small.append((found, size))
+    if small:
+        found, size = min(small, key=lambda f: f[1])
+        more = f" and {len(small) - 1} more" if len(small) > 1 else ""
+        tally.say(
+            f"{found.label} on layer {found.layer}{more}: {size * scale:.4g} across, less than "
+            f"{SMALL_BESIDE_GAP:g} x the gap tolerance {gap * scale:.4g}: the snapping merges its vertices, so it "
+            f"may be read moved, merged or not at all; lower --gap-tolerance"
+        )
+
+
 def read_drawing(path: str | Path, *args, **options) -> Drawing:
     """Read obstacles and the path of a DXF drawing (arguments: ``_read_drawing``). The reader's
     boundary: any failure that is not already an InputError (a damaged file can trip ezdxf or the
@@ -205,6 +227,8 @@ def _read_drawing(
     diag = float(np.linalg.norm(np.ptp(np.concatenate(hull), axis=0))) if hull else 0.0
     gap = GAP_FRACTION * diag if gap_tolerance is None else float(gap_tolerance) / scale
     chord = CHORD_FRACTION * diag if chord_tolerance is None else float(chord_tolerance) / scale
+    if gap_tolerance is not None:
+        _small_beside_the_gap(found.shapes + found.keep_in, gap, scale, tally)
     path_pts = [pts[:, :2] for pts, _ in found.paths]
     read = read_material(
         found.shapes,
