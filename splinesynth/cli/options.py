@@ -133,7 +133,8 @@ def add_import_options(parser: argparse.ArgumentParser) -> None:
         "--accept-damaged",
         action="store_true",
         help="read a damaged DXF even when the repair lost numbers (coordinates may be wrong), leaving out "
-        "entities with coordinates that are not finite or beyond +-1e12 (otherwise both refuse the drawing)",
+        "unreadable entities and ones with coordinates that are not finite or beyond +-1e12 (otherwise these "
+        "refuse the drawing)",
     )
     mesh = parser.add_argument_group("mesh import (STL, OBJ, PLY, OFF)")
     mesh.add_argument(

@@ -141,8 +141,8 @@ def test_absurd_obstacle_coordinates(tmp_path, capsys, value):
     be certified through it. --accept-damaged leaves it out, with a warning."""
     outline = [(4, -1), (value, -1), (8, 1.5), (4, 1.5)]
     path = drawing(tmp_path / "absurd.dxf", obstacles=[outline, [(4, 3), (8, 3), (8, 5), (4, 5)]])
-    err = refused(capsys, tmp_path, path, "has coordinates beyond +-1e+12 or not finite (a damaged number)")
-    assert "on layer OBST " in err and "--accept-damaged leaves the entity out" in err
+    err = refused(capsys, tmp_path, path, ": coordinates beyond +-1e+12 or not finite (a damaged number)")
+    assert "on layer OBST: " in err and "--accept-damaged leaves the entity out" in err
     code = main(["synth", str(path), "-o", str(tmp_path / "out.dxf"), *QUICK, "--accept-damaged"])
     assert code == 0 and "coordinates beyond +-1e+12 or not finite" in capsys.readouterr().err
 
@@ -150,7 +150,7 @@ def test_absurd_obstacle_coordinates(tmp_path, capsys, value):
 @pytest.mark.parametrize("value", [float("nan"), 1e300])
 def test_absurd_path_coordinates(tmp_path, capsys, value):
     path = drawing(tmp_path / "absurd.dxf", route=[(0, 0), (value, 1), (12, 0)])
-    refused(capsys, tmp_path, path, "has coordinates beyond +-1e+12 or not finite")
+    refused(capsys, tmp_path, path, ": coordinates beyond +-1e+12 or not finite")
     code = main(["synth", str(path), "-o", str(tmp_path / "out.dxf"), *QUICK, "--accept-damaged"])
     assert code == 2 and "no path found" in capsys.readouterr().err
 

@@ -137,7 +137,9 @@ def test_bad_meshes_are_skipped_with_reasons(tmp_path):
     add_mesh(msp, open_v, open_f[:-1])  # open box
     msp.add_line((-3, 0, 0), (6, 0, 1), dxfattribs={"layer": "PATH"})  # ends differ in z
     doc.saveas(tmp_path / "bad.dxf")
-    with pytest.raises(InputError, match="MESH #.* has coordinates beyond .* or not finite .*--accept-damaged"):
+    with pytest.raises(
+        InputError, match="MESH #.* on layer .*: coordinates beyond .* or not finite .*--accept-damaged"
+    ):
         read(tmp_path / "bad.dxf")  # a damaged number: what the mesh draws is unknown
     drawing, said = read(tmp_path / "bad.dxf", accept_damaged=True)
     assert len(drawing.obstacles) == 2 and drawing.path.shape == (2, 3)

@@ -9,7 +9,7 @@ from collections import Counter
 import numpy as np
 
 from splinesynth.errors import InputError
-from splinesynth.io.dxf.entities import Found, Shape, Skip, convert, one_line, walk
+from splinesynth.io.dxf.entities import Damage, Found, Shape, Skip, convert, one_line, walk
 from splinesynth.io.dxf.path import PATH_TYPES, path_vertices
 from splinesynth.io.dxf.solids import is_solid, mesh_arrays
 from splinesynth.io.dxf.tally import Tally
@@ -17,7 +17,7 @@ from splinesynth.io.dxf.waypoints import THROUGH_LAYER, waypoint_location
 from splinesynth.model.settings import LimitsSettings, check
 
 LARGEST = 1e12  # coordinates beyond this (or NaN) mark a damaged entity
-DAMAGED = f"coordinates beyond +-{LARGEST:g} or not finite"
+DAMAGED = f"coordinates beyond +-{LARGEST:g} or not finite (a damaged number)"
 
 
 class Collected:
@@ -43,7 +43,8 @@ class Collected:
         meshed = 0  # solid mesh vertices on obstacle layers
         drawn = 0  # polyline vertices on obstacle layers: the vertex limit before the (slower) conversion
         keep_seen = False
-        for count, found in enumerate(walk(msp, tally.skip, tally.expanded), 1):
+        skipped = lambda found, reason: self._left_out(found, reason, tally)  # noqa: E731
+        for count, found in enumerate(walk(msp, skipped, tally.expanded), 1):
             check(limits, "entities", count, str(tally.path), "the entities (block references expanded)")
             key = found.layer.casefold()
             self.layers[found.layer] += 1
@@ -92,23 +93,23 @@ class Collected:
             tally.skip(found, reason)
             return []
         except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError, ezdxf.DXFError) as exc:
-            tally.skip(found, Skip(f"unreadable ({one_line(exc)})"))
+            self._left_out(found, Damage(f"unreadable ({one_line(exc)})"), tally)
             return []
         extent = np.concatenate([seg.hull() for shape in shapes for seg in shape.segments])
         if not np.all(np.abs(extent) < LARGEST):
-            self._left_out(found, Skip(DAMAGED), tally)
+            self._left_out(found, Damage(DAMAGED), tally)
             return []
         tally.outcome(found, "shape")
         return shapes
 
     def _left_out(self, found: Found, reason: Skip, tally: Tally) -> None:
-        """Skip an entity; one with damaged coordinates (a number written as nan, inf or 1e999)
+        """Skip an entity; a damaged one (unreadable, a number written as nan, inf or 1e999)
         refuses the drawing unless damage is accepted: what it drew is unknown, and a curve could
         be certified through a part that was left out."""
-        if reason.reason == DAMAGED and not self.accept_damaged:
+        if isinstance(reason, Damage) and not self.accept_damaged:
             raise InputError(
-                f"{tally.path}: {found.label} on layer {found.layer} has {DAMAGED} (a damaged number): what it "
-                f"draws is unknown, so the drawing is refused (--accept-damaged leaves the entity out)"
+                f"{tally.path}: {found.label} on layer {found.layer}: {reason.reason}; what it draws is unknown, "
+                f"so the drawing is refused (--accept-damaged leaves the entity out)"
             )
         tally.skip(found, reason)
 
@@ -116,24 +117,24 @@ class Collected:
         try:
             vertices = path_vertices(found)
             if not np.all(np.abs(vertices) < LARGEST):
-                raise Skip(DAMAGED)
+                raise Damage(DAMAGED)
             self.paths.append((vertices, found))
         except Skip as reason:
             self._left_out(found, reason, tally)
         except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError) as exc:
-            tally.skip(found, Skip(f"unreadable ({one_line(exc)})"))
+            self._left_out(found, Damage(f"unreadable ({one_line(exc)})"), tally)
 
     def _waypoint(self, found: Found, tally: Tally) -> None:
         try:
             location = waypoint_location(found)
             if not np.all(np.abs(location) < LARGEST):
-                raise Skip(DAMAGED)
+                raise Damage(DAMAGED)
             self.waypoints.append((location, found))
             tally.outcome(found, "waypoint")
         except Skip as reason:
             self._left_out(found, reason, tally)
         except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError) as exc:
-            tally.skip(found, Skip(f"unreadable ({one_line(exc)})"))
+            self._left_out(found, Damage(f"unreadable ({one_line(exc)})"), tally)
 
 
 def _is_open_curve(found: Found) -> bool:

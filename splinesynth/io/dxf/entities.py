@@ -80,6 +80,12 @@ class Skip(Exception):
         self.reason, self.warn = reason, warn
 
 
+class Damage(Skip):
+    """An entity whose data is damaged (unreadable, numbers lost): what it draws is unknown, so
+    leaving it out could certify a curve through a part; the reader refuses the drawing unless
+    damage is accepted."""
+
+
 @dataclass(frozen=True)
 class Shape:
     """What a converter finds: exact pieces in WCS (x, y), in any order and direction, closed or
@@ -139,7 +145,7 @@ def walk(
             own = entity.dxf.get("layer", "0") or "0"
             handle = entity.dxf.get("handle") or "?"
         except Exception:  # noqa: BLE001 -- a damaged entity without the common attributes
-            skipped(Found(entity, layer or "?", f"{kind} in {label}" if label else kind), Skip("damaged entity"))
+            skipped(Found(entity, layer or "?", f"{kind} in {label}" if label else kind), Damage("damaged entity"))
             continue
         eff = layer if (layer is not None and own == "0") else own
         found = Found(entity, eff, f"{kind} in {label}" if label else f"{kind} #{handle}")
@@ -155,7 +161,7 @@ def walk(
             skipped(found, Skip(f"block {deep.name!r} refers to itself or nests deeper than {MAX_BLOCK_DEPTH}"))
             continue
         except Exception as exc:  # noqa: BLE001 -- ezdxf raises many types on broken blocks
-            skipped(found, Skip(f"block {name!r} cannot be expanded ({one_line(exc)})"))
+            skipped(found, Damage(f"block {name!r} cannot be expanded ({one_line(exc)})"))
             continue
         for what in dict.fromkeys(lost):
             skipped(found, Skip(f"block {name!r}: a {what} in it cannot be transformed as the block is placed"))
@@ -404,7 +410,7 @@ def _spline(e) -> list[Shape]:
     try:
         tool = e.construction_tool()
     except (ValueError, ZeroDivisionError, IndexError) as exc:
-        raise Skip(f"unreadable spline ({one_line(exc)})") from None
+        raise Damage(f"unreadable spline ({one_line(exc)})") from None
     ctrl = flat_points(tool.control_points, "control points")
     weights = np.asarray(tool.weights(), dtype=float) if tool.is_rational else None
     segs = bspline_beziers(ctrl, np.asarray(tool.knots(), dtype=float), tool.degree, weights)

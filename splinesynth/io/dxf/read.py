@@ -198,8 +198,8 @@ def _read_drawing(
     limits : file size, entity, vertex and piece limits (InputError beyond them; default LimitsSettings()).
     threshold : CoACD's concavity threshold for nonconvex solid obstacles (MESH, polyface).
     keep_in_layer : the curve must stay inside the outline drawn on this layer (case-insensitive).
-    accept_damaged : read a file whose recovery lost numbers, and leave out entities with coordinates
-        that are not finite or beyond +-1e12, instead of refusing it.
+    accept_damaged : read a file whose recovery lost numbers, and leave out unreadable entities and
+        ones with coordinates that are not finite or beyond +-1e12, instead of refusing it.
     """
     path = Path(path)
     limits = LimitsSettings() if limits is None else limits

@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.io.dxf.entities import Found, Skip, one_line
+from splinesynth.io.dxf.entities import Damage, Found, Skip, one_line
 from splinesynth.model.settings import LimitsSettings, check
 
 LARGEST = 1e12  # coordinates beyond this (or NaN) mark a damaged entity, as for planar entities
@@ -50,7 +50,7 @@ def fan_triangles(faces: Sequence[Sequence[int]], count: int) -> np.ndarray:
             idx.pop()
         bad = [i for i in idx if not 0 <= i < count]
         if bad:
-            raise Skip(f"a face refers to vertex {bad[0]}; the mesh has {count}")
+            raise Damage(f"a face refers to vertex {bad[0]}; the mesh has {count}")
         tris += [(idx[0], idx[j], idx[j + 1]) for j in range(1, len(idx) - 1)]
     return np.asarray(tris, dtype=np.int64).reshape(-1, 3)
 
@@ -69,9 +69,9 @@ def mesh_arrays(found: Found) -> tuple[np.ndarray, np.ndarray]:
             vertices, faces = built.vertices, built.faces
         V = np.asarray([tuple(v)[:3] for v in vertices], dtype=float).reshape(-1, 3)
     except Exception as exc:  # noqa: BLE001 -- damaged entities fail in ezdxf in many ways
-        raise Skip(f"unreadable mesh ({one_line(exc)})") from None
+        raise Damage(f"unreadable mesh ({one_line(exc)})") from None
     if not np.all(np.abs(V) < LARGEST):
-        raise Skip(f"coordinates beyond +-{LARGEST:g} or not finite")  # collect.DAMAGED: refused unless accepted
+        raise Damage(f"coordinates beyond +-{LARGEST:g} or not finite (a damaged number)")
     F = fan_triangles(faces, len(V))
     if not len(F):
         raise Skip("a mesh without faces")
