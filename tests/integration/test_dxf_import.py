@@ -238,6 +238,53 @@ def test_a_rotated_block_inside_a_non_uniformly_scaled_one_is_sheared(tmp_path):
     assert true.difference(shape(drawing)).area < 1e-6 and shape(drawing).difference(true).area < 1e-2
 
 
+def test_damaged_entities_refuse_only_where_they_are_read_and_a_self_reference_loses_itself(tmp_path):
+    """A SPLINE whose knots do not fit (7 for 4 points of degree 3) on an obstacle layer refuses the
+    drawing (--accept-damaged leaves it out); an undefined block on a layer that is not read is
+    only skipped; a block that refers to itself loses that reference, not the blocks around it."""
+
+    def spline(msp):
+        msp.add_lwpolyline(SQUARE, close=True)
+        bad = msp.add_spline(dxfattribs={"layer": "PART"})
+        bad.control_points, bad.knots, bad.dxf.degree = (
+            [(0, 20, 0), (5, 25, 0), (10, 20, 0), (15, 25, 0)],
+            [0] * 4 + [1] * 3,
+            3,
+        )
+
+    path = save(tmp_path, spline, name="spline.dxf")
+    with pytest.raises(InputError, match=r"SPLINE #\w+ on layer PART: unreadable spline .*--accept-damaged"):
+        read(path)
+    drawing, said = read(path, accept_damaged=True)
+    assert len(drawing.obstacles) == 1 and any("SPLINE skipped: unreadable spline" in w for w in said)
+
+    def frame(msp):
+        msp.add_lwpolyline(SQUARE, close=True, dxfattribs={"layer": "PLATE"})
+        msp.doc.blocks.new("TITLE").add_line((0, 0), (1, 1))
+        msp.add_blockref("TITLE", (50, 0), dxfattribs={"layer": "FRAME"})
+
+    doc = ezdxf.readfile(save(tmp_path, frame, name="frame.dxf"))
+    doc.blocks.delete_block("TITLE", safe=False)
+    doc.saveas(tmp_path / "frame.dxf")
+    drawing, _ = read(tmp_path / "frame.dxf", obstacle_layers=("PLATE",))
+    assert len(drawing.obstacles) == 1 and any("block 'TITLE' cannot be expanded" in w for w in drawing.skipped)
+    with pytest.raises(InputError, match="block 'TITLE' cannot be expanded"):
+        read(tmp_path / "frame.dxf")  # FRAME read as an obstacle layer
+
+    def nested(msp):
+        a = msp.doc.blocks.new("A")
+        a.add_lwpolyline([(0, 0), (4, 0), (4, 3), (0, 3)], close=True)
+        a.add_blockref("B", (10, 0))
+        b = msp.doc.blocks.new("B")
+        b.add_circle((0, 0), 1)
+        b.add_blockref("B", (5, 0))
+        msp.add_blockref("A", (0, 0))
+
+    drawing, said = read(save(tmp_path, nested, name="nested.dxf"))
+    assert len(drawing.obstacles) == 2  # the rectangle, and B's circle once
+    assert any("block 'A': block 'B' refers to itself or nests deeper than 32" in w for w in said)
+
+
 def test_hatch_with_clockwise_and_shuffled_edges(tmp_path):
     def build(msp):
         hatch = msp.add_hatch()

@@ -89,8 +89,8 @@ class Collected:
 
         try:
             shapes = convert(found)
-        except Skip as reason:
-            tally.skip(found, reason)
+        except Skip as reason:  # a Damage refuses
+            self._left_out(found, reason, tally)
             return []
         except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError, ezdxf.DXFError) as exc:
             self._left_out(found, Damage(f"unreadable ({one_line(exc)})"), tally)
@@ -106,12 +106,17 @@ class Collected:
         """Skip an entity; a damaged one (unreadable, a number written as nan, inf or 1e999)
         refuses the drawing unless damage is accepted: what it drew is unknown, and a curve could
         be certified through a part that was left out."""
-        if isinstance(reason, Damage) and not self.accept_damaged:
+        if isinstance(reason, Damage) and not self.accept_damaged and self._read(found.layer):
             raise InputError(
                 f"{tally.path}: {found.label} on layer {found.layer}: {reason.reason}; what it draws is unknown, "
                 f"so the drawing is refused (--accept-damaged leaves the entity out)"
             )
         tally.skip(found, reason)
+
+    def _read(self, layer: str) -> bool:
+        """Whether what is drawn on ``layer`` is read: an obstacle, keep-in, path or waypoint layer."""
+        key = layer.casefold()
+        return key in (self.path_key, self.keep_key, THROUGH_LAYER.casefold()) or bool(self.is_obstacle(layer))
 
     def _path_piece(self, found: Found, tally: Tally) -> None:
         try:

@@ -164,7 +164,7 @@ def walk(
             skipped(found, Damage(f"block {name!r} cannot be expanded ({one_line(exc)})"))
             continue
         for what in dict.fromkeys(lost):
-            skipped(found, Skip(f"block {name!r}: a {what} in it cannot be transformed as the block is placed"))
+            skipped(found, Skip(f"block {name!r}: {what}"))
         expanded(
             found, f"XCLIP boundary of block {name!r} ignored: the whole block is read" if _clipped(entity) else None
         )
@@ -185,7 +185,7 @@ def _block_content(insert, blocks: tuple[str, ...], lost: list[str]) -> list:
     composed matrices: an INSERT cannot carry a shear, which a rotated reference inside a
     non-uniformly scaled one has, and ezdxf's transformed INSERT would silently drop it. Entities
     on layer 0 of a nested block take its reference's layer, as on the way down; ``lost``
-    collects the types that could not be transformed."""
+    collects what was left out (entities that cannot be transformed, self-references)."""
     name = insert.dxf.get("name", "")
     if name in blocks or len(blocks) >= MAX_BLOCK_DEPTH:
         raise _Nesting(name)
@@ -200,7 +200,11 @@ def _block_content(insert, blocks: tuple[str, ...], lost: list[str]) -> list:
             if kind == "ATTDEF":
                 continue
             if kind == "INSERT":
-                inner = _block_content(e, blocks + (name,), lost)
+                try:
+                    inner = _block_content(e, blocks + (name,), lost)
+                except _Nesting as deep:  # that reference only: the rest of the block is read
+                    lost.append(f"block {deep.name!r} refers to itself or nests deeper than {MAX_BLOCK_DEPTH}")
+                    continue
                 layer = e.dxf.get("layer", "0") or "0"
                 for sub in inner:
                     if (sub.dxf.get("layer", "0") or "0") == "0":
@@ -232,10 +236,10 @@ def _transformed(entities: list, m, lost: list[str]) -> list:
             elif kind in ("LWPOLYLINE", "POLYLINE"):
                 out += _transformed(list(entity.virtual_entities()), m, lost)
             elif kind not in ANNOTATION:
-                lost.append(kind)
+                lost.append(f"a {kind} in it cannot be transformed as the block is placed")
         except NotImplementedError:
             if entity.dxftype() not in ANNOTATION:
-                lost.append(entity.dxftype())
+                lost.append(f"a {entity.dxftype()} in it cannot be transformed as the block is placed")
     return out
 
 
