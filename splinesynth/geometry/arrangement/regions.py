@@ -134,7 +134,7 @@ def material_regions(items: Sequence[Drawn | tuple], gap: float, chord: float) -
     length: dict = {}
     for group, index in groups.items():
         found, loose, said, length[group] = _group(
-            drawn, index, flat[group], group, max(gap, FLOOR * diag), NOISE * diag, chord
+            drawn, index, flat[group], group, max(gap, FLOOR * diag), NOISE * diag
         )
         regions += found
         dangling += loose
@@ -142,9 +142,9 @@ def material_regions(items: Sequence[Drawn | tuple], gap: float, chord: float) -
     return Material(tuple(regions), tuple(dangling), tuple(warnings), length)
 
 
-def _group(drawn: list[Drawn], index: list[int], flat, group: Hashable, tol: float, noise: float, chord: float):
+def _group(drawn: list[Drawn], index: list[int], flat, group: Hashable, tol: float, noise: float):
     """(regions, dangling, warnings, drawn length) of the items ``index`` of one group, whose
-    flattened chords are ``flat`` (points, rows, items that failed; ``chord``: their tolerance)."""
+    flattened chords are ``flat`` (points, rows, items that failed)."""
     points, rows, failed = flat
     said = [f"{drawn[index[k]].source}: no size (zero-length or degenerate pieces); not read" for k in failed]
     if not len(rows.u):
@@ -159,7 +159,7 @@ def _group(drawn: list[Drawn], index: list[int], flat, group: Hashable, tol: flo
     said += [
         f"{s}: fill boundary does not close within the gap tolerance {tol:.3g}; read as drawn lines" for s in opened
     ]
-    material, divided = _classify(noded, faces, fills, max(tol, chord))
+    material, divided = _classify(noded, faces, fills, tol)
     said += _divided_warnings(drawn, noded, faces, divided)
     regions = _conservative(_pieces(noded, faces, material, noise))
     named = [
@@ -283,8 +283,8 @@ def _classify(noded: Noded, faces: Faces, fills: dict[int, int], thin: float) ->
 
 def _divided_holes(faces: Faces, filled: np.ndarray, thin: float) -> dict[int, int]:
     """The components at odd depth (holes) whose lines divide them into two or more faces wider
-    than ``thin`` (the gap or the chord tolerance: thinner ones are slivers of the drawing or of
-    its chords), none of them filled (component -> that count). Which of those faces are parts is not drawn: a bar
+    than ``thin`` (the gap tolerance: thinner ones are slivers the snapping left), none of them
+    filled (component -> that count). Which of those faces are parts is not drawn: a bar
     across a window, a pin resting on a bore's wall, a wheel's spokes all look like this, and so do
     the centre lines of a bore. Reading them all as material is the only reading that never
     certifies a curve through a part (and a hole's inside is reached only by a path that starts
@@ -294,7 +294,9 @@ def _divided_holes(faces: Faces, filled: np.ndarray, thin: float) -> dict[int, i
         return {}
     lengths = np.hypot(*(faces.points[faces.dest] - faces.points[faces.origin]).T)
     perimeter = np.bincount(faces.cycle, lengths, minlength=faces.unbounded)
-    wide = bounded[faces.area[bounded] > thin * perimeter[bounded]]  # not a sliver
+    wide = bounded[
+        2.0 * faces.area[bounded] > thin * perimeter[bounded]
+    ]  # wider than thin: a strip w x L has 2 A / P ~ w
     n_comp = len(faces.depth)
     count = np.bincount(faces.component[wide], minlength=n_comp)
     any_filled = np.zeros(n_comp, dtype=bool)
