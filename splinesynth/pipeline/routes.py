@@ -169,6 +169,14 @@ def route_classes(
     grown, rays = scene.grown(t, sides), Rays.of(scene, components(scene, t, sides), s, e)
     measure = np.sort(ellipse_measure(grown, s, e))
     excess, cap, target = FIRST_EXCESS, int(max_pieces), ratio * chord
+    # the shortest route is no longer than the chord plus the boundaries it detours along: the
+    # pieces' boxes' perimeters and the keep-in's (twice that, to be safe)
+    frame = (
+        0.0
+        if scene.keep_in is None
+        else float(np.linalg.norm(np.diff(scene.keep_in, axis=0, append=scene.keep_in[:1]), axis=1).sum())
+    )
+    longest = 2.0 * (chord + 2.0 * float(np.sum(grown.hi - grown.lo)) + frame)
     classes: list[RouteClass] = []
     for _ in range(40):
         bound = min(chord * (1 + excess), target)
@@ -181,6 +189,8 @@ def route_classes(
         if len(classes) >= k or (classes and graph.reach >= target * (1 - 1e-12)):
             return classes
         if not classes and graph.reach >= target * (1 - 1e-12):
+            if target >= longest:
+                return classes  # no shortest route is that long: the search ran out of states
             target *= 2  # the ends are connected: the shortest route is longer than ratio x the chord
         if graph.reach < bound:  # the cap holds the bound down
             if classes and cap >= 4 * max_pieces:
