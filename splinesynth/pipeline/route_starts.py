@@ -149,8 +149,9 @@ def _chained_starts(
 
 
 def _through_routes(problem: Problem, packed: PackedObstacles, drawn: Start, seed: int) -> Routes:
-    """The starts with waypoints: the drawn path (through them already), then the chained routes,
-    at ROUTE_MARGIN x t if every leg is open there, else at t; never a proof."""
+    """The starts with waypoints: the drawn path (through them already), then the chained routes;
+    in the plane each leg's classes found at t (:func:`_classes_at_t`), in space at ROUTE_MARGIN x
+    t if every leg is open there, else at t; never a proof."""
     t = float(problem.cost.tolerance)
     P = problem.initial_curve.control_points
     stops = np.vstack([P[:1], np.asarray(problem.through), P[-1:]])
@@ -161,9 +162,9 @@ def _through_routes(problem: Problem, packed: PackedObstacles, drawn: Start, see
         if solids is not None:
             return route_classes_3d(solids, a, b, at, seed=seed)
         assert scene is not None
-        return route_classes(scene, a, b, at, k=CANDIDATES)
+        return _classes_at_t(scene, a, b, at)
 
-    for at in (ROUTE_MARGIN * t, t):
+    for at in (ROUTE_MARGIN * t, t) if solids is not None else (t,):
         chains = _chained_starts(problem, between, at)
         if chains:
             break
@@ -189,20 +190,25 @@ def _signature(scene: RouteScene | None, path: np.ndarray, at: float, rank: int)
 
 
 def _classes_2d(problem: Problem, scene: RouteScene, t: float) -> tuple[list[RouteClass], float]:
-    """The route classes that keep t, each class's route taken at ROUTE_MARGIN x t where it is
-    open there (room for the anneal), else at t. Classes are found at t: a passage between 2 t
-    and 2 ROUTE_MARGIN t wide is closed at the margin, and searching there first hid it whenever
-    any route was open at the margin (a detour 28 % longer won). Signatures are at t."""
+    """The route classes between the problem's ends (:func:`_classes_at_t`), and t."""
     P = problem.initial_curve.control_points
-    classes = route_classes(scene, P[0], P[-1], t, k=CANDIDATES)
+    return _classes_at_t(scene, P[0], P[-1], t), t
+
+
+def _classes_at_t(scene: RouteScene, a: np.ndarray, b: np.ndarray, t: float) -> list[RouteClass]:
+    """The route classes from a to b that keep t, each class's route taken at ROUTE_MARGIN x t
+    where it is open there (room for the anneal), else at t. Classes are found at t: a passage
+    between 2 t and 2 ROUTE_MARGIN t wide is closed at the margin, and searching there first hid
+    it whenever any route was open at the margin (a detour 28 % longer won). Signatures are at t."""
+    classes = route_classes(scene, a, b, t, k=CANDIDATES)
     if not classes:
-        return [], t
+        return []
     by_signature = {c.signature: c for c in classes}
-    for roomy in route_classes(scene, P[0], P[-1], ROUTE_MARGIN * t, k=CANDIDATES):
+    for roomy in route_classes(scene, a, b, ROUTE_MARGIN * t, k=CANDIDATES):
         signature = route_signature(scene, roomy.path, t)
         if signature in by_signature:
             by_signature[signature] = RouteClass(roomy.path, roomy.length, signature)
-    return sorted(by_signature.values(), key=lambda c: c.length), t
+    return sorted(by_signature.values(), key=lambda c: c.length)
 
 
 def drawn_start(problem: Problem) -> Start:

@@ -257,3 +257,18 @@ def test_bad_through_tolerance_is_refused_in_one_line(tmp_path, capsys, value, w
     assert main([*argv, "--set", f"curve.through_tolerance={value}"]) == 2
     errors = [x for x in capsys.readouterr().err.splitlines() if x.startswith("splinesynth: error:")]
     assert len(errors) == 1 and "through_tolerance" in errors[0] and all(w in errors[0] for w in words), errors
+
+
+def test_a_legs_passage_open_at_t_but_not_at_the_search_margin_is_taken():
+    """A wall across the first leg with a gap 2.2 t wide off its chord (closed at the 1.25 t the
+    routes are laid at), a waypoint beyond it: the leg's classes are found at t, so the curve goes
+    through the gap (22.67 long with seed 1) instead of round the wall's end (> 28)."""
+    walls = [[(9.5, -9), (10.5, -9), (10.5, 4.0), (9.5, 4.0)], [(9.5, 6.2), (10.5, 6.2), (10.5, 100), (9.5, 100)]]
+    settings = {"curve": {"through": [[15.0, 2.0]]}, "cost": {"tolerance": 1.0}, "anneal": {"restarts": 2}}
+    p = make_problem([Obstacle.from_polygon(w) for w in walls], [(0.0, 0.0), (20.0, 0.0)], settings)
+    result = ss.synthesize(p, seed=1)
+    assert result.feasible and result.through[0].distance <= p.through_tolerance
+    material = shapely.union_all([shapely.Polygon(w) for w in walls])
+    line = shapely.LineString(result.curve.evaluate(result.curve.sample_parameters(20_001)))
+    assert float(shapely.distance(line, material)) >= 1.0 * (1 - 1e-6)
+    assert result.curve.length() < 26.0
