@@ -9,15 +9,12 @@ from collections import Counter
 import numpy as np
 
 from splinesynth.errors import InputError
-from splinesynth.io.dxf.entities import Damage, Found, Shape, Skip, convert, one_line, walk
+from splinesynth.io.dxf.entities import Damage, Found, Shape, Skip, convert, finite, one_line, walk
 from splinesynth.io.dxf.path import PATH_TYPES, path_vertices
 from splinesynth.io.dxf.solids import is_solid, mesh_arrays
 from splinesynth.io.dxf.tally import Tally
 from splinesynth.io.dxf.waypoints import THROUGH_LAYER, waypoint_location
 from splinesynth.model.settings import LimitsSettings, check
-
-LARGEST = 1e12  # coordinates beyond this (or NaN) mark a damaged entity
-DAMAGED = f"coordinates beyond +-{LARGEST:g} or not finite (a damaged number)"
 
 
 class Collected:
@@ -89,15 +86,12 @@ class Collected:
 
         try:
             shapes = convert(found)
+            finite(np.concatenate([seg.hull() for shape in shapes for seg in shape.segments]))
         except Skip as reason:  # a Damage refuses
             self._left_out(found, reason, tally)
             return []
         except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError, ezdxf.DXFError) as exc:
             self._left_out(found, Damage(f"unreadable ({one_line(exc)})"), tally)
-            return []
-        extent = np.concatenate([seg.hull() for shape in shapes for seg in shape.segments])
-        if not np.all(np.abs(extent) < LARGEST):
-            self._left_out(found, Damage(DAMAGED), tally)
             return []
         tally.outcome(found, "shape")
         return shapes
@@ -120,10 +114,7 @@ class Collected:
 
     def _path_piece(self, found: Found, tally: Tally) -> None:
         try:
-            vertices = path_vertices(found)
-            if not np.all(np.abs(vertices) < LARGEST):
-                raise Damage(DAMAGED)
-            self.paths.append((vertices, found))
+            self.paths.append((finite(path_vertices(found)), found))
         except Skip as reason:
             self._left_out(found, reason, tally)
         except (ValueError, ArithmeticError, IndexError, TypeError, AttributeError) as exc:
@@ -131,10 +122,7 @@ class Collected:
 
     def _waypoint(self, found: Found, tally: Tally) -> None:
         try:
-            location = waypoint_location(found)
-            if not np.all(np.abs(location) < LARGEST):
-                raise Damage(DAMAGED)
-            self.waypoints.append((location, found))
+            self.waypoints.append((finite(waypoint_location(found)), found))
             tally.outcome(found, "waypoint")
         except Skip as reason:
             self._left_out(found, reason, tally)

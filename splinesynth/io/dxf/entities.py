@@ -86,6 +86,18 @@ class Damage(Skip):
     damage is accepted."""
 
 
+LARGEST = 1e12  # coordinates beyond this (or NaN) mark a damaged entity
+DAMAGED = f"coordinates beyond +-{LARGEST:g} or not finite (a damaged number)"
+
+
+def finite(points: np.ndarray) -> np.ndarray:
+    """``points``, or Damage when a coordinate is not finite or beyond +-LARGEST (a number written
+    nan or 1e999)."""
+    if not np.all(np.abs(points) < LARGEST):
+        raise Damage(DAMAGED)
+    return points
+
+
 @dataclass(frozen=True)
 class Shape:
     """What a converter finds: exact pieces in WCS (x, y), in any order and direction, closed or
@@ -134,7 +146,6 @@ def walk(
     *,
     layer: str | None = None,
     label: str = "",
-    blocks: tuple[str, ...] = (),
 ) -> Iterator[Found]:
     """Every entity, with block references replaced by their transformed content (``expanded`` is
     told of each, with a note when its XCLIP boundary is ignored; ``skipped`` of the ones that
@@ -156,10 +167,7 @@ def walk(
         where = label or f"INSERT #{handle} (block {name!r})"
         lost: list[str] = []
         try:
-            content = _block_content(entity, blocks, lost)
-        except _Nesting as deep:
-            skipped(found, Skip(f"block {deep.name!r} refers to itself or nests deeper than {MAX_BLOCK_DEPTH}"))
-            continue
+            content = _block_content(entity, (), lost)
         except Exception as exc:  # noqa: BLE001 -- ezdxf raises many types on broken blocks
             skipped(found, Damage(f"block {name!r} cannot be expanded ({one_line(exc)})"))
             continue
@@ -168,7 +176,7 @@ def walk(
         expanded(
             found, f"XCLIP boundary of block {name!r} ignored: the whole block is read" if _clipped(entity) else None
         )
-        yield from walk(content, skipped, expanded, layer=eff, label=where, blocks=blocks + (name,))
+        yield from walk(content, skipped, expanded, layer=eff, label=where)  # placed: no INSERT in it
 
 
 class _Nesting(Exception):

@@ -20,10 +20,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from splinesynth.geometry.obstacles import Obstacle
-from splinesynth.io.dxf.entities import Damage, Found, Skip, one_line
+from splinesynth.io.dxf.entities import Damage, Found, Skip, finite, one_line
 from splinesynth.model.settings import LimitsSettings, check
-
-LARGEST = 1e12  # coordinates beyond this (or NaN) mark a damaged entity, as for planar entities
 
 
 def is_solid(entity) -> bool:
@@ -70,8 +68,7 @@ def mesh_arrays(found: Found) -> tuple[np.ndarray, np.ndarray]:
         V = np.asarray([tuple(v)[:3] for v in vertices], dtype=float).reshape(-1, 3)
     except Exception as exc:  # noqa: BLE001 -- damaged entities fail in ezdxf in many ways
         raise Damage(f"unreadable mesh ({one_line(exc)})") from None
-    if not np.all(np.abs(V) < LARGEST):
-        raise Damage(f"coordinates beyond +-{LARGEST:g} or not finite (a damaged number)")
+    finite(V)
     F = fan_triangles(faces, len(V))
     if not len(F):
         raise Skip("a mesh without faces")
