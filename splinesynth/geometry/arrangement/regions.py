@@ -276,7 +276,8 @@ def _classify(noded: Noded, faces: Faces, fills: dict[int, int], thin: float) ->
         filled = np.asarray(face_parity(faces, toggle).any(axis=1))
     divided = _divided_holes(faces, filled, thin)
     material = np.zeros(faces.unbounded + 1, dtype=bool)
-    is_material = (faces.depth % 2 == 0) | np.isin(np.arange(len(faces.depth)), list(divided))
+    is_material = faces.depth % 2 == 0
+    is_material[list(divided)] = True
     material[:-1] = bounded & is_material[faces.component]
     return material | filled, divided
 
@@ -294,9 +295,8 @@ def _divided_holes(faces: Faces, filled: np.ndarray, thin: float) -> dict[int, i
         return {}
     lengths = np.hypot(*(faces.points[faces.dest] - faces.points[faces.origin]).T)
     perimeter = np.bincount(faces.cycle, lengths, minlength=faces.unbounded)
-    wide = bounded[
-        2.0 * faces.area[bounded] > thin * perimeter[bounded]
-    ]  # wider than thin: a strip w x L has 2 A / P ~ w
+    # wider than thin: a strip w x L has 2 A / P ~ w
+    wide = bounded[2.0 * faces.area[bounded] > thin * perimeter[bounded]]
     n_comp = len(faces.depth)
     count = np.bincount(faces.component[wide], minlength=n_comp)
     any_filled = np.zeros(n_comp, dtype=bool)
