@@ -136,6 +136,9 @@ def load_problem(
     options = dict(import_options or {})
     if "keep_in" in settings.get("import", {}):  # a --keep-in-layer given wins
         options.setdefault("keep_in_layer", settings["import"]["keep_in"])
+    curve = settings.get("curve", {})
+    if options.get("keep_in_layer") and ("start" in curve or "path" in curve):  # the keep-in is around it
+        options["route_start"] = curve["start"] if "start" in curve else curve["path"][0]
     scene = read_scene(path, options, limits)
     for note in scene.notes:
         warnings.warn(note, UserWarning, stacklevel=2)

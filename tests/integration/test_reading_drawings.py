@@ -368,6 +368,46 @@ def test_a_route_stays_inside_the_keep_in_and_clear_of_its_cut_outs(tmp_path, ca
     assert not panel.contains(shapely.LineString([(5, 27), (27, 5)]))
 
 
+def round_housing(msp):
+    """A round housing drawn with wall thickness on layer HOUSING (outer skin r = 12, inner wall
+    r = 10) and a block standing in it; the way across leads between the block and the wall."""
+    msp.add_circle((0, 0), 12, dxfattribs={"layer": "HOUSING"})
+    msp.add_circle((0, 0), 10, dxfattribs={"layer": "HOUSING"})
+    msp.add_lwpolyline([(-3, -9), (3, -9), (3, 8.4), (-3, 8.4)], close=True, dxfattribs={"layer": "PARTS"})
+
+
+ROUND_HOUSING = shapely.union_all(
+    [shapely.box(-100, -100, 100, 100).difference(disc((0, 0), 10)), shapely.box(-3, -9, 3, 8.4)]
+)
+
+
+def test_a_keep_in_drawn_with_wall_thickness_is_its_inner_outline(tmp_path):
+    source = save(tmp_path / "h.dxf", lambda m: (round_housing(m), route((-8, 0), (8, 0))(m)))
+    drawing, said = read(source, keep_in_layer="HOUSING")
+    assert "drawn with wall thickness" in drawing.keep_in
+    assert any("draws a wall" in s for s in said)
+    (frame,) = [o for o in drawing.obstacles if o.layer == "HOUSING"]
+    (hole,) = [shapely.Polygon(h) for h in frame.holes]  # the inner wall, pushed inward where it bends
+    assert disc((0, 0), 10 + 1e-5).contains(hole) and hole.area > 0.999 * math.pi * 10**2
+    # starting in the space between the outlines, that space is the keep-in (even-odd, as before)
+    drawing, said = read(save(tmp_path / "r.dxf", lambda m: (round_housing(m), route((-11, 0), (11, 0))(m))),
+                         keep_in_layer="HOUSING")  # fmt: skip
+    assert "wall thickness" not in drawing.keep_in and not any("draws a wall" in s for s in said)
+    assert sum(o.layer == "HOUSING" for o in drawing.obstacles) == 2  # the frame and the inner disc
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("given", ["drawn", "flags"])
+def test_a_route_inside_a_housing_drawn_with_wall_thickness_keeps_clear_of_its_curved_wall(tmp_path, capsys, given):
+    drawn = route((-8, 0), (8, 0)) if given == "drawn" else (lambda m: None)
+    source = save(tmp_path / "housing.dxf", lambda m: (round_housing(m), drawn(m)))
+    flags = () if given == "drawn" else ("--start=-8,0", "--end=8,0")
+    code, curve, said = synth(tmp_path, source, capsys, "--keep-in-layer", "HOUSING", *flags)
+    assert code == 0, said
+    assert_keeps_clear(code, curve, said, ROUND_HOUSING)
+    assert curve[:, 1].max() > 8.4  # over the block, beside the curved wall
+
+
 @pytest.mark.slow
 def test_a_keep_in_too_narrow_for_the_tolerance_is_infeasible(tmp_path, capsys):
     def build(msp):

@@ -194,6 +194,12 @@ def _ray_hits(points, origin, dest, cycle, probe, who) -> np.ndarray:
     return key[counts % 2 == 1].T
 
 
+def faces_holding(faces: Faces, point: np.ndarray) -> np.ndarray:
+    """The bounded faces (cycle ids) whose cycles hold ``point`` (2,), by one ray cast."""
+    hits = _ray_hits(faces.points, faces.origin, faces.dest, faces.cycle, point[None, :], np.zeros(1, dtype=int))[1]
+    return hits[~faces.outer[hits]]
+
+
 def face_parity(faces: Faces, toggle: np.ndarray) -> np.ndarray:
     """(C + 1, F) bool: for every face and each of F closed paths, whether the path surrounds the
     face, i.e. is crossed an odd number of times on the way in from the unbounded face.

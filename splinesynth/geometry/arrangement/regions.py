@@ -29,7 +29,7 @@ exact coordinates back, so straight edges beside curves keep their vertices too.
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Sequence
+from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,6 +39,7 @@ from splinesynth.geometry.arrangement.faces import (
     boundary_cycles,
     build_faces,
     face_parity,
+    faces_holding,
     interior_point,
     ring_area,
     split_pinches,
@@ -104,9 +105,12 @@ class Material:
     dangling: tuple[Dangling, ...] = ()
     warnings: tuple[str, ...] = ()
     drawn_length: dict = field(default_factory=dict)
+    voided: tuple = ()  # the groups whose void was taken around their point (``void_at``)
 
 
-def material_regions(items: Sequence[Drawn | tuple], gap: float, chord: float) -> Material:
+def material_regions(
+    items: Sequence[Drawn | tuple], gap: float, chord: float, void_at: Mapping[Hashable, np.ndarray] | None = None
+) -> Material:
     """The material of drawn geometry: the region rule and the fill rule over the noded arrangement
     of each group, conservative for curved pieces (the result contains the true material).
 
@@ -117,6 +121,9 @@ def material_regions(items: Sequence[Drawn | tuple], gap: float, chord: float) -
     gap : vertices closer than this are one, and ends within it of an edge join the edge (>= 0;
         at least 1e-9 of the drawing's diagonal is always used).
     chord : largest distance of a chord from its curve (> 0).
+    void_at : per group, a point that must lie in void (a keep-in's start): when the rules make
+        it material and it is not in the group's outermost component, that component's region is
+        the group's one void and every other bounded face is material (``_void_around``).
     """
     drawn = [it if isinstance(it, Drawn) else Drawn(*it) for it in items]
     for it in drawn:
@@ -132,23 +139,26 @@ def material_regions(items: Sequence[Drawn | tuple], gap: float, chord: float) -
     dangling: list[Dangling] = []
     warnings: list[str] = []
     length: dict = {}
+    voided = []
     for group, index in groups.items():
-        found, loose, said, length[group] = _group(
-            drawn, index, flat[group], group, max(gap, FLOOR * diag), NOISE * diag
+        point = None if void_at is None else void_at.get(group)
+        found, loose, said, length[group], flipped = _group(
+            drawn, index, flat[group], group, max(gap, FLOOR * diag), NOISE * diag, point
         )
         regions += found
         dangling += loose
         warnings += said
-    return Material(tuple(regions), tuple(dangling), tuple(warnings), length)
+        voided += [group] if flipped else []
+    return Material(tuple(regions), tuple(dangling), tuple(warnings), length, tuple(voided))
 
 
-def _group(drawn: list[Drawn], index: list[int], flat, group: Hashable, tol: float, noise: float):
-    """(regions, dangling, warnings, drawn length) of the items ``index`` of one group, whose
-    flattened chords are ``flat`` (points, rows, items that failed)."""
+def _group(drawn: list[Drawn], index: list[int], flat, group: Hashable, tol: float, noise: float, point=None):
+    """(regions, dangling, warnings, drawn length, voided around ``point``) of the items ``index``
+    of one group, whose flattened chords are ``flat`` (points, rows, items that failed)."""
     points, rows, failed = flat
     said = [f"{drawn[index[k]].source}: no size (zero-length or degenerate pieces); not read" for k in failed]
     if not len(rows.u):
-        return [], [], said, 0.0
+        return [], [], said, 0.0, False
     rows.item = np.asarray(index)[rows.item]  # rows name input items from here on
     noded = node(points, rows, tol)
     said += _crossing_warnings(drawn, noded.crossings)
@@ -160,6 +170,7 @@ def _group(drawn: list[Drawn], index: list[int], flat, group: Hashable, tol: flo
         f"{s}: fill boundary does not close within the gap tolerance {tol:.3g}; read as drawn lines" for s in opened
     ]
     material, divided = _classify(noded, faces, fills, tol)
+    flipped = point is not None and _void_around(faces, material, divided, np.asarray(point, dtype=float))
     said += _divided_warnings(drawn, noded, faces, divided)
     regions = _conservative(_pieces(noded, faces, material, noise))
     named = [
@@ -173,7 +184,7 @@ def _group(drawn: list[Drawn], index: list[int], flat, group: Hashable, tol: flo
         )
         for outline, holes, its, hole_its in regions
     ]
-    return named, loose, said, float(lengths[noded.origin_edge].sum())
+    return named, loose, said, float(lengths[noded.origin_edge].sum()), flipped
 
 
 def _crossing_warnings(drawn: list[Drawn], crossings) -> list[str]:
@@ -303,6 +314,25 @@ def _divided_holes(faces: Faces, filled: np.ndarray, thin: float) -> dict[int, i
     np.logical_or.at(any_filled, faces.component[bounded], filled[bounded])
     divided = np.flatnonzero((faces.depth % 2 == 1) & (count > 1) & ~any_filled)
     return {int(c): int(count[c]) for c in divided}
+
+
+def _void_around(faces: Faces, material: np.ndarray, divided: dict[int, int], point: np.ndarray) -> bool:
+    """Make the region of the component whose bounded face holds ``point`` the one void (in place:
+    ``material``, and ``divided`` loses that component), when the rules read it as material and
+    it is not an outermost component. A keep-in drawn with wall thickness is two nested outlines,
+    and even-odd reads the inside of the inner one as a cut-out; with the path's start there, the
+    inner outline is the keep-in and the wall between the two is material (so is every other
+    face, none of which a curve from the point can reach). True when it did."""
+    holders = faces_holding(faces, point)
+    if not len(holders):
+        return False
+    face = int(holders[np.argmin(faces.area[holders])])
+    component = int(faces.component[face])
+    if not material[face] or faces.depth[component] == 0:
+        return False
+    material[:-1] = ~faces.outer & (faces.component != component)
+    divided.pop(component, None)
+    return True
 
 
 @dataclass

@@ -14,6 +14,7 @@ cover any obstacle.
 
 from __future__ import annotations
 
+from collections.abc import Hashable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -95,9 +96,12 @@ def read_material(
     separate_layers: bool,
     tally: Tally,
     limits: LimitsSettings,
+    start: np.ndarray | None = None,
 ) -> MaterialRead:
     """Obstacles from the shapes of the obstacle layers (and the keep-in layer's, around
-    ``extent`` (k, 2): all drawn points); outcomes, skips and warnings go to ``tally``."""
+    ``extent`` (k, 2): all drawn points); outcomes, skips and warnings go to ``tally``. ``start``
+    (drawing units), the route's start: a keep-in drawn with wall thickness (its start inside
+    the inner outline, which even-odd reads as a cut-out) is the region around it."""
     items = drawn_items(shapes, separate_layers)
     founds = [found for _, found in shapes]
     keep_group = (KEEP_IN, keep_in_layer)
@@ -109,7 +113,10 @@ def read_material(
     out = MaterialRead()
     if not items:
         return out
-    material = material_regions(items, gap, chord)
+    void_at: dict[Hashable, np.ndarray] | None = None
+    if keep_in_layer is not None and start is not None:
+        void_at = {keep_group: np.asarray(start, dtype=float)[:2]}
+    material = material_regions(items, gap, chord, void_at)
     for message in material.warnings:
         tally.say(message + (f" (drawing units {1 / scale:.6g} x output)" if scale != 1.0 else ""))
     kept = [r for r in material.regions if r.group != keep_group]
@@ -129,6 +136,15 @@ def read_material(
         out.obstacles += _keep_in(material, keep_group, keep_in_layer, founds, scale, tally)
         n_cut = sum(1 for r in material.regions if r.group == keep_group) - 1
         out.keep_in = f"layer {keep_in_layer}: the curve stays inside its outline; {n_cut} cut-outs are obstacles"
+        if keep_group in material.voided:
+            out.keep_in = (
+                f"layer {keep_in_layer}: drawn with wall thickness: the curve stays inside the inner outline "
+                f"around the route's start; {n_cut} cut-outs are obstacles"
+            )
+            tally.say(
+                f"keep-in layer {keep_in_layer} draws a wall (the route starts inside an inner outline, which "
+                f"even-odd reads as a cut-out): the curve stays inside that inner outline"
+            )
     out.obstacles += _obstacles(kept, founds, scale, tally)
     out.contours = _contours(kept, founds, items, scale)
     left_out = [d.item for d in material.dangling if d.item < len(founds) and id(founds[d.item]) not in used]

@@ -182,6 +182,7 @@ def _read_drawing(
     threshold: float = 0.05,
     keep_in_layer: str | None = None,
     accept_damaged: bool = False,
+    route_start: Sequence[float] | None = None,
 ) -> Drawing:
     """Read obstacles and the path of a DXF drawing.
 
@@ -197,7 +198,9 @@ def _read_drawing(
     separate_layers : read the regions of each layer on its own instead of over all obstacle layers.
     limits : file size, entity, vertex and piece limits (InputError beyond them; default LimitsSettings()).
     threshold : CoACD's concavity threshold for nonconvex solid obstacles (MESH, polyface).
-    keep_in_layer : the curve must stay inside the outline drawn on this layer (case-insensitive).
+    keep_in_layer : the curve must stay inside the outline drawn on this layer (case-insensitive);
+        drawn with wall thickness (two nested outlines), inside the one around the route's start.
+    route_start : the route's start (output units) when it is not the drawn path's (``--start``).
     accept_damaged : read a file whose recovery lost numbers, and leave out unreadable entities and
         ones with coordinates that are not finite or beyond +-1e12, instead of refusing it.
     """
@@ -230,6 +233,12 @@ def _read_drawing(
     if gap_tolerance is not None:
         _small_beside_the_gap(found.shapes + found.keep_in, gap, scale, tally)
     path_pts = [pts[:, :2] for pts, _ in found.paths]
+    start = None if route_start is None else np.asarray(route_start, dtype=float)[:2] / scale
+    drawn_route = None
+    if found.keep_in_name is not None:  # planar (a keep-in is an obstacle): the route's start is known now
+        drawn_route = _path(found.paths, path, path_layer, tally, gap, solid=False)
+        if start is None and drawn_route[0] is not None:
+            start = drawn_route[0][0]
     read = read_material(
         found.shapes,
         found.keep_in,
@@ -241,6 +250,7 @@ def _read_drawing(
         separate_layers=separate_layers,
         tally=tally,
         limits=limits,
+        start=start,
     )
     obstacles = read.obstacles
     solid_notes: list[str] = []
@@ -266,7 +276,7 @@ def _read_drawing(
         )
     check(limits, "pieces", sum(len(o.pieces) for o in obstacles), str(path), "the obstacles' convex pieces")
     solid = bool(obstacles) and obstacles[0].dim == 3
-    route, path_source = _path(found.paths, path, path_layer, tally, gap, solid=solid)
+    route, path_source = drawn_route or _path(found.paths, path, path_layer, tally, gap, solid=solid)
     through, through_source = drawn_waypoints(found.waypoints, solid=solid, scale=scale)
     said = tally.headline + notes + unit_notes + layer_notes + tally.warnings() + solid_notes
     for message in said:
