@@ -62,6 +62,19 @@ def mesh_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
+def merge_coincident(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices equal bit for bit made one (in order of first use), the faces renumbered.
+    Trimesh's own merge (``process=True``) rounds to 1e-8 in absolute units: on a part drawn in
+    metres that moved a corner 0.9e-8 out of the surface, and the certificate came out 9e-9 above
+    the true clearance (it is exact for the mesh it is given)."""
+    vertices = np.asarray(vertices, dtype=float) + 0.0  # -0.0 and 0.0 are one vertex
+    unique, first, inverse = np.unique(vertices, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty(len(order), dtype=np.int64)
+    rank[order] = np.arange(len(order))
+    return unique[order], rank[inverse.reshape(-1)][np.asarray(faces, dtype=np.int64)]
+
+
 def hull_vertices(points: np.ndarray) -> np.ndarray | None:
     """The vertices (p, 3) of the convex hull of ``points``, or None when the points span no
     volume (flat, collinear or fewer than four)."""

@@ -2,7 +2,8 @@
 header begins with "solid"), and OBJ, PLY and OFF, all through trimesh.
 
 A file may hold several bodies: its triangles are split by edge connectivity (after merging
-coincident vertices), and each body becomes one obstacle with its convex pieces
+the vertices that are equal bit for bit: no tolerance, which would move material), and each body
+becomes one obstacle with its convex pieces
 (``geometry.decompose3d``). Every body is taken conservatively, so the obstacle always contains it:
 
 - closed and oriented (watertight; inconsistent winding is repaired, inside-out bodies turned):
@@ -28,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from splinesynth.errors import InputError
-from splinesynth.geometry.decompose3d import convex_pieces_3d, hull_vertices
+from splinesynth.geometry.decompose3d import convex_pieces_3d, hull_vertices, merge_coincident
 from splinesynth.geometry.obstacles import Obstacle
 from splinesynth.io.readers import MESH_SUFFIXES, Scene
 from splinesynth.model.settings import LimitsSettings, check
@@ -96,7 +97,7 @@ def _load(path: Path, where: str):
 
 def _mesh(path: Path, where: str, limits: LimitsSettings):
     """The file's mesh, checked (triangles present, indices valid, coordinates finite, vertices
-    within the limit), coincident vertices merged."""
+    within the limit), vertices equal bit for bit merged (no tolerance: a merge moves material)."""
     import trimesh
 
     mesh = _load(path, where)
@@ -107,7 +108,7 @@ def _mesh(path: Path, where: str, limits: LimitsSettings):
         raise InputError(f"{where}: a face refers to a vertex that does not exist")
     if not np.all(np.isfinite(vertices[faces])):
         raise InputError(f"{where}: coordinates hold NaN or infinite values")
-    merged = trimesh.Trimesh(vertices, faces, process=True)
+    merged = trimesh.Trimesh(*merge_coincident(vertices, faces), process=False)
     check(limits, "vertices", len(merged.vertices), where, "mesh vertices")
     return merged
 

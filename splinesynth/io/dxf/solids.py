@@ -76,12 +76,15 @@ def mesh_arrays(found: Found) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _bodies(V: np.ndarray, F: np.ndarray):
-    """The connected bodies of a triangle soup, coincident vertices merged, degenerate and
-    repeated faces dropped (trimesh meshes)."""
+    """The connected bodies of a triangle soup, vertices equal bit for bit merged (no tolerance:
+    a merge moves material), faces without area and repeated faces dropped (trimesh meshes)."""
     import trimesh
 
-    mesh = trimesh.Trimesh(V, F, process=True)
-    mesh.update_faces(mesh.nondegenerate_faces())
+    from splinesynth.geometry.decompose3d import merge_coincident
+
+    V, F = merge_coincident(V, F)
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    mesh = trimesh.Trimesh(V, F[np.any(np.cross(b - a, c - a) != 0.0, axis=1)], process=False)
     mesh.update_faces(mesh.unique_faces())
     mesh.remove_unreferenced_vertices()
     if not len(mesh.faces):
