@@ -125,6 +125,31 @@ def test_polyface_obstacles_split_into_bodies_and_flat_path_gets_its_z(tmp_path)
     assert result.curve.dim == 3 and result.feasible and result.clearance >= 0.2
 
 
+def test_a_polygon_mesh_closed_both_ways_is_a_solid_torus_with_its_hole_free(tmp_path):
+    # ezdxf's MeshBuilder leaves out the quads that close an M x N mesh: the torus was open, and
+    # before that the whole POLYLINE was skipped (a curve through its tube was "certified")
+    from scipy.spatial import Delaunay
+
+    doc = ezdxf.new("R2010")
+    m, n, big, small = 12, 8, 2.0, 0.8
+    mesh = doc.modelspace().add_polymesh(size=(m, n), dxfattribs={"layer": "OBSTACLES"})
+    mesh.close(m_close=True, n_close=True)
+    for i in range(m):
+        for j in range(n):
+            a, b = 2 * np.pi * i / m, 2 * np.pi * j / n
+            ring = big + small * np.cos(b)
+            mesh.set_mesh_vertex((i, j), (ring * np.cos(a), ring * np.sin(a), small * np.sin(b)))
+    doc.modelspace().add_line((-4, 0, 0.1), (4, 0, -0.1), dxfattribs={"layer": "PATH"})
+    doc.saveas(tmp_path / "torus.dxf")
+    drawing, said = read(tmp_path / "torus.dxf")
+    assert not said and len(drawing.obstacles) == 1
+    (torus,) = drawing.obstacles
+    assert len(torus.faces) == 2 * m * n  # every quad, the closing ones too: watertight
+    inside = [Delaunay(piece).find_simplex([(0, 0, 0), (big, 0, 0), (0, -big, 0)]) >= 0 for piece in torus.pieces]
+    held = np.any(inside, axis=0)
+    assert not held[0] and held[1] and held[2]  # the hole is free, the tube is material
+
+
 def test_bad_meshes_are_skipped_with_reasons(tmp_path):
     doc = ezdxf.new("R2010")
     msp = doc.modelspace()

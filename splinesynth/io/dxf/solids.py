@@ -1,4 +1,4 @@
-"""Solid obstacles in a DXF: MESH entities and polyface POLYLINEs on the obstacle layers (inside
+"""Solid obstacles in a DXF: MESH entities, polyface and polygon-mesh POLYLINEs on the obstacle layers (inside
 block references too: the walk's ``virtual_entities`` has already moved them into WCS).
 
 Each entity's faces (triangles, quads or n-gons: fan-triangulated) are merged into one triangle
@@ -25,9 +25,9 @@ from splinesynth.model.settings import LimitsSettings, check
 
 
 def is_solid(entity) -> bool:
-    """A MESH, or a POLYLINE that is a polyface mesh."""
+    """A MESH, or a POLYLINE that is a polyface or an M x N polygon mesh."""
     kind = entity.dxftype()
-    return kind == "MESH" or (kind == "POLYLINE" and bool(entity.is_poly_face_mesh))
+    return kind == "MESH" or (kind == "POLYLINE" and bool(entity.is_poly_face_mesh or entity.is_polygon_mesh))
 
 
 def not_planar(found: Found) -> str:
@@ -53,13 +53,30 @@ def fan_triangles(faces: Sequence[Sequence[int]], count: int) -> np.ndarray:
     return np.asarray(tris, dtype=np.int64).reshape(-1, 3)
 
 
+def _polygon_mesh(entity) -> tuple[list, list[tuple[int, int, int, int]]]:
+    """The vertices and quads of an M x N polygon mesh POLYLINE, with the quads that close it in M
+    or N (ezdxf's MeshBuilder leaves those out, so a torus would be open: its convex hull). Read
+    as its vertex grid, like a MESH's cage: smoothing is ignored."""
+    m, n = int(entity.dxf.m_count), int(entity.dxf.n_count)
+    cache = entity.get_mesh_vertex_cache()
+    vertices = [cache[i, j] for i in range(m) for j in range(n)]
+    rows = range(m if entity.is_m_closed else m - 1)
+    cols = range(n if entity.is_n_closed else n - 1)
+    quads = [
+        (i * n + j, i * n + (j + 1) % n, (i + 1) % m * n + (j + 1) % n, (i + 1) % m * n + j) for i in rows for j in cols
+    ]
+    return vertices, quads
+
+
 def mesh_arrays(found: Found) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (n, 3) WCS, triangles (f, 3)) of a MESH or polyface POLYLINE; Skip when it has no
+    """(vertices (n, 3) WCS, triangles (f, 3)) of a MESH or mesh POLYLINE; Skip when it has no
     face, coordinates that are not finite or beyond +-LARGEST, or cannot be read."""
     entity = found.entity
     try:
         if entity.dxftype() == "MESH":
             vertices, faces = list(entity.vertices), list(entity.faces)
+        elif entity.is_polygon_mesh:
+            vertices, faces = _polygon_mesh(entity)
         else:
             from ezdxf.render import MeshBuilder
 
