@@ -13,7 +13,8 @@ becomes one obstacle with its convex pieces
   a file are taken together as one obstacle, their joint convex hull, with a note; if that hull
   is flat too (all of them in one plane), the file is refused (a plane cannot be an obstacle).
 
-A body nested in another (a cavity's wall) is an obstacle of its own, inside the other: harmless.
+A body nested in another (a cavity's wall) is an obstacle of its own, inside the other: the
+cavity is read filled (conservative), with a note when the two are wound opposite ways.
 Bad input is an InputError whose one-line message starts with the file's path: a missing,
 unreadable, malformed or empty file, no triangles, NaN or infinite coordinates, or a size,
 vertex or piece count over ``[limits]``. STL carries no units: lengths are "unitless".
@@ -138,8 +139,8 @@ def _consistent_faces(faces: np.ndarray, pairs: np.ndarray, edges: np.ndarray) -
 
 
 def _closed(body):
-    """The body watertight, consistently wound and oriented outward (repaired or turned if need
-    be), or None when it is not watertight or cannot be wound consistently."""
+    """(the body watertight, consistently wound and oriented outward, whether it had to be
+    turned), repaired if need be, or None when it is not watertight or cannot be wound consistently."""
     import trimesh
 
     if not body.is_watertight:
@@ -149,9 +150,26 @@ def _closed(body):
         body = trimesh.Trimesh(body.vertices, faces, process=False)
         if not body.is_winding_consistent:
             return None
-    if body.volume < 0:
+    turned = bool(body.volume < 0)
+    if turned:
         body.invert()
-    return body
+    return body, turned
+
+
+def _cavity_notes(closed: dict[int, tuple[np.ndarray, bool]], where: str) -> list[str]:
+    """A note for each closed body that lies in another's box wound the other way round: the
+    wall of a cavity. Each body is read as a solid of its own, so a hollow solid is read filled
+    and no route can run inside its cavity (conservative, but said)."""
+    notes = []
+    for i, (box, turned) in closed.items():
+        for j, (outer, outer_turned) in closed.items():
+            if i != j and turned != outer_turned and np.all(box[0] >= outer[0]) and np.all(box[1] <= outer[1]):
+                notes.append(
+                    f"{where}: body {i} lies inside body {j} and is wound the other way round: the wall of a "
+                    f"cavity? Each body is read as a solid, so the cavity is read filled and no route runs inside it"
+                )
+                break
+    return notes
 
 
 def _flat_obstacle(bodies: list, flat: list[int], where: str) -> tuple[Obstacle, str]:
@@ -198,6 +216,7 @@ def read_solids(
     bodies = list(mesh.split(only_watertight=False, repair=False, engine="scipy"))
     check(limits, "pieces", len(bodies), where, "bodies")
     obstacles, notes, flat = [], [], []
+    closed_bodies: dict[int, tuple[np.ndarray, bool]] = {}  # box and turned, of the closed bodies
     start = time.perf_counter()
     for i, body in enumerate(bodies):
         label = f"{where}: body {i}"
@@ -207,13 +226,15 @@ def read_solids(
             continue
         closed = _closed(body)
         if closed is not None:
-            body = closed
+            body, turned = closed
+            closed_bodies[i] = (np.asarray(body.bounds), turned)
             pieces = convex_pieces_3d(body.vertices, body.faces, threshold=threshold, cache=cache, where=label)
         else:
             pieces = [hull]
             notes.append(f"{label} is not watertight (open, holed or non-manifold): taken as its convex hull")
         obstacles.append(Obstacle.from_mesh(body.vertices, body.faces, pieces, source=label))
         check(limits, "pieces", sum(len(o.pieces) for o in obstacles), where, "convex pieces")
+    notes += _cavity_notes(closed_bodies, where)
     if flat:
         obstacle, note = _flat_obstacle(bodies, flat, where)
         obstacles.append(obstacle)

@@ -129,6 +129,22 @@ def test_several_bodies_open_and_inside_out(tmp_path):
     assert_contained(solids)
 
 
+def test_a_hollow_solid_is_read_filled_and_says_so(tmp_path):
+    """A box with a sealed cavity (its wall wound inward): two bodies, both read as solids, so the
+    cavity is filled; a note says so (a route cannot run inside it). A box beside it, wound
+    inward on its own, is only turned."""
+    cavity = trimesh.creation.box(bounds=[[-2, -2, -2], [2, 2, 2]])
+    cavity.invert()
+    alone = trimesh.creation.box(bounds=[[5, 0, 0], [6, 1, 1]])
+    alone.invert()
+    path = tmp_path / "hollow.stl"
+    trimesh.util.concatenate([trimesh.creation.box(bounds=[[-3, -3, -3], [3, 3, 3]]), cavity, alone]).export(path)
+    solids = read_solids(path)
+    assert len(solids.obstacles) == 3
+    (note,) = solids.notes
+    assert "body 1 lies inside body 0 and is wound the other way round" in note and "cavity is read filled" in note
+
+
 def test_inconsistent_winding_is_repaired(tmp_path):
     """An L with a third of its triangles reversed is still read as a closed solid, wound
     consistently and outward."""
