@@ -19,7 +19,7 @@ from splinesynth.geometry.waypoints import fit_through
 from splinesynth.model.problem import Problem, onto_tangents
 from splinesynth.model.units import unit_suffix
 from splinesynth.pipeline.routes import RouteClass, fit_control_polygon, route_classes, route_signature
-from splinesynth.pipeline.routes3d import SolidScene, end_clearance_3d, route_classes_3d
+from splinesynth.pipeline.routes3d import SolidScene, classes_at_t_3d, end_clearance_3d
 from splinesynth.pipeline.routes_scene import KEEP_IN, RouteScene, reachable_scene
 from splinesynth.pipeline.routes_widest import Passage, widest_passage
 
@@ -149,9 +149,8 @@ def _chained_starts(
 
 
 def _through_routes(problem: Problem, packed: PackedObstacles, drawn: Start, seed: int) -> Routes:
-    """The starts with waypoints: the drawn path (through them already), then the chained routes;
-    in the plane each leg's classes found at t (:func:`_classes_at_t`), in space at ROUTE_MARGIN x
-    t if every leg is open there, else at t; never a proof."""
+    """The starts with waypoints: the drawn path (through them already), then the chained routes,
+    each leg's classes found at t (:func:`_classes_at_t`, in space ``classes_at_t_3d``); never a proof."""
     t = float(problem.cost.tolerance)
     P = problem.initial_curve.control_points
     stops = np.vstack([P[:1], np.asarray(problem.through), P[-1:]])
@@ -160,14 +159,12 @@ def _through_routes(problem: Problem, packed: PackedObstacles, drawn: Start, see
 
     def between(a: np.ndarray, b: np.ndarray, at: float) -> list[RouteClass]:
         if solids is not None:
-            return route_classes_3d(solids, a, b, at, seed=seed)
+            return classes_at_t_3d(solids, a, b, at, ROUTE_MARGIN, seed=seed)
         assert scene is not None
         return _classes_at_t(scene, a, b, at)
 
-    for at in (ROUTE_MARGIN * t, t) if solids is not None else (t,):
-        chains = _chained_starts(problem, between, at)
-        if chains:
-            break
+    at = t
+    chains = _chained_starts(problem, between, at)
     if not chains:
         return Routes((drawn,), scene, t)
     if scene is not None:
@@ -235,9 +232,7 @@ def find_routes(problem: Problem, packed: PackedObstacles, seed: int = 0) -> Rou
     P = problem.initial_curve.control_points
     if problem.dim == 3:
         solids = SolidScene.from_packed(packed)
-        classes3 = route_classes_3d(solids, P[0], P[-1], ROUTE_MARGIN * t, seed=seed) or route_classes_3d(
-            solids, P[0], P[-1], t, seed=seed
-        )
+        classes3 = classes_at_t_3d(solids, P[0], P[-1], t, ROUTE_MARGIN, seed=seed)
         starts = [
             Start(_fit(problem, c), f"route class {i + 1} of {len(classes3)}", c.signature, c.path)
             for i, c in enumerate(classes3)

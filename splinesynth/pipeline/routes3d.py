@@ -14,7 +14,7 @@ a uniform grid of their grown boxes (routes3d_grid), so a test costs the pieces 
 scene's count, with the verdicts of testing every piece (``cull=False``, the reference).
 
 The roadmap (deterministic: numpy Generator with ``seed``): samples in the box around the chord
-(``margin`` x chord wider on every side) are classified against the guards so far (the ends
+(``margin`` x chord wider on every side, widened out to the grown pieces) are classified against the guards so far (the ends
 first): a sample that sees no guard becomes a guard; one that sees two becomes a connector
 between them unless an existing connector of that pair gives an equivalent path (then the
 shorter of the two stays). Paths from start to end in the guard-connector graph (depth-first,
@@ -54,6 +54,7 @@ def _directions() -> np.ndarray:
 
 
 DIRECTIONS = _directions()  # (90, 3)
+RETRY_SAMPLES = 4  # classes_at_t_3d samples again this many times as densely when it found no route
 _EPS = 1e-10
 
 
@@ -265,6 +266,23 @@ def _raw_paths(adj: list[list[int]], start: int, end: int, max_raw: int, max_dep
     return out
 
 
+def _sampling_box(
+    scene: SolidScene, s: np.ndarray, frame: np.ndarray, chord: float, t: float, margin: float, reach: float
+):
+    """(lo, hi) of the roadmap's samples in the chord's frame (rows u, v, w; origin s): the box
+    ``margin`` x chord around the chord, widened to the grown pieces' extent (plus t, room to pass
+    round them) but never past ``reach`` x chord. A window off to the side, or the way out of a
+    box whose opening faces away from the end, lies outside the chord's box: sampled only there,
+    it was never found."""
+    lo, hi = np.array([-margin, -margin, -margin]) * chord, np.array([1 + margin, margin, margin]) * chord
+    if reach > margin and scene.pieces:
+        local = (np.concatenate(scene.pieces) - s) @ frame.T
+        far_lo, far_hi = np.array([-reach, -reach, -reach]) * chord, np.array([1 + reach, reach, reach]) * chord
+        lo = np.minimum(lo, np.maximum(local.min(axis=0) - 3 * t, far_lo))
+        hi = np.maximum(hi, np.minimum(local.max(axis=0) + 3 * t, far_hi))
+    return lo, hi
+
+
 def route_classes_3d(
     scene: SolidScene,
     start,
@@ -275,6 +293,8 @@ def route_classes_3d(
     samples: int = 800,
     seed: int = 0,
     margin: float = 0.5,
+    reach: float = 2.0,
+    max_samples: int = 4000,
     max_raw: int = 300,
     patience: int = 250,
     resolution: float | None = None,
@@ -284,8 +304,10 @@ def route_classes_3d(
     signature (i,), i the rank) from start to end in the free space of the pieces grown by t;
     [] when an end is within t of a solid (see :func:`end_clearance_3d`) or none is found.
 
-    samples : roadmap samples drawn in the box around the chord, ``margin`` x chord wider on
-        every side; seed : the Generator's seed (same inputs, same routes); patience : sampling
+    samples : roadmap samples drawn in the box ``margin`` x chord around the chord, and as
+        densely in the rest of the sampling box (:func:`_sampling_box`: out to the pieces, at most
+        ``reach`` x chord), at most ``max_samples`` in all; seed : the Generator's seed (same
+        inputs, same routes); patience : sampling
         stops after this many samples in a row added no guard or connector; max_raw : paths
         enumerated in the roadmap; resolution : the step of resampling and deformation checks
         (default chord / 60); cull : find the pieces a test can meet through a grid of their
@@ -307,8 +329,11 @@ def route_classes_3d(
     v /= np.linalg.norm(v)
     w = np.cross(u, v)
     rng = np.random.default_rng(seed)
-    lo, hi = np.array([-margin, -margin, -margin]) * chord, np.array([1 + margin, margin, margin]) * chord
-    local = rng.uniform(lo, hi, size=(int(samples), 3))
+    lo, hi = _sampling_box(scene, s, np.stack([u, v, w]), chord, t, margin, reach)
+    share = float(np.prod(hi - lo) / ((1 + 2 * margin) * (2 * margin) ** 2 * chord**3))
+    count = max(int(samples), min(int(max_samples), int(samples * share)))
+    patience = int(patience * count / max(int(samples), 1))  # as patient per volume
+    local = rng.uniform(lo, hi, size=(count, 3))
     pts = s + local[:, :1] * u + local[:, 1:2] * v + local[:, 2:] * w
     pts = pts[free.points(pts)]
     nodes, guards = [s, e], [0, 1]
@@ -361,3 +386,29 @@ def route_classes_3d(
                 break
     kept = sorted((_relax(p, free, step) for p in kept), key=_length)
     return [RouteClass(p, _length(p), (i,)) for i, p in enumerate(kept)]
+
+
+def classes_at_t_3d(scene: SolidScene, start, end, t: float, roomy: float, *, seed: int = 0) -> list[RouteClass]:
+    """The route classes from start to end that keep t, each class's route taken at ``roomy`` x t
+    where a route found there deforms into it at t (room for the anneal), else at t; the shortest
+    first. Classes are found at t: a passage between 2 t and 2 ``roomy`` t wide is closed at the
+    margin, and searching there first hid it whenever any route was open there (a slot 2.4 t
+    wide: a detour 30 % longer won)."""
+    classes = route_classes_3d(scene, start, end, t, seed=seed)
+    if not classes:  # once more with RETRY_SAMPLES x the samples: a way out of a box through a window
+        classes = route_classes_3d(
+            scene, start, end, t, seed=seed, samples=800 * RETRY_SAMPLES, max_samples=4000 * RETRY_SAMPLES
+        )
+    if not classes:
+        return []
+    s, e = (np.asarray(p, dtype=float).reshape(3) for p in (start, end))
+    free = _free_space(scene, t, (s, e))
+    step = float(np.linalg.norm(e - s)) / 60
+    out = list(classes)
+    for wide in route_classes_3d(scene, s, e, roomy * t, seed=seed):
+        match = next(
+            (i for i, c in enumerate(out) if c is classes[i] and _same_class(wide.path, c.path, free, step)), None
+        )
+        if match is not None:
+            out[match] = RouteClass(wide.path, wide.length, classes[match].signature)
+    return sorted(out, key=lambda c: c.length)

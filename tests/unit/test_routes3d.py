@@ -181,9 +181,10 @@ def test_a_rack_of_more_than_400_pieces_has_both_corridors():
     corridors = []
     for c in classes:
         y, z = crossing(c.path, 0.95)[1:]  # between the two layers
-        assert -1 <= z <= 1
-        corridors.append(1 if -3 <= y <= -1 else 2 if 1 <= y <= 3 else 0)
-    assert corridors[:2] == [1, 2]
+        if max(abs(y), abs(z)) < 8:  # through the rack: along a corridor (the samples reach round it too)
+            assert -1 <= z <= 1
+            corridors.append(1 if -3 <= y <= -1 else 2 if 1 <= y <= 3 else 0)
+    assert corridors[:2] == [1, 2] and 0 not in corridors
     assert classes[0].length == pytest.approx(np.linalg.norm(e - s))  # straight through the first
     # every route keeps t from every box, measured exactly (not by the grown planes it was found with),
     # all segments x all boxes at once
@@ -270,3 +271,56 @@ def test_solid_scene_from_many_packed_pieces():
     for j, p in enumerate(scene.pieces):
         assert np.array_equal(p, np.unique(packed.vertices[3 * s[j] : 3 * s[j + 1]], axis=0))
     assert scene.owners.tolist() == np.repeat(np.arange(30), 3).tolist()
+
+
+def window_plate(width, centre, half, length=None, thick=1.0):
+    """A plate |x| <= thick / 2, |y|, |z| <= half, with a window ``width`` wide (in y) at y = centre,
+    ``length`` long in z (default: square)."""
+    w, h, d = width / 2, (width if length is None else length) / 2, thick / 2
+    return [
+        ((-d, -half, -half), (d, centre - w, half)),
+        ((-d, centre + w, -half), (d, half, half)),
+        ((-d, centre - w, -half), (d, centre + w, -h)),
+        ((-d, centre - w, h), (d, centre + w, half)),
+    ]
+
+
+def enclosure(window):
+    """A box (inner half-size 2, walls 0.5) whose only opening, ``window`` wide, is in its -x wall."""
+    a, b, w = 2.0, 2.5, window / 2
+    return [
+        ((a, -b, -b), (b, b, b)),
+        ((-b, -b, -b), (b, -a, b)),
+        ((-b, a, -b), (b, b, b)),
+        ((-b, -a, -b), (b, a, -a)),
+        ((-b, -a, a), (b, a, b)),
+        ((-b, -a, -a), (-a, -w, a)),
+        ((-b, w, -a), (-a, a, a)),
+        ((-b, -w, -a), (-a, w, -w)),
+        ((-b, -w, w), (-a, w, a)),
+    ]
+
+
+@pytest.mark.parametrize(
+    "name, boxes, s, e, t, short, needed",
+    [
+        # a slot 2.4 t wide, beside the chord: closed at 1.25 t, which was searched first (0 of 5
+        # seeds kept it; a detour 30 % longer won)
+        ("slot", window_plate(2.4, 1.8, 3.5, length=5.0, thick=0.2), (-5, 0, 0), (5, 0, 0), 1.0, 11.0, 4),
+        # a window far off the chord, outside the box the roadmap sampled (no route was found)
+        ("far window", window_plate(4.0, 6.0, 9.0), (-5, 0, 0), (5, 0, 0), 1.0, 16.0, 2),
+        # out of a box through a window facing away from the end (no route: "infeasible")
+        ("enclosure", enclosure(1.5), (0, 0, 0), (6, 0, 0), 0.5, 18.0, 5),
+    ],
+)
+def test_classes_are_found_at_t_and_beside_the_chord(name, boxes, s, e, t, short, needed):
+    from splinesynth.pipeline.routes3d import classes_at_t_3d
+
+    scene, arrays = scene_of(boxes), as_arrays(boxes)
+    found = 0
+    for seed in range(5):
+        classes = classes_at_t_3d(scene, s, e, t, 1.25, seed=seed)
+        for c in classes:
+            assert path_clearance(c.path, arrays) >= t - 1e-9
+        found += any(c.length < short for c in classes)
+    assert found >= needed, f"{name}: the short class in {found} of 5 seeds"
