@@ -79,6 +79,13 @@ def test_no_obstacles(tmp_path, capsys):
     refused(capsys, tmp_path, drawing(tmp_path / "bare.dxf", obstacles=()), "no obstacles found")
 
 
+def test_a_keep_in_layer_for_a_mesh_is_refused_not_ignored(tmp_path, capsys):
+    # it was silently ignored: the curve was free to leave the space the user meant
+    stl = ROOT / "data" / "designs" / "solids" / "cover.stl"
+    extra = ("--keep-in-layer", "HOUSING", "--start=0,0,5", "--end=10,0,5")
+    refused(capsys, tmp_path, stl, "keep-in layer (HOUSING) needs a DXF drawing", extra=extra)
+
+
 def test_no_path(tmp_path, capsys):
     refused(capsys, tmp_path, drawing(tmp_path / "nopath.dxf", route=None), "no path found")
 
