@@ -65,6 +65,9 @@ def curve_record(result: Any) -> dict[str, Any]:
     return {
         "kind": "curve",
         "units": problem.units or "unitless",
+        "order": curve.order,
+        "control_points": curve.n_control,
+        "control_points_asked": problem.initial_curve.n_control,
         "length": float(curve.length()),
         "chord": chord,
         "cost": {key: tidy(value, cost_scale) for key, value in result.cost.items()},
@@ -287,6 +290,11 @@ def render(record: dict[str, Any]) -> str:
     lines = ["units     none: the drawing is unitless, lengths are in drawing units"] if not unit else []
     if what == "curve":
         lines.append(f"length    {number(record['length'])}{unit} (chord {number(record['chord'])}{unit})")
+        if record.get("control_points", 0) != record.get("control_points_asked", 0):
+            lines.append(
+                f"control   {record['control_points']} points, not {record['control_points_asked']}: the escalation "
+                f"added them, as no curve of {record['control_points_asked']} was found that keeps the tolerance"
+            )
     else:
         (ou, ov), (nu, nv) = record["order"], record["control_points"]
         lines.append(f"surface   order {ou}x{ov}, {nu}x{nv} control points")

@@ -156,6 +156,12 @@ def test_escalation_gives_a_chords_cubic_more_control_points():
     result = ss.synthesize(p, seed=1)
     assert result.feasible and dense_clearance(result, walls) >= 0.3 - 1e-9
     assert result.curve.n_control > 4
+    # and the summary says so: the header named the 4 asked for
+    from splinesynth.model.summary import curve_record, render
+
+    record = curve_record(result)
+    assert (record["control_points"], record["control_points_asked"]) == (result.curve.n_control, 4)
+    assert f"control   {result.curve.n_control} points, not 4: the escalation added them" in render(record)
 
 
 def alternating_walls(count: int, width: float = 0.4) -> list[list[tuple[float, float]]]:
