@@ -36,7 +36,8 @@ class Problem:
     """Everything a run needs. ``cost.tolerance`` and ``anneal.eps_max`` are resolved to lengths;
     start_tangent / end_tangent are unit vectors (the curve's direction at its ends) or None;
     through (w, dim) the waypoints the curve must pass in order (None: none) within
-    through_tolerance (a length); knots_given: the knots were named or listed, not the default."""
+    through_tolerance (a length); knots_given: the knots were named or listed, not the default;
+    control_points_given: the count was set, not taken from the path."""
 
     obstacles: tuple[Obstacle, ...]
     initial_curve: BSplineCurve
@@ -54,6 +55,7 @@ class Problem:
     through: np.ndarray | None = None
     through_tolerance: float = 0.0
     knots_given: bool = False  # [curve] knots named ("bezier") or listed: escalation keeps their count
+    control_points_given: bool = False  # [curve] control_points set: only a failed search adds to them
 
     @property
     def chord(self) -> float:
@@ -188,6 +190,7 @@ def make_problem(
         through=through,
         through_tolerance=through_tolerance,
         knots_given=curve_s.knots != "clamped",
+        control_points_given=curve_s.control_points is not None,
     )
 
 

@@ -68,6 +68,7 @@ def curve_record(result: Any) -> dict[str, Any]:
         "order": curve.order,
         "control_points": curve.n_control,
         "control_points_asked": problem.initial_curve.n_control,
+        "control_points_why": _why_more(result),
         "length": float(curve.length()),
         "chord": chord,
         "cost": {key: tidy(value, cost_scale) for key, value in result.cost.items()},
@@ -98,6 +99,17 @@ def curve_record(result: Any) -> dict[str, Any]:
             for a in getattr(result, "alternatives", ())
         ],
     }
+
+
+def _why_more(result: Any) -> str:
+    """Why the curve has more control points than asked for: "" (it has not), "shorter class" (a
+    route class needed them to keep t, a shorter route than the best curve of the count asked
+    for), else "infeasible" (no curve of that count kept the tolerance)."""
+    n = result.curve.n_control
+    if n == result.problem.initial_curve.n_control:
+        return ""
+    rounds = [line for line in getattr(result, "search_log", ()) if f": {n} control points" in line]
+    return "shorter class" if rounds and rounds[0].startswith("escalation for a shorter class") else "infeasible"
 
 
 def _tube(problem: Any, result: Any) -> dict[str, Any] | None:
@@ -290,10 +302,15 @@ def render(record: dict[str, Any]) -> str:
     lines = ["units     none: the drawing is unitless, lengths are in drawing units"] if not unit else []
     if what == "curve":
         lines.append(f"length    {number(record['length'])}{unit} (chord {number(record['chord'])}{unit})")
-        if record.get("control_points", 0) != record.get("control_points_asked", 0):
+        if record.get("control_points_why"):
+            asked = record["control_points_asked"]
+            why = (
+                f"a route class shorter than the best curve of {asked} needed them to keep the tolerance"
+                if record["control_points_why"] == "shorter class"
+                else f"no curve of {asked} was found that keeps the tolerance"
+            )
             lines.append(
-                f"control   {record['control_points']} points, not {record['control_points_asked']}: the escalation "
-                f"added them, as no curve of {record['control_points_asked']} was found that keeps the tolerance"
+                f"control   {record['control_points']} points, not {asked}: the escalation added them, as {why}"
             )
     else:
         (ou, ov), (nu, nv) = record["order"], record["control_points"]

@@ -3,7 +3,9 @@
 is also refined by the dense simplex (``dense.py``), which wins most of the time; then, while no
 candidate keeps the tolerance, escalation: the other route classes, then more control points
 (``escalation.py``: the starts refitted, with more samples where thin pieces would slip between
-them), and last the rescue (the guarantee on dense samples for the nearest candidates). The two
+them), and last the rescue (the guarantee on dense samples for the nearest candidates); then, when
+the control-point count is no one's choice, more control points for route classes whose routes are
+shorter than the best valid curve (``_shorter_classes``). The two
 best valid candidates get the dense simplex once more (the finish, in threads) and the best wins;
 the best of each route class comes back as an alternative.
 
@@ -72,6 +74,10 @@ FINISH_REACH = 0.02  # ... each within this share of the best's cost before it (
 # on the 7 route scenes; a second that won was within 1.25 %, the ones 4-2700 % behind never did)
 FINISH_BLEND_STEPS = 8  # bisections back toward the candidate when the finish falls short of t
 RESCUE_CANDIDATES = 2  # when no candidate keeps t after escalation: this many nearest get the dense guarantee
+SHORTER_CLASS_GAP = 0.1  # with a count not set by the user (or raised by escalation), a route class without a
+# valid curve whose route is this share shorter than the best valid curve gets the counts not tried yet, then
+SHORTER_CLASS_MORE = (4.0,)  # these x the control points (441 circles at t = 0.12: the drawn path kept t at
+# 3 x 4 control points, 1.83 x the shortest route's length; class 6 at 16 keeps t, 1.05 x)
 # the curve pipeline's certification and guarantee, handed to the candidates' refinements
 GuaranteeFor = Callable[..., tuple[np.ndarray, Clearance, list[float], int]]
 ClearanceFor = Callable[[BSplineCurve, KernelInputs], Clearance]
@@ -184,7 +190,12 @@ def search_starts(
     a = problem.anneal
     k = build(problem)
     stream = iter(
-        restart_seeds(seed, 1 + a.restarts + ANNEALS_PER_CLASS * (CANDIDATES + 8 * len(MORE_CONTROL_POINTS) + a.routes))
+        restart_seeds(
+            seed,
+            1
+            + a.restarts
+            + ANNEALS_PER_CLASS * (CANDIDATES + 8 * (len(MORE_CONTROL_POINTS) + len(SHORTER_CLASS_MORE)) + a.routes),
+        )
     )
 
     def jobs(starts: list[Start], per: list[int]) -> list[tuple[Start, list[int]]]:
@@ -237,20 +248,29 @@ def search_starts(
     asked = sum(counts) - sum(c.skipped for c in candidates)
     log = [f"round 1: {len(first)} starts ({', '.join(s.label for s in first)}), {_anneals(counts, candidates)}"]
 
+    def with_more(factor: float, chosen: Sequence[Start]) -> tuple[str, Problem, list[Start]] | None:
+        """The round of ``factor`` x the control points for these starts, refitted (None: no more)."""
+        more = more_control_points(problem, factor)
+        if more is None:
+            return None
+        starts = [refitted(more, s, k.packed) for s in chosen]
+        more = thin_piece_samples(more, k.packed, starts)
+        what = f"{more.initial_curve.n_control} control points"
+        if more.cost.samples > problem.cost.samples:
+            what += f", {more.cost.samples} samples"
+        return what, more, starts
+
+    factors_left = list(MORE_CONTROL_POINTS)
+
     def escalation() -> Iterator[tuple[str, Problem, list[Start]]]:
         """The escalation rounds, each made only when it is reached (the refits cost ~10 ms)."""
         if routes.proof:
             return
         yield "the other route classes", problem, rest
-        for factor in MORE_CONTROL_POINTS:
-            more = more_control_points(problem, factor)
-            if more is not None:
-                starts = [refitted(more, s, k.packed) for s in routes.starts[: 1 + min(CANDIDATES, max(a.routes, 1))]]
-                more = thin_piece_samples(more, k.packed, starts)
-                what = f"{more.initial_curve.n_control} control points"
-                if more.cost.samples > problem.cost.samples:
-                    what += f", {more.cost.samples} samples"
-                yield what, more, starts
+        while factors_left:
+            step = with_more(factors_left.pop(0), routes.starts[: 1 + min(CANDIDATES, max(a.routes, 1))])
+            if step is not None:
+                yield step
 
     rounds = escalation()
     while not any(c.feasible for c in candidates) and time.perf_counter() <= deadline:
@@ -267,6 +287,24 @@ def search_starts(
         asked += sum(per) - sum(c.skipped for c in more)
         candidates = _settle(candidates + more, deadline)
         log.append(f"escalation: {what}: {len(starts)} starts, {_anneals(per, more)}")
+    # a count taken from the path, or one the escalation already raised, is no one's choice: raised
+    # again while a route class short of t is cheaper than the best valid curve
+    escalated = any(c.problem.initial_curve.n_control > problem.initial_curve.n_control for c in candidates)
+    free_count = escalated or not problem.control_points_given
+    for factor in (factors_left + list(SHORTER_CLASS_MORE)) if free_count else []:
+        shorter = _shorter_classes(candidates, routes.starts)
+        if not shorter or time.perf_counter() > deadline:
+            break
+        step = with_more(factor, [s for s in routes.starts if s.label in shorter])
+        if step is None:
+            continue
+        what, p, starts = step
+        per = [ANNEALS_PER_CLASS] * len(starts)
+        progress.planned(sum(per))
+        more = _round(p, inputs(p), refine, jobs(starts, per), deadline)
+        asked += sum(per) - sum(c.skipped for c in more)
+        candidates = _settle(candidates + more, deadline)
+        log.append(f"escalation for a shorter class: {what}: {len(starts)} starts, {_anneals(per, more)}")
     if rescue is not None and a.guarantee and not routes.proof and not any(c.feasible for c in candidates):
         candidates, line = _rescued(candidates, lambda c: rescue(c, inputs(c.problem), deadline), deadline)
         log.extend(line)
@@ -277,6 +315,24 @@ def search_starts(
         candidates = _settle(candidates, deadline)
     best = min(candidates, key=_rank)
     return SearchOutcome(best, tuple(candidates), routes, asked, tuple(log))
+
+
+def _shorter_classes(candidates: Sequence[Candidate], starts: Sequence[Start]) -> set[str]:
+    """The route classes (their routes found at t: each keeps t) with no candidate that keeps t
+    whose route is SHORTER_CLASS_GAP shorter than the best valid candidate's curve: with more
+    control points a curve of that class may keep t and win."""
+    valid = [c for c in candidates if c.feasible]
+    if not valid:
+        return set()
+    best = min(valid, key=_rank).curve.length()
+    kept = {c.start.label for c in valid}
+    return {
+        s.label
+        for s in starts
+        if s.path is not None
+        and s.label not in kept
+        and float(np.linalg.norm(np.diff(s.path, axis=0), axis=1).sum()) < (1 - SHORTER_CLASS_GAP) * best
+    }
 
 
 def _best_valid(candidates: Sequence[Candidate]) -> list[int]:

@@ -164,6 +164,25 @@ def test_escalation_gives_a_chords_cubic_more_control_points():
     assert f"control   {result.curve.n_control} points, not 4: the escalation added them" in render(record)
 
 
+def test_a_shorter_class_gets_more_control_points_when_the_count_is_no_ones_choice():
+    """Four alternating walls 12 high, ends given only: a chord's cubic of 4 goes round them all
+    (22.68, valid), the weave between them (its route ~17) needs more. Shapely measures the curve."""
+    from splinesynth.model.summary import curve_record, render
+
+    walls = [rect(3.0 * i - 0.2, -6.0, 3.0 * i + 0.2, 1.0) if i % 2 else rect(3.0 * i - 0.2, -1.0, 3.0 * i + 0.2, 6.0)
+             for i in range(1, 5)]  # fmt: skip
+    result = ss.synthesize(problem(walls, [(0, 0), (15, 0)], cost={"tolerance": 0.3}), seed=1)
+    assert result.feasible and dense_clearance(result, walls) >= 0.3 - 1e-9
+    assert result.curve.length() < 20.0 and result.curve.n_control > 4, result.search_log
+    assert "control   " in render(record := curve_record(result)) and record["control_points_why"] == "shorter class"
+    assert "a route class shorter than the best curve of 4 needed them" in render(record)
+    # a count the user set is kept: the way round
+    kept = ss.synthesize(
+        problem(walls, [(0, 0), (15, 0)], cost={"tolerance": 0.3}, curve={"control_points": 4}), seed=1
+    )
+    assert kept.feasible and kept.curve.n_control == 4 and kept.curve.length() > 22.0
+
+
 def alternating_walls(count: int, width: float = 0.4) -> list[list[tuple[float, float]]]:
     """Thin walls at x = 3, 6, ..., from below up to y = 1 and from above down to y = -1 in turn:
     the one route weaves, with one turn more than a cubic of 5 control points can make (4 walls)."""
