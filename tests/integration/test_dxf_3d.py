@@ -150,12 +150,25 @@ def test_a_polygon_mesh_closed_both_ways_is_a_solid_torus_with_its_hole_free(tmp
     assert not held[0] and held[1] and held[2]  # the hole is free, the tube is material
 
 
+def test_a_curve_never_passes_through_a_sheet(tmp_path):
+    # a flat MESH was dropped with a warning, and a curve straight through it was certified clear
+    doc = ezdxf.new("R2010")
+    add_mesh(doc.modelspace(), [(0, -2, -2), (0, 2, -2), (0, 2, 2), (0, -2, 2)], [(0, 1, 2, 3)])
+    doc.modelspace().add_line((-3, 0, 0.1), (3, 0, -0.1), dxfattribs={"layer": "PATH"})
+    doc.saveas(tmp_path / "sheet.dxf")
+    result = ss.synthesize(ss.load_problem(tmp_path / "sheet.dxf", cost={"tolerance": 0.15}), seed=1)
+    assert result.feasible
+    x = result.curve.evaluate(np.linspace(*result.curve.domain, 20001))
+    square = np.clip(x[:, 1:], -2, 2)  # the nearest point of the square x = 0, |y|, |z| <= 2
+    assert np.linalg.norm(np.column_stack([x[:, 0], x[:, 1:] - square]), axis=1).min() >= 0.15 - 1e-9
+
+
 def test_bad_meshes_are_skipped_with_reasons(tmp_path):
     doc = ezdxf.new("R2010")
     msp = doc.modelspace()
     add_mesh(msp, *cube((-1, -1, -1), (1, 1, 1)))
     add_mesh(msp, [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [(0, 1)])  # no faces
-    add_mesh(msp, [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0)], [(0, 1, 3, 2)])  # flat
+    add_mesh(msp, [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0)], [(0, 1, 3, 2)])  # flat: a sheet, still material
     add_mesh(msp, [(0, 0, float("nan")), (1, 0, 0), (0, 1, 0)], [(0, 1, 2)])  # NaN
     add_mesh(msp, [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [(0, 1, 7)])  # bad index
     open_v, open_f = cube((4, 0, 0), (5, 1, 1))
@@ -167,18 +180,20 @@ def test_bad_meshes_are_skipped_with_reasons(tmp_path):
     ):
         read(tmp_path / "bad.dxf")  # a damaged number: what the mesh draws is unknown
     drawing, said = read(tmp_path / "bad.dxf", accept_damaged=True)
-    assert len(drawing.obstacles) == 2 and drawing.path.shape == (2, 3)
+    assert len(drawing.obstacles) == 3 and drawing.path.shape == (2, 3)
     text = "\n".join(said)
     for reason in (
         "a mesh without faces",
-        "a mesh without volume",
+        "flat (a sheet): read as 2.83e-06 thick",
         "not finite",
         "refers to vertex 7",
         "not a closed surface: read as its convex hull",
     ):
         assert reason in text, reason
-    hull = drawing.obstacles[1]
+    sheet, hull = drawing.obstacles[1:]
     np.testing.assert_allclose(hull.bounds, [[4, 0, 0], [5, 1, 1]])
+    # the sheet: its two triangles as prisms 1.4e-6 to either side of z = 0
+    assert len(sheet.pieces) == 2 and all(np.ptp(p[:, 2]) == pytest.approx(2.83e-6, rel=1e-3) for p in sheet.pieces)
 
 
 def test_mixed_drawing_keeps_planar_regions_and_skips_solids(tmp_path):

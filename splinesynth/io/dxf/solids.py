@@ -7,8 +7,8 @@ connected bodies; each body becomes one solid Obstacle with conservative convex 
 (``geometry.decompose3d.convex_pieces_3d``). A closed, consistently wound body is oriented
 outward; any other (open, or wound inconsistently) is replaced by its convex hull, with a note:
 the hull contains it, so the clearance stays conservative. A MESH is read as its control cage
-(subdivision levels are ignored). Flat bodies (no volume) are dropped with a note; an entity
-with no usable face raises ``Skip``, which the reader turns into a skipped-entity warning.
+(subdivision levels are ignored). A flat body (no volume: a sheet) is material too, its
+triangles read as thin prisms, with a note; an entity with no usable face raises ``Skip``, which the reader turns into a skipped-entity warning.
 
 Which wins in a drawing that has both solids and planar contours is decided by the reader
 (``io/dxf.py``): planar contours do, and the solids are skipped with a warning."""
@@ -22,6 +22,8 @@ import numpy as np
 from splinesynth.geometry.obstacles import Obstacle
 from splinesynth.io.dxf.entities import Damage, Found, Skip, finite, one_line
 from splinesynth.model.settings import LimitsSettings, check
+
+SHEET_THICKNESS = 1e-6  # a flat mesh body is read this share of its size thick to either side
 
 
 def is_solid(entity) -> bool:
@@ -126,8 +128,11 @@ def solid_obstacles(
         name = source + (f" body {number}" if len(bodies) > 1 else "")
         verts, tris = np.asarray(body.vertices, dtype=float), np.asarray(body.faces, dtype=np.int64)
         hull = hull_vertices(verts)
-        if hull is None:
-            notes.append(f"{name} on layer {found.layer}: flat (no volume): dropped")
+        if hull is None:  # a sheet: still material, so a curve through it is never certified
+            pieces = _sheet_prisms(verts, tris)
+            thick = 2 * SHEET_THICKNESS * float(np.linalg.norm(np.ptp(verts, axis=0)))
+            notes.append(f"{name} on layer {found.layer}: flat (a sheet): read as {thick:.3g} thick")
+            obstacles.append(Obstacle.from_mesh(verts, tris, pieces, source=name, layer=found.layer))
             continue
         if body.is_watertight and body.is_winding_consistent:
             if mesh_volume(verts, tris) < 0:
@@ -140,6 +145,16 @@ def solid_obstacles(
     if not obstacles:
         raise Skip("a mesh without volume (flat or degenerate faces)")
     return obstacles, notes
+
+
+def _sheet_prisms(verts: np.ndarray, tris: np.ndarray) -> list[np.ndarray]:
+    """The convex pieces of a flat body: each triangle as a prism SHEET_THICKNESS x the body's size
+    to either side of its plane (a curve that crosses the sheet enters a prism)."""
+    corners = verts[tris]  # (f, 3, 3)
+    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    offset = SHEET_THICKNESS * float(np.linalg.norm(np.ptp(verts, axis=0))) * normal[:, None, :]
+    return list(np.concatenate([corners - offset, corners + offset], axis=1))
 
 
 def _hull_mesh(hull) -> tuple[np.ndarray, np.ndarray]:
