@@ -13,8 +13,9 @@ piece is Cyrus-Beck clipping against those planes; the pieces a test can meet ar
 a uniform grid of their grown boxes (routes3d_grid), so a test costs the pieces near it, not the
 scene's count, with the verdicts of testing every piece (``cull=False``, the reference).
 
-The roadmap (deterministic: numpy Generator with ``seed``): samples in the box around the chord
-(``margin`` x chord wider on every side, widened out to the grown pieces) are classified against the guards so far (the ends
+The roadmap (deterministic: numpy Generator with ``seed``): samples in the narrow passages between
+pieces first (``_gap_samples``), then uniform ones in the box around the chord
+(``margin`` x chord wider on every side, widened out to the grown pieces), are classified against the guards so far (the ends
 first): a sample that sees no guard becomes a guard; one that sees two becomes a connector
 between them unless an existing connector of that pair gives an equivalent path (then the
 shorter of the two stays). Paths from start to end in the guard-connector graph (depth-first,
@@ -55,6 +56,11 @@ def _directions() -> np.ndarray:
 
 DIRECTIONS = _directions()  # (90, 3)
 RETRY_SAMPLES = 4  # classes_at_t_3d samples again this many times as densely when it found no route
+GAP_WIDTH = 4.0  # passages narrower than this x t between two pieces' boxes get samples of their own ...
+GAP_PAIRS = 500  # ... for this many pairs at most (the nearest the chord's line), ...
+GAP_STEPS = 64  # ... this many points tested on the segment between their centres, ...
+GAP_REACH = 8  # ... and mouths up to this many t before and after along the chord
+GAP_MAX_PIECES = 5000  # (not in scenes of more pieces)
 _EPS = 1e-10
 
 
@@ -283,6 +289,53 @@ def _sampling_box(
     return lo, hi
 
 
+def _gap_samples(scene: SolidScene, free: Free, s: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
+    """Samples in the narrow passages between pieces, first in the roadmap's order: for each pair
+    of pieces whose boxes lie less than GAP_WIDTH x t apart (the GAP_PAIRS nearest the chord's
+    start-end line), the middle of each free run of GAP_STEPS points on the segment between their
+    centres (the passage's middle), then beyond it on both sides along the chord's direction (its
+    mouths: the farthest of t, 2t, ... GAP_REACH t that sees it). A window 2.2 t wide leaves a free
+    tunnel 0.2 t across, which uniform samples almost never hit, let alone three in line."""
+    if len(scene.pieces) < 2 or len(scene.pieces) > GAP_MAX_PIECES:
+        return np.zeros((0, 3))
+    lo = np.array([p.min(axis=0) for p in scene.pieces])
+    hi = np.array([p.max(axis=0) for p in scene.pieces])
+    centre = 0.5 * (lo + hi)
+    from scipy.spatial import cKDTree
+
+    reach = float(np.linalg.norm(hi - lo, axis=1).max()) + GAP_WIDTH * t
+    pairs = np.array(sorted(cKDTree(centre).query_pairs(reach)), dtype=np.int64).reshape(-1, 2)
+    gap = np.maximum(np.maximum(lo[pairs[:, 1]] - hi[pairs[:, 0]], lo[pairs[:, 0]] - hi[pairs[:, 1]]), 0.0)
+    pairs = pairs[np.linalg.norm(gap, axis=1) < GAP_WIDTH * t]
+    mid = 0.5 * (centre[pairs[:, 0]] + centre[pairs[:, 1]])
+    off = (mid - s) - np.outer((mid - s) @ u, u)  # distance from the chord's line
+    pairs = pairs[np.argsort(np.linalg.norm(off, axis=1), kind="stable")[:GAP_PAIRS]]
+    if not len(pairs):
+        return np.zeros((0, 3))
+    a, b = centre[pairs[:, 0]], centre[pairs[:, 1]]
+    f = np.linspace(0.0, 1.0, GAP_STEPS)
+    line = a[:, None, :] + f[None, :, None] * (b - a)[:, None, :]  # (n, GAP_STEPS, 3)
+    ok = free.points(line.reshape(-1, 3)).reshape(len(pairs), GAP_STEPS)
+    middles = []
+    for row, pts in zip(ok, line):
+        edges = np.flatnonzero(np.diff(np.r_[0, row.astype(np.int8), 0]))
+        for first, last in zip(edges[::2], edges[1::2]):
+            if first > 0 and last < GAP_STEPS:  # a free run between the two pieces, not beyond them
+                middles.append(pts[(first + last - 1) // 2])
+    if not middles:
+        return np.zeros((0, 3))
+    m = np.array(middles)
+    out = [m]
+    for sign in (1.0, -1.0):
+        best = m.copy()
+        for k in range(1, GAP_REACH + 1):
+            x = m + sign * k * t * u
+            seen = free.points(x) & free.segments(m, x)
+            best[seen] = x[seen]
+        out.append(best[np.any(best != m, axis=1)])
+    return np.vstack(out)
+
+
 def route_classes_3d(
     scene: SolidScene,
     start,
@@ -299,6 +352,7 @@ def route_classes_3d(
     patience: int = 250,
     resolution: float | None = None,
     cull: bool = True,
+    gaps: bool = True,
 ) -> list[RouteClass]:
     """Up to k shortest pairwise non-deformable routes (RouteClass with path (m, 3) and
     signature (i,), i the rank) from start to end in the free space of the pieces grown by t;
@@ -336,6 +390,8 @@ def route_classes_3d(
     local = rng.uniform(lo, hi, size=(count, 3))
     pts = s + local[:, :1] * u + local[:, 1:2] * v + local[:, 2:] * w
     pts = pts[free.points(pts)]
+    if gaps:
+        pts = np.vstack([_gap_samples(scene, free, s, u, t), pts])
     nodes, guards = [s, e], [0, 1]
     adj: list[list[int]] = [[], []]
     connectors: dict[tuple[int, int], list[int]] = {}

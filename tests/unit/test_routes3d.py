@@ -307,6 +307,8 @@ def enclosure(window):
         # a slot 2.4 t wide, beside the chord: closed at 1.25 t, which was searched first (0 of 5
         # seeds kept it; a detour 30 % longer won)
         ("slot", window_plate(2.4, 1.8, 3.5, length=5.0, thick=0.2), (-5, 0, 0), (5, 0, 0), 1.0, 11.0, 4),
+        # a window 2.2 t wide: a free tunnel 0.2 t across that uniform samples missed (0 of 10 seeds)
+        ("narrow window", window_plate(2.2, 1.8, 3.5), (-5, 0, 0), (5, 0, 0), 1.0, 11.2, 3),
         # a window far off the chord, outside the box the roadmap sampled (no route was found)
         ("far window", window_plate(4.0, 6.0, 9.0), (-5, 0, 0), (5, 0, 0), 1.0, 16.0, 2),
         # out of a box through a window facing away from the end (no route: "infeasible")
