@@ -292,7 +292,7 @@ def search_starts(
     escalated = any(c.problem.initial_curve.n_control > problem.initial_curve.n_control for c in candidates)
     free_count = escalated or not problem.control_points_given
     for factor in (factors_left + list(SHORTER_CLASS_MORE)) if free_count else []:
-        shorter = _shorter_classes(candidates, routes.starts)
+        shorter = _shorter_classes(candidates, routes.starts, escalated)
         if not shorter or time.perf_counter() > deadline:
             break
         step = with_more(factor, [s for s in routes.starts if s.label in shorter])
@@ -317,10 +317,11 @@ def search_starts(
     return SearchOutcome(best, tuple(candidates), routes, asked, tuple(log))
 
 
-def _shorter_classes(candidates: Sequence[Candidate], starts: Sequence[Start]) -> set[str]:
-    """The route classes (their routes found at t: each keeps t) with no candidate that keeps t
-    whose route is SHORTER_CLASS_GAP shorter than the best valid candidate's curve: with more
-    control points a curve of that class may keep t and win."""
+def _shorter_classes(candidates: Sequence[Candidate], starts: Sequence[Start], escalated: bool) -> set[str]:
+    """The route classes (their routes found at t: each keeps t) whose route is SHORTER_CLASS_GAP
+    shorter than the best valid candidate's curve, and that have no valid candidate yet or, once
+    the escalation raised the count, none that short: with more control points a curve of that
+    class may keep t, or follow its route closer, and win."""
     valid = [c for c in candidates if c.feasible]
     if not valid:
         return set()
@@ -330,7 +331,7 @@ def _shorter_classes(candidates: Sequence[Candidate], starts: Sequence[Start]) -
         s.label
         for s in starts
         if s.path is not None
-        and s.label not in kept
+        and (escalated or s.label not in kept)
         and float(np.linalg.norm(np.diff(s.path, axis=0), axis=1).sum()) < (1 - SHORTER_CLASS_GAP) * best
     }
 
