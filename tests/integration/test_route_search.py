@@ -183,6 +183,17 @@ def test_a_shorter_class_gets_more_control_points_when_the_count_is_no_ones_choi
     assert kept.feasible and kept.curve.n_control == 4 and kept.curve.length() > 22.0
 
 
+def test_once_escalated_the_winners_class_gets_more_points_to_follow_its_route():
+    """Four walls 50 long, 3.5 past the chord, from a chord's cubic: the escalation's first valid
+    curve (6 control points) was 40.14 long, 1.185 x the shortest polyline keeping t (33.87, a
+    shapely visibility graph); more points for its own class follow the route closer."""
+    walls = [rect(x - 0.15, -50, x + 0.15, 3.5) if i % 2 == 0 else rect(x - 0.15, -3.5, x + 0.15, 50)
+             for i, x in enumerate([2, 4, 6, 8])]  # fmt: skip
+    result = ss.synthesize(problem(walls, [(0, 0), (10, 0)], cost={"tolerance": 0.3}), seed=12345678)
+    assert result.feasible and dense_clearance(result, walls) >= 0.3 - 1e-9
+    assert result.curve.length() < 39.0 and result.curve.n_control > 6, result.search_log
+
+
 def alternating_walls(count: int, width: float = 0.4) -> list[list[tuple[float, float]]]:
     """Thin walls at x = 3, 6, ..., from below up to y = 1 and from above down to y = -1 in turn:
     the one route weaves, with one turn more than a cubic of 5 control points can make (4 walls)."""
