@@ -26,6 +26,7 @@ import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -156,14 +157,31 @@ def _closed(body):
     return body, turned
 
 
-def _cavity_notes(closed: dict[int, tuple[np.ndarray, bool]], where: str) -> list[str]:
-    """A note for each closed body that lies in another's box wound the other way round: the
-    wall of a cavity. Each body is read as a solid of its own, so a hollow solid is read filled
-    and no route can run inside its cavity (conservative, but said)."""
+def _winding(vertices: np.ndarray, faces: np.ndarray, point: np.ndarray) -> float:
+    """The closed mesh's winding number about the point (solid angles summed, van Oosterom and
+    Strackee): +-1 inside, 0 outside."""
+    a, b, c = (vertices[faces[:, k]] - point for k in range(3))
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    top = np.einsum("ij,ij->i", a, np.cross(b, c))
+    under = la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", a, c) * lb
+    under += np.einsum("ij,ij->i", b, c) * la
+    return float(2.0 * np.arctan2(top, under).sum() / (4.0 * np.pi))
+
+
+def _cavity_notes(closed: dict[int, tuple[Any, bool]], where: str) -> list[str]:
+    """A note for each closed body inside another (one of its vertices is, by winding number)
+    wound the other way round: the wall of a cavity. Each body is read as a solid of its own, so
+    a hollow solid is read filled and no route can run inside its cavity (conservative, but said)."""
     notes = []
-    for i, (box, turned) in closed.items():
+    for i, (inner, turned) in closed.items():
         for j, (outer, outer_turned) in closed.items():
-            if i != j and turned != outer_turned and np.all(box[0] >= outer[0]) and np.all(box[1] <= outer[1]):
+            if i == j or turned == outer_turned:
+                continue
+            (lo, hi), (olo, ohi) = inner.bounds, outer.bounds
+            if not (np.all(lo >= olo) and np.all(hi <= ohi)):
+                continue
+            point = np.asarray(inner.vertices[0], dtype=float)
+            if abs(_winding(np.asarray(outer.vertices), np.asarray(outer.faces), point)) > 0.5:
                 notes.append(
                     f"{where}: body {i} lies inside body {j} and is wound the other way round: the wall of a "
                     f"cavity? Each body is read as a solid, so the cavity is read filled and no route runs inside it"
@@ -216,7 +234,7 @@ def read_solids(
     bodies = list(mesh.split(only_watertight=False, repair=False, engine="scipy"))
     check(limits, "pieces", len(bodies), where, "bodies")
     obstacles, notes, flat = [], [], []
-    closed_bodies: dict[int, tuple[np.ndarray, bool]] = {}  # box and turned, of the closed bodies
+    closed_bodies: dict[int, tuple[Any, bool]] = {}  # the closed bodies and whether they were turned
     start = time.perf_counter()
     for i, body in enumerate(bodies):
         label = f"{where}: body {i}"
@@ -227,7 +245,7 @@ def read_solids(
         closed = _closed(body)
         if closed is not None:
             body, turned = closed
-            closed_bodies[i] = (np.asarray(body.bounds), turned)
+            closed_bodies[i] = (body, turned)
             pieces = convex_pieces_3d(body.vertices, body.faces, threshold=threshold, cache=cache, where=label)
         else:
             pieces = [hull]

@@ -137,8 +137,10 @@ def load_problem(
     if "keep_in" in settings.get("import", {}):  # a --keep-in-layer given wins
         options.setdefault("keep_in_layer", settings["import"]["keep_in"])
     curve = settings.get("curve", {})
-    if options.get("keep_in_layer") and ("start" in curve or "path" in curve):  # the keep-in is around it
-        options["route_start"] = curve["start"] if "start" in curve else curve["path"][0]
+    if options.get("keep_in_layer"):  # the keep-in is the region around the start, its frame round both ends
+        for key, index in (("start", 0), ("end", -1)):
+            if key in curve or "path" in curve:
+                options[f"route_{key}"] = curve[key] if key in curve else curve["path"][index]
     scene = read_scene(path, options, limits)
     for note in scene.notes:
         warnings.warn(note, UserWarning, stacklevel=2)

@@ -102,14 +102,15 @@ def curve_record(result: Any) -> dict[str, Any]:
 
 
 def _why_more(result: Any) -> str:
-    """Why the curve has more control points than asked for: "" (it has not), "shorter class" (a
-    route class needed them to keep t, a shorter route than the best curve of the count asked
-    for), else "infeasible" (no curve of that count kept the tolerance)."""
-    n = result.curve.n_control
-    if n == result.problem.initial_curve.n_control:
+    """Why the curve has more control points than asked for: "" (it has not), "infeasible" (no
+    curve of the count asked for kept the tolerance: the escalation's rounds of more control
+    points ran), else "shorter class" (a valid curve of that count was found, and a route class
+    shorter than it needed more to keep t)."""
+    if result.curve.n_control == result.problem.initial_curve.n_control:
         return ""
-    rounds = [line for line in getattr(result, "search_log", ()) if f": {n} control points" in line]
-    return "shorter class" if rounds and rounds[0].startswith("escalation for a shorter class") else "infeasible"
+    log = getattr(result, "search_log", ())
+    failed = any(line.startswith("escalation: ") and "control points" in line for line in log)
+    return "infeasible" if failed else "shorter class"
 
 
 def _tube(problem: Any, result: Any) -> dict[str, Any] | None:

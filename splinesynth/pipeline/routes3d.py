@@ -451,13 +451,15 @@ def classes_at_t_3d(scene: SolidScene, start, end, t: float, roomy: float, *, se
     margin, and searching there first hid it whenever any route was open there (a slot 2.4 t
     wide: a detour 30 % longer won)."""
     classes = route_classes_3d(scene, start, end, t, seed=seed)
+    s, e = (np.asarray(p, dtype=float).reshape(3) for p in (start, end))
+    if np.array_equal(s, e):  # a leg of no length (a waypoint on an end): its one route
+        return classes
     if not classes:  # once more with RETRY_SAMPLES x the samples: a way out of a box through a window
         classes = route_classes_3d(
             scene, start, end, t, seed=seed, samples=800 * RETRY_SAMPLES, max_samples=4000 * RETRY_SAMPLES
         )
     if not classes:
         return []
-    s, e = (np.asarray(p, dtype=float).reshape(3) for p in (start, end))
     free = _free_space(scene, t, (s, e))
     step = float(np.linalg.norm(e - s)) / 60
     out = list(classes)

@@ -408,6 +408,14 @@ def test_a_route_inside_a_housing_drawn_with_wall_thickness_keeps_clear_of_its_c
     assert curve[:, 1].max() > 8.4  # over the block, beside the curved wall
 
 
+def test_ends_given_far_outside_the_keep_in_still_meet_its_frame(tmp_path, capsys):
+    # the frame was laid round the drawing only: ends 100 away, outside it, gave a curve certified
+    # clear at 89 that never entered the panel
+    source = save(tmp_path / "panel.dxf", keep_in_panel)
+    code, _, said = synth(tmp_path, source, capsys, "--keep-in-layer", "PANEL", "--start=-100,5", "--end=-100,40")
+    assert code == 3 and "lies inside keep-in PANEL" in said
+
+
 @pytest.mark.slow
 def test_a_keep_in_too_narrow_for_the_tolerance_is_infeasible(tmp_path, capsys):
     def build(msp):

@@ -162,6 +162,7 @@ def test_escalation_gives_a_chords_cubic_more_control_points():
     record = curve_record(result)
     assert (record["control_points"], record["control_points_asked"]) == (result.curve.n_control, 4)
     assert f"control   {result.curve.n_control} points, not 4: the escalation added them" in render(record)
+    assert record["control_points_why"] == "infeasible"  # no curve of 4 kept t (whatever came after)
 
 
 def test_a_shorter_class_gets_more_control_points_when_the_count_is_no_ones_choice():

@@ -143,6 +143,11 @@ def test_a_hollow_solid_is_read_filled_and_says_so(tmp_path):
     assert len(solids.obstacles) == 3
     (note,) = solids.notes
     assert "body 1 lies inside body 0 and is wound the other way round" in note and "cavity is read filled" in note
+    # inside the L's box but outside the L (in its notch): no cavity, no note
+    notch = trimesh.creation.box(bounds=[[1.2, 1.2, 0.2], [1.8, 1.8, 0.8]])
+    notch.invert()
+    trimesh.util.concatenate([l_solid(), notch]).export(path)
+    assert read_solids(path).notes == ()
 
 
 def test_inconsistent_winding_is_repaired(tmp_path):

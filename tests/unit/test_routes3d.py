@@ -326,3 +326,11 @@ def test_classes_are_found_at_t_and_beside_the_chord(name, boxes, s, e, t, short
             assert path_clearance(c.path, arrays) >= t - 1e-9
         found += any(c.length < short for c in classes)
     assert found >= needed, f"{name}: the short class in {found} of 5 seeds"
+
+
+def test_a_leg_of_no_length_has_its_one_route():
+    # a waypoint on an end makes a leg from a point to itself: the matching of routes divided by 0
+    from splinesynth.pipeline.routes3d import classes_at_t_3d
+
+    (route,) = classes_at_t_3d(scene_of(BOX), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.2, 1.25)
+    assert route.length == 0.0

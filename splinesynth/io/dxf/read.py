@@ -183,6 +183,7 @@ def _read_drawing(
     keep_in_layer: str | None = None,
     accept_damaged: bool = False,
     route_start: Sequence[float] | None = None,
+    route_end: Sequence[float] | None = None,
 ) -> Drawing:
     """Read obstacles and the path of a DXF drawing.
 
@@ -200,7 +201,8 @@ def _read_drawing(
     threshold : CoACD's concavity threshold for nonconvex solid obstacles (MESH, polyface).
     keep_in_layer : the curve must stay inside the outline drawn on this layer (case-insensitive);
         drawn with wall thickness (two nested outlines), inside the one around the route's start.
-    route_start : the route's start (output units) when it is not the drawn path's (``--start``).
+    route_start, route_end : the route's ends (output units) when they are not the drawn path's
+        (``--start``, ``--end``): the keep-in's frame lies well outside them too.
     accept_damaged : read a file whose recovery lost numbers, and leave out unreadable entities and
         ones with coordinates that are not finite or beyond +-1e12, instead of refusing it.
     """
@@ -232,7 +234,8 @@ def _read_drawing(
     chord = CHORD_FRACTION * diag if chord_tolerance is None else float(chord_tolerance) / scale
     if gap_tolerance is not None:
         _small_beside_the_gap(found.shapes + found.keep_in, gap, scale, tally)
-    path_pts = [pts[:, :2] for pts, _ in found.paths]
+    given = [np.asarray(p, dtype=float)[None, :2] / scale for p in (route_start, route_end) if p is not None]
+    path_pts = [pts[:, :2] for pts, _ in found.paths] + given
     start = None if route_start is None else np.asarray(route_start, dtype=float)[:2] / scale
     drawn_route = None
     if found.keep_in_name is not None:  # planar (a keep-in is an obstacle): the route's start is known now

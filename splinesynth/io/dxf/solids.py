@@ -152,6 +152,7 @@ def _sheet_prisms(verts: np.ndarray, tris: np.ndarray) -> list[np.ndarray]:
     to either side of its plane (a curve that crosses the sheet enters a prism)."""
     corners = verts[tris]  # (f, 3, 3)
     normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    normal /= np.abs(normal).max(axis=1, keepdims=True)  # first: a tiny normal's norm underflows
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     offset = SHEET_THICKNESS * float(np.linalg.norm(np.ptp(verts, axis=0))) * normal[:, None, :]
     return list(np.concatenate([corners - offset, corners + offset], axis=1))
