@@ -30,6 +30,7 @@ import json
 import logging
 import os
 import tempfile
+import warnings
 from collections.abc import Sequence
 from importlib import metadata
 from pathlib import Path
@@ -44,6 +45,8 @@ from splinesynth.errors import InputError
 # nodes and iterations than CoACD's defaults (20, 150): on the corpus's example012 part 45
 # pieces in 4 s instead of 82 in 15 s, with less excess volume (0.79% against 0.91%).
 COACD_OPTIONS = {"preprocess_mode": "off", "mcts_nodes": 10, "mcts_iterations": 50, "seed": 0}
+COACD_SECONDS = 30.0  # CoACD is stopped after this many seconds plus ... (the corpus's parts: 1-18 s)
+COACD_SECONDS_PER_TRIANGLE = 0.02  # ... this many a triangle (40,000 took ~3 min: 20 s + 4.5 ms a triangle)
 SNAP_MARGINS = (1e-4, 1e-3, 1e-2)
 RELATIVE_TOLERANCE = 1e-9
 CACHE_FORMAT = "splinesynth-decompose3d-1"
@@ -301,6 +304,47 @@ def _store(path: Path, pieces: Sequence[np.ndarray]) -> None:
             Path(tmp).unlink(missing_ok=True)
 
 
+def _coacd_child(send, vertices: np.ndarray, faces: np.ndarray, threshold: float, where: str) -> None:
+    """The forked child of :func:`bounded_coacd`: CoACD's pieces, or its InputError, sent back."""
+    try:
+        send.send(("pieces", run_coacd(vertices, faces, threshold, where)))
+    except InputError as exc:
+        send.send(("error", str(exc)))
+    finally:
+        send.close()
+
+
+def bounded_coacd(
+    vertices: np.ndarray, faces: np.ndarray, threshold: float, where: str = "mesh"
+) -> list[np.ndarray] | None:
+    """:func:`run_coacd` in a forked process, given COACD_SECONDS + COACD_SECONDS_PER_TRIANGLE x
+    the triangles; None when it took longer (it was stopped). CoACD never returns on some
+    self-intersecting meshes (a 3 x 3 polygon mesh closed both ways, 18 triangles: still running
+    after 300 s), and a reader that hangs is worse than a conservative hull."""
+    import multiprocessing
+
+    context = multiprocessing.get_context("fork")
+    receive, send = context.Pipe(duplex=False)
+    child = context.Process(target=_coacd_child, args=(send, vertices, faces, threshold, where), daemon=True)
+    child.start()
+    send.close()
+    try:
+        limit = COACD_SECONDS + COACD_SECONDS_PER_TRIANGLE * len(faces)
+        if not receive.poll(limit):
+            return None
+        kind, value = receive.recv()
+    except EOFError:  # the child died without a word (CoACD crashed)
+        raise InputError(f"{where}: the convex decomposition (CoACD) failed: it stopped without a result") from None
+    finally:
+        if child.is_alive():
+            child.kill()
+        child.join()
+        receive.close()
+    if kind == "error":
+        raise InputError(value)
+    return value
+
+
 def run_coacd(vertices: np.ndarray, faces: np.ndarray, threshold: float, where: str = "mesh") -> list[np.ndarray]:
     """CoACD's pieces as vertex sets (uncached, not made conservative); its errors become InputError."""
     import coacd
@@ -351,7 +395,17 @@ def convex_pieces_3d(
     if cached is not None:
         return cached
     logging.getLogger(__name__).info(f"decomposing {where} ({len(faces):,} triangles) with CoACD ...")
-    pieces = [p for p in (hull_vertices(r) for r in run_coacd(vertices, faces, threshold, where)) if p is not None]
+    parts = bounded_coacd(vertices, faces, threshold, where)
+    if parts is None:
+        limit = COACD_SECONDS + COACD_SECONDS_PER_TRIANGLE * len(faces)
+        warnings.warn(
+            f"{where}: the convex decomposition (CoACD) did not finish in {limit:.0f} s (a self-intersecting "
+            "mesh?): taken as its convex hull",
+            UserWarning,
+            stacklevel=2,
+        )
+        return [hull]
+    pieces = [p for p in (hull_vertices(r) for r in parts) if p is not None]
     pieces = conservative(pieces or [hull], vertices, faces, where)
     if cache:
         _store(path, pieces)

@@ -65,13 +65,13 @@ def no_coacd(monkeypatch):
 @pytest.fixture
 def counted_coacd(monkeypatch) -> list[int]:
     calls = []
-    real = decompose3d.run_coacd
+    real = decompose3d.bounded_coacd  # (CoACD itself runs in a forked child: counted in the parent)
 
     def counted(*args, **kwargs):
         calls.append(1)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(decompose3d, "run_coacd", counted)
+    monkeypatch.setattr(decompose3d, "bounded_coacd", counted)
     return calls
 
 
@@ -180,3 +180,26 @@ def test_bad_meshes_are_input_errors():
     vertices, faces = l_shape()
     with pytest.raises(InputError, match="threshold"):
         convex_pieces_3d(vertices, faces, threshold=0.0, cache=False)
+
+
+def test_a_decomposition_that_never_ends_is_stopped_and_the_hull_taken(monkeypatch):
+    """A 3 x 3 polygon mesh closed both ways through random points (it crosses itself): CoACD was
+    still running after 300 s. Stopped after its limit (2 s here), the body is its convex hull."""
+    vertices = np.array(
+        [[0.2739, -0.4604, -0.9181], [-0.9669, 0.6265, 0.8255], [0.2133, 0.459, 0.0872],
+         [0.8701, 0.6317, -0.9945], [0.7148, -0.9328, 0.4593], [-0.6487, 0.7264, 0.0829],
+         [-0.4006, -0.1546, -0.9434], [-0.7514, 0.3412, 0.2944], [0.2308, -0.2326, 0.9944]]
+    )  # fmt: skip
+    quads = [
+        (3 * i + j, 3 * i + (j + 1) % 3, (i + 1) % 3 * 3 + (j + 1) % 3, (i + 1) % 3 * 3 + j)
+        for i in range(3)
+        for j in range(3)
+    ]
+    faces = np.array([(a, b, c) for a, b, c, d in quads] + [(a, c, d) for a, b, c, d in quads])
+    monkeypatch.setattr(decompose3d, "COACD_SECONDS", 2.0)
+    monkeypatch.setattr(decompose3d, "COACD_SECONDS_PER_TRIANGLE", 0.0)
+    with pytest.warns(
+        UserWarning, match=r"did not finish in 2 s \(a self-intersecting mesh\?\): taken as its convex hull"
+    ):
+        pieces = convex_pieces_3d(vertices, faces, cache=False, where="knot")
+    assert len(pieces) == 1 and {tuple(v) for v in pieces[0]} <= {tuple(v) for v in vertices}
