@@ -1,5 +1,5 @@
 """The time of the route classes in space (``routes3d.classes_at_t_3d``, what ``find_routes`` runs)
-on scattered boxes: 400, 3,000 and 20,000 boxes 0.1-0.5 across in [1, 9] x [-5, 5]^2, ends at
+on scattered boxes: 400, 3,000 and 20,000 boxes 0.1-0.4 across in [1, 9] x [-5, 5]^2, ends at
 (0, 0, 0) and (10, 0, 0), t = 0.05, seed 0; prints one line per scene (time, class lengths).
 Run: ``.venv/bin/python benchmarks/routes3d_scale.py`` (not part of ``make bench``)."""
 

@@ -51,9 +51,10 @@ def run_inspect(args: argparse.Namespace) -> int:
 
 def _inspect_mesh(args: argparse.Namespace) -> int:
     """The report of a mesh file: its bodies, their convex pieces, the decomposition time."""
-    from splinesynth.io.mesh import read_solids
+    from splinesynth.io.mesh import read_solids, refuse_keep_in
 
     options = import_options(args)
+    refuse_keep_in(args.file, options)
     solids = read_solids(
         args.file, limits=limits_from(args), **({"threshold": options["threshold"]} if "threshold" in options else {})
     )

@@ -266,14 +266,19 @@ def read_solids(
     )
 
 
-def read_scene(path: Path, options: dict, limits: LimitsSettings) -> Scene:
-    """The reader registry's entry (io/readers.py): the solids of a mesh file, its notes to be
-    shown, and the units ``--units`` names (a mesh has none of its own). A keep-in layer is refused:
-    a mesh has no layers, and a constraint dropped without a word would be worse than none."""
+def refuse_keep_in(path: Path | str, options: dict) -> None:
+    """InputError when a keep-in layer is asked for a mesh (``synth``, ``batch`` and ``inspect``)."""
     if options.get("keep_in_layer"):
         raise InputError(
             f"{path}: a keep-in layer ({options['keep_in_layer']}) needs a DXF drawing: a mesh has no layers, "
             "and a keep-in in space is not supported"
         )
+
+
+def read_scene(path: Path, options: dict, limits: LimitsSettings) -> Scene:
+    """The reader registry's entry (io/readers.py): the solids of a mesh file, its notes to be
+    shown, and the units ``--units`` names (a mesh has none of its own). A keep-in layer is refused:
+    a mesh has no layers, and a constraint dropped without a word would be worse than none."""
+    refuse_keep_in(path, options)
     solids = read_solids(path, limits=limits, **{k: options[k] for k in ("threshold",) if k in options})
     return Scene(solids.obstacles, None, options.get("units") or solids.units, None, solids.notes)

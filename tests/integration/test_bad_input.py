@@ -84,6 +84,8 @@ def test_a_keep_in_layer_for_a_mesh_is_refused_not_ignored(tmp_path, capsys):
     stl = ROOT / "data" / "designs" / "solids" / "cover.stl"
     extra = ("--keep-in-layer", "HOUSING", "--start=0,0,5", "--end=10,0,5")
     refused(capsys, tmp_path, stl, "keep-in layer (HOUSING) needs a DXF drawing", extra=extra)
+    assert main(["inspect", str(stl), "--keep-in-layer", "HOUSING"]) == 2  # inspect too
+    assert "keep-in layer (HOUSING) needs a DXF drawing" in capsys.readouterr().err
 
 
 def test_no_path(tmp_path, capsys):
