@@ -51,6 +51,7 @@ class Scene:
     obstacle_hint: str = ""
     through: np.ndarray | None = None
     through_source: str = ""
+    chord_tolerance: float | None = None  # the default flattening tolerance used (None: given, or none)
 
 
 # extension -> "module:function"
@@ -110,6 +111,9 @@ def route_polyline(
     return route
 
 
+CHORD_SHARE_OF_T = 0.02  # the default chord tolerance is at most this x the tolerance t (else read again)
+
+
 def load_problem(
     path: str | Path,
     config: str | Path | None = None,
@@ -117,7 +121,36 @@ def load_problem(
     import_options: Mapping[str, Any] | None = None,
     **overrides: Mapping[str, Any],
 ) -> Problem | SurfaceProblem:
-    """Read a drawing (DXF) or a mesh (STL, OBJ, PLY, OFF: solid obstacles) and its settings: the
+    """:func:`_load_problem`, read once more with a finer chord tolerance when the drawing's default
+    (1e-4 of its diagonal) is more than CHORD_SHARE_OF_T x the tolerance t: curved outlines are
+    flattened outward by up to the chord tolerance, and a circle of radius 1000 flattened by 0.28
+    made ends 1.75 from it (t = 1.6) "lie 1.51 from obstacle 1": infeasible, where the chord keeps
+    1.70. The first read's warnings are said only when it is kept (also when it fails). ``inspect``
+    knows no t and shows the default reading."""
+    kept = True
+    try:
+        with warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter("always")
+            problem, chord = _load_problem(path, config, assignments, import_options, **overrides)
+        t = float(getattr(problem.cost, "tolerance", 0.0))
+        if chord is not None and t > 0 and chord > CHORD_SHARE_OF_T * t:
+            kept = False
+            finer = {**(import_options or {}), "chord_tolerance": CHORD_SHARE_OF_T * t}
+            return load_problem(path, config, assignments, finer, **overrides)
+        return problem
+    finally:
+        for w in said if kept else ():
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
+def _load_problem(
+    path: str | Path,
+    config: str | Path | None = None,
+    assignments: Sequence[str] = (),
+    import_options: Mapping[str, Any] | None = None,
+    **overrides: Mapping[str, Any],
+) -> tuple[Problem | SurfaceProblem, float | None]:
+    """(the problem, the default chord tolerance the drawing was read with, None if given). Read a drawing (DXF) or a mesh (STL, OBJ, PLY, OFF: solid obstacles) and its settings: the
     sidecar (``config``, else ``path`` with ``.toml`` beside it, if present), then ``overrides``
     by section (``cost={"K1": 100}``), then ``assignments`` (``"cost.K1=100"``). With a
     ``[surface]`` section the problem is a surface patch (a SurfaceProblem); else a curve whose
@@ -185,6 +218,6 @@ def load_problem(
         )
         if ignored:
             warnings.warn(f"{path}: a surface problem ignores {', '.join(ignored)}", UserWarning, stacklevel=2)
-        return make_surface_problem(obstacles, settings, **common)
+        return make_surface_problem(obstacles, settings, **common), None
     assert drawn_path is not None  # a curve problem without a path was refused above
-    return make_problem(obstacles, drawn_path, settings, **common)
+    return make_problem(obstacles, drawn_path, settings, **common), scene.chord_tolerance

@@ -408,6 +408,17 @@ def test_a_route_inside_a_housing_drawn_with_wall_thickness_keeps_clear_of_its_c
     assert curve[:, 1].max() > 8.4  # over the block, beside the curved wall
 
 
+def test_a_huge_circle_is_flattened_finely_enough_for_the_tolerance(tmp_path):
+    # R = 1000 and 1e-4 of the drawing's diagonal flattened it 0.28 outward: the ends, 1.75 from the
+    # circle, "lay 1.51 from obstacle 1" at t = 1.6, infeasible, where the straight chord keeps 1.70
+    source = save(tmp_path / "big.dxf", lambda m: (m.add_circle((10, -999.5), 1000), route((0, 2.2), (20, 2.2))(m)))
+    problem = ss.load_problem(source, cost={"tolerance": 1.6})
+    outline = shapely.Polygon(problem.obstacles[0].outline)
+    assert outline.distance(shapely.Point(20, 2.2)) >= 1.7499 - 0.032  # flattened within t / 50
+    result = ss.synthesize(problem, seed=1)
+    assert result.feasible and result.curve.length() == pytest.approx(20.0, abs=1e-6)
+
+
 def test_ends_given_far_outside_the_keep_in_still_meet_its_frame(tmp_path, capsys):
     # the frame was laid round the drawing only: ends 100 away, outside it, gave a curve certified
     # clear at 89 that never entered the panel

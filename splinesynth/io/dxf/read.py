@@ -391,4 +391,5 @@ def read_scene(path: Path, options: dict, limits: LimitsSettings) -> Scene:
         obstacle_hint=drawing.obstacle_hint,
         through=drawing.through,
         through_source=drawing.through_source,
+        chord_tolerance=None if options.get("chord_tolerance") is not None else drawing.chord_tolerance,
     )
