@@ -156,7 +156,9 @@ def test_a_curve_never_passes_through_a_sheet(tmp_path):
     add_mesh(doc.modelspace(), [(0, -2, -2), (0, 2, -2), (0, 2, 2), (0, -2, 2)], [(0, 1, 2, 3)])
     doc.modelspace().add_line((-3, 0, 0.1), (3, 0, -0.1), dxfattribs={"layer": "PATH"})
     doc.saveas(tmp_path / "sheet.dxf")
-    result = ss.synthesize(ss.load_problem(tmp_path / "sheet.dxf", cost={"tolerance": 0.15}), seed=1)
+    with pytest.warns(UserWarning, match=r"flat \(a sheet\): read as .* thick"):
+        problem = ss.load_problem(tmp_path / "sheet.dxf", cost={"tolerance": 0.15})
+    result = ss.synthesize(problem, seed=1)
     assert result.feasible
     x = result.curve.evaluate(np.linspace(*result.curve.domain, 20001))
     square = np.clip(x[:, 1:], -2, 2)  # the nearest point of the square x = 0, |y|, |z| <= 2
