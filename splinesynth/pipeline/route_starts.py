@@ -163,17 +163,16 @@ def _through_routes(problem: Problem, packed: PackedObstacles, drawn: Start, see
         assert scene is not None
         return _classes_at_t(scene, a, b, at)
 
-    at = t
-    chains = _chained_starts(problem, between, at)
+    chains = _chained_starts(problem, between, t)
     if not chains:
         return Routes((drawn,), scene, t)
     if scene is not None:
-        drawn = Start(drawn.control_points, drawn.label, curve_signature(scene, problem, drawn.control_points, at))
+        drawn = Start(drawn.control_points, drawn.label, curve_signature(scene, problem, drawn.control_points, t))
     starts = []
     for i, (route, joints) in enumerate(chains):
         label = f"route class {i + 1} of {len(chains)} through {len(joints)} waypoint{'s' * (len(joints) > 1)}"
-        starts.append(Start(_fit(problem, route, joints), label, _signature(scene, route.path, at, i), route.path))
-    return Routes((drawn, *starts), scene, at)
+        starts.append(Start(_fit(problem, route, joints), label, _signature(scene, route.path, t, i), route.path))
+    return Routes((drawn, *starts), scene, t)
 
 
 def _signature(scene: RouteScene | None, path: np.ndarray, at: float, rank: int) -> tuple[int, ...] | None:

@@ -55,6 +55,8 @@ def _directions() -> np.ndarray:
 
 
 DIRECTIONS = _directions()  # (90, 3)
+SAMPLES = 800  # the roadmap's samples in the chord's box (as densely beyond it), ...
+MAX_SAMPLES = 4000  # ... at most this many in all
 RETRY_SAMPLES = 4  # classes_at_t_3d samples again this many times as densely when it found no route
 GAP_WIDTH = 4.0  # passages narrower than this x t between two pieces' boxes get samples of their own ...
 GAP_PAIRS = 500  # ... for this many pairs at most (the nearest the chord's line), ...
@@ -343,11 +345,11 @@ def route_classes_3d(
     t: float,
     *,
     k: int = 4,
-    samples: int = 800,
+    samples: int = SAMPLES,
     seed: int = 0,
     margin: float = 0.5,
     reach: float = 2.0,
-    max_samples: int = 4000,
+    max_samples: int = MAX_SAMPLES,
     max_raw: int = 300,
     patience: int = 250,
     resolution: float | None = None,
@@ -456,7 +458,7 @@ def classes_at_t_3d(scene: SolidScene, start, end, t: float, roomy: float, *, se
         return classes
     if not classes:  # once more with RETRY_SAMPLES x the samples: a way out of a box through a window
         classes = route_classes_3d(
-            scene, start, end, t, seed=seed, samples=800 * RETRY_SAMPLES, max_samples=4000 * RETRY_SAMPLES
+            scene, start, end, t, seed=seed, samples=SAMPLES * RETRY_SAMPLES, max_samples=MAX_SAMPLES * RETRY_SAMPLES
         )
     if not classes:
         return []
