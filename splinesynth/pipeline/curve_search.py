@@ -272,23 +272,26 @@ def search_starts(
             if step is not None:
                 yield step
 
+    def escalate(heading: str, p: Problem, starts: list[Start]) -> None:
+        """One escalation round: ANNEALS_PER_CLASS anneals for each start, the guarantees settled."""
+        nonlocal asked, candidates
+        per = [ANNEALS_PER_CLASS] * len(starts)
+        progress.planned(sum(per))
+        more = _round(p, inputs(p), refine, jobs(starts, per), deadline)
+        asked += sum(per) - sum(c.skipped for c in more)
+        candidates = _settle(candidates + more, deadline)
+        log.append(f"{heading}: {len(starts)} starts, {_anneals(per, more)}")
+
     rounds = escalation()
     while not any(c.feasible for c in candidates) and time.perf_counter() <= deadline:
         step = next(rounds, None)
         if step is None:
             break
         what, p, starts = step
-        if not starts:  # (no other route classes: on to more control points)
-            continue
-        per = [ANNEALS_PER_CLASS] * len(starts)
-        progress.planned(sum(per))
-        kk = inputs(p)
-        more = _round(p, kk, refine, jobs(starts, per), deadline)
-        asked += sum(per) - sum(c.skipped for c in more)
-        candidates = _settle(candidates + more, deadline)
-        log.append(f"escalation: {what}: {len(starts)} starts, {_anneals(per, more)}")
+        if starts:  # (no other route classes: on to more control points)
+            escalate(f"escalation: {what}", p, starts)
     # a count taken from the path, or one the escalation already raised, is no one's choice: raised
-    # again while a route class short of t is cheaper than the best valid curve
+    # again while a route class has a route shorter than the best valid curve (_shorter_classes)
     escalated = any(c.problem.initial_curve.n_control > problem.initial_curve.n_control for c in candidates)
     free_count = escalated or not problem.control_points_given
     for factor in (factors_left + list(SHORTER_CLASS_MORE)) if free_count else []:
@@ -296,15 +299,8 @@ def search_starts(
         if not shorter or time.perf_counter() > deadline:
             break
         step = with_more(factor, [s for s in routes.starts if s.label in shorter])
-        if step is None:
-            continue
-        what, p, starts = step
-        per = [ANNEALS_PER_CLASS] * len(starts)
-        progress.planned(sum(per))
-        more = _round(p, inputs(p), refine, jobs(starts, per), deadline)
-        asked += sum(per) - sum(c.skipped for c in more)
-        candidates = _settle(candidates + more, deadline)
-        log.append(f"escalation for a shorter class: {what}: {len(starts)} starts, {_anneals(per, more)}")
+        if step is not None:
+            escalate(f"escalation for a shorter class: {step[0]}", step[1], step[2])
     if rescue is not None and a.guarantee and not routes.proof and not any(c.feasible for c in candidates):
         candidates, line = _rescued(candidates, lambda c: rescue(c, inputs(c.problem), deadline), deadline)
         log.extend(line)
