@@ -173,10 +173,9 @@ def _cavity_notes(closed: dict[int, tuple[Any, bool]], where: str) -> list[str]:
     wound the other way round: the wall of a cavity. Each body is read as a solid of its own, so
     a hollow solid is read filled and no route can run inside its cavity (conservative, but said)."""
     notes = []
+    wound = {flag: [(j, body) for j, (body, turned) in closed.items() if turned == flag] for flag in (False, True)}
     for i, (inner, turned) in closed.items():
-        for j, (outer, outer_turned) in closed.items():
-            if i == j or turned == outer_turned:
-                continue
+        for j, outer in wound[not turned]:  # only bodies wound the other way (none, mostly: no pairs)
             (lo, hi), (olo, ohi) = inner.bounds, outer.bounds
             if not (np.all(lo >= olo) and np.all(hi <= ohi)):
                 continue
