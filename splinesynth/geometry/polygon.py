@@ -61,22 +61,28 @@ def clean_ring(ring: np.ndarray | Sequence, *, ccw: bool = True, what: str = "co
     return pts
 
 
+def _corners(ring: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cross, dot) of each vertex's incoming and outgoing edge: its turn's sine and cosine, scaled."""
+    prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+    a, b = ring - prev, nxt - ring
+    return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.einsum("ij,ij->i", a, b)
+
+
+def _turns(cross: np.ndarray, dot: np.ndarray) -> float:
+    return float(np.arctan2(cross, dot).sum()) / (2 * math.pi)
+
+
 def turns(ring: np.ndarray) -> float:
     """How many times a ring turns around (its exterior angles over 2 pi): +1 for a simple
     counter-clockwise ring, -1 clockwise; a pentagram turns twice, a bow tie not at all."""
-    prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
-    a, b = ring - prev, nxt - ring
-    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return float(np.arctan2(cross, np.einsum("ij,ij->i", a, b)).sum()) / (2 * math.pi)
+    return _turns(*_corners(ring))
 
 
 def is_convex(ring: np.ndarray) -> bool:
     """True when a counter-clockwise ring turns left (or goes straight) at every vertex and once
     around in all (a pentagram turns left everywhere, twice around)."""
-    prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
-    a, b = ring - prev, nxt - ring
-    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return bool(np.all(cross >= 0)) and abs(turns(ring) - 1.0) < 1e-9
+    cross, dot = _corners(ring)
+    return bool(np.all(cross >= 0)) and abs(_turns(cross, dot) - 1.0) < 1e-9
 
 
 def points_inside(points: np.ndarray, rings: Sequence[np.ndarray]) -> np.ndarray:
