@@ -129,9 +129,9 @@ def solid_obstacles(
         verts, tris = np.asarray(body.vertices, dtype=float), np.asarray(body.faces, dtype=np.int64)
         hull = hull_vertices(verts)
         if hull is None:  # a sheet: still material, so a curve through it is never certified
-            pieces = _sheet_prisms(verts, tris)
-            thick = 2 * SHEET_THICKNESS * float(np.linalg.norm(np.ptp(verts, axis=0)))
-            notes.append(f"{name} on layer {found.layer}: flat (a sheet): read as {thick:.3g} thick")
+            half = SHEET_THICKNESS * float(np.linalg.norm(np.ptp(verts, axis=0)))
+            pieces = _sheet_prisms(verts, tris, half)
+            notes.append(f"{name} on layer {found.layer}: flat (a sheet): read as {2 * half:.3g} thick")
             obstacles.append(Obstacle.from_mesh(verts, tris, pieces, source=name, layer=found.layer))
             continue
         if body.is_watertight and body.is_winding_consistent:
@@ -147,14 +147,14 @@ def solid_obstacles(
     return obstacles, notes
 
 
-def _sheet_prisms(verts: np.ndarray, tris: np.ndarray) -> list[np.ndarray]:
-    """The convex pieces of a flat body: each triangle as a prism SHEET_THICKNESS x the body's size
-    to either side of its plane (a curve that crosses the sheet enters a prism)."""
+def _sheet_prisms(verts: np.ndarray, tris: np.ndarray, half: float) -> list[np.ndarray]:
+    """The convex pieces of a flat body: each triangle as a prism ``half`` to either side of its
+    plane (a curve that crosses the sheet enters a prism)."""
     corners = verts[tris]  # (f, 3, 3)
     normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
     normal /= np.abs(normal).max(axis=1, keepdims=True)  # first: a tiny normal's norm underflows
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-    offset = SHEET_THICKNESS * float(np.linalg.norm(np.ptp(verts, axis=0))) * normal[:, None, :]
+    offset = half * normal[:, None, :]
     return list(np.concatenate([corners - offset, corners + offset], axis=1))
 
 
